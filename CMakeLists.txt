@@ -1,0 +1,84 @@
+cmake_minimum_required(VERSION 3.25)
+
+file(READ "${CMAKE_CURRENT_SOURCE_DIR}/VERSION" KILN_VERSION)
+string(STRIP "${KILN_VERSION}" KILN_VERSION)
+project(kiln VERSION ${KILN_VERSION} LANGUAGES C CXX)
+
+option(KILN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(KILN_SANITIZE "Build host code with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(KILN_WERROR "Treat warnings as errors" OFF)
+option(KILN_ENABLE_CUDA "Build the CUDA backend when nvcc is found" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# CUDA is optional: auto-detected at /usr/local/cuda, the build works without it.
+set(KILN_HAVE_CUDA OFF)
+if(KILN_ENABLE_CUDA)
+    if(NOT CMAKE_CUDA_COMPILER AND EXISTS /usr/local/cuda/bin/nvcc)
+        set(CMAKE_CUDA_COMPILER /usr/local/cuda/bin/nvcc)
+    endif()
+    include(CheckLanguage)
+    check_language(CUDA)
+    if(CMAKE_CUDA_COMPILER)
+        if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+            set(CMAKE_CUDA_ARCHITECTURES 90) # H100; "native" fails on machines without a GPU
+        endif()
+        enable_language(CUDA)
+        # CMake 3.25 does not pass -std=c++20 to nvcc from CMAKE_CUDA_STANDARD.
+        set(CMAKE_CUDA_FLAGS "${CMAKE_CUDA_FLAGS} -std=c++20 --expt-relaxed-constexpr -lineinfo")
+        set(KILN_HAVE_CUDA ON)
+    endif()
+endif()
+message(STATUS "Kiln ${KILN_VERSION}: CUDA backend ${KILN_HAVE_CUDA}")
+
+set(KILN_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wdouble-promotion)
+if(KILN_WERROR)
+    list(APPEND KILN_WARNINGS -Werror)
+endif()
+
+if(KILN_SANITIZE)
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined>
+                        $<$<COMPILE_LANGUAGE:CXX>:-fno-omit-frame-pointer>)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+
+# Static zstd for the lean runtime, when the archive exists (Debian's libzstd-dev ships it).
+find_library(ZSTD_STATIC_LIB NAMES libzstd.a)
+add_library(kiln_zstd INTERFACE)
+if(ZSTD_STATIC_LIB)
+    target_link_libraries(kiln_zstd INTERFACE ${ZSTD_STATIC_LIB})
+    target_include_directories(kiln_zstd INTERFACE ${ZSTD_INCLUDE_DIRS})
+else()
+    target_link_libraries(kiln_zstd INTERFACE PkgConfig::ZSTD)
+endif()
+
+# Compile options every Kiln target shares.
+add_library(kiln_options INTERFACE)
+target_include_directories(kiln_options INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(kiln_options INTERFACE $<$<COMPILE_LANGUAGE:CXX>:${KILN_WARNINGS}>)
+target_compile_definitions(kiln_options INTERFACE KILN_VERSION="${KILN_VERSION}")
+
+set(KILN_SHARED_ASSETS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/assets" CACHE PATH
+    "The shared assets folder (seed scenes, glTF models, meshes); tests skip when absent")
+
+add_subdirectory(format)
+add_subdirectory(runtime)
+add_subdirectory(compiler)
+add_subdirectory(tools)
+
+if(KILN_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()

@@ -1,0 +1,46 @@
+#pragma once
+/// \file
+/// The compiler's in-memory scene: what the front ends (course JSON, glTF, OBJ, PLY) produce and the
+/// BVH builder and emitter consume. Build layout, not file layout: geometry is in input order here;
+/// the emitter reorders it into BVH-leaf order.
+
+#include "format/kiln_format.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kiln::compiler {
+
+struct MaterialIR {
+    std::string name;
+    format::Material material{}; ///< string ids and texture ids are filled in by the emitter
+};
+
+struct ObjectIR {
+    format::ObjectKind kind = format::ObjectKind::Box;
+    std::string name;        ///< "Objects/3", "GLTF/0", or "<file>#<node name>"
+    std::string source_file; ///< mesh path, empty for analytic shapes
+    uint32_t material = format::kNone;
+    uint32_t triangle_count = 0;
+    uint32_t dropped_triangles = 0;
+};
+
+/// Everything a compile produces before the BVH: world-space geometry and the settings.
+struct SceneIR {
+    format::SceneSettings settings{}; ///< string ids are filled in by the emitter
+    std::string output_name;          ///< Camera/FILE
+    std::string source_file;          ///< the scene file
+
+    std::vector<MaterialIR> materials;
+    std::vector<ObjectIR> objects;
+    /// Analytic primitives with both transforms and world bounds set; `object` indexes `objects`.
+    std::vector<format::AnalyticPrimitive> analytics;
+    /// World-space triangles; attributes parallel to positions (normals unit length, world space).
+    std::vector<format::TrianglePositions> triangle_positions;
+    std::vector<format::TriangleAttributes> triangle_attributes;
+
+    std::vector<std::string> warnings;
+};
+
+} // namespace kiln::compiler

@@ -1,0 +1,12 @@
+# format: the file layout (header-only, no dependency beyond the standard library, usable in device
+# code) and format_io: mapping, validation and writing of .kiln files (xxHash64, zstd).
+add_library(kiln_format INTERFACE)
+target_link_libraries(kiln_format INTERFACE kiln_options)
+
+add_library(kiln_format_io STATIC
+    checksum.cpp
+    reader.cpp
+    validate.cpp
+    writer.cpp
+)
+target_link_libraries(kiln_format_io PUBLIC kiln_format PRIVATE kiln_zstd)

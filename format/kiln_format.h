@@ -1,0 +1,258 @@
+#pragma once
+/// \file
+/// The `.kiln` file layout, version 1. Plain structs only: fixed-width fields, no pointers, every
+/// link a byte offset or an element index. `format/SPEC.md` holds the byte table of every struct;
+/// edit both in the same commit. Usable from CUDA device code (no STL beyond <cstdint>).
+
+#include <cstddef>
+#include <cstdint>
+
+namespace kiln::format {
+
+/// Layout version of the file, kept apart from the tool's release version (KILN_VERSION).
+/// Major: layout/ABI change; readers reject another major.
+/// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
+inline constexpr uint16_t kVersionMajor = 1;
+inline constexpr uint16_t kVersionMinor = 0;
+
+/// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
+inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
+
+/// Every section starts at a multiple of this.
+inline constexpr uint64_t kSectionAlignment = 64;
+/// Sections at least kLargeSectionBytes long start at a multiple of kPageAlignment, so the runtime
+/// can upload them straight from the mapping.
+inline constexpr uint64_t kPageAlignment = 4096;
+inline constexpr uint64_t kLargeSectionBytes = 64 * 1024;
+
+/// Sentinel for "no string" / "no index".
+inline constexpr uint32_t kNone = 0xffffffffu;
+
+/// The fixed header at byte 0.
+struct FileHeader {
+    uint8_t magic[8];              ///< kMagic
+    uint16_t version_major;        ///< kVersionMajor of the writer
+    uint16_t version_minor;        ///< kVersionMinor of the writer
+    uint32_t header_size;          ///< sizeof(FileHeader)
+    uint64_t file_size;            ///< total bytes of the file
+    uint32_t section_count;        ///< entries in the section table
+    uint32_t section_entry_size;   ///< sizeof(SectionEntry)
+    uint64_t section_table_offset; ///< byte offset of the table (64-aligned)
+    uint64_t section_table_checksum; ///< xxHash64 (seed 0) of the table's bytes
+    uint32_t flags;                ///< reserved, 0
+    uint32_t reserved;             ///< 0
+    uint64_t header_checksum;      ///< xxHash64 (seed 0) of bytes [0, 56) of this header
+};
+static_assert(sizeof(FileHeader) == 64 && alignof(FileHeader) == 8);
+static_assert(offsetof(FileHeader, header_checksum) == 56);
+
+/// Section kinds. Values are never reused; new kinds bump the minor version.
+enum class SectionKind : uint32_t {
+    SceneSettings = 1,       ///< one SceneSettings
+    Materials = 2,           ///< Material[]
+    AnalyticPrimitives = 3,  ///< AnalyticPrimitive[] in BVH-leaf order
+    TrianglePositions = 4,   ///< TrianglePositions[] in BVH-leaf order (hot)
+    TriangleAttributes = 5,  ///< TriangleAttributes[] parallel to TrianglePositions (cold)
+    BvhNodes = 6,            ///< BvhNode[]; node 0 is the root, node 1 is padding
+    StringTable = 7,         ///< NUL-terminated UTF-8 strings; a string id is a byte offset
+    Objects = 8,             ///< ObjectInfo[], one per scene object (diagnostics, kiln-dump)
+    Lights = 9,              ///< Light[], every emissive primitive
+    BvhInfo = 10,            ///< one BvhInfo: build parameters and cost of the tree
+};
+
+/// SectionEntry::flags bits.
+enum SectionFlags : uint32_t {
+    kSectionRequired = 1u << 0, ///< a reader that does not know this kind must reject the file
+};
+
+/// SectionEntry::compression values.
+enum class Compression : uint32_t {
+    None = 0,
+    Zstd = 1, ///< one independent zstd frame holding the whole section
+};
+
+/// One row of the section table.
+struct SectionEntry {
+    uint32_t kind;              ///< SectionKind
+    uint32_t flags;             ///< SectionFlags
+    uint64_t offset;            ///< byte offset in the file, multiple of kSectionAlignment
+    uint64_t stored_size;       ///< bytes in the file (compressed size when compressed)
+    uint64_t uncompressed_size; ///< bytes after decompression (== stored_size when uncompressed)
+    uint64_t element_count;     ///< number of elements
+    uint32_t element_stride;    ///< bytes per element; uncompressed_size == count * stride
+    uint32_t compression;       ///< Compression
+    uint64_t checksum;          ///< xxHash64 (seed 0) of the stored bytes
+    uint32_t alignment;         ///< alignment the writer used for `offset` (64 or 4096)
+    uint32_t reserved;          ///< 0
+};
+static_assert(sizeof(SectionEntry) == 64 && alignof(SectionEntry) == 8);
+
+/// Scene-wide settings: camera, image and sampling defaults.
+struct SceneSettings {
+    uint32_t width;           ///< RES[0]
+    uint32_t height;          ///< RES[1]
+    uint32_t samples_per_pixel; ///< ITERATIONS
+    uint32_t max_depth;       ///< DEPTH: intersections per path, the camera ray's hit included
+    float eye[3];             ///< EYE
+    float fovy_degrees;       ///< FOVY, the *half* angle: the top image edge is at tan(FOVY)
+    float lookat[3];          ///< LOOKAT
+    float lens_radius;        ///< thin-lens radius, 0 = pinhole
+    float up[3];              ///< UP (as written; the runtime orthonormalises)
+    float focal_distance;     ///< distance to the plane in focus (> 0)
+    float bounds_min[3];      ///< world bounds of all primitives
+    uint32_t output_name;     ///< string id of FILE (base name of the output image)
+    float bounds_max[3];
+    uint32_t source_file;     ///< string id of the scene file compiled
+    uint32_t generator;       ///< string id of "kiln-compile <version>"
+    uint32_t flags;           ///< reserved, 0
+    uint32_t reserved[2];     ///< 0
+};
+static_assert(sizeof(SceneSettings) == 112 && alignof(SceneSettings) == 4);
+
+/// Material models. One model for course-dialect and glTF materials.
+enum class MaterialType : uint32_t {
+    Diffuse = 0,      ///< Lambertian, cosine-weighted sampling
+    Emitting = 1,     ///< pure emitter (both sides): ends the path
+    Specular = 2,     ///< perfect mirror tinted by base_color
+    Transmissive = 3, ///< Snell refraction against air, total internal reflection
+    Dielectric = 4,   ///< Fresnel reflection/refraction; reflection_odds picks the lobe if >= 0
+    Pbr = 5,          ///< GGX metal-roughness (Trowbridge-Reitz, Smith, Schlick)
+};
+inline constexpr uint32_t kMaterialTypeCount = 6;
+
+/// Material::flags bits.
+enum MaterialFlags : uint32_t {
+    kMaterialDoubleSided = 1u << 0,
+};
+
+/// One material. Texture ids are kNone until the texture section exists.
+struct Material {
+    uint32_t type;            ///< MaterialType
+    float base_color[3];      ///< RGB, linear
+    float emission[3];        ///< RGB * EMITTANCE, linear radiance
+    float ior;                ///< index of refraction (inside / outside), > 0
+    float roughness;          ///< perceptual roughness in [0, 1]
+    float metallic;           ///< [0, 1]
+    float reflection_odds;    ///< Dielectric: probability of picking reflection; < 0 = Fresnel
+    float transmission;       ///< [0, 1] (TRANSMISSIVE)
+    uint32_t name;            ///< string id
+    uint32_t flags;           ///< MaterialFlags
+    uint32_t base_color_texture;  ///< texture id or kNone
+    uint32_t metal_rough_texture; ///< texture id or kNone
+    uint32_t normal_texture;      ///< texture id or kNone
+    uint32_t emission_texture;    ///< texture id or kNone
+    float normal_scale;       ///< glTF normalTexture.scale
+    float alpha_cutoff;       ///< glTF alphaCutoff (MASK), 0 = opaque
+    uint32_t reserved[6];     ///< 0
+};
+static_assert(sizeof(Material) == 112 && alignof(Material) == 4);
+
+/// Analytic primitive shapes.
+enum class AnalyticType : uint32_t {
+    Sphere = 0, ///< radius 0.5 at the object origin
+    Box = 1,    ///< the cube [-0.5, 0.5]^3
+};
+
+/// A sphere or box, with both transforms precomputed. Matrices are 3x4 row-major: the affine part of
+/// M = T * Rx * Ry * Rz * S (column vectors), i.e. p_world = M[0..2][0..2] * p_object + M[.][3].
+struct AnalyticPrimitive {
+    float world_from_object[12];
+    float object_from_world[12];
+    float bounds_min[3];     ///< world-space bounds
+    uint32_t type;           ///< AnalyticType
+    float bounds_max[3];
+    uint32_t material;       ///< index into Materials
+    uint32_t object;         ///< index into Objects
+    uint32_t reserved[3];    ///< 0
+};
+static_assert(sizeof(AnalyticPrimitive) == 144 && alignof(AnalyticPrimitive) == 4);
+
+/// Hot triangle data: world-space vertices, one float4 each (w = 0), for 16-byte loads.
+struct TrianglePositions {
+    float p0[3];
+    float pad0;
+    float p1[3];
+    float pad1;
+    float p2[3];
+    float pad2;
+};
+static_assert(sizeof(TrianglePositions) == 48 && alignof(TrianglePositions) == 4);
+
+/// Cold triangle data, parallel to TrianglePositions: world-space shading normals (unit length),
+/// texture coordinates and the material.
+struct TriangleAttributes {
+    float n0[3];
+    float n1[3];
+    float n2[3];
+    float uv0[2];
+    float uv1[2];
+    float uv2[2];
+    uint32_t material;   ///< index into Materials
+};
+static_assert(sizeof(TriangleAttributes) == 64 && alignof(TriangleAttributes) == 4);
+
+/// BvhNode::count bit that marks a leaf over AnalyticPrimitives instead of triangles.
+inline constexpr uint32_t kLeafAnalyticBit = 0x80000000u;
+inline constexpr uint32_t kLeafCountMask = 0x7fffffffu;
+
+/// A 32-byte binary BVH node. Interior (count == 0): children are `first` and `first + 1`, always an
+/// even index, so a sibling pair shares one 64-byte line. Leaf (count != 0): primitives
+/// [first, first + (count & kLeafCountMask)) of TrianglePositions, or of AnalyticPrimitives when
+/// kLeafAnalyticBit is set. Nodes are in depth-first order, sibling pairs adjacent; node 1 is padding.
+struct BvhNode {
+    float bounds_min[3];
+    uint32_t first;
+    float bounds_max[3];
+    uint32_t count;
+};
+static_assert(sizeof(BvhNode) == 32 && alignof(BvhNode) == 4);
+
+/// How the tree was built and what it costs (for comparing builders on one number).
+struct BvhInfo {
+    uint32_t builder;          ///< 0 = binned SAH
+    uint32_t bin_count;
+    uint32_t max_leaf_size;
+    uint32_t reserved0;
+    float traversal_cost;      ///< SAH constant C_t per interior node visited
+    float intersection_cost;   ///< SAH constant C_i per primitive tested
+    float sah_cost;            ///< SAH cost of the tree with those constants, relative to the root area
+    float build_seconds;
+    uint32_t reserved[8];
+};
+static_assert(sizeof(BvhInfo) == 64 && alignof(BvhInfo) == 4);
+
+/// Object kinds as written in the scene.
+enum class ObjectKind : uint32_t {
+    Sphere = 0,
+    Box = 1,
+    Mesh = 2, ///< glTF / OBJ / PLY
+};
+
+/// One scene object, for diagnostics.
+struct ObjectInfo {
+    uint32_t kind;          ///< ObjectKind
+    uint32_t name;          ///< string id (e.g. "Objects/3" or a glTF node name)
+    uint32_t source_file;   ///< string id of the mesh file, kNone for analytic shapes
+    uint32_t material;      ///< material index, kNone when per-triangle (meshes)
+    uint32_t triangle_count;
+    uint32_t dropped_triangles; ///< degenerate triangles removed at compile time
+    uint32_t reserved[2];
+};
+static_assert(sizeof(ObjectInfo) == 32 && alignof(ObjectInfo) == 4);
+
+/// Light::kind values.
+enum class LightKind : uint32_t {
+    Triangle = 0, ///< index into TrianglePositions
+    Analytic = 1, ///< index into AnalyticPrimitives
+};
+
+/// One emissive primitive.
+struct Light {
+    uint32_t kind;   ///< LightKind
+    uint32_t index;  ///< primitive index
+    float power;     ///< emitted power (luminance of emission * area * pi), for sampling
+    float area;      ///< world-space surface area
+};
+static_assert(sizeof(Light) == 16 && alignof(Light) == 4);
+
+} // namespace kiln::format

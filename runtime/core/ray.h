@@ -1,0 +1,71 @@
+#pragma once
+/// \file
+/// Rays and hit records shared by traversal, shading and both backends.
+
+#include "format/platform.h"
+#include "runtime/core/math.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+struct Ray {
+    Vec3 origin;
+    float t_max = kInfinity;
+    Vec3 direction; ///< not necessarily unit length
+};
+
+/// Hit::kind values.
+enum class HitKind : uint32_t {
+    None = 0,
+    Triangle = 1,
+    Analytic = 2,
+};
+
+/// The closest hit found by traversal; shading data is computed from it afterwards.
+struct Hit {
+    float t = kInfinity;
+    uint32_t kind = static_cast<uint32_t>(HitKind::None);
+    uint32_t primitive = 0; ///< index into TrianglePositions or AnalyticPrimitives
+    float u = 0.0f;         ///< triangle barycentrics (weights of p1 and p2)
+    float v = 0.0f;
+
+    KILN_HD KILN_INLINE bool valid() const { return kind != static_cast<uint32_t>(HitKind::None); }
+};
+
+/// Traversal counters (for the BVH heat map and statistics).
+struct TraversalStats {
+    uint32_t nodes_visited = 0;
+    uint32_t primitives_tested = 0;
+};
+
+} // namespace kiln
+
+namespace kiln {
+
+/// Moves a ray origin off a surface along the geometric normal by an amount that scales with the
+/// magnitude of the position, so it works at every scene scale (Wächter and Binder, "A Fast and
+/// Robust Method for Avoiding Self-Intersection", Ray Tracing Gems, 2019). `n` is the geometric
+/// normal on the side the new ray leaves from.
+KILN_HD KILN_INLINE Vec3 offset_ray_origin(Vec3 p, Vec3 n) {
+    constexpr float kOrigin = 1.0f / 32.0f;
+    constexpr float kFloatScale = 1.0f / 65536.0f;
+    constexpr float kIntScale = 256.0f;
+    const int ix = static_cast<int>(kIntScale * n.x);
+    const int iy = static_cast<int>(kIntScale * n.y);
+    const int iz = static_cast<int>(kIntScale * n.z);
+    auto shift = [](float v, int i) {
+        int bits;
+        __builtin_memcpy(&bits, &v, sizeof(bits));
+        bits += (v < 0.0f) ? -i : i;
+        float out;
+        __builtin_memcpy(&out, &bits, sizeof(out));
+        return out;
+    };
+    const Vec3 p_int{shift(p.x, ix), shift(p.y, iy), shift(p.z, iz)};
+    return {fabsf(p.x) < kOrigin ? p.x + kFloatScale * n.x : p_int.x,
+            fabsf(p.y) < kOrigin ? p.y + kFloatScale * n.y : p_int.y,
+            fabsf(p.z) < kOrigin ? p.z + kFloatScale * n.z : p_int.z};
+}
+
+} // namespace kiln

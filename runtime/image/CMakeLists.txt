@@ -1,0 +1,7 @@
+# A small compiled-in image writer (EXR via tinyexr + zlib, PNG via stb_image_write): the runtime
+# must not link OpenImageIO.
+find_library(ZLIB_STATIC_LIB NAMES libz.a)
+add_library(kiln_image STATIC
+    image_writer.cpp
+)
+target_link_libraries(kiln_image PUBLIC kiln_options PRIVATE ${ZLIB_STATIC_LIB})
