@@ -10,6 +10,7 @@ add_library(kiln_compiler STATIC
     compile.cpp
     emit.cpp
     mesh_gltf.cpp
+    mesh_import.cpp
     mesh_obj.cpp
     mesh_ply.cpp
     scene_json.cpp

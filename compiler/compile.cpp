@@ -1,1 +1,101 @@
-// placeholder: being written
+#include "compiler/compile.h"
+
+#include "compiler/bvh_builder.h"
+#include "compiler/emit.h"
+#include "compiler/scene_json.h"
+#include "format/writer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <limits>
+
+namespace kiln::compiler {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// World bounds of every primitive, stored in SceneSettings for the runtime and kiln-dump.
+void compute_bounds(SceneIR& scene) {
+    float lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) {
+        lo[k] = std::numeric_limits<float>::max();
+        hi[k] = -std::numeric_limits<float>::max();
+    }
+    auto grow = [&](const float* p) {
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = std::min(lo[k], p[k]);
+            hi[k] = std::max(hi[k], p[k]);
+        }
+    };
+    for (const format::TrianglePositions& t : scene.triangle_positions) {
+        grow(t.p0);
+        grow(t.p1);
+        grow(t.p2);
+    }
+    for (const format::AnalyticPrimitive& a : scene.analytics) {
+        grow(a.bounds_min);
+        grow(a.bounds_max);
+    }
+    for (int k = 0; k < 3; ++k) {
+        scene.settings.bounds_min[k] = lo[k];
+        scene.settings.bounds_max[k] = hi[k];
+    }
+}
+
+} // namespace
+
+Status compile_scene(const CompileOptions& options, CompileReport& report) {
+    namespace fs = std::filesystem;
+    report = CompileReport{};
+    report.output = options.output.empty() ? fs::path(options.input).replace_extension(".kiln").string()
+                                           : options.output;
+
+    Clock::time_point t = Clock::now();
+    SceneIR scene;
+    KILN_TRY(load_scene_json(options.input, scene));
+    report.stage_seconds.emplace_back("parse + import", seconds_since(t));
+    if (scene.triangle_positions.empty() && scene.analytics.empty()) {
+        return Status::error(options.input + ": the scene has no primitives (no objects, no mesh triangles)");
+    }
+    compute_bounds(scene);
+
+    t = Clock::now();
+    BvhBuildConfig config;
+    if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
+    if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
+    config.threads = options.threads;
+    BvhBuildResult bvh;
+    KILN_TRY(build_bvh(scene.triangle_positions, scene.analytics, config, bvh));
+    report.stage_seconds.emplace_back("bvh build", seconds_since(t));
+
+    t = Clock::now();
+    format::KilnWriter writer;
+    EmitSummary summary;
+    KILN_TRY(emit_sections(scene, bvh, EmitOptions{options.compress}, writer, summary));
+    std::vector<uint8_t> image;
+    KILN_TRY(writer.to_bytes(image, options.zstd_level));
+    report.stage_seconds.emplace_back("emit", seconds_since(t));
+
+    t = Clock::now();
+    KILN_TRY(format::write_file_atomically(report.output, image));
+    report.stage_seconds.emplace_back("write", seconds_since(t));
+
+    report.triangles = scene.triangle_positions.size();
+    report.analytics = scene.analytics.size();
+    report.materials = scene.materials.size();
+    report.lights = summary.lights;
+    for (const ObjectIR& o : scene.objects) report.dropped_triangles += o.dropped_triangles;
+    report.bvh_nodes = bvh.nodes.size();
+    report.sah_cost = bvh.info.sah_cost;
+    report.file_bytes = image.size();
+    report.warnings = std::move(scene.warnings);
+    return Status::success();
+}
+
+} // namespace kiln::compiler

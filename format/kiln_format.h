@@ -143,7 +143,7 @@ struct Material {
     uint32_t emission_texture;    ///< texture id or kNone
     float normal_scale;       ///< glTF normalTexture.scale
     float alpha_cutoff;       ///< glTF alphaCutoff (MASK), 0 = opaque
-    uint32_t reserved[6];     ///< 0
+    uint32_t reserved[8];     ///< 0
 };
 static_assert(sizeof(Material) == 112 && alignof(Material) == 4);
 
@@ -190,6 +190,10 @@ struct TriangleAttributes {
     uint32_t material;   ///< index into Materials
 };
 static_assert(sizeof(TriangleAttributes) == 64 && alignof(TriangleAttributes) == 4);
+
+/// Deepest root-to-leaf path a valid tree may have (levels below the root); traversal stacks are
+/// sized by it and the reader rejects deeper trees.
+inline constexpr uint32_t kMaxBvhDepth = 64;
 
 /// BvhNode::count bit that marks a leaf over AnalyticPrimitives instead of triangles.
 inline constexpr uint32_t kLeafAnalyticBit = 0x80000000u;

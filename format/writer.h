@@ -59,4 +59,8 @@ class KilnWriter {
     std::vector<Pending> sections_;
 };
 
+/// Writes `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
+/// Used for every output Kiln writes.
+Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes);
+
 } // namespace kiln::format

@@ -2,6 +2,7 @@
 add_library(kiln_runtime_core INTERFACE)
 target_link_libraries(kiln_runtime_core INTERFACE kiln_format)
 
+add_subdirectory(host)
 add_subdirectory(cpu)
 add_subdirectory(image)
 add_subdirectory(app)

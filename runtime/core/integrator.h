@@ -47,6 +47,7 @@ struct PixelSample {
     float metallic = 0.0f;
     float roughness = 0.0f;
     float bvh_nodes = 0.0f; ///< BVH nodes visited by the camera ray
+    uint32_t ray_count = 0; ///< rays traced for this sample (camera, bounce and shadow rays)
 };
 
 KILN_HD PixelSample render_pixel_sample(const SceneView& scene, const Camera& camera,

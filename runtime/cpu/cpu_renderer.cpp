@@ -1,1 +1,176 @@
-// placeholder: being written
+#include "runtime/cpu/cpu_renderer.h"
+
+#include <algorithm>
+#include <string>
+#include <thread>
+
+namespace kiln::cpu {
+namespace {
+
+/// Rays one sample traced, as the integrator reports them.
+template <class S> KILN_INLINE uint32_t sample_rays(const S& sample) {
+    if constexpr (requires { sample.ray_count; }) {
+        return static_cast<uint32_t>(sample.ray_count);
+    } else {
+        return 1u; // the integrator does not count: at least the camera ray was traced
+    }
+}
+
+constexpr uint32_t bit(host::Aov aov) { return host::aov_bit(aov); }
+
+} // namespace
+
+Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
+                         const CpuRenderOptions& options) {
+    if (scene.settings == nullptr) return Status::error("CPU renderer: the scene has no settings");
+    if (settings.width == 0 || settings.height == 0) {
+        return Status::error("CPU renderer: empty image (" + std::to_string(settings.width) + "x" +
+                             std::to_string(settings.height) + ")");
+    }
+    if (options.tile_size == 0) return Status::error("CPU renderer: tile size must be positive");
+    if ((options.aov_mask & ~host::kAllAovs) != 0) {
+        return Status::error("CPU renderer: unknown AOV bits in the mask");
+    }
+    scene_ = &scene;
+    settings_ = settings;
+    camera_ = make_camera(*scene.settings, settings.width, settings.height);
+    threads_ = options.threads != 0 ? options.threads
+                                    : std::max(1u, std::thread::hardware_concurrency());
+    tile_size_ = options.tile_size;
+    tiles_x_ = (settings.width + tile_size_ - 1) / tile_size_;
+    tiles_y_ = (settings.height + tile_size_ - 1) / tile_size_;
+    threads_ = std::min(threads_, tiles_x_ * tiles_y_);
+    aov_mask_ = options.aov_mask;
+    samples_done_ = 0;
+    totals_ = {};
+    const size_t pixels = size_t{settings.width} * settings.height;
+    radiance_.assign(pixels * 3, 0.0f);
+    for (uint32_t i = 0; i < host::kAovCount; ++i) {
+        if (aov_mask_ & (1u << i)) {
+            // Material ids start at "miss" so a pixel never rendered reads as background.
+            const float init = static_cast<host::Aov>(i) == host::Aov::MaterialId ? -1.0f : 0.0f;
+            aovs_[i].assign(pixels * host::kAovDescs[i].channels, init);
+        } else {
+            aovs_[i].clear();
+        }
+    }
+    return Status::success();
+}
+
+void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassStats& stats) {
+    const uint32_t x0 = (tile % tiles_x_) * tile_size_;
+    const uint32_t y0 = (tile / tiles_x_) * tile_size_;
+    const uint32_t x1 = std::min(x0 + tile_size_, settings_.width);
+    const uint32_t y1 = std::min(y0 + tile_size_, settings_.height);
+    const SceneView& scene = *scene_;
+    const uint32_t mask = aov_mask_;
+    float* const albedo = aovs_[static_cast<uint32_t>(host::Aov::Albedo)].data();
+    float* const normal = aovs_[static_cast<uint32_t>(host::Aov::Normal)].data();
+    float* const depth = aovs_[static_cast<uint32_t>(host::Aov::Depth)].data();
+    float* const material = aovs_[static_cast<uint32_t>(host::Aov::MaterialId)].data();
+    float* const metal_rough = aovs_[static_cast<uint32_t>(host::Aov::MetalRough)].data();
+    float* const heat = aovs_[static_cast<uint32_t>(host::Aov::BvhHeat)].data();
+    uint64_t rays = 0;
+    uint64_t nonfinite = 0;
+
+    for (uint32_t y = y0; y < y1; ++y) {
+        for (uint32_t x = x0; x < x1; ++x) {
+            const size_t p = size_t{y} * settings_.width + x;
+            // Samples are added one at a time, in index order, so the sums do not depend on how
+            // samples are split into passes.
+            Vec3 sum{radiance_[3 * p], radiance_[3 * p + 1], radiance_[3 * p + 2]};
+            for (uint32_t s = first; s < end; ++s) {
+                const PixelSample r = render_pixel_sample(scene, camera_, settings_, x, y, s);
+                sum += r.radiance;
+                rays += sample_rays(r);
+                nonfinite += is_finite(r.radiance) ? 0u : 1u;
+                if (mask == 0) continue;
+                if (mask & bit(host::Aov::Albedo)) {
+                    albedo[3 * p] += r.albedo.x;
+                    albedo[3 * p + 1] += r.albedo.y;
+                    albedo[3 * p + 2] += r.albedo.z;
+                }
+                if (mask & bit(host::Aov::Normal)) {
+                    normal[3 * p] += r.normal.x;
+                    normal[3 * p + 1] += r.normal.y;
+                    normal[3 * p + 2] += r.normal.z;
+                }
+                if (mask & bit(host::Aov::Depth)) depth[p] += r.depth;
+                if ((mask & bit(host::Aov::MaterialId)) && s == 0) material[p] = r.material_id;
+                if (mask & bit(host::Aov::MetalRough)) {
+                    metal_rough[2 * p] += r.metallic;
+                    metal_rough[2 * p + 1] += r.roughness;
+                }
+                if (mask & bit(host::Aov::BvhHeat)) heat[p] += r.bvh_nodes;
+            }
+            radiance_[3 * p] = sum.x;
+            radiance_[3 * p + 1] = sum.y;
+            radiance_[3 * p + 2] = sum.z;
+        }
+    }
+    stats.samples += uint64_t{x1 - x0} * (y1 - y0) * (end - first);
+    stats.rays += rays;
+    stats.nonfinite_samples += nonfinite;
+}
+
+void CpuRenderer::worker(uint32_t first, uint32_t end, PassStats& stats) {
+    const uint32_t tile_count = tiles_x_ * tiles_y_;
+    for (;;) {
+        const uint32_t tile = next_tile_.fetch_add(1, std::memory_order_relaxed);
+        if (tile >= tile_count) return;
+        render_tile(tile, first, end, stats);
+    }
+}
+
+Status CpuRenderer::render_samples(uint32_t end, PassStats* stats) {
+    if (scene_ == nullptr) return Status::error("CPU renderer: render_samples before init");
+    const uint32_t first = samples_done_;
+    if (end < first) {
+        return Status::error("CPU renderer: samples [0, " + std::to_string(first) +
+                             ") are already rendered, cannot render up to " + std::to_string(end));
+    }
+    PassStats pass;
+    if (end > first) {
+        next_tile_.store(0, std::memory_order_relaxed);
+        std::vector<PassStats> per_thread(threads_);
+        std::vector<std::thread> pool;
+        pool.reserve(threads_ - 1);
+        for (uint32_t t = 1; t < threads_; ++t) {
+            pool.emplace_back([this, first, end, &per_thread, t] {
+                worker(first, end, per_thread[t]);
+            });
+        }
+        worker(first, end, per_thread[0]);
+        for (std::thread& th : pool) th.join();
+        for (const PassStats& s : per_thread) {
+            pass.samples += s.samples;
+            pass.rays += s.rays;
+            pass.nonfinite_samples += s.nonfinite_samples;
+        }
+    }
+    samples_done_ = end;
+    totals_.samples += pass.samples;
+    totals_.rays += pass.rays;
+    totals_.nonfinite_samples += pass.nonfinite_samples;
+    if (stats != nullptr) *stats = pass;
+    return Status::success();
+}
+
+std::vector<float> CpuRenderer::mean_radiance() const {
+    std::vector<float> out(radiance_.size(), 0.0f);
+    if (samples_done_ == 0) return out;
+    const float inv = 1.0f / static_cast<float>(samples_done_);
+    for (size_t i = 0; i < out.size(); ++i) out[i] = radiance_[i] * inv;
+    return out;
+}
+
+std::vector<float> CpuRenderer::mean_aov(host::Aov aov) const {
+    const std::vector<float>& sum = aovs_[static_cast<uint32_t>(aov)];
+    std::vector<float> out = sum;
+    if (aov == host::Aov::MaterialId || samples_done_ == 0) return out;
+    const float inv = 1.0f / static_cast<float>(samples_done_);
+    for (float& v : out) v *= inv;
+    return out;
+}
+
+} // namespace kiln::cpu

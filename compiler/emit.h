@@ -1,0 +1,29 @@
+#pragma once
+/// \file
+/// Turns the compiler's in-memory scene and its BVH into the sections of a `.kiln` file: geometry
+/// reordered into BVH-leaf order, string ids resolved, the light list collected.
+
+#include "compiler/bvh_builder.h"
+#include "compiler/scene_ir.h"
+#include "format/status.h"
+#include "format/writer.h"
+
+namespace kiln::compiler {
+
+struct EmitOptions {
+    bool compress = false; ///< zstd-compress the cold sections (attributes, objects, strings)
+};
+
+struct EmitSummary {
+    uint64_t lights = 0;
+};
+
+/// Fills `writer` with every section. `bvh` must have been built over `scene`'s primitives.
+Status emit_sections(const SceneIR& scene, const BvhBuildResult& bvh, const EmitOptions& options,
+                     format::KilnWriter& writer, EmitSummary& summary);
+
+/// Surface area of an analytic primitive in world space (exact for boxes and uniformly scaled
+/// spheres; Thomsen's ellipsoid approximation, within about 1%, otherwise).
+float analytic_area(const format::AnalyticPrimitive& prim);
+
+} // namespace kiln::compiler

@@ -1,0 +1,219 @@
+/// \file
+/// import_mesh dispatch and the shared world-space triangle writer of the mesh importers.
+
+#include "compiler/mesh_builder.h"
+#include "compiler/mesh_import.h"
+#include "compiler/transform.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+
+namespace kiln::compiler {
+
+namespace {
+
+constexpr const char* kDefaultDiffuseName = "kiln/default_diffuse";
+
+bool finite3(const glm::vec3& v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+/// Unit vector of v, or `fallback` when v is zero or not finite.
+glm::vec3 normalize_or(const glm::vec3& v, const glm::vec3& fallback) {
+    const float len2 = glm::dot(v, v);
+    if (!(len2 > 0.0f) || !std::isfinite(len2)) return fallback;
+    return v / std::sqrt(len2);
+}
+
+/// Angle between unit-less edge vectors a and b (radians), robust for small angles.
+float angle_between(const glm::vec3& a, const glm::vec3& b) {
+    return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
+}
+
+void compute_vertex_normals(const std::vector<glm::vec3>& wp, const std::vector<uint32_t>& indices, bool flip,
+                            std::vector<glm::vec3>& normals) {
+    normals.assign(wp.size(), glm::vec3(0.0f));
+    const size_t tris = indices.size() / 3;
+    for (size_t t = 0; t < tris; ++t) {
+        uint32_t i0 = indices[3 * t], i1 = indices[3 * t + 1], i2 = indices[3 * t + 2];
+        if (flip) std::swap(i1, i2);
+        const glm::vec3 &a = wp[i0], &b = wp[i1], &c = wp[i2];
+        const glm::vec3 n = glm::cross(b - a, c - a);
+        const float len2 = glm::dot(n, n);
+        if (!(len2 > 0.0f) || !std::isfinite(len2)) continue;
+        const glm::vec3 un = n / std::sqrt(len2);
+        normals[i0] += un * angle_between(b - a, c - a);
+        normals[i1] += un * angle_between(c - b, a - b);
+        normals[i2] += un * angle_between(a - c, b - c);
+    }
+}
+
+} // namespace
+
+format::Material make_material(format::MaterialType type, const glm::vec3& base_color) {
+    format::Material m{};
+    m.type = static_cast<uint32_t>(type);
+    m.base_color[0] = base_color.x;
+    m.base_color[1] = base_color.y;
+    m.base_color[2] = base_color.z;
+    m.ior = 1.5f;
+    m.roughness = 0.0f;
+    m.metallic = 0.0f;
+    m.reflection_odds = -1.0f;
+    m.transmission = 0.0f;
+    m.base_color_texture = format::kNone;
+    m.metal_rough_texture = format::kNone;
+    m.normal_texture = format::kNone;
+    m.emission_texture = format::kNone;
+    m.normal_scale = 1.0f;
+    m.alpha_cutoff = 0.0f;
+    return m;
+}
+
+uint32_t default_diffuse_material(SceneIR& out) {
+    for (size_t i = 0; i < out.materials.size(); ++i)
+        if (out.materials[i].name == kDefaultDiffuseName) return static_cast<uint32_t>(i);
+    MaterialIR m;
+    m.name = kDefaultDiffuseName;
+    m.material = make_material(format::MaterialType::Diffuse, glm::vec3(0.8f));
+    out.materials.push_back(m);
+    return static_cast<uint32_t>(out.materials.size() - 1);
+}
+
+std::string file_name_of(const std::string& path) {
+    return std::filesystem::path(path).filename().string();
+}
+
+std::string mesh_object_name(const std::string& path, const std::string& object_name, const std::string& part,
+                             bool single) {
+    if (object_name.empty()) return file_name_of(path) + "#" + part;
+    if (single) return object_name;
+    return object_name + "#" + part;
+}
+
+AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
+                         MeshScratch& scratch, SceneIR& out) {
+    AppendResult result;
+    const size_t tris = mesh.indices.size() / 3;
+    if (tris == 0) return result;
+
+    std::vector<glm::vec3>& wp = scratch.world_positions;
+    wp.resize(mesh.positions.size());
+    for (size_t i = 0; i < mesh.positions.size(); ++i)
+        wp[i] = glm::vec3(world_from_object * glm::vec4(mesh.positions[i], 1.0f));
+
+    const glm::mat3 linear(world_from_object);
+    const bool flip = glm::determinant(linear) < 0.0f;
+    const glm::mat3 nmat = normal_matrix(world_from_object);
+
+    const bool vertex_normals = !mesh.normals.empty() && mesh.normal_indices.empty();
+    bool need_computed = mesh.normals.empty();
+    if (!need_computed && !mesh.normal_indices.empty())
+        need_computed = std::find(mesh.normal_indices.begin(), mesh.normal_indices.end(), format::kNone) !=
+                        mesh.normal_indices.end();
+    if (need_computed) compute_vertex_normals(wp, mesh.indices, flip, scratch.computed_normals);
+
+    const bool has_uvs = !mesh.uvs.empty();
+    const bool vertex_uvs = has_uvs && mesh.uv_indices.empty();
+
+    out.triangle_positions.reserve(out.triangle_positions.size() + tris);
+    out.triangle_attributes.reserve(out.triangle_attributes.size() + tris);
+
+    for (size_t t = 0; t < tris; ++t) {
+        // Corner order after the winding flip: k-th output corner reads input corner order[k].
+        const size_t order[3] = {0, flip ? size_t{2} : size_t{1}, flip ? size_t{1} : size_t{2}};
+        uint32_t vi[3];
+        for (int k = 0; k < 3; ++k) vi[k] = mesh.indices[3 * t + order[k]];
+        const glm::vec3 &a = wp[vi[0]], &b = wp[vi[1]], &c = wp[vi[2]];
+        const glm::vec3 cr = glm::cross(b - a, c - a);
+        const float area2 = glm::dot(cr, cr);
+        if (!finite3(a) || !finite3(b) || !finite3(c) || !(area2 > 0.0f) || !std::isfinite(area2)) {
+            ++result.dropped;
+            continue;
+        }
+        const glm::vec3 face_n = cr / std::sqrt(area2);
+
+        format::TrianglePositions tp{};
+        format::TriangleAttributes ta{};
+        float* ps[3] = {tp.p0, tp.p1, tp.p2};
+        float* ns[3] = {ta.n0, ta.n1, ta.n2};
+        float* us[3] = {ta.uv0, ta.uv1, ta.uv2};
+        for (int k = 0; k < 3; ++k) {
+            const glm::vec3& p = wp[vi[k]];
+            ps[k][0] = p.x;
+            ps[k][1] = p.y;
+            ps[k][2] = p.z;
+
+            const size_t corner = 3 * t + order[k];
+            glm::vec3 n(0.0f);
+            bool have = false;
+            if (vertex_normals) {
+                n = nmat * mesh.normals[vi[k]];
+                have = true;
+            } else if (!mesh.normals.empty()) {
+                const uint32_t ni = mesh.normal_indices[corner];
+                if (ni != format::kNone) {
+                    n = nmat * mesh.normals[ni];
+                    have = true;
+                }
+            }
+            glm::vec3 fallback = face_n;
+            if (need_computed) fallback = normalize_or(scratch.computed_normals[vi[k]], face_n);
+            n = have ? normalize_or(n, fallback) : fallback;
+            ns[k][0] = n.x;
+            ns[k][1] = n.y;
+            ns[k][2] = n.z;
+
+            glm::vec2 uv(0.0f);
+            if (vertex_uvs) {
+                uv = mesh.uvs[vi[k]];
+            } else if (has_uvs) {
+                const uint32_t ui = mesh.uv_indices[corner];
+                if (ui != format::kNone) uv = mesh.uvs[ui];
+            }
+            us[k][0] = uv.x;
+            us[k][1] = uv.y;
+        }
+        ta.material = mesh.materials.empty() ? material : mesh.materials[t];
+        out.triangle_positions.push_back(tp);
+        out.triangle_attributes.push_back(ta);
+        ++result.triangles;
+    }
+    return result;
+}
+
+MeshFormat mesh_format_from_path(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (ext == ".gltf" || ext == ".glb") return MeshFormat::Gltf;
+    if (ext == ".obj") return MeshFormat::Obj;
+    if (ext == ".ply") return MeshFormat::Ply;
+    return MeshFormat::Unknown;
+}
+
+Status import_mesh(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
+                   const std::string& object_name, SceneIR& out) {
+    if (material_override != format::kNone && material_override >= out.materials.size())
+        return Status::error(path + ": material override " + std::to_string(material_override) +
+                             " is not a material index (" + std::to_string(out.materials.size()) +
+                             " materials)");
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+        return Status::error(path + ": mesh file not found or not a regular file");
+    switch (mesh_format_from_path(path)) {
+    case MeshFormat::Gltf:
+        return import_gltf(path, world_from_object, material_override, object_name, out);
+    case MeshFormat::Obj:
+        return import_obj(path, world_from_object, material_override, object_name, out);
+    case MeshFormat::Ply:
+        return import_ply(path, world_from_object, material_override, object_name, out);
+    case MeshFormat::Unknown:
+        break;
+    }
+    return Status::error(path + ": unknown mesh format (expected .gltf, .glb, .obj or .ply)");
+}
+
+} // namespace kiln::compiler

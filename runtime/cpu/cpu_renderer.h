@@ -1,0 +1,84 @@
+#pragma once
+/// \file
+/// The CPU backend: renders a SceneView with the runtime/core integrator into float accumulation
+/// buffers, multi-threaded over square tiles, one sample pass at a time so the caller can report
+/// progress and stop between passes.
+///
+/// Determinism: a sample depends only on (seed, pixel, sample index), each pixel is owned by one
+/// thread per pass, and its samples are added to its sums in sample-index order. Images are
+/// therefore bit-identical for any thread count, tile size and split of the samples into passes.
+
+#include "format/status.h"
+#include "runtime/core/integrator.h"
+#include "runtime/core/scene_view.h"
+#include "runtime/host/aov.h"
+
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+namespace kiln::cpu {
+
+/// How the CPU backend spreads work.
+struct CpuRenderOptions {
+    uint32_t threads = 0;   ///< worker threads, 0 = every hardware thread
+    uint32_t tile_size = 16; ///< tile edge in pixels (> 0)
+    uint32_t aov_mask = 0;  ///< host::aov_bit() of every AOV to accumulate
+};
+
+/// Counters of one render_samples call.
+struct PassStats {
+    uint64_t samples = 0;          ///< pixel samples traced
+    uint64_t rays = 0;             ///< rays traced (PixelSample::ray_count summed)
+    uint64_t nonfinite_samples = 0; ///< samples whose radiance was NaN or infinite
+};
+
+class CpuRenderer {
+  public:
+    /// Prepares buffers for `settings.width` x `settings.height` pixels. `scene` must outlive the
+    /// renderer. Fails on an empty image, a zero tile size or a scene without settings.
+    Status init(const SceneView& scene, const RenderSettings& settings,
+                const CpuRenderOptions& options);
+
+    /// Traces samples [samples_done(), end) of every pixel and adds them to the sums.
+    Status render_samples(uint32_t end, PassStats* stats = nullptr);
+
+    uint32_t samples_done() const { return samples_done_; }
+    uint32_t width() const { return settings_.width; }
+    uint32_t height() const { return settings_.height; }
+    uint32_t thread_count() const { return threads_; }
+    uint32_t aov_mask() const { return aov_mask_; }
+    const RenderSettings& settings() const { return settings_; }
+    const Camera& camera() const { return camera_; }
+
+    /// Totals over every pass so far.
+    const PassStats& totals() const { return totals_; }
+
+    /// Sum of the radiance samples, 3 floats per pixel, rows top to bottom.
+    const std::vector<float>& radiance_sum() const { return radiance_; }
+    /// Mean radiance (sum / samples_done), 3 floats per pixel; zeros before the first pass.
+    std::vector<float> mean_radiance() const;
+    /// Mean of one AOV, host::aov_desc(aov).channels floats per pixel (MaterialId: the value of
+    /// sample 0); empty when the AOV is not enabled.
+    std::vector<float> mean_aov(host::Aov aov) const;
+
+  private:
+    void render_tile(uint32_t tile, uint32_t first, uint32_t end, PassStats& stats);
+    void worker(uint32_t first, uint32_t end, PassStats& stats);
+
+    const SceneView* scene_ = nullptr;
+    RenderSettings settings_;
+    Camera camera_;
+    uint32_t threads_ = 1;
+    uint32_t tile_size_ = 16;
+    uint32_t tiles_x_ = 0;
+    uint32_t tiles_y_ = 0;
+    uint32_t aov_mask_ = 0;
+    uint32_t samples_done_ = 0;
+    PassStats totals_;
+    std::vector<float> radiance_;
+    std::vector<float> aovs_[host::kAovCount];
+    alignas(64) std::atomic_uint32_t next_tile_{0};
+};
+
+} // namespace kiln::cpu
