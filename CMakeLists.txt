@@ -32,8 +32,13 @@ if(KILN_ENABLE_CUDA)
             set(CMAKE_CUDA_ARCHITECTURES 90) # H100; "native" fails on machines without a GPU
         endif()
         enable_language(CUDA)
-        # CMake 3.25 does not pass -std=c++20 to nvcc from CMAKE_CUDA_STANDARD.
-        set(CMAKE_CUDA_FLAGS "${CMAKE_CUDA_FLAGS} -std=c++20 --expt-relaxed-constexpr -lineinfo")
+        # CMake 3.25 does not know nvcc's C++20 flag (and CUDA_STANDARD falls back to CXX_STANDARD):
+        # teach it the flag instead of passing -std=c++20 twice.
+        set(CMAKE_CUDA20_STANDARD_COMPILE_OPTION "-std=c++20")
+        set(CMAKE_CUDA20_EXTENSION_COMPILE_OPTION "-std=c++20")
+        set(CMAKE_CUDA_STANDARD 20)
+        set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+        set(CMAKE_CUDA_FLAGS "${CMAKE_CUDA_FLAGS} --expt-relaxed-constexpr -lineinfo")
         set(KILN_HAVE_CUDA ON)
     endif()
 endif()
@@ -77,6 +82,7 @@ add_subdirectory(format)
 add_subdirectory(runtime)
 add_subdirectory(compiler)
 add_subdirectory(tools)
+add_subdirectory(bench/bvh_build)
 
 if(KILN_BUILD_TESTS)
     enable_testing()

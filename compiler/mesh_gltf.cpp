@@ -1,1 +1,353 @@
-// placeholder: being written
+/// \file
+/// glTF 2.0 import (.gltf with external or data-URI buffers, .glb) through tinygltf: the default
+/// scene's node hierarchy, TRIANGLES / TRIANGLE_STRIP / TRIANGLE_FAN primitives, metal-roughness
+/// materials. Images are never decoded (textures come later).
+
+#include "compiler/gltf_accessor.h"
+#include "compiler/mesh_builder.h"
+#include "compiler/mesh_import.h"
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cctype>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace kiln::compiler {
+
+namespace {
+
+/// Extensions whose data Kiln reads (or, for KHR_mesh_quantization, needs no special code for).
+bool extension_supported(const std::string& name) {
+    return name == "KHR_mesh_quantization" || name == "KHR_materials_emissive_strength" ||
+           name == "KHR_materials_ior" || name == "KHR_materials_transmission";
+}
+
+/// Accepts every image without decoding it: textures are not baked yet.
+bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                void*) {
+    return true;
+}
+
+/// extensionsRequired / extensionsUsed straight from the JSON (the GLB JSON chunk for .glb), checked
+/// before tinygltf runs so an unsupported required extension gives its own clear error.
+Status check_extensions(const std::string& path, bool binary, SceneIR& out) {
+    std::ifstream f(path, std::ios::binary);
+    std::string data((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    std::string json_text;
+    if (binary) {
+        if (data.size() < 20) return Status::error(path + ": GLB file too short");
+        uint32_t chunk_len = 0, chunk_type = 0;
+        std::memcpy(&chunk_len, data.data() + 12, 4);
+        std::memcpy(&chunk_type, data.data() + 16, 4);
+        if (chunk_type != 0x4E4F534Au || chunk_len > data.size() - 20)
+            return Status::error(path + ": GLB first chunk is not a valid JSON chunk");
+        json_text = data.substr(20, chunk_len);
+    } else {
+        json_text = std::move(data);
+    }
+    const nlohmann::json j = nlohmann::json::parse(json_text, nullptr, false);
+    if (j.is_discarded()) return Status::success(); // tinygltf reports the syntax error
+    auto names = [&](const char* key) {
+        std::vector<std::string> v;
+        const auto it = j.find(key);
+        if (it != j.end() && it->is_array())
+            for (const auto& e : *it)
+                if (e.is_string()) v.push_back(e.get<std::string>());
+        return v;
+    };
+    for (const std::string& e : names("extensionsRequired"))
+        if (!extension_supported(e))
+            return Status::error(path + ": /extensionsRequired: extension '" + e + "' is not supported");
+    for (const std::string& e : names("extensionsUsed"))
+        if (!extension_supported(e))
+            out.warnings.push_back(path + ": /extensionsUsed: extension '" + e + "' is not supported; ignored");
+    return Status::success();
+}
+
+glm::mat4 node_local_matrix(const tinygltf::Node& n) {
+    if (n.matrix.size() == 16) {
+        float m[16];
+        for (int i = 0; i < 16; ++i) m[i] = static_cast<float>(n.matrix[i]);
+        return glm::make_mat4(m); // glTF matrices are column-major, like glm
+    }
+    glm::mat4 t(1.0f);
+    if (n.translation.size() == 3)
+        t = glm::translate(t, glm::vec3(static_cast<float>(n.translation[0]), static_cast<float>(n.translation[1]),
+                                        static_cast<float>(n.translation[2])));
+    glm::mat4 r(1.0f);
+    if (n.rotation.size() == 4) {
+        const glm::quat q(static_cast<float>(n.rotation[3]), static_cast<float>(n.rotation[0]),
+                          static_cast<float>(n.rotation[1]), static_cast<float>(n.rotation[2]));
+        r = glm::mat4_cast(glm::normalize(q));
+    }
+    glm::mat4 s(1.0f);
+    if (n.scale.size() == 3)
+        s = glm::scale(s, glm::vec3(static_cast<float>(n.scale[0]), static_cast<float>(n.scale[1]),
+                                    static_cast<float>(n.scale[2])));
+    return t * r * s;
+}
+
+double ext_number(const tinygltf::ExtensionMap& exts, const char* ext, const char* key, double fallback) {
+    const auto it = exts.find(ext);
+    if (it == exts.end() || !it->second.IsObject() || !it->second.Has(key)) return fallback;
+    const tinygltf::Value& v = it->second.Get(key);
+    return v.IsNumber() || v.IsInt() ? v.GetNumberAsDouble() : fallback;
+}
+
+Status convert_material(const std::string& path, const tinygltf::Model& model, int index, MaterialIR& ir) {
+    const tinygltf::Material& m = model.materials[static_cast<size_t>(index)];
+    const std::string where = path + ": /materials/" + std::to_string(index) + ": ";
+    const std::vector<double>& bc = m.pbrMetallicRoughness.baseColorFactor;
+    glm::vec3 base(1.0f);
+    if (bc.size() >= 3) base = glm::vec3(static_cast<float>(bc[0]), static_cast<float>(bc[1]), static_cast<float>(bc[2]));
+    ir.name = file_name_of(path) + "#" + (m.name.empty() ? std::to_string(index) : m.name);
+    ir.material = make_material(format::MaterialType::Pbr, base);
+    format::Material& f = ir.material;
+    f.metallic = static_cast<float>(m.pbrMetallicRoughness.metallicFactor);
+    f.roughness = static_cast<float>(m.pbrMetallicRoughness.roughnessFactor);
+    const float strength = static_cast<float>(ext_number(m.extensions, "KHR_materials_emissive_strength",
+                                                         "emissiveStrength", 1.0));
+    for (int i = 0; i < 3; ++i)
+        f.emission[i] = m.emissiveFactor.size() == 3 ? static_cast<float>(m.emissiveFactor[i]) * strength : 0.0f;
+    f.ior = static_cast<float>(ext_number(m.extensions, "KHR_materials_ior", "ior", 1.5));
+    f.transmission =
+        static_cast<float>(ext_number(m.extensions, "KHR_materials_transmission", "transmissionFactor", 0.0));
+    if (m.doubleSided) f.flags |= format::kMaterialDoubleSided;
+    if (m.alphaMode == "MASK") f.alpha_cutoff = static_cast<float>(m.alphaCutoff);
+    for (int i = 0; i < 3; ++i)
+        if (!(f.base_color[i] >= 0.0f && f.base_color[i] <= 1.0f))
+            return Status::error(where + "baseColorFactor must be in [0, 1]");
+    for (int i = 0; i < 3; ++i)
+        if (!(f.emission[i] >= 0.0f) || !std::isfinite(f.emission[i]))
+            return Status::error(where + "emission must be finite and non-negative");
+    if (!(f.metallic >= 0.0f && f.metallic <= 1.0f)) return Status::error(where + "metallicFactor must be in [0, 1]");
+    if (!(f.roughness >= 0.0f && f.roughness <= 1.0f))
+        return Status::error(where + "roughnessFactor must be in [0, 1]");
+    if (!(f.ior > 0.0f) || !std::isfinite(f.ior)) return Status::error(where + "KHR_materials_ior ior must be > 0");
+    if (!(f.transmission >= 0.0f && f.transmission <= 1.0f))
+        return Status::error(where + "transmissionFactor must be in [0, 1]");
+    return Status::success();
+}
+
+/// Triangle list of one primitive (corners into the primitive's vertices) for modes 4, 5 and 6.
+void build_triangles(int mode, const std::vector<uint32_t>& idx, std::vector<uint32_t>& tris) {
+    tris.clear();
+    const size_t n = idx.size();
+    if (mode == TINYGLTF_MODE_TRIANGLES) {
+        tris.assign(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(n - n % 3));
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+        for (size_t i = 2; i < n; ++i) {
+            // glTF 2.0 spec 3.7.2.1: triangle i is (i, i+1, i+2) for even i, (i+1, i, i+2) for odd.
+            const bool odd = (i - 2) % 2 == 1;
+            tris.push_back(idx[odd ? i - 1 : i - 2]);
+            tris.push_back(idx[odd ? i - 2 : i - 1]);
+            tris.push_back(idx[i]);
+        }
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+        for (size_t i = 2; i < n; ++i) {
+            tris.push_back(idx[i - 1]);
+            tris.push_back(idx[i]);
+            tris.push_back(idx[0]);
+        }
+    }
+}
+
+struct Instance {
+    int node;
+    glm::mat4 world;
+};
+
+} // namespace
+
+Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
+                   const std::string& object_name, SceneIR& out) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const bool binary = ext == ".glb";
+    KILN_TRY(check_extensions(path, binary, out));
+
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(skip_image, nullptr);
+    tinygltf::Model model;
+    std::string err, warn;
+    const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                           : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+    auto lines = [](const std::string& text) {
+        std::vector<std::string> v;
+        std::istringstream in(text);
+        std::string l;
+        while (std::getline(in, l))
+            if (!l.empty()) v.push_back(l);
+        return v;
+    };
+    if (!ok) {
+        std::string msg;
+        for (const std::string& l : lines(err)) msg += (msg.empty() ? "" : "; ") + l;
+        return Status::error(path + ": glTF load failed: " + (msg.empty() ? std::string("unknown error") : msg));
+    }
+    for (const std::string& l : lines(warn)) out.warnings.push_back(path + ": " + l);
+    for (const std::string& l : lines(err)) out.warnings.push_back(path + ": " + l);
+
+    // Instances: the default scene's nodes (scene 0 when unset), or every root node without scenes.
+    std::vector<int> roots;
+    if (!model.scenes.empty()) {
+        const int s = model.defaultScene >= 0 && static_cast<size_t>(model.defaultScene) < model.scenes.size()
+                          ? model.defaultScene
+                          : 0;
+        roots = model.scenes[static_cast<size_t>(s)].nodes;
+    } else {
+        std::vector<bool> is_child(model.nodes.size(), false);
+        for (const tinygltf::Node& n : model.nodes)
+            for (int c : n.children)
+                if (c >= 0 && static_cast<size_t>(c) < model.nodes.size()) is_child[static_cast<size_t>(c)] = true;
+        for (size_t i = 0; i < model.nodes.size(); ++i)
+            if (!is_child[i]) roots.push_back(static_cast<int>(i));
+    }
+    std::vector<Instance> instances;
+    std::vector<Instance> stack;
+    for (auto it = roots.rbegin(); it != roots.rend(); ++it) stack.push_back({*it, world_from_object});
+    size_t visits = 0;
+    while (!stack.empty()) {
+        const Instance cur = stack.back();
+        stack.pop_back();
+        if (cur.node < 0 || static_cast<size_t>(cur.node) >= model.nodes.size())
+            return Status::error(path + ": node " + std::to_string(cur.node) + " does not exist");
+        if (++visits > model.nodes.size() * 64 + 1024)
+            return Status::error(path + ": node hierarchy has a cycle");
+        const tinygltf::Node& n = model.nodes[static_cast<size_t>(cur.node)];
+        const glm::mat4 world = cur.world * node_local_matrix(n);
+        if (n.mesh >= 0) {
+            if (static_cast<size_t>(n.mesh) >= model.meshes.size())
+                return Status::error(path + ": /nodes/" + std::to_string(cur.node) + ": mesh does not exist");
+            instances.push_back({cur.node, world});
+        }
+        for (auto c = n.children.rbegin(); c != n.children.rend(); ++c) stack.push_back({*c, world});
+    }
+
+    // Reserve the output once: instances of small meshes would otherwise regrow it many times.
+    size_t expected = 0;
+    for (const Instance& inst : instances) {
+        const tinygltf::Node& node = model.nodes[static_cast<size_t>(inst.node)];
+        for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(node.mesh)].primitives) {
+            const auto pos = prim.attributes.find("POSITION");
+            const int acc = prim.indices >= 0 ? prim.indices : pos != prim.attributes.end() ? pos->second : -1;
+            if (acc >= 0 && static_cast<size_t>(acc) < model.accessors.size())
+                expected += model.accessors[static_cast<size_t>(acc)].count;
+        }
+    }
+    expected = std::min<size_t>(expected, size_t{1} << 28); // a hint only; corners bound the triangles
+    out.triangle_positions.reserve(out.triangle_positions.size() + expected / 3 + 1);
+    out.triangle_attributes.reserve(out.triangle_attributes.size() + expected / 3 + 1);
+
+    std::vector<uint32_t> material_map(model.materials.size(), format::kNone);
+    uint32_t default_material = format::kNone;
+    MeshData md;
+    MeshScratch scratch;
+    std::vector<float> floats;
+    std::vector<uint32_t> corner_indices;
+    uint32_t skipped_primitives = 0;
+
+    for (const Instance& inst : instances) {
+        const tinygltf::Node& node = model.nodes[static_cast<size_t>(inst.node)];
+        const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(node.mesh)];
+        ObjectIR obj;
+        obj.kind = format::ObjectKind::Mesh;
+        const std::string part = !node.name.empty() ? node.name
+                                 : !mesh.name.empty() ? mesh.name
+                                                      : "node" + std::to_string(inst.node);
+        obj.name = mesh_object_name(path, object_name, part, instances.size() == 1);
+        obj.source_file = path;
+        obj.material = material_override;
+
+        for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+            const tinygltf::Primitive& prim = mesh.primitives[pi];
+            const std::string where =
+                path + ": /meshes/" + std::to_string(node.mesh) + "/primitives/" + std::to_string(pi);
+            const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+            if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+                mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+                ++skipped_primitives;
+                continue;
+            }
+            const auto pos_it = prim.attributes.find("POSITION");
+            if (pos_it == prim.attributes.end()) return Status::error(where + ": no POSITION attribute");
+            md.clear();
+            KILN_TRY(gltf::read_accessor(model, pos_it->second, 3, floats, where + "/attributes/POSITION"));
+            const size_t vcount = floats.size() / 3;
+            md.positions.resize(vcount);
+            std::memcpy(md.positions.data(), floats.data(), vcount * sizeof(glm::vec3));
+            const auto nrm_it = prim.attributes.find("NORMAL");
+            if (nrm_it != prim.attributes.end()) {
+                KILN_TRY(gltf::read_accessor(model, nrm_it->second, 3, floats, where + "/attributes/NORMAL"));
+                if (floats.size() != vcount * 3)
+                    return Status::error(where + "/attributes/NORMAL: count differs from POSITION");
+                md.normals.resize(vcount);
+                std::memcpy(md.normals.data(), floats.data(), vcount * sizeof(glm::vec3));
+            }
+            const auto uv_it = prim.attributes.find("TEXCOORD_0");
+            if (uv_it != prim.attributes.end()) {
+                KILN_TRY(gltf::read_accessor(model, uv_it->second, 2, floats, where + "/attributes/TEXCOORD_0"));
+                if (floats.size() != vcount * 2)
+                    return Status::error(where + "/attributes/TEXCOORD_0: count differs from POSITION");
+                md.uvs.resize(vcount);
+                std::memcpy(md.uvs.data(), floats.data(), vcount * sizeof(glm::vec2));
+            }
+            if (prim.indices >= 0) {
+                KILN_TRY(gltf::read_accessor(model, prim.indices, 1, corner_indices, where + "/indices"));
+                for (uint32_t i : corner_indices)
+                    if (i >= vcount)
+                        return Status::error(where + "/indices: index " + std::to_string(i) + " out of range (" +
+                                             std::to_string(vcount) + " vertices)");
+            } else {
+                corner_indices.resize(vcount);
+                for (size_t i = 0; i < vcount; ++i) corner_indices[i] = static_cast<uint32_t>(i);
+            }
+            build_triangles(mode, corner_indices, md.indices);
+
+            uint32_t material = material_override;
+            if (material == format::kNone) {
+                if (prim.material >= 0) {
+                    if (static_cast<size_t>(prim.material) >= model.materials.size())
+                        return Status::error(where + "/material: material does not exist");
+                    uint32_t& slot = material_map[static_cast<size_t>(prim.material)];
+                    if (slot == format::kNone) {
+                        MaterialIR ir;
+                        KILN_TRY(convert_material(path, model, prim.material, ir));
+                        out.materials.push_back(ir);
+                        slot = static_cast<uint32_t>(out.materials.size() - 1);
+                    }
+                    material = slot;
+                } else {
+                    if (default_material == format::kNone) {
+                        // glTF 2.0 default material: baseColor 1, metallic 1, roughness 1.
+                        MaterialIR ir;
+                        ir.name = file_name_of(path) + "#default";
+                        ir.material = make_material(format::MaterialType::Pbr, glm::vec3(1.0f));
+                        ir.material.metallic = 1.0f;
+                        ir.material.roughness = 1.0f;
+                        out.materials.push_back(ir);
+                        default_material = static_cast<uint32_t>(out.materials.size() - 1);
+                    }
+                    material = default_material;
+                }
+            }
+            const AppendResult r = append_mesh(md, inst.world, material, scratch, out);
+            obj.triangle_count += r.triangles;
+            obj.dropped_triangles += r.dropped;
+        }
+        if (obj.triangle_count > 0 || obj.dropped_triangles > 0) out.objects.push_back(obj);
+    }
+    if (skipped_primitives > 0)
+        out.warnings.push_back(path + ": skipped " + std::to_string(skipped_primitives) +
+                               " point/line primitives (only triangle modes are rendered)");
+    if (instances.empty()) out.warnings.push_back(path + ": the glTF scene has no mesh nodes");
+    return Status::success();
+}
+
+} // namespace kiln::compiler

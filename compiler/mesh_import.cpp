@@ -118,8 +118,13 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
     const bool has_uvs = !mesh.uvs.empty();
     const bool vertex_uvs = has_uvs && mesh.uv_indices.empty();
 
-    out.triangle_positions.reserve(out.triangle_positions.size() + tris);
-    out.triangle_attributes.reserve(out.triangle_attributes.size() + tris);
+    // Grow geometrically: an exact reserve per batch would copy everything for every primitive.
+    const size_t needed = out.triangle_positions.size() + tris;
+    if (needed > out.triangle_positions.capacity()) {
+        const size_t cap = std::max(needed, 2 * out.triangle_positions.capacity());
+        out.triangle_positions.reserve(cap);
+        out.triangle_attributes.reserve(cap);
+    }
 
     for (size_t t = 0; t < tris; ++t) {
         // Corner order after the winding flip: k-th output corner reads input corner order[k].

@@ -42,6 +42,9 @@ struct FileHeader {
     uint32_t flags;                ///< reserved, 0
     uint32_t reserved;             ///< 0
     uint64_t header_checksum;      ///< xxHash64 (seed 0) of bytes [0, 56) of this header
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const FileHeader&, const FileHeader&) = default;
 };
 static_assert(sizeof(FileHeader) == 64 && alignof(FileHeader) == 8);
 static_assert(offsetof(FileHeader, header_checksum) == 56);
@@ -84,6 +87,9 @@ struct SectionEntry {
     uint64_t checksum;          ///< xxHash64 (seed 0) of the stored bytes
     uint32_t alignment;         ///< alignment the writer used for `offset` (64 or 4096)
     uint32_t reserved;          ///< 0
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const SectionEntry&, const SectionEntry&) = default;
 };
 static_assert(sizeof(SectionEntry) == 64 && alignof(SectionEntry) == 8);
 
@@ -106,6 +112,9 @@ struct SceneSettings {
     uint32_t generator;       ///< string id of "kiln-compile <version>"
     uint32_t flags;           ///< reserved, 0
     uint32_t reserved[2];     ///< 0
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const SceneSettings&, const SceneSettings&) = default;
 };
 static_assert(sizeof(SceneSettings) == 112 && alignof(SceneSettings) == 4);
 
@@ -144,6 +153,9 @@ struct Material {
     float normal_scale;       ///< glTF normalTexture.scale
     float alpha_cutoff;       ///< glTF alphaCutoff (MASK), 0 = opaque
     uint32_t reserved[8];     ///< 0
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const Material&, const Material&) = default;
 };
 static_assert(sizeof(Material) == 112 && alignof(Material) == 4);
 
@@ -164,6 +176,9 @@ struct AnalyticPrimitive {
     uint32_t material;       ///< index into Materials
     uint32_t object;         ///< index into Objects
     uint32_t reserved[3];    ///< 0
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const AnalyticPrimitive&, const AnalyticPrimitive&) = default;
 };
 static_assert(sizeof(AnalyticPrimitive) == 144 && alignof(AnalyticPrimitive) == 4);
 
@@ -175,6 +190,9 @@ struct TrianglePositions {
     float pad1;
     float p2[3];
     float pad2;
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TrianglePositions&, const TrianglePositions&) = default;
 };
 static_assert(sizeof(TrianglePositions) == 48 && alignof(TrianglePositions) == 4);
 
@@ -188,6 +206,9 @@ struct TriangleAttributes {
     float uv1[2];
     float uv2[2];
     uint32_t material;   ///< index into Materials
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TriangleAttributes&, const TriangleAttributes&) = default;
 };
 static_assert(sizeof(TriangleAttributes) == 64 && alignof(TriangleAttributes) == 4);
 
@@ -208,6 +229,9 @@ struct BvhNode {
     uint32_t first;
     float bounds_max[3];
     uint32_t count;
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const BvhNode&, const BvhNode&) = default;
 };
 static_assert(sizeof(BvhNode) == 32 && alignof(BvhNode) == 4);
 
@@ -222,6 +246,9 @@ struct BvhInfo {
     float sah_cost;            ///< SAH cost of the tree with those constants, relative to the root area
     float build_seconds;
     uint32_t reserved[8];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const BvhInfo&, const BvhInfo&) = default;
 };
 static_assert(sizeof(BvhInfo) == 64 && alignof(BvhInfo) == 4);
 
@@ -241,6 +268,9 @@ struct ObjectInfo {
     uint32_t triangle_count;
     uint32_t dropped_triangles; ///< degenerate triangles removed at compile time
     uint32_t reserved[2];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const ObjectInfo&, const ObjectInfo&) = default;
 };
 static_assert(sizeof(ObjectInfo) == 32 && alignof(ObjectInfo) == 4);
 
@@ -256,6 +286,9 @@ struct Light {
     uint32_t index;  ///< primitive index
     float power;     ///< emitted power (luminance of emission * area * pi), for sampling
     float area;      ///< world-space surface area
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const Light&, const Light&) = default;
 };
 static_assert(sizeof(Light) == 16 && alignof(Light) == 4);
 

@@ -103,6 +103,12 @@ Status KilnFile::load(const std::string& name) {
     views_.assign(table_.size(), {});
     for (size_t i = 0; i < table_.size(); ++i) {
         const SectionEntry& e = table_[i];
+        // An optional section of a kind this reader does not know was skipped by validate_layout
+        // (its placement is unchecked): never form a view of it, never decompress it.
+        if (e.kind < static_cast<uint32_t>(SectionKind::SceneSettings) ||
+            e.kind > static_cast<uint32_t>(SectionKind::BvhInfo)) {
+            continue;
+        }
         const std::span<const uint8_t> stored(bytes_.data() + e.offset, e.stored_size);
         if (e.compression == static_cast<uint32_t>(Compression::None)) {
             views_[i] = stored;

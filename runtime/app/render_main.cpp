@@ -1,1 +1,281 @@
-int main() { return 1; } // placeholder
+// kiln-render: maps a .kiln file, validates it, path traces it and writes the image.
+// Exit status: 0 success, 1 bad input file / render or write failure, 2 bad command line.
+
+#include "format/kiln_format.h"
+#include "format/reader.h"
+#include "format/writer.h"
+#include "runtime/app/outputs.h"
+#include "runtime/app/progress.h"
+#include "runtime/app/stats.h"
+#include "runtime/cpu/cpu_renderer.h"
+#include "runtime/host/scene_loader.h"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace kiln;
+
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct Options {
+    std::string scene;
+    std::string output;
+    uint32_t spp = 0;   // 0 = scene ITERATIONS
+    uint32_t depth = 0; // 0 = scene DEPTH
+    uint32_t seed = 0;
+    std::string res;
+    std::string backend = "auto";
+    uint32_t threads = 0;
+    uint32_t tile = 16;
+    double time_limit = 0.0;
+    std::vector<std::string> aovs;
+    bool stats = false;
+    std::string stats_json;
+    bool quiet = false;
+    std::string png_encoding = "srgb";
+    std::string exr_type = "float";
+    std::string rr = "on";
+};
+
+std::string version_text() {
+    std::string s = "kiln-render " KILN_VERSION "\n";
+    s += ".kiln format " + std::to_string(format::kVersionMajor) + "." +
+         std::to_string(format::kVersionMinor) + " (reads major " +
+         std::to_string(format::kVersionMajor) + ", any minor)\n";
+    s += "backends: cpu";
+    return s;
+}
+
+bool parse_resolution(const std::string& text, uint32_t& w, uint32_t& h) {
+    unsigned long a = 0, b = 0;
+    char x = 0, rest = 0;
+    if (std::sscanf(text.c_str(), "%lu%c%lu%c", &a, &x, &b, &rest) != 3) return false;
+    if ((x != 'x' && x != 'X') || a == 0 || b == 0 || a > 65536 || b > 65536) return false;
+    w = static_cast<uint32_t>(a);
+    h = static_cast<uint32_t>(b);
+    return true;
+}
+
+int fail(const std::string& message, int code = 1) {
+    std::fprintf(stderr, "kiln-render: %s\n", message.c_str());
+    return code;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    const Clock::time_point start = Clock::now();
+    Options opt;
+    CLI::App cli{"kiln-render: path traces a compiled .kiln scene", "kiln-render"};
+    cli.set_version_flag("--version", version_text());
+    cli.add_option("scene", opt.scene, "Compiled scene (.kiln)")->required();
+    cli.add_option("-o,--output", opt.output,
+                   "Output image, .exr (linear, with AOV layers) or .png (default: FILE.png of "
+                   "the scene, in the current directory)");
+    cli.add_option("--spp", opt.spp, "Samples per pixel (default: the scene's ITERATIONS)")
+        ->check(CLI::PositiveNumber);
+    cli.add_option("--depth", opt.depth,
+                   "Ray-surface intersections per path, camera hit included (default: DEPTH)")
+        ->check(CLI::PositiveNumber);
+    cli.add_option("--seed", opt.seed, "Random seed (default 0)");
+    cli.add_option("--res", opt.res, "Resolution WxH (default: the scene's RES)");
+    cli.add_option("--backend", opt.backend, "auto, cuda or cpu")
+        ->check(CLI::IsMember({"auto", "cuda", "cpu"}));
+    cli.add_option("--threads", opt.threads, "CPU threads (default: all cores)");
+    cli.add_option("--tile", opt.tile, "CPU tile edge in pixels (default 16)")
+        ->check(CLI::PositiveNumber);
+    cli.add_option("--time-limit", opt.time_limit,
+                   "Stop after the sample pass that crosses this many seconds")
+        ->check(CLI::NonNegativeNumber);
+    cli.add_option("--aov", opt.aovs,
+                   "AOVs to write: albedo, normal, depth, material_id, metal_rough, bvh_heat, all")
+        ->delimiter(',');
+    cli.add_flag("--stats", opt.stats, "Print statistics at the end");
+    cli.add_option("--stats-json", opt.stats_json, "Write the statistics as JSON to this file");
+    cli.add_flag("-q,--quiet", opt.quiet, "No progress display");
+    cli.add_option("--png-encoding", opt.png_encoding,
+                   "srgb (sRGB OETF) or linear (floor(255*clamp(v)), the CIS 565 base code)")
+        ->check(CLI::IsMember({"srgb", "linear"}));
+    cli.add_option("--exr-type", opt.exr_type, "EXR channel type: float or half")
+        ->check(CLI::IsMember({"float", "half"}));
+    cli.add_option("--rr", opt.rr, "Russian roulette: on or off")
+        ->check(CLI::IsMember({"on", "off"}));
+    try {
+        cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int code = cli.exit(e);
+        return code == 0 ? 0 : 2;
+    }
+
+    uint32_t aov_mask = 0;
+    for (const std::string& name : opt.aovs) {
+        host::Aov aov;
+        if (name == "all") {
+            aov_mask = host::kAllAovs;
+        } else if (host::aov_from_name(name, aov)) {
+            aov_mask |= host::aov_bit(aov);
+        } else {
+            return fail("--aov: unknown AOV '" + name + "'", 2);
+        }
+    }
+    uint32_t res_w = 0, res_h = 0;
+    if (!opt.res.empty() && !parse_resolution(opt.res, res_w, res_h)) {
+        return fail("--res: expected WxH with positive integers, got '" + opt.res + "'", 2);
+    }
+    if (!opt.output.empty() && !app::is_exr_path(opt.output) &&
+        std::filesystem::path(opt.output).extension() != ".png") {
+        return fail("-o: the output must end in .exr or .png: " + opt.output, 2);
+    }
+    if (opt.backend == "cuda") {
+        return fail("--backend cuda: this kiln-render was built without the CUDA backend "
+                    "(backends: cpu)");
+    }
+    const bool progress_on = !opt.quiet;
+    if (opt.backend == "auto" && progress_on) {
+        std::fprintf(stderr, "kiln-render: backend auto -> cpu (no CUDA backend built)\n");
+    }
+
+    // Open: map + validate. No parsing.
+    app::RenderStats stats;
+    stats.scene = opt.scene;
+    stats.backend = "cpu";
+    Clock::time_point t = Clock::now();
+    format::KilnFile file;
+    if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) return fail(s.message());
+    stats.map_validate_s = seconds_since(t);
+    stats.file_bytes = file.file_bytes().size();
+
+    t = Clock::now();
+    SceneView scene;
+    if (Status s = host::make_scene_view(file, scene); !s.ok()) return fail(s.message());
+    stats.scene_view_s = seconds_since(t);
+    stats.scene_bytes = host::scene_view_bytes(scene);
+
+    const format::SceneSettings& ss = *scene.settings;
+    RenderSettings rs;
+    rs.width = res_w ? res_w : ss.width;
+    rs.height = res_h ? res_h : ss.height;
+    rs.max_depth = opt.depth ? opt.depth : ss.max_depth;
+    rs.seed = opt.seed;
+    if (opt.rr == "off") rs.rr_start_depth = 0;
+    const uint32_t spp = opt.spp ? opt.spp : ss.samples_per_pixel;
+    if (spp == 0) return fail(opt.scene + ": the scene asks for 0 samples per pixel; pass --spp");
+
+    std::string output = opt.output;
+    if (output.empty()) {
+        std::string base = std::filesystem::path(file.string(ss.output_name)).filename().string();
+        if (base.empty()) base = std::filesystem::path(opt.scene).stem().string();
+        output = base + ".png";
+    }
+
+    cpu::CpuRenderer renderer;
+    cpu::CpuRenderOptions ro;
+    ro.threads = opt.threads;
+    ro.tile_size = opt.tile;
+    ro.aov_mask = aov_mask;
+    if (Status s = renderer.init(scene, rs, ro); !s.ok()) return fail(s.message());
+
+    // Progressive passes: one sample first, then passes sized to about kPassSeconds each, so
+    // progress and the time limit are checked a few times a second.
+    constexpr double kPassSeconds = 0.25;
+    const bool terminal = isatty(STDERR_FILENO) != 0;
+    app::ProgressReporter progress(progress_on, terminal, spp, opt.time_limit);
+    const Clock::time_point render_start = Clock::now();
+    uint32_t pass = 1;
+    while (renderer.samples_done() < spp) {
+        const uint32_t first = renderer.samples_done();
+        const uint32_t end = std::min<uint64_t>(spp, uint64_t{first} + pass);
+        const Clock::time_point pass_start = Clock::now();
+        if (Status s = renderer.render_samples(end); !s.ok()) return fail(s.message());
+        const double pass_s = seconds_since(pass_start);
+        const double elapsed = seconds_since(render_start);
+        if (first == 0) stats.time_to_first_sample_s = seconds_since(start);
+        const double rate = elapsed > 0.0 ? static_cast<double>(renderer.totals().rays) / elapsed : 0.0;
+        progress.update(renderer.samples_done(), elapsed, rate);
+        if (opt.time_limit > 0.0 && elapsed >= opt.time_limit && renderer.samples_done() < spp) {
+            stats.time_limit_hit = true;
+            break;
+        }
+        const double per_sample = pass_s / (end - first);
+        double next = per_sample > 0.0 ? kPassSeconds / per_sample : 1024.0;
+        if (opt.time_limit > 0.0 && per_sample > 0.0) {
+            next = std::min(next, (opt.time_limit - elapsed) / per_sample + 1.0);
+        }
+        pass = static_cast<uint32_t>(std::clamp(next, 1.0, 1024.0));
+    }
+    stats.render_s = seconds_since(render_start);
+    stats.samples = renderer.totals().samples;
+    stats.rays = renderer.totals().rays;
+    stats.nonfinite_samples = renderer.totals().nonfinite_samples;
+    progress.finish(renderer.samples_done(), stats.render_s, stats.rays_per_second());
+    if (stats.time_limit_hit && progress_on) {
+        std::fprintf(stderr, "kiln-render: time limit of %g s reached after %u of %u spp\n",
+                     opt.time_limit, renderer.samples_done(), spp);
+    }
+    if (stats.nonfinite_samples) {
+        std::fprintf(stderr, "kiln-render: warning: %llu samples had non-finite radiance\n",
+                     static_cast<unsigned long long>(stats.nonfinite_samples));
+    }
+
+    // Write.
+    t = Clock::now();
+    app::RenderedImage image;
+    image.width = rs.width;
+    image.height = rs.height;
+    image.rgb = renderer.mean_radiance();
+    for (uint32_t i = 0; i < host::kAovCount; ++i) {
+        if (aov_mask & (1u << i)) image.aovs[i] = renderer.mean_aov(static_cast<host::Aov>(i));
+    }
+    app::OutputOptions out;
+    out.path = output;
+    out.exr_type = opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
+    out.png_encoding = opt.png_encoding == "linear" ? image::PngEncoding::Linear
+                                                    : image::PngEncoding::Srgb;
+    char seconds[32];
+    std::snprintf(seconds, sizeof(seconds), "%.3f", stats.render_s);
+    out.metadata = {{"kiln:spp", std::to_string(renderer.samples_done())},
+                    {"kiln:seed", std::to_string(rs.seed)},
+                    {"kiln:depth", std::to_string(rs.max_depth)},
+                    {"kiln:render_seconds", seconds},
+                    {"kiln:version", KILN_VERSION},
+                    {"kiln:backend", "cpu"},
+                    {"kiln:scene", opt.scene}};
+    if (Status s = app::write_outputs(image, out, stats.outputs); !s.ok()) return fail(s.message());
+    stats.write_s = seconds_since(t);
+    stats.total_s = seconds_since(start);
+
+    stats.threads = renderer.thread_count();
+    stats.width = rs.width;
+    stats.height = rs.height;
+    stats.spp_requested = spp;
+    stats.spp_rendered = renderer.samples_done();
+    stats.max_depth = rs.max_depth;
+    stats.seed = rs.seed;
+    stats.russian_roulette = rs.rr_start_depth != 0;
+    stats.peak_rss_bytes = app::peak_rss_bytes();
+    if (progress_on) {
+        for (const std::string& p : stats.outputs) std::fprintf(stderr, "wrote %s\n", p.c_str());
+    }
+    if (opt.stats) std::fputs(app::format_stats(stats).c_str(), stdout);
+    if (!opt.stats_json.empty()) {
+        const std::string json = app::stats_json(stats);
+        const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(json.data()),
+                                             json.size());
+        if (Status s = format::write_file_atomically(opt.stats_json, bytes); !s.ok()) {
+            return fail(s.message());
+        }
+    }
+    return 0;
+}

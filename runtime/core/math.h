@@ -5,6 +5,7 @@
 #include "format/platform.h"
 
 #include <cmath>
+#include <math.h> // the unqualified isfinite/fabsf/sqrtf used below (also what nvcc provides)
 #include <cstdint>
 
 namespace kiln {

@@ -6,8 +6,7 @@ if(NOT ZLIB_STATIC_LIB)
     set(ZLIB_STATIC_LIB ZLIB::ZLIB)
 endif()
 add_library(kiln_image STATIC
-    atomic_file.cpp
     image_codecs.cpp
     image_writer.cpp
 )
-target_link_libraries(kiln_image PUBLIC kiln_options PRIVATE ${ZLIB_STATIC_LIB})
+target_link_libraries(kiln_image PUBLIC kiln_options PRIVATE kiln_format_io ${ZLIB_STATIC_LIB})

@@ -1,6 +1,6 @@
 #include "runtime/image/image_writer.h"
 
-#include "runtime/image/atomic_file.h"
+#include "format/writer.h"
 #include "runtime/image/image_codecs.h"
 
 #include <algorithm>
@@ -39,7 +39,7 @@ Status write_png8(const std::string& path, uint32_t width, uint32_t height, uint
     if (!detail::encode_png(width, height, channels, pixels.data(), bytes)) {
         return Status::error(path + ": PNG encoding failed");
     }
-    return write_file_atomic(path, bytes);
+    return format::write_file_atomically(path, bytes);
 }
 
 Status write_png_rgb(const std::string& path, uint32_t width, uint32_t height,
@@ -148,7 +148,7 @@ Status write_exr(const std::string& path, uint32_t width, uint32_t height,
         std::free(memory);
         return s;
     }
-    Status s = write_file_atomic(path, std::span<const uint8_t>(memory, size));
+    Status s = format::write_file_atomically(path, std::span<const uint8_t>(memory, size));
     std::free(memory);
     return s;
 }

@@ -2,7 +2,7 @@
 /// \file
 /// Writes rendered images: multi-channel OpenEXR (linear, half or float, ZIP-compressed, with
 /// string metadata) through tinyexr, and 8-bit PNG through stb_image_write. Every file is written
-/// atomically (runtime/image/atomic_file.h); errors name the file.
+/// atomically (format::write_file_atomically); errors name the file.
 
 #include "format/status.h"
 

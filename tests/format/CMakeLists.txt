@@ -1,3 +1,43 @@
 kiln_add_test(test_format
-    SOURCES test_format_roundtrip.cpp test_format_validation.cpp
-    LIBS kiln_format_io)
+    SOURCES test_format_roundtrip.cpp test_format_validation.cpp test_format_contents.cpp
+            test_format_golden.cpp test_format_spec.cpp test_bvh_stats.cpp
+    LIBS kiln_format_io kiln_bvh_stats)
+
+# kiln-dump smoke tests on the checked-in golden file and on corrupted copies of it.
+set(KILN_GOLDEN_FILE ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln)
+add_test(NAME kiln_dump.text COMMAND kiln-dump ${KILN_GOLDEN_FILE} --materials --objects)
+set_tests_properties(kiln_dump.text PROPERTIES PASS_REGULAR_EXPRESSION
+    "format version +1\\.0 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
+add_test(NAME kiln_dump.json COMMAND kiln-dump ${KILN_GOLDEN_FILE} --json)
+set_tests_properties(kiln_dump.json PROPERTIES PASS_REGULAR_EXPRESSION
+    "\"schema\": \"kiln-dump/1\".*\"triangles\": 2,.*\"leaf_nodes\": 3,")
+add_test(NAME kiln_dump.sections COMMAND kiln-dump ${KILN_GOLDEN_FILE} --sections)
+set_tests_properties(kiln_dump.sections PROPERTIES PASS_REGULAR_EXPRESSION "Sections \\(10\\)"
+    FAIL_REGULAR_EXPRESSION "BVH")
+# A byte flipped inside the first section: rejected with the checksum message, exit code 1.
+set(KILN_DUMP_CORRUPT ${CMAKE_CURRENT_BINARY_DIR}/corrupt_tiny.kiln)
+add_test(NAME kiln_dump.rejects_corrupted_copy
+    COMMAND sh -c "cp \"$1\" \"$2\" && chmod u+w \"$2\" && printf 'X' | dd of=\"$2\" bs=1 seek=1000 conv=notrunc 2>/dev/null && \"$0\" \"$2\"; echo \"exit=$?\""
+            $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_FILE} ${KILN_DUMP_CORRUPT})
+set_tests_properties(kiln_dump.rejects_corrupted_copy PROPERTIES PASS_REGULAR_EXPRESSION
+    "invalid file: [^\n]*corrupt_tiny\\.kiln: section [0-9]+ \\([A-Za-z]+\\): checksum mismatch[^\n]*\nexit=1")
+# A truncated copy: rejected, exit code 1.
+add_test(NAME kiln_dump.rejects_truncated_copy
+    COMMAND sh -c "head -c 700 \"$1\" > \"$2\" && \"$0\" \"$2\"; echo \"exit=$?\""
+            $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_FILE} ${CMAKE_CURRENT_BINARY_DIR}/truncated_tiny.kiln)
+set_tests_properties(kiln_dump.rejects_truncated_copy PROPERTIES PASS_REGULAR_EXPRESSION
+    "truncated_tiny\\.kiln: header says [0-9]+ bytes, file has 700 \\(truncated\\)[^\n]*\nexit=1")
+# The --json output against the documented schema, where Python has jsonschema.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c "import jsonschema" RESULT_VARIABLE KILN_NO_JSONSCHEMA
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(KILN_NO_JSONSCHEMA EQUAL 0)
+        add_test(NAME kiln_dump.json_schema
+            COMMAND sh -c "\"$0\" \"$1\" --json --materials --objects > \"$2\" && \"$3\" \"$4\" \"$5\" \"$2\""
+                    $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_FILE} ${CMAKE_CURRENT_BINARY_DIR}/golden_report.json
+                    ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_json_schema.py
+                    ${PROJECT_SOURCE_DIR}/tools/kiln_dump.schema.json)
+        set_tests_properties(kiln_dump.json_schema PROPERTIES PASS_REGULAR_EXPRESSION "valid kiln-dump/1 report")
+    endif()
+endif()

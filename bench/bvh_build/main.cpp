@@ -1,0 +1,87 @@
+/// \file
+/// BVH build benchmark: for each mesh of the shared assets and each (bins, max leaf size) pair,
+/// the best-of-N build time and the SAH cost. Prints a Markdown table (docs/bvh.md).
+/// Usage: bvh_build_bench [--threads N] [--repeat N] [--bins 8,16,...] [--leaf 1,2,...] [mesh...]
+
+#include "compiler/bvh_builder.h"
+#include "compiler/mesh_import.h"
+#include "compiler/scene_ir.h"
+
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+std::vector<uint32_t> parse_list(const std::string& s) {
+    std::vector<uint32_t> out;
+    std::stringstream in(s);
+    std::string item;
+    while (std::getline(in, item, ',')) out.push_back(static_cast<uint32_t>(std::stoul(item)));
+    return out;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    uint32_t threads = 0, repeat = 3;
+    std::vector<uint32_t> bins = {8, 16, 32, 64}, leaves = {1, 2, 4, 8};
+    std::vector<std::string> meshes;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--threads" && i + 1 < argc) threads = static_cast<uint32_t>(std::stoul(argv[++i]));
+        else if (a == "--repeat" && i + 1 < argc) repeat = static_cast<uint32_t>(std::stoul(argv[++i]));
+        else if (a == "--bins" && i + 1 < argc) bins = parse_list(argv[++i]);
+        else if (a == "--leaf" && i + 1 < argc) leaves = parse_list(argv[++i]);
+        else meshes.push_back(a);
+    }
+    const std::filesystem::path assets = KILN_SHARED_ASSETS_DIR;
+    if (meshes.empty()) {
+        for (const char* rel : {"meshes/stanford-bunny/bun_zipper.ply", "meshes/armadillo/armadillo.obj",
+                                "meshes/igea/igea.ply", "gltf/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.gltf"}) {
+            meshes.push_back((assets / rel).string());
+        }
+    }
+    std::printf("| mesh | triangles | bins | max leaf | SAH cost | nodes | depth | build ms |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (const std::string& path : meshes) {
+        kiln::compiler::SceneIR scene;
+        scene.materials.emplace_back();
+        const kiln::Status s = kiln::compiler::import_mesh(path, glm::mat4(1.0f), 0, "bench", scene);
+        if (!s.ok()) {
+            std::fprintf(stderr, "%s\n", s.message().c_str());
+            return 1;
+        }
+        const std::string name = std::filesystem::path(path).filename().string();
+        for (uint32_t b : bins) {
+            for (uint32_t l : leaves) {
+                kiln::compiler::BvhBuildConfig config;
+                config.bin_count = b;
+                config.max_leaf_size = l;
+                config.threads = threads;
+                float best = 1e30f;
+                kiln::compiler::BvhBuildResult out;
+                for (uint32_t r = 0; r < repeat; ++r) {
+                    const kiln::Status bs = kiln::compiler::build_bvh(scene.triangle_positions, scene.analytics, config, out);
+                    if (!bs.ok()) {
+                        std::fprintf(stderr, "%s\n", bs.message().c_str());
+                        return 1;
+                    }
+                    best = std::min(best, out.info.build_seconds);
+                }
+                std::printf("| %s | %zu | %u | %u | %.2f | %zu | %u | %.1f |\n", name.c_str(),
+                            scene.triangle_positions.size(), b, l, static_cast<double>(out.info.sah_cost),
+                            out.nodes.size(), kiln::compiler::bvh_depth(out.nodes),
+                            1000.0 * static_cast<double>(best));
+                std::fflush(stdout);
+            }
+        }
+    }
+    return 0;
+}

@@ -1,0 +1,22 @@
+#pragma once
+/// \file
+/// The course-dialect JSON scene front end (CIS 565 CUDA path tracer base code, plus the seed
+/// project's GLTF list and Kiln's extensions). `docs/scene-format.md` is the reference.
+
+#include "compiler/scene_ir.h"
+#include "format/status.h"
+
+#include <string>
+
+namespace kiln::compiler {
+
+/// Parses a course-dialect JSON scene and imports every mesh it names into `out` (world space).
+/// Errors name the file and either line:column (JSON syntax) or the JSON pointer of the value and
+/// what was expected; warnings (unknown keys, unsupported features) go to out.warnings.
+Status load_scene_json(const std::string& path, SceneIR& out);
+
+/// load_scene_json on text already in memory; `path` names it in messages and anchors relative
+/// mesh paths (its directory).
+Status load_scene_json_text(const std::string& text, const std::string& path, SceneIR& out);
+
+} // namespace kiln::compiler

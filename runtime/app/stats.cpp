@@ -1,0 +1,118 @@
+#include "runtime/app/stats.h"
+
+#include "runtime/app/progress.h"
+
+#include <cstdio>
+#include <sys/resource.h>
+
+namespace kiln::app {
+namespace {
+
+std::string json_string(const std::string& s) {
+    std::string out = "\"";
+    for (const char ch : s) {
+        const auto c = static_cast<unsigned char>(ch);
+        switch (c) {
+        case '"': out += "\\\""; break;
+        case '\\': out += "\\\\"; break;
+        case '\n': out += "\\n"; break;
+        case '\r': out += "\\r"; break;
+        case '\t': out += "\\t"; break;
+        default:
+            if (c < 0x20) {
+                char buf[8];
+                std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+                out += buf;
+            } else {
+                out += ch;
+            }
+        }
+    }
+    return out + "\"";
+}
+
+std::string num(double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.6g", v);
+    return buf;
+}
+
+std::string num(uint64_t v) { return std::to_string(v); }
+
+} // namespace
+
+uint64_t peak_rss_bytes() {
+    rusage usage{};
+    if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
+    return static_cast<uint64_t>(usage.ru_maxrss) * 1024u; // Linux reports kilobytes
+}
+
+std::string format_stats(const RenderStats& s) {
+    char rays[32], rate[32], line[256];
+    format_si(static_cast<double>(s.rays), rays, sizeof(rays));
+    format_si(s.rays_per_second(), rate, sizeof(rate));
+    std::string out;
+    auto add = [&](const char* fmt, auto... args) {
+        std::snprintf(line, sizeof(line), fmt, args...);
+        out += line;
+    };
+    add("scene            %s (%.2f MiB file, %.2f MiB scene data)\n", s.scene.c_str(),
+        static_cast<double>(s.file_bytes) / 1048576.0, static_cast<double>(s.scene_bytes) / 1048576.0);
+    add("image            %ux%u, %u/%u spp%s, depth %u, seed %u, RR %s\n", s.width, s.height,
+        s.spp_rendered, s.spp_requested, s.time_limit_hit ? " (time limit)" : "", s.max_depth,
+        s.seed, s.russian_roulette ? "on" : "off");
+    add("backend          %s, %u threads\n", s.backend.c_str(), s.threads);
+    add("rays traced      %srays (%llu samples)\n", rays, static_cast<unsigned long long>(s.samples));
+    add("rays/s           %srays/s\n", rate);
+    if (s.nonfinite_samples) {
+        add("non-finite       %llu samples\n", static_cast<unsigned long long>(s.nonfinite_samples));
+    }
+    add("map+validate     %.3f s\n", s.map_validate_s);
+    add("scene view       %.3f s\n", s.scene_view_s);
+    add("render           %.3f s\n", s.render_s);
+    add("write            %.3f s\n", s.write_s);
+    add("total            %.3f s\n", s.total_s);
+    add("first sample     %.3f s after start\n", s.time_to_first_sample_s);
+    add("peak RSS         %.1f MiB\n", static_cast<double>(s.peak_rss_bytes) / 1048576.0);
+    return out;
+}
+
+std::string stats_json(const RenderStats& s) {
+    std::string o = "{\n";
+    auto field = [&](const char* name, const std::string& value, bool last = false) {
+        o += "  \"";
+        o += name;
+        o += "\": " + value + (last ? "\n" : ",\n");
+    };
+    field("scene", json_string(s.scene));
+    std::string outputs = "[";
+    for (size_t i = 0; i < s.outputs.size(); ++i) {
+        outputs += (i ? ", " : "") + json_string(s.outputs[i]);
+    }
+    field("outputs", outputs + "]");
+    field("backend", json_string(s.backend));
+    field("threads", num(uint64_t{s.threads}));
+    field("width", num(uint64_t{s.width}));
+    field("height", num(uint64_t{s.height}));
+    field("spp_requested", num(uint64_t{s.spp_requested}));
+    field("spp_rendered", num(uint64_t{s.spp_rendered}));
+    field("max_depth", num(uint64_t{s.max_depth}));
+    field("seed", num(uint64_t{s.seed}));
+    field("russian_roulette", s.russian_roulette ? "true" : "false");
+    field("time_limit_hit", s.time_limit_hit ? "true" : "false");
+    field("samples", num(s.samples));
+    field("rays", num(s.rays));
+    field("rays_per_second", num(s.rays_per_second()));
+    field("nonfinite_samples", num(s.nonfinite_samples));
+    field("stage_seconds", "{\"map_validate\": " + num(s.map_validate_s) + ", \"scene_view\": " +
+                               num(s.scene_view_s) + ", \"render\": " + num(s.render_s) +
+                               ", \"write\": " + num(s.write_s) + ", \"total\": " +
+                               num(s.total_s) + "}");
+    field("time_to_first_sample_seconds", num(s.time_to_first_sample_s));
+    field("peak_rss_bytes", num(s.peak_rss_bytes));
+    field("scene_bytes", num(s.scene_bytes));
+    field("file_bytes", num(s.file_bytes), true);
+    return o + "}\n";
+}
+
+} // namespace kiln::app

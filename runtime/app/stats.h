@@ -1,0 +1,51 @@
+#pragma once
+/// \file
+/// The end-of-render statistics of kiln-render: printed for --stats, written as JSON for
+/// --stats-json (by hand: the runtime carries no JSON library).
+
+#include "format/status.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kiln::app {
+
+struct RenderStats {
+    std::string scene;
+    std::vector<std::string> outputs;
+    std::string backend;
+    uint32_t threads = 0;
+    uint32_t width = 0;
+    uint32_t height = 0;
+    uint32_t spp_requested = 0;
+    uint32_t spp_rendered = 0;
+    uint32_t max_depth = 0;
+    uint32_t seed = 0;
+    bool russian_roulette = true;
+    bool time_limit_hit = false;
+    uint64_t samples = 0;
+    uint64_t rays = 0;
+    uint64_t nonfinite_samples = 0;
+    double map_validate_s = 0.0; ///< open: map + validate
+    double scene_view_s = 0.0;
+    double render_s = 0.0;
+    double write_s = 0.0;
+    double total_s = 0.0;
+    double time_to_first_sample_s = 0.0; ///< process start to the end of the first pass
+    uint64_t peak_rss_bytes = 0;
+    uint64_t scene_bytes = 0; ///< bytes of scene data the renderer reads
+    uint64_t file_bytes = 0;  ///< size of the .kiln file
+    double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
+};
+
+/// Peak resident set size of this process (getrusage), in bytes.
+uint64_t peak_rss_bytes();
+
+/// The human-readable summary (several lines).
+std::string format_stats(const RenderStats& stats);
+
+/// The statistics as one JSON object.
+std::string stats_json(const RenderStats& stats);
+
+} // namespace kiln::app

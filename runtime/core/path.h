@@ -1,0 +1,194 @@
+#pragma once
+/// \file
+/// One path's state and the stages that advance it by one intersection: the CPU megakernel
+/// (render_pixel_sample) loops over them, a CUDA wavefront runs each stage as its own kernel over a
+/// queue of PathStates. Every stage is a pure function of the state, the scene and the settings.
+///
+/// Conventions (docs/integrator.md): `depth` counts ray-surface intersections, the camera ray's hit
+/// included; light found at intersection max_depth still counts and the path ends there. Russian
+/// roulette from rr_start_depth intersections on (0 = off), survival min(1, max throughput), and
+/// the survivors' throughput is divided by it (unbiased). Misses return black.
+
+#include "format/kiln_format.h"
+#include "format/platform.h"
+#include "runtime/core/bsdf.h"
+#include "runtime/core/camera.h"
+#include "runtime/core/math.h"
+#include "runtime/core/ray.h"
+#include "runtime/core/rng.h"
+#include "runtime/core/scene_view.h"
+#include "runtime/core/surface.h"
+#include "runtime/core/traverse.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+/// Per-render parameters (from the scene's defaults and the command line).
+struct RenderSettings {
+    uint32_t width = 0;
+    uint32_t height = 0;
+    uint32_t max_depth = 8;      ///< DEPTH: intersections per path, camera hit included
+    uint32_t seed = 0;
+    uint32_t rr_start_depth = 3; ///< Russian roulette from this many intersections on; 0 = off
+};
+
+/// PathState::flags bits.
+enum PathFlags : uint32_t {
+    kPathActive = 1u << 0,      ///< the path still has a ray to trace
+    kPathEscaped = 1u << 1,     ///< ended: the ray missed the scene
+    kPathEmitterHit = 1u << 2,  ///< ended: hit an Emitting material
+    kPathTruncated = 1u << 3,   ///< ended: reached max_depth intersections
+    kPathRoulette = 1u << 4,    ///< ended: killed by Russian roulette
+    kPathAbsorbed = 1u << 5,    ///< ended: no BSDF sample (absorbed, below the horizon, black)
+    kPathLastDelta = 1u << 6,   ///< the last scattering event was a delta lobe
+};
+
+/// Random dimensions of the camera ray: pixel jitter (2) and lens position (2).
+inline constexpr uint32_t kCameraDimensions = 4;
+/// Random dimensions of one shading event: roulette, lobe choice, direction (2). Fixed, so a
+/// dimension index never depends on which branch an earlier bounce took.
+inline constexpr uint32_t kBounceDimensions = 4;
+
+/// The state of one path between stages.
+struct PathState {
+    Ray ray;
+    Vec3 throughput{1.0f, 1.0f, 1.0f};
+    Vec3 radiance;
+    uint32_t depth = 0;         ///< intersections found so far
+    uint32_t pixel_x = 0;
+    uint32_t pixel_y = 0;
+    uint32_t sample_index = 0;
+    uint32_t rng_dimension = 0; ///< next random dimension to draw
+    uint32_t flags = 0;         ///< PathFlags
+
+    KILN_HD KILN_INLINE bool active() const { return (flags & kPathActive) != 0u; }
+};
+
+/// The random-number key of a path.
+KILN_HD KILN_INLINE RngKey path_rng_key(const RenderSettings& settings, const PathState& state) {
+    return {settings.seed, state.pixel_y * settings.width + state.pixel_x, state.sample_index};
+}
+
+KILN_HD KILN_INLINE void path_end(PathState& state, uint32_t reason) {
+    state.flags = (state.flags & ~kPathActive) | reason;
+}
+
+/// Stage 0: the camera ray of pixel (x, y), sample `sample_index`.
+KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSettings& settings,
+                                         uint32_t x, uint32_t y, uint32_t sample_index) {
+    PathState s;
+    s.pixel_x = x;
+    s.pixel_y = y;
+    s.sample_index = sample_index;
+    const RngKey key = path_rng_key(settings, s);
+    const Sample2 jitter = rng_uniform2(key, 0u);
+    const Sample2 lens = rng_uniform2(key, 2u);
+    s.ray = camera_ray(camera, x, y, jitter.x, jitter.y, lens.x, lens.y);
+    s.rng_dimension = kCameraDimensions;
+    s.flags = settings.max_depth > 0u ? kPathActive : kPathTruncated;
+    return s;
+}
+
+/// Stage 1: closest intersection of the path's ray.
+KILN_HD KILN_INLINE bool path_intersect(const SceneView& scene, const PathState& state, Hit& hit,
+                                        TraversalStats* stats = nullptr) {
+    hit = Hit{};
+    return intersect_closest(scene, state.ray, hit, stats);
+}
+
+/// Stage 2 for a miss: no environment yet, so the path just ends.
+KILN_HD KILN_INLINE void path_miss(PathState& state) { path_end(state, kPathEscaped); }
+
+/// Stage 2 for a hit: adds emission, applies the depth limit and Russian roulette, samples the BSDF
+/// and spawns the next ray. `sp` is surface_point(scene, state.ray, hit).
+KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& settings,
+                               PathState& state, const SurfacePoint& sp) {
+    if (sp.material >= scene.material_count) {
+        path_end(state, kPathAbsorbed);
+        return;
+    }
+    const format::Material& m = scene.materials[sp.material];
+    const RngKey key = path_rng_key(settings, state);
+    const uint32_t dim = state.rng_dimension;
+    state.rng_dimension += kBounceDimensions;
+    state.depth += 1u;
+
+    // Emission counts on both faces, for every material.
+    const Vec3 emission = make_vec3(m.emission);
+    if (!is_black(emission)) state.radiance += state.throughput * emission;
+    if (material_type(m) == format::MaterialType::Emitting) {
+        path_end(state, kPathEmitterHit);
+        return;
+    }
+    if (state.depth >= settings.max_depth) {
+        path_end(state, kPathTruncated);
+        return;
+    }
+    if (settings.rr_start_depth > 0u && state.depth >= settings.rr_start_depth) {
+        const float survive = fminf(1.0f, max_component(state.throughput));
+        if (!(rng_uniform(key, dim) < survive)) {
+            path_end(state, kPathRoulette);
+            return;
+        }
+        state.throughput = state.throughput / survive;
+    }
+
+    // Frames: opaque materials flip both normals towards wo (by the geometric side); dielectrics keep
+    // the outward frame so the sign of wo.z tells inside from outside. A shading normal that
+    // disagrees with the geometric side of wo is replaced by the geometric normal.
+    const Vec3 wo = -normalize(state.ray.direction);
+    Vec3 ng = normalize(sp.geometric_normal);
+    Vec3 ns = normalize(sp.shading_normal);
+    const bool dielectric = material_is_two_sided_dielectric(m);
+    const bool front = dot(wo, ng) >= 0.0f;
+    if (!dielectric && !front) {
+        ng = -ng;
+        ns = -ns;
+    }
+    const bool wo_above_ng = dot(wo, ng) >= 0.0f;
+    if ((dot(wo, ns) > 0.0f) != wo_above_ng) ns = ng;
+
+    const Frame frame = Frame::from_normal(ns);
+    const Vec3 wo_local = frame.to_local(wo);
+    const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),
+                       rng_uniform(key, dim + 3u)};
+    const BsdfSample bs = bsdf_sample(m, wo_local, u);
+    if (!bs.valid) {
+        path_end(state, kPathAbsorbed);
+        return;
+    }
+    const Vec3 wi = normalize(frame.to_world(bs.wi));
+    // The sampled side (same as wo or opposite) must agree with the geometric surface, or the ray
+    // would leak through it.
+    const float cos_g = dot(wi, ng);
+    const bool same_side_shading = (bs.wi.z > 0.0f) == (wo_local.z > 0.0f);
+    const bool same_side_geometric = (cos_g > 0.0f) == wo_above_ng;
+    if (cos_g == 0.0f || same_side_shading != same_side_geometric) {
+        path_end(state, kPathAbsorbed);
+        return;
+    }
+    state.throughput *= bs.weight;
+    if (is_black(state.throughput)) {
+        path_end(state, kPathAbsorbed);
+        return;
+    }
+    state.ray.origin = offset_ray_origin(sp.position, cos_g > 0.0f ? ng : -ng);
+    state.ray.direction = wi;
+    state.ray.t_max = kInfinity;
+    state.flags = bs.is_delta ? (state.flags | kPathLastDelta) : (state.flags & ~kPathLastDelta);
+}
+
+/// Intersection and shading of one bounce (both stages); does nothing for an ended path.
+KILN_HD inline void path_step(const SceneView& scene, const RenderSettings& settings,
+                              PathState& state, TraversalStats* stats = nullptr) {
+    if (!state.active()) return;
+    Hit hit;
+    if (!path_intersect(scene, state, hit, stats)) {
+        path_miss(state);
+        return;
+    }
+    path_shade(scene, settings, state, surface_point(scene, state.ray, hit));
+}
+
+} // namespace kiln

@@ -1,0 +1,93 @@
+#pragma once
+/// \file
+/// Shading data at a hit: position, normals, texture coordinates and material, computed after
+/// traversal from the Hit record.
+
+#include "format/kiln_format.h"
+#include "format/platform.h"
+#include "runtime/core/math.h"
+#include "runtime/core/ray.h"
+#include "runtime/core/scene_view.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+struct SurfacePoint {
+    Vec3 position;
+    /// Unit outward normal of the primitive (triangles: the winding p0, p1, p2), never flipped
+    /// toward the ray.
+    Vec3 geometric_normal;
+    /// Unit; interpolated vertex normals for triangles, the geometric normal for analytics.
+    Vec3 shading_normal;
+    Vec2 uv;
+    uint32_t material = 0;
+};
+
+/// Normalises `n`, or returns `fallback` when `n` has no usable direction.
+KILN_HD KILN_INLINE Vec3 normalize_or(Vec3 n, Vec3 fallback) {
+    const float len2 = length_squared(n);
+    if (!(len2 > 0.0f) || !isfinite(len2)) return fallback;
+    return n * (1.0f / sqrtf(len2));
+}
+
+KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, const Hit& hit) {
+    const format::TrianglePositions& tri = scene.triangle_positions[hit.primitive];
+    const Vec3 p0 = make_vec3(tri.p0), p1 = make_vec3(tri.p1), p2 = make_vec3(tri.p2);
+    const float b0 = 1.0f - hit.u - hit.v;
+    SurfacePoint sp;
+    sp.position = p0 * b0 + p1 * hit.u + p2 * hit.v;
+    // Degenerate triangles are dropped at compile time; the fallback only keeps the result finite.
+    sp.geometric_normal = normalize_or(cross(p1 - p0, p2 - p0), Vec3{0.0f, 0.0f, 1.0f});
+    sp.shading_normal = sp.geometric_normal;
+    sp.uv = {hit.u, hit.v};
+    if (scene.triangle_attributes != nullptr) {
+        const format::TriangleAttributes& at = scene.triangle_attributes[hit.primitive];
+        const Vec3 n = make_vec3(at.n0) * b0 + make_vec3(at.n1) * hit.u + make_vec3(at.n2) * hit.v;
+        sp.shading_normal = normalize_or(n, sp.geometric_normal);
+        sp.uv = {at.uv0[0] * b0 + at.uv1[0] * hit.u + at.uv2[0] * hit.v,
+                 at.uv0[1] * b0 + at.uv1[1] * hit.u + at.uv2[1] * hit.v};
+        sp.material = at.material;
+    }
+    return sp;
+}
+
+/// Spheres: the object-space radial direction; uv = (phi / 2pi, theta / pi) with the polar axis
+/// +y (the scenes are y-up), theta measured from +y and phi = atan2(z, x) in [0, 2pi).
+/// Boxes: the normal of the face the object-space point lies on (largest |coordinate|); uv are the
+/// other two object coordinates in axis order, shifted into [0, 1].
+KILN_HD KILN_INLINE SurfacePoint analytic_surface_point(const SceneView& scene, const Ray& ray,
+                                                        const Hit& hit) {
+    const format::AnalyticPrimitive& prim = scene.analytics[hit.primitive];
+    SurfacePoint sp;
+    sp.position = ray.origin + ray.direction * hit.t;
+    sp.material = prim.material;
+    const Vec3 p = transform_point(prim.object_from_world, sp.position);
+    Vec3 n_object;
+    if (static_cast<format::AnalyticType>(prim.type) == format::AnalyticType::Sphere) {
+        n_object = normalize_or(p, Vec3{0.0f, 1.0f, 0.0f});
+        float phi = atan2f(n_object.z, n_object.x);
+        if (phi < 0.0f) phi += kTwoPi;
+        const float theta = acosf(clampf(n_object.y, -1.0f, 1.0f));
+        sp.uv = {clampf(phi * (1.0f / kTwoPi), 0.0f, 1.0f), theta * kInvPi};
+    } else {
+        const Vec3 a = vabs(p);
+        const int axis = max_dimension(a);
+        n_object = Vec3{};
+        n_object[axis] = p[axis] < 0.0f ? -1.0f : 1.0f;
+        const int ua = axis == 0 ? 1 : 0;
+        const int va = axis == 2 ? 1 : 2;
+        sp.uv = {clampf(p[ua] + 0.5f, 0.0f, 1.0f), clampf(p[va] + 0.5f, 0.0f, 1.0f)};
+    }
+    sp.geometric_normal = normalize_or(transform_normal(prim.object_from_world, n_object), n_object);
+    sp.shading_normal = sp.geometric_normal;
+    return sp;
+}
+
+/// Shading data for a valid hit of `ray` (the same ray traversal was given).
+KILN_HD KILN_INLINE SurfacePoint surface_point(const SceneView& scene, const Ray& ray, const Hit& hit) {
+    if (hit.kind == static_cast<uint32_t>(HitKind::Analytic)) return analytic_surface_point(scene, ray, hit);
+    return triangle_surface_point(scene, hit);
+}
+
+} // namespace kiln

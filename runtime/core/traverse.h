@@ -1,0 +1,163 @@
+#pragma once
+/// \file
+/// Stack-based traversal of the binary BVH (format::BvhNode) for closest-hit and any-hit queries.
+/// The fixed stack holds kMaxBvhDepth entries, which is enough for every tree the builder emits and
+/// the reader accepts (a node at depth d has at most d entries on the stack below it).
+
+#include "format/kiln_format.h"
+#include "format/platform.h"
+#include "runtime/core/intersect.h"
+#include "runtime/core/math.h"
+#include "runtime/core/ray.h"
+#include "runtime/core/scene_view.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+/// Tests the primitives of one leaf, shrinking `closest` and filling `hit` on every nearer hit.
+KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const PreparedRay& r,
+                                                const format::BvhNode& leaf, float& closest, Hit& hit,
+                                                TraversalStats* stats) {
+    const uint32_t count = leaf.count & format::kLeafCountMask;
+    bool found = false;
+    if (stats != nullptr) stats->primitives_tested += count;
+    if ((leaf.count & format::kLeafAnalyticBit) != 0) {
+        for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
+            float t;
+            if (intersect_analytic(r, scene.analytics[i], closest, t)) {
+                closest = t;
+                hit.t = t;
+                hit.kind = static_cast<uint32_t>(HitKind::Analytic);
+                hit.primitive = i;
+                hit.u = 0.0f;
+                hit.v = 0.0f;
+                found = true;
+            }
+        }
+    } else {
+        for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
+            float t, u, v;
+            if (intersect_triangle(r, scene.triangle_positions[i], closest, t, u, v)) {
+                closest = t;
+                hit.t = t;
+                hit.kind = static_cast<uint32_t>(HitKind::Triangle);
+                hit.primitive = i;
+                hit.u = u;
+                hit.v = v;
+                found = true;
+            }
+        }
+    }
+    return found;
+}
+
+/// True when any primitive of the leaf is hit with t in (0, t_max).
+KILN_HD KILN_INLINE bool intersect_leaf_any(const SceneView& scene, const PreparedRay& r,
+                                            const format::BvhNode& leaf, float t_max, TraversalStats* stats) {
+    const uint32_t count = leaf.count & format::kLeafCountMask;
+    const bool analytic = (leaf.count & format::kLeafAnalyticBit) != 0;
+    for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
+        if (stats != nullptr) ++stats->primitives_tested;
+        float t, u, v;
+        const bool hit = analytic ? intersect_analytic(r, scene.analytics[i], t_max, t)
+                                  : intersect_triangle(r, scene.triangle_positions[i], t_max, t, u, v);
+        if (hit) return true;
+    }
+    return false;
+}
+
+/// Closest hit with t in (0, ray.t_max). Children are visited nearer entry distance first; the
+/// farther one waits on the stack with its entry distance and is skipped when a closer hit has
+/// been found meanwhile. Counts the nodes visited (and primitives tested) in `stats`.
+KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hit& hit,
+                                      TraversalStats* stats = nullptr) {
+    if (scene.node_count == 0) return false;
+    const PreparedRay r = prepare_ray(ray);
+    float closest = ray.t_max;
+    float t_entry;
+    if (!intersect_aabb(r, scene.nodes[0].bounds_min, scene.nodes[0].bounds_max, closest, t_entry)) {
+        if (stats != nullptr) ++stats->nodes_visited;
+        return false;
+    }
+    uint32_t stack[format::kMaxBvhDepth];
+    float stack_entry[format::kMaxBvhDepth];
+    uint32_t size = 0;
+    uint32_t node = 0;
+    bool found = false;
+    for (;;) {
+        if (stats != nullptr) ++stats->nodes_visited;
+        const format::BvhNode& n = scene.nodes[node];
+        if (n.count == 0) {
+            const format::BvhNode& c0 = scene.nodes[n.first];
+            const format::BvhNode& c1 = scene.nodes[n.first + 1];
+            float t0, t1;
+            const bool hit0 = intersect_aabb(r, c0.bounds_min, c0.bounds_max, closest, t0);
+            const bool hit1 = intersect_aabb(r, c1.bounds_min, c1.bounds_max, closest, t1);
+            if (hit0 && hit1) {
+                const bool first_near = t0 <= t1;
+                node = first_near ? n.first : n.first + 1;
+                if (size < format::kMaxBvhDepth) {
+                    stack[size] = first_near ? n.first + 1 : n.first;
+                    stack_entry[size] = first_near ? t1 : t0;
+                    ++size;
+                }
+                continue;
+            }
+            if (hit0 || hit1) {
+                node = hit0 ? n.first : n.first + 1;
+                continue;
+            }
+        } else {
+            found |= intersect_leaf_closest(scene, r, n, closest, hit, stats);
+        }
+        // Pop the next subtree that can still hold a closer hit.
+        bool popped = false;
+        while (size > 0) {
+            --size;
+            if (stack_entry[size] <= closest * kSlabRobustScale) {
+                node = stack[size];
+                popped = true;
+                break;
+            }
+        }
+        if (!popped) break;
+    }
+    return found;
+}
+
+/// Whether anything is hit with t in (0, ray.t_max) (shadow rays). Stops at the first hit.
+KILN_HD inline bool intersect_any(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
+    if (scene.node_count == 0) return false;
+    const PreparedRay r = prepare_ray(ray);
+    const float t_max = ray.t_max;
+    float t_entry;
+    if (stats != nullptr) ++stats->nodes_visited;
+    if (!intersect_aabb(r, scene.nodes[0].bounds_min, scene.nodes[0].bounds_max, t_max, t_entry)) return false;
+    uint32_t stack[format::kMaxBvhDepth];
+    uint32_t size = 0;
+    uint32_t node = 0;
+    for (;;) {
+        const format::BvhNode& n = scene.nodes[node];
+        if (n.count == 0) {
+            const format::BvhNode& c0 = scene.nodes[n.first];
+            const format::BvhNode& c1 = scene.nodes[n.first + 1];
+            float t0, t1;
+            const bool hit0 = intersect_aabb(r, c0.bounds_min, c0.bounds_max, t_max, t0);
+            const bool hit1 = intersect_aabb(r, c1.bounds_min, c1.bounds_max, t_max, t1);
+            if (hit0 || hit1) {
+                node = hit0 ? n.first : n.first + 1;
+                if (hit0 && hit1 && size < format::kMaxBvhDepth) stack[size++] = n.first + 1;
+                if (stats != nullptr) ++stats->nodes_visited;
+                continue;
+            }
+        } else if (intersect_leaf_any(scene, r, n, t_max, stats)) {
+            return true;
+        }
+        if (size == 0) return false;
+        node = stack[--size];
+        if (stats != nullptr) ++stats->nodes_visited;
+    }
+}
+
+} // namespace kiln

@@ -1,0 +1,68 @@
+#pragma once
+/// \file
+/// Statistics of a finished BVH node array (format::BvhNode, the traversal layout): node, interior
+/// and leaf counts, depth, leaf-size histogram and the surface area heuristic cost. One
+/// implementation for kiln-dump, the tests and (so the numbers agree) the compiler's BvhInfo.
+///
+/// The SAH cost follows Goldsmith and Salmon, "Automatic Creation of Object Hierarchies for Ray
+/// Tracing" (1987) and MacDonald and Booth, "Heuristics for Ray Tracing Using Space Subdivision"
+/// (1990): C_t per interior node plus C_i per primitive of each leaf, each weighted by the node's
+/// surface area relative to the root's (weight 1 for every node when the root has zero area).
+
+#include "format/kiln_format.h"
+#include "format/status.h"
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace kiln {
+
+/// Leaves of kLeafHistogramBins - 1 or more primitives share the last histogram bin.
+inline constexpr uint32_t kLeafHistogramBins = 33;
+
+/// What compute_bvh_stats measures. Only nodes reachable from the root count; the padding node 1
+/// and anything unreachable are left out (a validated file has nothing unreachable).
+struct BvhStats {
+    uint64_t node_array_size = 0;   ///< elements of the node array, padding included
+    uint64_t reachable_nodes = 0;   ///< interior + leaves
+    uint64_t interior_nodes = 0;
+    uint64_t leaf_nodes = 0;
+    uint64_t triangle_leaves = 0;   ///< leaves over TrianglePositions
+    uint64_t analytic_leaves = 0;   ///< leaves over AnalyticPrimitives (kLeafAnalyticBit)
+    uint64_t triangle_refs = 0;     ///< triangles referenced by leaves
+    uint64_t analytic_refs = 0;     ///< analytic primitives referenced by leaves
+    uint32_t max_depth = 0;         ///< edges on the longest root-to-leaf path (0: root is a leaf)
+    double mean_leaf_depth = 0.0;   ///< mean depth over leaves, every leaf weighted 1
+    /// Mean depth over primitives: each leaf weighted by its primitive count (the depth a random
+    /// primitive sits at).
+    double mean_primitive_depth = 0.0;
+    uint32_t max_leaf_size = 0;     ///< primitives in the largest leaf
+    double mean_leaf_size = 0.0;    ///< primitives per leaf
+    /// leaf_size_histogram[k]: leaves holding k primitives (k < kLeafHistogramBins - 1); the last
+    /// bin counts leaves of kLeafHistogramBins - 1 or more. Bin 0 stays 0 in a valid tree.
+    std::vector<uint64_t> leaf_size_histogram = std::vector<uint64_t>(kLeafHistogramBins, 0);
+    double root_surface_area = 0.0;
+    float traversal_cost = 0.0f;    ///< C_t used for sah_cost
+    float intersection_cost = 0.0f; ///< C_i used for sah_cost
+    /// SAH cost relative to the root area (see the file comment); the expected cost of a ray that
+    /// hits the root box, in units of the constants.
+    double sah_cost = 0.0;
+};
+
+/// Surface area of an axis-aligned box given by min/max corners (0 for inverted or flat boxes'
+/// missing faces; never negative).
+double box_surface_area(const float bounds_min[3], const float bounds_max[3]);
+
+/// Walks `nodes` from the root and fills `out`. Safe on any input: child and leaf indices are
+/// bounds-checked and the walk stops below format::kMaxBvhDepth; an out-of-range child, a node
+/// reached twice or too deep a tree returns an error (validated files never do).
+Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal_cost,
+                         float intersection_cost, BvhStats& out);
+
+/// Just the SAH cost (compute_bvh_stats(...).sah_cost), 0 on a malformed tree. Equal to
+/// compiler::bvh_sah_cost for a valid tree.
+double bvh_sah_cost(std::span<const format::BvhNode> nodes, float traversal_cost,
+                    float intersection_cost);
+
+} // namespace kiln
