@@ -120,7 +120,6 @@ class BinnedSahBuilder {
         Box4 lbox = Box4::empty(), lcen = Box4::empty(), rbox = Box4::empty(), rcen = Box4::empty();
         uint32_t mid = begin;
         if (split.valid && split.sweep) {
-            sort_by_centroid(begin, end, split.axis);
             mid = begin + static_cast<uint32_t>(split.bin);
             bounds(begin, mid, lbox, lcen);
             bounds(mid, end, rbox, rcen);
@@ -215,18 +214,10 @@ class BinnedSahBuilder {
         nodes_[index].count = (end - begin) | bit;
     }
 
-    /// Sorts [begin, end) by centroid along `axis`, ties by kind and id (deterministic).
-    void sort_by_centroid(uint32_t begin, uint32_t end, int axis) {
-        std::sort(refs_.data() + begin, refs_.data() + end, [axis](const PrimRef& a, const PrimRef& b) {
-            const float ca = a.centroid()[axis], cb = b.centroid()[axis];
-            if (ca != cb) return ca < cb;
-            if (a.analytic() != b.analytic()) return b.analytic();
-            return a.id() < b.id();
-        });
-    }
-
     /// Full SAH sweep for small nodes: every split position of the centroid order on each axis.
-    /// Degenerate centroids (all equal) give no split, as in the binned case.
+    /// On success the range is left sorted along the chosen axis (stable: ties keep their order),
+    /// so the split is at begin + bin. Degenerate centroids (all equal) give no split, as in the
+    /// binned case.
     Split sweep_split(uint32_t begin, uint32_t end, const Box4& box, const Box4& centroids) {
         Split best;
         if (!(centroids.max_half_extent() > 0.0f)) return best;
@@ -235,18 +226,31 @@ class BinnedSahBuilder {
         const float node_area = box.scaled_area(s);
         if (!(node_area > 0.0f)) return best;
         const uint32_t n = end - begin;
+        const PrimRef* refs = refs_.data() + begin;
+        uint8_t order[3][kSweepMaxPrims];
         float best_cost = __builtin_huge_valf();
         for (int k = 0; k < 3; ++k) {
-            sort_by_centroid(begin, end, k);
+            float key[kSweepMaxPrims];
+            uint8_t* o = order[k];
+            for (uint32_t i = 0; i < n; ++i) {
+                const float c = refs[i].centroid()[k];
+                uint32_t j = i;
+                for (; j > 0 && key[j - 1] > c; --j) { // stable insertion sort
+                    key[j] = key[j - 1];
+                    o[j] = o[j - 1];
+                }
+                key[j] = c;
+                o[j] = static_cast<uint8_t>(i);
+            }
             float right_cost[kSweepMaxPrims];
             Box4 acc = Box4::empty();
             for (uint32_t i = n - 1; i > 0; --i) {
-                acc.grow(refs_[begin + i].lo_xyz(), refs_[begin + i].hi_xyz());
+                acc.grow(refs[o[i]].lo_xyz(), refs[o[i]].hi_xyz());
                 right_cost[i] = acc.scaled_area(s) * static_cast<float>(n - i);
             }
             Box4 left = Box4::empty();
             for (uint32_t i = 1; i < n; ++i) {
-                left.grow(refs_[begin + i - 1].lo_xyz(), refs_[begin + i - 1].hi_xyz());
+                left.grow(refs[o[i - 1]].lo_xyz(), refs[o[i - 1]].hi_xyz());
                 const float cost = left.scaled_area(s) * static_cast<float>(i) + right_cost[i];
                 if (cost < best_cost) {
                     best_cost = cost;
@@ -254,7 +258,11 @@ class BinnedSahBuilder {
                 }
             }
         }
-        if (best.valid) best.cost = ct_ + ci_ * best_cost / node_area;
+        if (!best.valid) return best;
+        best.cost = ct_ + ci_ * best_cost / node_area;
+        PrimRef sorted[kSweepMaxPrims];
+        for (uint32_t i = 0; i < n; ++i) sorted[i] = refs[order[best.axis][i]];
+        std::copy(sorted, sorted + n, refs_.data() + begin);
         return best;
     }
 

@@ -20,7 +20,7 @@ inline glm::mat4 make_world_from_object(const glm::vec3& translation, const glm:
     r = r * glm::rotate(identity, glm::radians(rotation_degrees.y), glm::vec3(0.0f, 1.0f, 0.0f));
     r = r * glm::rotate(identity, glm::radians(rotation_degrees.z), glm::vec3(0.0f, 0.0f, 1.0f));
     const glm::mat4 s = glm::scale(identity, scale);
-    return t * s * r;
+    return t * r * s;
 }
 
 /// Writes the affine part of `m` as 3x4 row-major: out[r * 4 + c] = m[c][r] (glm is column-major).

@@ -4,5 +4,6 @@ target_link_libraries(kiln_runtime_core INTERFACE kiln_format)
 
 add_subdirectory(host)
 add_subdirectory(cpu)
+add_subdirectory(cuda)
 add_subdirectory(image)
 add_subdirectory(app)

@@ -10,6 +10,7 @@
 #include <glm/glm.hpp>
 
 #include <algorithm>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -25,6 +26,12 @@ std::vector<uint32_t> parse_list(const std::string& s) {
     std::string item;
     while (std::getline(in, item, ',')) out.push_back(static_cast<uint32_t>(std::stoul(item)));
     return out;
+}
+
+double cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 } // namespace
@@ -48,8 +55,8 @@ int main(int argc, char** argv) {
             meshes.push_back((assets / rel).string());
         }
     }
-    std::printf("| mesh | triangles | bins | max leaf | SAH cost | nodes | depth | build ms |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    std::printf("| mesh | triangles | bins | max leaf | SAH cost | nodes | depth | build ms (wall) | CPU ms |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (const std::string& path : meshes) {
         kiln::compiler::SceneIR scene;
         scene.materials.emplace_back();
@@ -66,19 +73,22 @@ int main(int argc, char** argv) {
                 config.max_leaf_size = l;
                 config.threads = threads;
                 float best = 1e30f;
+                double best_cpu = 1e30;
                 kiln::compiler::BvhBuildResult out;
                 for (uint32_t r = 0; r < repeat; ++r) {
+                    const double c0 = cpu_seconds();
                     const kiln::Status bs = kiln::compiler::build_bvh(scene.triangle_positions, scene.analytics, config, out);
                     if (!bs.ok()) {
                         std::fprintf(stderr, "%s\n", bs.message().c_str());
                         return 1;
                     }
                     best = std::min(best, out.info.build_seconds);
+                    best_cpu = std::min(best_cpu, cpu_seconds() - c0);
                 }
-                std::printf("| %s | %zu | %u | %u | %.2f | %zu | %u | %.1f |\n", name.c_str(),
+                std::printf("| %s | %zu | %u | %u | %.2f | %zu | %u | %.1f | %.1f |\n", name.c_str(),
                             scene.triangle_positions.size(), b, l, static_cast<double>(out.info.sah_cost),
                             out.nodes.size(), kiln::compiler::bvh_depth(out.nodes),
-                            1000.0 * static_cast<double>(best));
+                            1000.0 * static_cast<double>(best), 1000.0 * best_cpu);
                 std::fflush(stdout);
             }
         }

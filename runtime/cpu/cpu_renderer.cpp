@@ -16,8 +16,6 @@ template <class S> KILN_INLINE uint32_t sample_rays(const S& sample) {
     }
 }
 
-constexpr uint32_t bit(host::Aov aov) { return host::aov_bit(aov); }
-
 } // namespace
 
 Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
@@ -63,49 +61,33 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
     const uint32_t x1 = std::min(x0 + tile_size_, settings_.width);
     const uint32_t y1 = std::min(y0 + tile_size_, settings_.height);
     const SceneView& scene = *scene_;
-    const uint32_t mask = aov_mask_;
-    float* const albedo = aovs_[static_cast<uint32_t>(host::Aov::Albedo)].data();
-    float* const normal = aovs_[static_cast<uint32_t>(host::Aov::Normal)].data();
-    float* const depth = aovs_[static_cast<uint32_t>(host::Aov::Depth)].data();
-    float* const material = aovs_[static_cast<uint32_t>(host::Aov::MaterialId)].data();
-    float* const metal_rough = aovs_[static_cast<uint32_t>(host::Aov::MetalRough)].data();
-    float* const heat = aovs_[static_cast<uint32_t>(host::Aov::BvhHeat)].data();
+    auto aov = [this](host::Aov a) {
+        std::vector<float>& v = aovs_[static_cast<uint32_t>(a)];
+        return v.empty() ? nullptr : v.data();
+    };
+    FilmView film;
+    film.radiance = radiance_.data();
+    film.albedo = aov(host::Aov::Albedo);
+    film.normal = aov(host::Aov::Normal);
+    film.depth = aov(host::Aov::Depth);
+    film.material_id = aov(host::Aov::MaterialId);
+    film.metal_rough = aov(host::Aov::MetalRough);
+    film.bvh_heat = aov(host::Aov::BvhHeat);
     uint64_t rays = 0;
     uint64_t nonfinite = 0;
 
     for (uint32_t y = y0; y < y1; ++y) {
         for (uint32_t x = x0; x < x1; ++x) {
             const size_t p = size_t{y} * settings_.width + x;
-            // Samples are added one at a time, in index order, so the sums do not depend on how
-            // samples are split into passes.
-            Vec3 sum{radiance_[3 * p], radiance_[3 * p + 1], radiance_[3 * p + 2]};
+            // film_add (runtime/core/film.h, shared with the GPU) adds one sample at a time; we
+            // add them in index order, so the sums do not depend on how samples are split into
+            // passes, on the tile size or on the thread count.
             for (uint32_t s = first; s < end; ++s) {
                 const PixelSample r = render_pixel_sample(scene, camera_, settings_, x, y, s);
-                sum += r.radiance;
+                film_add(film, p, r, s);
                 rays += sample_rays(r);
                 nonfinite += is_finite(r.radiance) ? 0u : 1u;
-                if (mask == 0) continue;
-                if (mask & bit(host::Aov::Albedo)) {
-                    albedo[3 * p] += r.albedo.x;
-                    albedo[3 * p + 1] += r.albedo.y;
-                    albedo[3 * p + 2] += r.albedo.z;
-                }
-                if (mask & bit(host::Aov::Normal)) {
-                    normal[3 * p] += r.normal.x;
-                    normal[3 * p + 1] += r.normal.y;
-                    normal[3 * p + 2] += r.normal.z;
-                }
-                if (mask & bit(host::Aov::Depth)) depth[p] += r.depth;
-                if ((mask & bit(host::Aov::MaterialId)) && s == 0) material[p] = r.material_id;
-                if (mask & bit(host::Aov::MetalRough)) {
-                    metal_rough[2 * p] += r.metallic;
-                    metal_rough[2 * p + 1] += r.roughness;
-                }
-                if (mask & bit(host::Aov::BvhHeat)) heat[p] += r.bvh_nodes;
             }
-            radiance_[3 * p] = sum.x;
-            radiance_[3 * p + 1] = sum.y;
-            radiance_[3 * p + 2] = sum.z;
         }
     }
     stats.samples += uint64_t{x1 - x0} * (y1 - y0) * (end - first);

@@ -9,6 +9,7 @@
 /// therefore bit-identical for any thread count, tile size and split of the samples into passes.
 
 #include "format/status.h"
+#include "runtime/core/film.h"
 #include "runtime/core/integrator.h"
 #include "runtime/core/scene_view.h"
 #include "runtime/host/aov.h"

@@ -1,0 +1,265 @@
+#include "runtime/cuda/cuda_renderer.h"
+
+#include "runtime/core/film.h"
+#include "runtime/cuda/cuda_check.h"
+
+#include <chrono>
+#include <cstring>
+
+namespace kiln::cuda {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+/// One thread per pixel: samples [first, end) in index order, added to the film like the CPU does.
+__global__ void render_kernel(SceneView scene, Camera camera, RenderSettings settings, FilmView film,
+                              uint32_t first, uint32_t end, unsigned long long* rays) {
+    const uint32_t x = blockIdx.x * blockDim.x + threadIdx.x;
+    const uint32_t y = blockIdx.y * blockDim.y + threadIdx.y;
+    if (x >= settings.width || y >= settings.height) return;
+    const size_t p = size_t{y} * settings.width + x;
+    uint32_t local_rays = 0;
+    for (uint32_t s = first; s < end; ++s) {
+        const PixelSample r = render_pixel_sample(scene, camera, settings, x, y, s);
+        film_add(film, p, r, s);
+        local_rays += r.ray_count;
+    }
+    atomicAdd(rays, static_cast<unsigned long long>(local_rays));
+}
+
+/// Copies host memory (possibly a file mapping) to the device through two pinned staging buffers, so
+/// the host copy of one chunk overlaps the DMA of the previous one.
+class Uploader {
+  public:
+    ~Uploader() {
+        for (int i = 0; i < 2; ++i) {
+            if (events_[i] != nullptr) cudaEventDestroy(events_[i]);
+            if (staging_[i] != nullptr) cudaFreeHost(staging_[i]);
+        }
+        if (stream_ != nullptr) cudaStreamDestroy(stream_);
+    }
+    Status init() {
+        KILN_CUDA_TRY(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+        for (int i = 0; i < 2; ++i) {
+            KILN_CUDA_TRY(cudaMallocHost(&staging_[i], kChunk));
+            KILN_CUDA_TRY(cudaEventCreateWithFlags(&events_[i], cudaEventDisableTiming));
+        }
+        return Status::success();
+    }
+    Status copy(void* device, const void* host, size_t bytes) {
+        auto* dst = static_cast<uint8_t*>(device);
+        const auto* src = static_cast<const uint8_t*>(host);
+        for (size_t done = 0; done < bytes;) {
+            const size_t n = bytes - done < kChunk ? bytes - done : kChunk;
+            KILN_CUDA_TRY(cudaEventSynchronize(events_[next_])); // buffer free again
+            std::memcpy(staging_[next_], src + done, n);
+            KILN_CUDA_TRY(cudaMemcpyAsync(dst + done, staging_[next_], n, cudaMemcpyHostToDevice, stream_));
+            KILN_CUDA_TRY(cudaEventRecord(events_[next_], stream_));
+            next_ ^= 1;
+            done += n;
+        }
+        return Status::success();
+    }
+    Status finish() {
+        KILN_CUDA_TRY(cudaStreamSynchronize(stream_));
+        return Status::success();
+    }
+
+  private:
+    static constexpr size_t kChunk = size_t{32} << 20;
+    cudaStream_t stream_ = nullptr;
+    void* staging_[2] = {nullptr, nullptr};
+    cudaEvent_t events_[2] = {nullptr, nullptr};
+    int next_ = 0;
+};
+
+} // namespace
+
+struct CudaRenderer::Impl {
+    std::vector<void*> allocations;
+    SceneView device_scene;
+    RenderSettings settings;
+    Camera camera;
+    FilmView film;
+    size_t pixels = 0;
+    unsigned long long* rays = nullptr;
+    uint32_t samples_done = 0;
+    uint64_t rays_total = 0;
+    CudaStartStats start;
+
+    ~Impl() {
+        for (void* p : allocations) cudaFree(p);
+    }
+
+    Status allocate(void** out, size_t bytes) {
+        *out = nullptr;
+        size_t free_bytes = 0, total = 0;
+        const cudaError_t err = cudaMalloc(out, bytes == 0 ? 1 : bytes);
+        if (err != cudaSuccess) {
+            cudaGetLastError();
+            cudaMemGetInfo(&free_bytes, &total);
+            return Status::error("CUDA out of memory: needed " + std::to_string(bytes) + " bytes, " +
+                                 std::to_string(free_bytes) + " free of " + std::to_string(total) +
+                                 " (" + cudaGetErrorString(err) + ")");
+        }
+        allocations.push_back(*out);
+        return Status::success();
+    }
+
+    template <class T>
+    Status upload(Uploader& up, const T* host, uint32_t count, const T*& device) {
+        device = nullptr;
+        if (host == nullptr || count == 0) return Status::success();
+        void* d = nullptr;
+        const size_t bytes = sizeof(T) * count;
+        KILN_TRY(allocate(&d, bytes));
+        KILN_TRY(up.copy(d, host, bytes));
+        start.upload_bytes += bytes;
+        device = static_cast<const T*>(d);
+        return Status::success();
+    }
+
+    Status film_channel(bool enabled, size_t floats_per_pixel, float*& out, float init) {
+        out = nullptr;
+        if (!enabled) return Status::success();
+        void* d = nullptr;
+        KILN_TRY(allocate(&d, pixels * floats_per_pixel * sizeof(float)));
+        if (init == 0.0f) {
+            KILN_CUDA_TRY(cudaMemset(d, 0, pixels * floats_per_pixel * sizeof(float)));
+        } else {
+            std::vector<float> v(pixels * floats_per_pixel, init);
+            KILN_CUDA_TRY(cudaMemcpy(d, v.data(), v.size() * sizeof(float), cudaMemcpyHostToDevice));
+        }
+        out = static_cast<float*>(d);
+        return Status::success();
+    }
+};
+
+bool built() { return true; }
+
+int device_count(std::string* why) {
+    int n = 0;
+    const cudaError_t err = cudaGetDeviceCount(&n);
+    if (err != cudaSuccess) {
+        cudaGetLastError();
+        if (why != nullptr) *why = cudaGetErrorString(err);
+        return 0;
+    }
+    if (n == 0 && why != nullptr) *why = "no CUDA device";
+    return n;
+}
+
+CudaRenderer::CudaRenderer() : impl_(std::make_unique<Impl>()) {}
+CudaRenderer::~CudaRenderer() = default;
+
+Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
+                          const CudaRenderOptions& options) {
+    Impl& m = *impl_;
+    if (host.settings == nullptr) return Status::error("CUDA renderer: the scene has no settings");
+    if (settings.width == 0 || settings.height == 0) return Status::error("CUDA renderer: empty image");
+
+    Clock::time_point t = Clock::now();
+    KILN_CUDA_TRY(cudaSetDevice(options.device));
+    KILN_CUDA_TRY(cudaFree(nullptr)); // creates the context
+    m.start.context_seconds = seconds_since(t);
+    cudaDeviceProp prop{};
+    KILN_CUDA_TRY(cudaGetDeviceProperties(&prop, options.device));
+    m.start.device_name = prop.name;
+    size_t free_bytes = 0, total = 0;
+    KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
+    m.start.device_free_before = free_bytes;
+    m.start.device_total = total;
+
+    t = Clock::now();
+    Uploader up;
+    KILN_TRY(up.init());
+    SceneView& d = m.device_scene;
+    d = host;
+    KILN_TRY(m.upload(up, host.settings, 1u, d.settings));
+    KILN_TRY(m.upload(up, host.materials, host.material_count, d.materials));
+    KILN_TRY(m.upload(up, host.nodes, host.node_count, d.nodes));
+    KILN_TRY(m.upload(up, host.triangle_positions, host.triangle_count, d.triangle_positions));
+    KILN_TRY(m.upload(up, host.triangle_attributes, host.triangle_count, d.triangle_attributes));
+    KILN_TRY(m.upload(up, host.analytics, host.analytic_count, d.analytics));
+    KILN_TRY(m.upload(up, host.lights, host.light_count, d.lights));
+    KILN_TRY(up.finish());
+    m.start.upload_seconds = seconds_since(t);
+
+    m.settings = settings;
+    m.camera = make_camera(*host.settings, settings.width, settings.height);
+    m.pixels = size_t{settings.width} * settings.height;
+    KILN_TRY(m.film_channel(true, 3, m.film.radiance, 0.0f));
+    KILN_TRY(m.film_channel(options.albedo, 3, m.film.albedo, 0.0f));
+    KILN_TRY(m.film_channel(options.normal, 3, m.film.normal, 0.0f));
+    KILN_TRY(m.film_channel(options.depth, 1, m.film.depth, 0.0f));
+    KILN_TRY(m.film_channel(options.material_id, 1, m.film.material_id, -1.0f));
+    KILN_TRY(m.film_channel(options.metal_rough, 2, m.film.metal_rough, 0.0f));
+    KILN_TRY(m.film_channel(options.bvh_heat, 1, m.film.bvh_heat, 0.0f));
+    void* rays = nullptr;
+    KILN_TRY(m.allocate(&rays, sizeof(unsigned long long)));
+    KILN_CUDA_TRY(cudaMemset(rays, 0, sizeof(unsigned long long)));
+    m.rays = static_cast<unsigned long long*>(rays);
+    KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
+    m.start.device_free_after = free_bytes;
+    return Status::success();
+}
+
+Status CudaRenderer::render_samples(uint32_t end) {
+    Impl& m = *impl_;
+    if (end < m.samples_done) return Status::error("CUDA renderer: samples already rendered");
+    if (end == m.samples_done) return Status::success();
+    const dim3 block(16, 8);
+    const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
+    render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, m.samples_done, end, m.rays);
+    KILN_CUDA_TRY(cudaGetLastError());
+    KILN_CUDA_TRY(cudaDeviceSynchronize());
+    unsigned long long rays = 0;
+    KILN_CUDA_TRY(cudaMemcpy(&rays, m.rays, sizeof(rays), cudaMemcpyDeviceToHost));
+    m.rays_total = rays;
+    m.samples_done = end;
+    return Status::success();
+}
+
+uint32_t CudaRenderer::samples_done() const { return impl_->samples_done; }
+uint64_t CudaRenderer::rays_traced() const { return impl_->rays_total; }
+const CudaStartStats& CudaRenderer::start_stats() const { return impl_->start; }
+
+namespace {
+
+Status download_mean(const float* device, size_t count, uint32_t samples, bool divide,
+                     std::vector<float>& out) {
+    out.assign(count, 0.0f);
+    if (device == nullptr) return Status::error("CUDA renderer: channel not enabled");
+    KILN_CUDA_TRY(cudaMemcpy(out.data(), device, count * sizeof(float), cudaMemcpyDeviceToHost));
+    if (divide && samples > 0) {
+        const float inv = 1.0f / static_cast<float>(samples);
+        for (float& v : out) v *= inv;
+    }
+    return Status::success();
+}
+
+} // namespace
+
+Status CudaRenderer::mean_radiance(std::vector<float>& out) const {
+    return download_mean(impl_->film.radiance, impl_->pixels * 3, impl_->samples_done, true, out);
+}
+
+Status CudaRenderer::mean_channel(const std::string& name, std::vector<float>& out) const {
+    const FilmView& f = impl_->film;
+    const size_t n = impl_->pixels;
+    const uint32_t s = impl_->samples_done;
+    if (name == "albedo") return download_mean(f.albedo, n * 3, s, true, out);
+    if (name == "normal") return download_mean(f.normal, n * 3, s, true, out);
+    if (name == "depth") return download_mean(f.depth, n, s, true, out);
+    if (name == "material_id") return download_mean(f.material_id, n, s, false, out);
+    if (name == "metal_rough") return download_mean(f.metal_rough, n * 2, s, true, out);
+    if (name == "bvh_heat") return download_mean(f.bvh_heat, n, s, true, out);
+    return Status::error("CUDA renderer: unknown channel " + name);
+}
+
+} // namespace kiln::cuda

@@ -1,0 +1,67 @@
+#pragma once
+/// \file
+/// The CUDA backend: uploads a SceneView's sections to the device through pinned staging buffers and
+/// renders it with the runtime/core integrator (the same functions the CPU backend calls). This
+/// header has no CUDA types, so kiln-render compiles against it with or without nvcc.
+
+#include "format/status.h"
+#include "runtime/core/integrator.h"
+#include "runtime/core/scene_view.h"
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace kiln::cuda {
+
+/// Whether the CUDA backend was compiled into this binary.
+bool built();
+
+/// Number of usable CUDA devices (0 without a driver or a GPU); `why` says why when 0.
+int device_count(std::string* why = nullptr);
+
+struct CudaRenderOptions {
+    int device = 0;
+    bool albedo = false, normal = false, depth = false, material_id = false, metal_rough = false,
+         bvh_heat = false; ///< first-hit channels to accumulate
+};
+
+/// Timings and sizes of start-up, for --stats.
+struct CudaStartStats {
+    std::string device_name;
+    double context_seconds = 0.0;
+    double upload_seconds = 0.0;
+    uint64_t upload_bytes = 0;
+    uint64_t device_free_before = 0, device_free_after = 0, device_total = 0;
+};
+
+class CudaRenderer {
+  public:
+    CudaRenderer();
+    ~CudaRenderer();
+    CudaRenderer(const CudaRenderer&) = delete;
+    CudaRenderer& operator=(const CudaRenderer&) = delete;
+
+    /// Creates the context, uploads the scene and allocates the film.
+    Status init(const SceneView& host_scene, const RenderSettings& settings,
+                const CudaRenderOptions& options);
+    /// Traces samples [samples_done(), end) of every pixel (synchronous).
+    Status render_samples(uint32_t end);
+
+    uint32_t samples_done() const;
+    uint64_t rays_traced() const;
+    const CudaStartStats& start_stats() const;
+
+    /// Mean radiance, 3 floats per pixel, rows top to bottom.
+    Status mean_radiance(std::vector<float>& out) const;
+    /// Mean of one first-hit channel (by name: albedo, normal, depth, material_id, metal_rough,
+    /// bvh_heat); material_id is sample 0's value.
+    Status mean_channel(const std::string& name, std::vector<float>& out) const;
+
+  private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+} // namespace kiln::cuda

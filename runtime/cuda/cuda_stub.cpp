@@ -1,0 +1,32 @@
+// The CUDA backend's entry points for builds without nvcc: report that it is not built.
+#include "runtime/cuda/cuda_renderer.h"
+
+namespace kiln::cuda {
+
+struct CudaRenderer::Impl {
+    CudaStartStats start;
+};
+
+bool built() { return false; }
+
+int device_count(std::string* why) {
+    if (why != nullptr) *why = "this kiln-render was built without the CUDA backend";
+    return 0;
+}
+
+CudaRenderer::CudaRenderer() : impl_(std::make_unique<Impl>()) {}
+CudaRenderer::~CudaRenderer() = default;
+
+Status CudaRenderer::init(const SceneView&, const RenderSettings&, const CudaRenderOptions&) {
+    return Status::error("the CUDA backend is not built into this kiln-render");
+}
+Status CudaRenderer::render_samples(uint32_t) { return Status::error("CUDA backend not built"); }
+uint32_t CudaRenderer::samples_done() const { return 0; }
+uint64_t CudaRenderer::rays_traced() const { return 0; }
+const CudaStartStats& CudaRenderer::start_stats() const { return impl_->start; }
+Status CudaRenderer::mean_radiance(std::vector<float>&) const { return Status::error("CUDA backend not built"); }
+Status CudaRenderer::mean_channel(const std::string&, std::vector<float>&) const {
+    return Status::error("CUDA backend not built");
+}
+
+} // namespace kiln::cuda
