@@ -7,8 +7,9 @@ add_library(kiln_render_app STATIC
     outputs.cpp
     progress.cpp
     stats.cpp
+    backend.cpp
 )
-target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_image kiln_format_io)
+target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io)
 
 add_executable(kiln-render render_main.cpp)
 target_link_libraries(kiln-render PRIVATE kiln_render_app kiln_runtime_cpu kiln_runtime_host

@@ -7,7 +7,7 @@
 #include "runtime/app/outputs.h"
 #include "runtime/app/progress.h"
 #include "runtime/app/stats.h"
-#include "runtime/cpu/cpu_renderer.h"
+#include "runtime/app/backend.h"
 #include "runtime/host/scene_loader.h"
 
 #include <CLI/CLI.hpp>
@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -54,7 +55,7 @@ std::string version_text() {
     s += ".kiln format " + std::to_string(format::kVersionMajor) + "." +
          std::to_string(format::kVersionMinor) + " (reads major " +
          std::to_string(format::kVersionMajor) + ", any minor)\n";
-    s += "backends: cpu";
+    s += "backends: " + app::built_backends();
     return s;
 }
 
@@ -138,19 +139,11 @@ int main(int argc, char** argv) {
         std::filesystem::path(opt.output).extension() != ".png") {
         return fail("-o: the output must end in .exr or .png: " + opt.output, 2);
     }
-    if (opt.backend == "cuda") {
-        return fail("--backend cuda: this kiln-render was built without the CUDA backend "
-                    "(backends: cpu)");
-    }
     const bool progress_on = !opt.quiet;
-    if (opt.backend == "auto" && progress_on) {
-        std::fprintf(stderr, "kiln-render: backend auto -> cpu (no CUDA backend built)\n");
-    }
 
     // Open: map + validate. No parsing.
     app::RenderStats stats;
     stats.scene = opt.scene;
-    stats.backend = "cpu";
     Clock::time_point t = Clock::now();
     format::KilnFile file;
     if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) return fail(s.message());
@@ -180,12 +173,17 @@ int main(int argc, char** argv) {
         output = base + ".png";
     }
 
-    cpu::CpuRenderer renderer;
-    cpu::CpuRenderOptions ro;
-    ro.threads = opt.threads;
-    ro.tile_size = opt.tile;
-    ro.aov_mask = aov_mask;
-    if (Status s = renderer.init(scene, rs, ro); !s.ok()) return fail(s.message());
+    app::BackendOptions bo;
+    bo.kind = opt.backend;
+    bo.threads = opt.threads;
+    bo.tile_size = opt.tile;
+    bo.aov_mask = aov_mask;
+    bo.verbose = progress_on;
+    std::unique_ptr<app::RenderBackend> backend;
+    if (Status s = app::make_backend(scene, rs, bo, backend); !s.ok()) return fail(s.message());
+    app::RenderBackend& renderer = *backend;
+    stats.backend = renderer.name();
+    renderer.fill_stats(stats);
 
     // Progressive passes: one sample first, then passes sized to about kPassSeconds each, so
     // progress and the time limit are checked a few times a second.
@@ -202,7 +200,7 @@ int main(int argc, char** argv) {
         const double pass_s = seconds_since(pass_start);
         const double elapsed = seconds_since(render_start);
         if (first == 0) stats.time_to_first_sample_s = seconds_since(start);
-        const double rate = elapsed > 0.0 ? static_cast<double>(renderer.totals().rays) / elapsed : 0.0;
+        const double rate = elapsed > 0.0 ? static_cast<double>(renderer.rays_traced()) / elapsed : 0.0;
         progress.update(renderer.samples_done(), elapsed, rate);
         if (opt.time_limit > 0.0 && elapsed >= opt.time_limit && renderer.samples_done() < spp) {
             stats.time_limit_hit = true;
@@ -216,9 +214,9 @@ int main(int argc, char** argv) {
         pass = static_cast<uint32_t>(std::clamp(next, 1.0, 1024.0));
     }
     stats.render_s = seconds_since(render_start);
-    stats.samples = renderer.totals().samples;
-    stats.rays = renderer.totals().rays;
-    stats.nonfinite_samples = renderer.totals().nonfinite_samples;
+    stats.samples = renderer.samples_traced();
+    stats.rays = renderer.rays_traced();
+    stats.nonfinite_samples = renderer.nonfinite_samples();
     progress.finish(renderer.samples_done(), stats.render_s, stats.rays_per_second());
     if (stats.time_limit_hit && progress_on) {
         std::fprintf(stderr, "kiln-render: time limit of %g s reached after %u of %u spp\n",
@@ -234,9 +232,12 @@ int main(int argc, char** argv) {
     app::RenderedImage image;
     image.width = rs.width;
     image.height = rs.height;
-    image.rgb = renderer.mean_radiance();
+    if (Status s = renderer.mean_radiance(image.rgb); !s.ok()) return fail(s.message());
     for (uint32_t i = 0; i < host::kAovCount; ++i) {
-        if (aov_mask & (1u << i)) image.aovs[i] = renderer.mean_aov(static_cast<host::Aov>(i));
+        if ((aov_mask & (1u << i)) == 0) continue;
+        if (Status s = renderer.mean_aov(static_cast<host::Aov>(i), image.aovs[i]); !s.ok()) {
+            return fail(s.message());
+        }
     }
     app::OutputOptions out;
     out.path = output;
@@ -250,7 +251,7 @@ int main(int argc, char** argv) {
                     {"kiln:depth", std::to_string(rs.max_depth)},
                     {"kiln:render_seconds", seconds},
                     {"kiln:version", KILN_VERSION},
-                    {"kiln:backend", "cpu"},
+                    {"kiln:backend", renderer.name()},
                     {"kiln:scene", opt.scene}};
     if (Status s = app::write_outputs(image, out, stats.outputs); !s.ok()) return fail(s.message());
     stats.write_s = seconds_since(t);

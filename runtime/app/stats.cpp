@@ -67,6 +67,17 @@ std::string format_stats(const RenderStats& s) {
     if (s.nonfinite_samples) {
         add("non-finite       %llu samples\n", static_cast<unsigned long long>(s.nonfinite_samples));
     }
+    if (!s.device.empty()) {
+        const double gbps = s.upload_s > 0.0 ? static_cast<double>(s.upload_bytes) / s.upload_s * 1e-9 : 0.0;
+        add("device           %s\n", s.device.c_str());
+        add("cuda context     %.3f s\n", s.context_s);
+        add("upload           %.3f s, %.2f MiB, %.2f GB/s\n", s.upload_s,
+            static_cast<double>(s.upload_bytes) / 1048576.0, gbps);
+        add("device memory    %.0f MiB free before, %.0f MiB after, %.0f MiB total\n",
+            static_cast<double>(s.device_free_before) / 1048576.0,
+            static_cast<double>(s.device_free_after) / 1048576.0,
+            static_cast<double>(s.device_total) / 1048576.0);
+    }
     add("map+validate     %.3f s\n", s.map_validate_s);
     add("scene view       %.3f s\n", s.scene_view_s);
     add("render           %.3f s\n", s.render_s);
@@ -109,6 +120,14 @@ std::string stats_json(const RenderStats& s) {
                                ", \"write\": " + num(s.write_s) + ", \"total\": " +
                                num(s.total_s) + "}");
     field("time_to_first_sample_seconds", num(s.time_to_first_sample_s));
+    if (!s.device.empty()) {
+        field("cuda", "{\"device\": " + json_string(s.device) + ", \"context_seconds\": " +
+                          num(s.context_s) + ", \"upload_seconds\": " + num(s.upload_s) +
+                          ", \"upload_bytes\": " + num(s.upload_bytes) +
+                          ", \"device_free_before\": " + num(s.device_free_before) +
+                          ", \"device_free_after\": " + num(s.device_free_after) +
+                          ", \"device_total\": " + num(s.device_total) + "}");
+    }
     field("peak_rss_bytes", num(s.peak_rss_bytes));
     field("scene_bytes", num(s.scene_bytes));
     field("file_bytes", num(s.file_bytes), true);

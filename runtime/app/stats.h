@@ -36,6 +36,14 @@ struct RenderStats {
     uint64_t peak_rss_bytes = 0;
     uint64_t scene_bytes = 0; ///< bytes of scene data the renderer reads
     uint64_t file_bytes = 0;  ///< size of the .kiln file
+    // CUDA backend only (device empty otherwise).
+    std::string device;
+    double context_s = 0.0;          ///< CUDA context creation
+    double upload_s = 0.0;           ///< scene upload through pinned staging buffers
+    uint64_t upload_bytes = 0;
+    uint64_t device_free_before = 0; ///< free device memory before the upload
+    uint64_t device_free_after = 0;  ///< free device memory after upload and film allocation
+    uint64_t device_total = 0;
     double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
 };
 

@@ -1,0 +1,115 @@
+#include "runtime/app/backend.h"
+
+#include "runtime/cpu/cpu_renderer.h"
+#include "runtime/cuda/cuda_renderer.h"
+
+#include <cstdio>
+
+namespace kiln::app {
+
+namespace {
+
+class CpuBackend final : public RenderBackend {
+  public:
+    Status init(const SceneView& scene, const RenderSettings& settings, const BackendOptions& o) {
+        cpu::CpuRenderOptions ro;
+        ro.threads = o.threads;
+        ro.tile_size = o.tile_size;
+        ro.aov_mask = o.aov_mask;
+        return renderer_.init(scene, settings, ro);
+    }
+    const char* name() const override { return "cpu"; }
+    Status render_samples(uint32_t end) override { return renderer_.render_samples(end); }
+    uint32_t samples_done() const override { return renderer_.samples_done(); }
+    uint64_t samples_traced() const override { return renderer_.totals().samples; }
+    uint64_t rays_traced() const override { return renderer_.totals().rays; }
+    uint64_t nonfinite_samples() const override { return renderer_.totals().nonfinite_samples; }
+    uint32_t thread_count() const override { return renderer_.thread_count(); }
+    Status mean_radiance(std::vector<float>& out) const override {
+        out = renderer_.mean_radiance();
+        return Status::success();
+    }
+    Status mean_aov(host::Aov aov, std::vector<float>& out) const override {
+        out = renderer_.mean_aov(aov);
+        return Status::success();
+    }
+
+  private:
+    cpu::CpuRenderer renderer_;
+};
+
+class CudaBackend final : public RenderBackend {
+  public:
+    Status init(const SceneView& scene, const RenderSettings& settings, const BackendOptions& o) {
+        cuda::CudaRenderOptions co;
+        auto on = [&](host::Aov a) { return (o.aov_mask & host::aov_bit(a)) != 0; };
+        co.albedo = on(host::Aov::Albedo);
+        co.normal = on(host::Aov::Normal);
+        co.depth = on(host::Aov::Depth);
+        co.material_id = on(host::Aov::MaterialId);
+        co.metal_rough = on(host::Aov::MetalRough);
+        co.bvh_heat = on(host::Aov::BvhHeat);
+        pixels_ = uint64_t{settings.width} * settings.height;
+        return renderer_.init(scene, settings, co);
+    }
+    const char* name() const override { return "cuda"; }
+    Status render_samples(uint32_t end) override { return renderer_.render_samples(end); }
+    uint32_t samples_done() const override { return renderer_.samples_done(); }
+    uint64_t samples_traced() const override { return pixels_ * renderer_.samples_done(); }
+    uint64_t rays_traced() const override { return renderer_.rays_traced(); }
+    uint64_t nonfinite_samples() const override { return 0; }
+    uint32_t thread_count() const override { return 0; }
+    Status mean_radiance(std::vector<float>& out) const override { return renderer_.mean_radiance(out); }
+    Status mean_aov(host::Aov aov, std::vector<float>& out) const override {
+        return renderer_.mean_channel(host::aov_desc(aov).name, out);
+    }
+    void fill_stats(RenderStats& s) const override {
+        const cuda::CudaStartStats& c = renderer_.start_stats();
+        s.device = c.device_name;
+        s.context_s = c.context_seconds;
+        s.upload_s = c.upload_seconds;
+        s.upload_bytes = c.upload_bytes;
+        s.device_free_before = c.device_free_before;
+        s.device_free_after = c.device_free_after;
+        s.device_total = c.device_total;
+    }
+
+  private:
+    cuda::CudaRenderer renderer_;
+    uint64_t pixels_ = 0;
+};
+
+} // namespace
+
+std::string built_backends() { return cuda::built() ? "cpu, cuda" : "cpu"; }
+
+Status make_backend(const SceneView& scene, const RenderSettings& settings,
+                    const BackendOptions& options, std::unique_ptr<RenderBackend>& out) {
+    std::string why;
+    const int devices = cuda::device_count(&why);
+    bool use_cuda = false;
+    if (options.kind == "cuda") {
+        if (devices == 0) return Status::error("--backend cuda: no usable CUDA device (" + why + ")");
+        use_cuda = true;
+    } else if (options.kind == "auto") {
+        use_cuda = devices > 0;
+        if (options.verbose) {
+            std::fprintf(stderr, "kiln-render: backend auto -> %s%s%s\n", use_cuda ? "cuda" : "cpu",
+                         use_cuda ? "" : " (", use_cuda ? "" : (why + ")").c_str());
+        }
+    } else if (options.kind != "cpu") {
+        return Status::error("unknown backend " + options.kind);
+    }
+    if (use_cuda) {
+        auto b = std::make_unique<CudaBackend>();
+        KILN_TRY(b->init(scene, settings, options));
+        out = std::move(b);
+    } else {
+        auto b = std::make_unique<CpuBackend>();
+        KILN_TRY(b->init(scene, settings, options));
+        out = std::move(b);
+    }
+    return Status::success();
+}
+
+} // namespace kiln::app
