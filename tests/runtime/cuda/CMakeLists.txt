@@ -1,0 +1,5 @@
+# GPU tests: link only the runtime (no compiler libraries), so the binary runs on a bare GPU machine.
+kiln_add_test(test_cuda_agreement
+    SOURCES test_cuda_agreement.cpp
+    LIBS kiln_runtime_cpu kiln_runtime_cuda kiln_runtime_host kiln_format_io)
+target_link_options(test_cuda_agreement PRIVATE -static-libstdc++ -static-libgcc)
