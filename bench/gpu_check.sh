@@ -27,7 +27,9 @@ for s in cornell_reference kiln_cornell cornell bunny_cornell mats microfacets; 
     for b in cuda cpu; do
         spp=256; [ $b = cpu ] && spp=8
         echo "== $s $b $spp spp" >> "$OUT/timings.txt"
-        $BIN/kiln-render $SC/$s.kiln --backend $b --spp $spp --quiet --stats -o "$OUT/${s}_$b.png" >> "$OUT/timings.txt" 2>&1
+        img=/tmp/${s}_$b.png
+        case "$s-$b" in kiln_cornell-cuda|bunny_cornell-cuda) img="$OUT/${s}_$b.png" ;; esac
+        $BIN/kiln-render $SC/$s.kiln --backend $b --spp $spp --quiet --stats -o "$img" >> "$OUT/timings.txt" 2>&1
     done
 done
 grep -E "^==|rays/s|render  |first sample|upload|cuda context|device  " "$OUT/timings.txt"
