@@ -1,0 +1,19 @@
+# End-to-end tests through the command-line tools.
+add_test(NAME Cli.EverySeedSceneCompilesDumpsAndRenders
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/seed_scenes.sh ${PROJECT_BINARY_DIR} ${KILN_SHARED_ASSETS_DIR})
+set_tests_properties(Cli.EverySeedSceneCompilesDumpsAndRenders PROPERTIES
+    TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIP:")
+
+# Bad input reaches the user as a located message and a non-zero exit, and leaves no output.
+add_test(NAME Cli.SyntaxErrorGivesLineAndColumn
+         COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/bad_syntax.json -o ${CMAKE_CURRENT_BINARY_DIR}/bad.kiln; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/bad.kiln && echo EXIT_NONZERO")
+set_tests_properties(Cli.SyntaxErrorGivesLineAndColumn PROPERTIES
+    PASS_REGULAR_EXPRESSION "bad_syntax.json:[0-9]+:[0-9]+:.*EXIT_NONZERO")
+add_test(NAME Cli.UnknownMaterialNamesTheObject
+         COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/bad_unknown_material.json -o ${CMAKE_CURRENT_BINARY_DIR}/bad2.kiln 2>&1; test $? -ne 0 && echo EXIT_NONZERO")
+set_tests_properties(Cli.UnknownMaterialNamesTheObject PROPERTIES
+    PASS_REGULAR_EXPRESSION "/Objects/[0-9]+/MATERIAL.*EXIT_NONZERO")
+add_test(NAME Cli.RenderRefusesTruncatedFile
+         COMMAND sh -c "head -c 100 ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln > ${CMAKE_CURRENT_BINARY_DIR}/trunc.kiln; $<TARGET_FILE:kiln-render> ${CMAKE_CURRENT_BINARY_DIR}/trunc.kiln -o ${CMAKE_CURRENT_BINARY_DIR}/t.png 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/t.png && echo EXIT_NONZERO")
+set_tests_properties(Cli.RenderRefusesTruncatedFile PROPERTIES
+    PASS_REGULAR_EXPRESSION "trunc.kiln:.*EXIT_NONZERO")
