@@ -1,6 +1,7 @@
 #include "compiler/bvh_builder.h"
 
 #include "compiler/bvh_binned_sah.h"
+#include "format/bvh_stats.h"
 #include "compiler/bvh_build_types.h"
 
 #include <algorithm>
@@ -56,12 +57,6 @@ struct Emitter {
 };
 
 bool finite3(const float* p) { return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]); }
-
-double half_area(const BvhNode& n) {
-    double e[3];
-    for (int k = 0; k < 3; ++k) e[k] = std::max(0.0, double{n.bounds_max[k]} - double{n.bounds_min[k]});
-    return e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
-}
 
 } // namespace
 
@@ -122,33 +117,11 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
     info.max_leaf_size = leaf_size;
     info.traversal_cost = config.traversal_cost;
     info.intersection_cost = config.intersection_cost;
-    info.sah_cost = bvh_sah_cost(out.nodes, config.traversal_cost, config.intersection_cost);
+    info.sah_cost = static_cast<float>(
+        kiln::bvh_sah_cost(out.nodes, config.traversal_cost, config.intersection_cost));
     info.build_seconds =
         std::chrono::duration<float>(std::chrono::steady_clock::now() - start).count();
     return Status::success();
-}
-
-float bvh_sah_cost(std::span<const format::BvhNode> nodes, float traversal_cost, float intersection_cost) {
-    if (nodes.empty()) return 0.0f;
-    const double root_area = half_area(nodes[0]);
-    double cost = 0.0;
-    std::vector<uint32_t> stack{0};
-    size_t visited = 0;
-    while (!stack.empty() && visited++ <= nodes.size()) {
-        const BvhNode& n = nodes[stack.back()];
-        stack.pop_back();
-        const double weight = root_area > 0.0 ? half_area(n) / root_area : 1.0;
-        if (n.count == 0) {
-            cost += double{traversal_cost} * weight;
-            if (size_t{n.first} + 1 < nodes.size()) {
-                stack.push_back(n.first);
-                stack.push_back(n.first + 1);
-            }
-        } else {
-            cost += double{intersection_cost} * double(n.count & format::kLeafCountMask) * weight;
-        }
-    }
-    return static_cast<float>(cost);
 }
 
 uint32_t bvh_depth(std::span<const format::BvhNode> nodes) {

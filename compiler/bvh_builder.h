@@ -49,11 +49,7 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
                  std::span<const format::AnalyticPrimitive> analytics, const BvhBuildConfig& config,
                  BvhBuildResult& out);
 
-/// SAH cost of a finished node array: C_t per interior node plus C_i per primitive of each leaf,
-/// each weighted by the node's surface area relative to the root's (1 for every node when the root
-/// has zero area). Walks the tree from the root, so the padding node is ignored. Shared with
-/// kiln-dump.
-float bvh_sah_cost(std::span<const format::BvhNode> nodes, float traversal_cost, float intersection_cost);
+/// The SAH cost of the result is kiln::bvh_sah_cost (format/bvh_stats.h), shared with kiln-dump.
 
 /// Number of edges on the longest root-to-leaf path of a node array (0 for a single leaf).
 uint32_t bvh_depth(std::span<const format::BvhNode> nodes);

@@ -4,6 +4,7 @@ add_library(kiln_format INTERFACE)
 target_link_libraries(kiln_format INTERFACE kiln_options)
 
 add_library(kiln_format_io STATIC
+    bvh_stats.cpp
     checksum.cpp
     reader.cpp
     validate.cpp

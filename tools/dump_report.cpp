@@ -1,7 +1,7 @@
 #include "tools/dump_report.h"
 
 #include "format/checksum.h"
-#include "tools/bvh_stats.h"
+#include "format/bvh_stats.h"
 
 #include <array>
 #include <charconv>

@@ -2,6 +2,7 @@
 /// Structural invariants of the binned-SAH builder's output on real meshes and synthetic inputs.
 
 #include "compiler/bvh_builder.h"
+#include "format/bvh_stats.h"
 #include "tests/compiler/bvh_test_support.h"
 #include "tests/test_support.h"
 
@@ -296,7 +297,7 @@ TEST(BvhSah, CostOfTwoLeafTree) {
     ASSERT_EQ(bvh.nodes.size(), 4u);
     // Root half area 3*1 + 1*1 + 1*3 = 7; each leaf is a 0 x 1 x 1 box: half area 1.
     const float expected = 2.0f * 1.0f + 3.0f * (1.0f / 7.0f) * 2.0f;
-    EXPECT_FLOAT_EQ(compiler::bvh_sah_cost(bvh.nodes, 2.0f, 3.0f), expected);
+    EXPECT_FLOAT_EQ(static_cast<float>(kiln::bvh_sah_cost(bvh.nodes, 2.0f, 3.0f)), expected);
     EXPECT_FLOAT_EQ(bvh.info.sah_cost, expected);
     EXPECT_EQ(bvh.info.traversal_cost, 2.0f);
     EXPECT_EQ(bvh.info.intersection_cost, 3.0f);

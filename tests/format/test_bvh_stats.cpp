@@ -2,7 +2,7 @@
 /// are worked out in the comments.
 
 #include "tests/format/tiny_scene.h"
-#include "tools/bvh_stats.h"
+#include "format/bvh_stats.h"
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 /// \file
 /// Statistics of a finished BVH node array (format::BvhNode, the traversal layout): node, interior
 /// and leaf counts, depth, leaf-size histogram and the surface area heuristic cost. One
-/// implementation for kiln-dump, the tests and (so the numbers agree) the compiler's BvhInfo.
+/// implementation for kiln-dump, the tests and the compiler's BvhInfo.
 ///
 /// The SAH cost follows Goldsmith and Salmon, "Automatic Creation of Object Hierarchies for Ray
 /// Tracing" (1987) and MacDonald and Booth, "Heuristics for Ray Tracing Using Space Subdivision"
@@ -60,8 +60,8 @@ double box_surface_area(const float bounds_min[3], const float bounds_max[3]);
 Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal_cost,
                          float intersection_cost, BvhStats& out);
 
-/// Just the SAH cost (compute_bvh_stats(...).sah_cost), 0 on a malformed tree. Equal to
-/// compiler::bvh_sah_cost for a valid tree.
+/// Just the SAH cost (compute_bvh_stats(...).sah_cost), 0 on a malformed tree. The compiler
+/// stores this value in BvhInfo.
 double bvh_sah_cost(std::span<const format::BvhNode> nodes, float traversal_cost,
                     float intersection_cost);
 

@@ -1,4 +1,4 @@
-#include "tools/bvh_stats.h"
+#include "format/bvh_stats.h"
 
 #include <algorithm>
 #include <string>
