@@ -152,6 +152,12 @@ inline Status read_vec3(const Context& ctx, const Json& v, const std::string& po
     return Status::success();
 }
 
+inline Status read_bool(const Context& ctx, const Json& v, const std::string& pointer, bool& out) {
+    if (!v.is_boolean()) return ctx.error(pointer, "expected true or false, got " + type_name(v));
+    out = v.get<bool>();
+    return Status::success();
+}
+
 inline Status read_string(const Context& ctx, const Json& v, const std::string& pointer, std::string& out) {
     if (!v.is_string()) return ctx.error(pointer, "expected a string, got " + type_name(v));
     out = v.get<std::string>();

@@ -3,6 +3,7 @@
 /// Shared back half of the mesh importers: object-space indexed triangles in, world-space
 /// TrianglePositions / TriangleAttributes out. Internal to compiler/mesh_*.cpp.
 
+#include "compiler/mesh_import.h"
 #include "compiler/scene_ir.h"
 #include "format/status.h"
 
@@ -80,7 +81,7 @@ std::string mesh_object_name(const std::string& path, const std::string& object_
 
 /// Format-specific importers behind import_mesh; same contract.
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
-                   const std::string& object_name, SceneIR& out);
+                   const std::string& object_name, SceneIR& out, GltfNodes nodes);
 Status import_obj(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
                   const std::string& object_name, SceneIR& out);
 Status import_ply(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,

@@ -159,14 +159,15 @@ void build_triangles(int mode, const std::vector<uint32_t>& idx, std::vector<uin
 }
 
 struct Instance {
-    int node;
+    int node; ///< -1 when placed without the node hierarchy (GltfNodes::MeshesOnly)
+    int mesh;
     glm::mat4 world;
 };
 
 } // namespace
 
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
-                   const std::string& object_name, SceneIR& out) {
+                   const std::string& object_name, SceneIR& out, GltfNodes nodes) {
     std::string ext = std::filesystem::path(path).extension().string();
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     const bool binary = ext == ".glb";
@@ -211,7 +212,12 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     }
     std::vector<Instance> instances;
     std::vector<Instance> stack;
-    for (auto it = roots.rbegin(); it != roots.rend(); ++it) stack.push_back({*it, world_from_object});
+    if (nodes == GltfNodes::MeshesOnly) {
+        // The CIS 565 seed's loader: every mesh once, in mesh order, node transforms ignored.
+        for (size_t m = 0; m < model.meshes.size(); ++m) instances.push_back({-1, static_cast<int>(m), world_from_object});
+        roots.clear();
+    }
+    for (auto it = roots.rbegin(); it != roots.rend(); ++it) stack.push_back({*it, -1, world_from_object});
     size_t visits = 0;
     while (!stack.empty()) {
         const Instance cur = stack.back();
@@ -225,16 +231,15 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
         if (n.mesh >= 0) {
             if (static_cast<size_t>(n.mesh) >= model.meshes.size())
                 return Status::error(path + ": /nodes/" + std::to_string(cur.node) + ": mesh does not exist");
-            instances.push_back({cur.node, world});
+            instances.push_back({cur.node, n.mesh, world});
         }
-        for (auto c = n.children.rbegin(); c != n.children.rend(); ++c) stack.push_back({*c, world});
+        for (auto c = n.children.rbegin(); c != n.children.rend(); ++c) stack.push_back({*c, -1, world});
     }
 
     // Reserve the output once: instances of small meshes would otherwise regrow it many times.
     size_t expected = 0;
     for (const Instance& inst : instances) {
-        const tinygltf::Node& node = model.nodes[static_cast<size_t>(inst.node)];
-        for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(node.mesh)].primitives) {
+        for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(inst.mesh)].primitives) {
             const auto pos = prim.attributes.find("POSITION");
             const int acc = prim.indices >= 0 ? prim.indices : pos != prim.attributes.end() ? pos->second : -1;
             if (acc >= 0 && static_cast<size_t>(acc) < model.accessors.size())
@@ -254,13 +259,14 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     uint32_t skipped_primitives = 0;
 
     for (const Instance& inst : instances) {
-        const tinygltf::Node& node = model.nodes[static_cast<size_t>(inst.node)];
-        const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(node.mesh)];
+        const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(inst.mesh)];
+        const std::string node_name = inst.node >= 0 ? model.nodes[static_cast<size_t>(inst.node)].name : "";
         ObjectIR obj;
         obj.kind = format::ObjectKind::Mesh;
-        const std::string part = !node.name.empty() ? node.name
+        const std::string part = !node_name.empty() ? node_name
                                  : !mesh.name.empty() ? mesh.name
-                                                      : "node" + std::to_string(inst.node);
+                                 : inst.node >= 0 ? "node" + std::to_string(inst.node)
+                                                  : "mesh" + std::to_string(inst.mesh);
         obj.name = mesh_object_name(path, object_name, part, instances.size() == 1);
         obj.source_file = path;
         obj.material = material_override;
@@ -268,7 +274,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
         for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
             const tinygltf::Primitive& prim = mesh.primitives[pi];
             const std::string where =
-                path + ": /meshes/" + std::to_string(node.mesh) + "/primitives/" + std::to_string(pi);
+                path + ": /meshes/" + std::to_string(inst.mesh) + "/primitives/" + std::to_string(pi);
             const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
             if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
                 mode != TINYGLTF_MODE_TRIANGLE_FAN) {

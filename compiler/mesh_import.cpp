@@ -200,7 +200,7 @@ MeshFormat mesh_format_from_path(const std::string& path) {
 }
 
 Status import_mesh(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
-                   const std::string& object_name, SceneIR& out) {
+                   const std::string& object_name, SceneIR& out, GltfNodes nodes) {
     if (material_override != format::kNone && material_override >= out.materials.size())
         return Status::error(path + ": material override " + std::to_string(material_override) +
                              " is not a material index (" + std::to_string(out.materials.size()) +
@@ -210,7 +210,7 @@ Status import_mesh(const std::string& path, const glm::mat4& world_from_object, 
         return Status::error(path + ": mesh file not found or not a regular file");
     switch (mesh_format_from_path(path)) {
     case MeshFormat::Gltf:
-        return import_gltf(path, world_from_object, material_override, object_name, out);
+        return import_gltf(path, world_from_object, material_override, object_name, out, nodes);
     case MeshFormat::Obj:
         return import_obj(path, world_from_object, material_override, object_name, out);
     case MeshFormat::Ply:

@@ -316,10 +316,16 @@ Status Loader::mesh(ObjectReader& r, const char* kind, const std::string& object
                                     "', which /Materials does not define");
         material = it->second;
     }
+    // The seed placed course-dialect GLTF entries without their node transforms; Kiln's mesh
+    // objects follow glTF 2.0. "NodeTransforms" overrides either default.
+    bool node_transforms = kind[0] != 'G';
+    KILN_TRY(r.find({"NodeTransforms", "NODE_TRANSFORMS"}, f, p));
+    if (f) KILN_TRY(json::read_bool(ctx, *f, p, node_transforms));
     glm::mat4 m;
     KILN_TRY(transform(r, m));
     r.warn_unknown();
-    const Status s = import_mesh(path, m, material, object_name, out);
+    const Status s = import_mesh(path, m, material, object_name, out,
+                                 node_transforms ? GltfNodes::Hierarchy : GltfNodes::MeshesOnly);
     if (!s.ok()) return ctx.error(path_p, s.message());
     return Status::success();
 }

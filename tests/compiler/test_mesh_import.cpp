@@ -1,6 +1,7 @@
 // Tests of the mesh front ends (compiler/mesh_import.h): glTF, OBJ, PLY.
 
 #include "compiler/mesh_import.h"
+#include "compiler/scene_json.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -431,3 +432,55 @@ TEST(MeshImport, UnknownExtensionIsAnError) {
 }
 
 } // namespace
+
+namespace {
+
+/// Extent of every imported vertex along each axis.
+glm::vec3 extent(const SceneIR& ir) {
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (const auto& t : ir.triangle_positions) {
+        for (const float* p : {t.p0, t.p1, t.p2}) {
+            lo = glm::min(lo, glm::vec3(p[0], p[1], p[2]));
+            hi = glm::max(hi, glm::vec3(p[0], p[1], p[2]));
+        }
+    }
+    return hi - lo;
+}
+
+} // namespace
+
+// CesiumMan's mesh data is Z-up; its root node rotates it Y-up. The glTF rule applies the node; the
+// seed's loader (course-dialect GLTF entries) did not, and its scenes' Rot values assume that.
+TEST(MeshImport, GltfNodeHierarchyVersusSeedMeshesOnly) {
+    KILN_REQUIRE_ASSETS(assets);
+    const fs::path man = assets / "gltf/CesiumMan/CesiumMan.gltf";
+    SceneIR with_nodes, meshes_only;
+    ASSERT_TRUE(import_mesh(man.string(), kIdentity, kNone, "", with_nodes).ok());
+    ASSERT_TRUE(import_mesh(man.string(), kIdentity, kNone, "", meshes_only,
+                            kiln::compiler::GltfNodes::MeshesOnly).ok());
+    ASSERT_EQ(with_nodes.triangle_positions.size(), meshes_only.triangle_positions.size());
+    const glm::vec3 a = extent(with_nodes), b = extent(meshes_only);
+    // Height is the largest extent: along Y with the nodes, along Z without (the same numbers).
+    EXPECT_GT(a.y, a.x);
+    EXPECT_GT(a.y, a.z);
+    EXPECT_GT(b.z, b.x);
+    EXPECT_GT(b.z, b.y);
+    EXPECT_NEAR(a.y, b.z, 1e-4f);
+}
+
+TEST(SceneJsonGltf, SeedCornellPlacesCesiumManUpright) {
+    KILN_REQUIRE_ASSETS(assets);
+    SceneIR ir;
+    const kiln::Status s = kiln::compiler::load_scene_json(
+        (assets / "seed-scenes/scenes/cornell.json").string(), ir);
+    ASSERT_TRUE(s.ok()) << s.message();
+    // CesiumMan (4,672 triangles) is imported first: Rot [90, 180, 0] on the Z-up mesh, scale 4.
+    ASSERT_GE(ir.triangle_positions.size(), 4672u);
+    SceneIR man;
+    man.triangle_positions.assign(ir.triangle_positions.begin(), ir.triangle_positions.begin() + 4672);
+    const glm::vec3 e = extent(man);
+    // Rx(90) * Ry(180) turns the Z-up mesh upright: its 1.5066 height, scaled by 4, along Y.
+    EXPECT_GT(e.y, e.x);
+    EXPECT_GT(e.y, e.z);
+    EXPECT_NEAR(e.y, 4.0f * 1.50655f, 1e-3f) << "the seed's cornell.json shows CesiumMan standing in the box";
+}
