@@ -2,6 +2,7 @@
 /// \file
 /// Paths for tests: the repository, the build tree and the shared assets (which may be absent).
 
+#include <cctype>
 #include <filesystem>
 #include <string>
 
@@ -22,6 +23,13 @@ inline std::filesystem::path shared_assets() {
     if (path_var.empty())                                                                          \
     GTEST_SKIP() << "shared assets not found at " KILN_SHARED_ASSETS_DIR                           \
                     " (place the shared/ folder beside the repository to run this test)"
+
+/// A GoogleTest parameter name from a file path ("scenes/cornell.json" -> "scenes_cornell_json").
+inline std::string param_name(const std::string& path) {
+    std::string out;
+    for (const char c : path) out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+    return out;
+}
 
 /// A fresh temporary directory for one test.
 inline std::filesystem::path temp_dir(const std::string& name) {

@@ -102,7 +102,8 @@ INSTANTIATE_TEST_SUITE_P(MeshImport, GltfModels,
                                            GltfCase{"SimpleSparseAccessor/SimpleSparseAccessor.gltf", 12, 1},
                                            GltfCase{"Duck/Duck.gltf", 4212, 1},
                                            GltfCase{"Duck/glTF-Quantized/Duck.gltf", 4212, 1},
-                                           GltfCase{"CesiumMan/CesiumMan.gltf", 4672, 1}));
+                                           GltfCase{"CesiumMan/CesiumMan.gltf", 4672, 1}),
+                         [](const auto& info) { return kiln::test::param_name(info.param.path); });
 
 TEST(MeshImport, MeshPrimitiveModesSkipsPointsAndLines) {
     KILN_REQUIRE_ASSETS(assets);
