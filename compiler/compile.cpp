@@ -78,12 +78,11 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     format::KilnWriter writer;
     EmitSummary summary;
     KILN_TRY(emit_sections(scene, bvh, EmitOptions{options.compress}, writer, summary));
-    std::vector<uint8_t> image;
-    KILN_TRY(writer.to_bytes(image, options.zstd_level));
     report.stage_seconds.emplace_back("emit", seconds_since(t));
 
     t = Clock::now();
-    KILN_TRY(format::write_file_atomically(report.output, image));
+    uint64_t file_bytes = 0;
+    KILN_TRY(writer.write(report.output, options.zstd_level, &file_bytes));
     report.stage_seconds.emplace_back("write", seconds_since(t));
 
     report.triangles = scene.triangle_positions.size();
@@ -93,7 +92,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     for (const ObjectIR& o : scene.objects) report.dropped_triangles += o.dropped_triangles;
     report.bvh_nodes = bvh.nodes.size();
     report.sah_cost = bvh.info.sah_cost;
-    report.file_bytes = image.size();
+    report.file_bytes = file_bytes;
     report.warnings = std::move(scene.warnings);
     return Status::success();
 }

@@ -29,12 +29,25 @@ bool emissive(const format::Material& m) {
     return m.emission[0] > 0.0f || m.emission[1] > 0.0f || m.emission[2] > 0.0f;
 }
 
-/// Reorders `in` by `order` (out[i] = in[order[i]]).
-template <class T> std::vector<T> reorder(const std::vector<T>& in, const std::vector<uint32_t>& order) {
-    std::vector<T> out;
-    out.reserve(order.size());
-    for (uint32_t i : order) out.push_back(in[i]);
-    return out;
+/// Reorders `a` in place by `order` (afterwards a[i] is the old a[order[i]]), following each cycle
+/// of the permutation once: no second copy of the array.
+template <class T> void reorder_in_place(std::vector<T>& a, const std::vector<uint32_t>& order) {
+    std::vector<bool> done(a.size(), false);
+    for (size_t start = 0; start < a.size(); ++start) {
+        if (done[start]) continue;
+        T first = a[start];
+        size_t j = start;
+        for (;;) {
+            done[j] = true;
+            const size_t k = order[j];
+            if (k == start) {
+                a[j] = first;
+                break;
+            }
+            a[j] = a[k];
+            j = k;
+        }
+    }
 }
 
 } // namespace
@@ -55,7 +68,7 @@ float analytic_area(const format::AnalyticPrimitive& prim) {
     return 4.0f * 3.14159265f * std::pow((ap * bp + ap * cp + bp * cp) / 3.0f, 1.0f / p);
 }
 
-Status emit_sections(const SceneIR& scene, const BvhBuildResult& bvh, const EmitOptions& options,
+Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOptions& options,
                      format::KilnWriter& writer, EmitSummary& summary) {
     using format::Compression;
     using format::SectionKind;
@@ -92,9 +105,12 @@ Status emit_sections(const SceneIR& scene, const BvhBuildResult& bvh, const Emit
         objects.push_back(out);
     }
 
-    const std::vector<format::TrianglePositions> positions = reorder(scene.triangle_positions, bvh.triangle_order);
-    const std::vector<format::TriangleAttributes> attributes = reorder(scene.triangle_attributes, bvh.triangle_order);
-    const std::vector<format::AnalyticPrimitive> analytics = reorder(scene.analytics, bvh.analytic_order);
+    reorder_in_place(scene.triangle_positions, bvh.triangle_order);
+    reorder_in_place(scene.triangle_attributes, bvh.triangle_order);
+    reorder_in_place(scene.analytics, bvh.analytic_order);
+    const std::vector<format::TrianglePositions>& positions = scene.triangle_positions;
+    const std::vector<format::TriangleAttributes>& attributes = scene.triangle_attributes;
+    const std::vector<format::AnalyticPrimitive>& analytics = scene.analytics;
 
     // Every emissive primitive, in leaf order, with its power for later importance sampling.
     std::vector<format::Light> lights;
@@ -116,11 +132,12 @@ Status emit_sections(const SceneIR& scene, const BvhBuildResult& bvh, const Emit
 
     writer.add(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&settings, 1));
     writer.add(SectionKind::Materials, std::span<const format::Material>(materials));
-    writer.add(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
-    writer.add(SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(positions));
-    writer.add(SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(attributes),
-               format::kSectionRequired, cold);
-    writer.add(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(analytics));
+    // The big arrays go in as views: the scene and the BVH outlive the write.
+    writer.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
+    writer.add_view(SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(positions));
+    writer.add_view(SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(attributes),
+                    format::kSectionRequired, cold);
+    writer.add_view(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(analytics));
     writer.add(SectionKind::Lights, std::span<const format::Light>(lights));
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&bvh.info, 1), 0);

@@ -19,7 +19,9 @@ struct EmitSummary {
 };
 
 /// Fills `writer` with every section. `bvh` must have been built over `scene`'s primitives.
-Status emit_sections(const SceneIR& scene, const BvhBuildResult& bvh, const EmitOptions& options,
+/// Reorders `scene`'s geometry into BVH-leaf order in place, and the writer refers to it and to
+/// `bvh.nodes` without copying: keep both alive and unchanged until the file is written.
+Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOptions& options,
                      format::KilnWriter& writer, EmitSummary& summary);
 
 /// Surface area of an analytic primitive in world space (exact for boxes and uniformly scaled

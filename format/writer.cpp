@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <filesystem>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace kiln::format {
@@ -18,20 +18,6 @@ namespace kiln::format {
 namespace {
 
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
-
-/// Writes all of `data` to `fd`, retrying short writes.
-bool write_all(int fd, const uint8_t* data, size_t size) {
-    while (size > 0) {
-        const ssize_t n = ::write(fd, data, size);
-        if (n < 0) {
-            if (errno == EINTR) continue;
-            return false;
-        }
-        data += n;
-        size -= static_cast<size_t>(n);
-    }
-    return true;
-}
 
 } // namespace
 
@@ -58,131 +44,203 @@ void KilnWriter::add_section(SectionKind kind, const void* data, uint64_t elemen
 void KilnWriter::add_raw_section(uint32_t kind, std::span<const uint8_t> bytes,
                                  uint64_t element_count, uint32_t element_stride, uint32_t flags,
                                  Compression compression) {
-    Pending s;
-    s.kind = kind;
-    s.flags = flags;
-    s.compression = static_cast<uint32_t>(compression);
-    s.stride = element_stride;
-    s.count = element_count;
-    s.bytes.assign(bytes.begin(), bytes.end());
+    Pending s{kind, flags, static_cast<uint32_t>(compression), element_stride, element_count, {}, {}};
+    s.owned.assign(bytes.begin(), bytes.end());
     sections_.push_back(std::move(s));
 }
 
-Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
-    // Stored bytes of each section (compressed where asked and where it pays).
-    std::vector<std::vector<uint8_t>> stored(sections_.size());
-    std::vector<SectionEntry> table(sections_.size());
+void KilnWriter::add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, uint64_t element_count,
+                                uint32_t element_stride, uint32_t flags, Compression compression) {
+    sections_.push_back({kind, flags, static_cast<uint32_t>(compression), element_stride,
+                         element_count, {}, bytes});
+}
+
+Status KilnWriter::layout(Layout& out, int zstd_level) const {
+    out.table.assign(sections_.size(), SectionEntry{});
+    out.compressed.assign(sections_.size(), {});
+    out.stored.assign(sections_.size(), {});
     for (size_t i = 0; i < sections_.size(); ++i) {
         const Pending& s = sections_[i];
-        SectionEntry& e = table[i];
-        e = SectionEntry{};
+        const std::span<const uint8_t> raw = s.bytes();
+        SectionEntry& e = out.table[i];
         e.kind = s.kind;
         e.flags = s.flags;
-        e.uncompressed_size = s.bytes.size();
+        e.uncompressed_size = raw.size();
         e.element_count = s.count;
         e.element_stride = s.stride;
         e.compression = static_cast<uint32_t>(Compression::None);
-        if (s.compression == static_cast<uint32_t>(Compression::Zstd) && !s.bytes.empty()) {
-            std::vector<uint8_t> c(ZSTD_compressBound(s.bytes.size()));
-            const size_t n = ZSTD_compress(c.data(), c.size(), s.bytes.data(), s.bytes.size(),
-                                           zstd_level);
+        out.stored[i] = raw;
+        if (s.compression == static_cast<uint32_t>(Compression::Zstd) && !raw.empty()) {
+            std::vector<uint8_t> c(ZSTD_compressBound(raw.size()));
+            const size_t n = ZSTD_compress(c.data(), c.size(), raw.data(), raw.size(), zstd_level);
             if (ZSTD_isError(n)) {
                 return Status::error(std::string("zstd compression failed for section ") +
                                      section_kind_name(s.kind) + ": " + ZSTD_getErrorName(n));
             }
-            if (n < s.bytes.size()) { // keep it uncompressed when compression does not pay
+            if (n < raw.size()) { // keep it uncompressed when compression does not pay
                 c.resize(n);
-                stored[i] = std::move(c);
+                c.shrink_to_fit();
+                out.compressed[i] = std::move(c);
+                out.stored[i] = out.compressed[i];
                 e.compression = static_cast<uint32_t>(Compression::Zstd);
             }
         }
-        const std::vector<uint8_t>& bytes =
-            e.compression == static_cast<uint32_t>(Compression::Zstd) ? stored[i] : s.bytes;
-        e.stored_size = bytes.size();
-        e.checksum = xxhash64(bytes.data(), bytes.size());
-        e.alignment = static_cast<uint32_t>(bytes.size() >= kLargeSectionBytes ? kPageAlignment
-                                                                               : kSectionAlignment);
+        e.stored_size = out.stored[i].size();
+        e.checksum = xxhash64(out.stored[i].data(), out.stored[i].size());
+        e.alignment = static_cast<uint32_t>(e.stored_size >= kLargeSectionBytes ? kPageAlignment
+                                                                                : kSectionAlignment);
     }
 
-    // Layout: header, table, then sections in order, each aligned.
-    uint64_t cursor = sizeof(FileHeader);
-    const uint64_t table_offset = align_up(cursor, kSectionAlignment);
-    cursor = table_offset + table.size() * sizeof(SectionEntry);
-    for (SectionEntry& e : table) {
+    // Header, table, then the sections in order, each aligned.
+    const uint64_t table_offset = align_up(sizeof(FileHeader), kSectionAlignment);
+    uint64_t cursor = table_offset + out.table.size() * sizeof(SectionEntry);
+    for (SectionEntry& e : out.table) {
         cursor = align_up(cursor, e.alignment);
         e.offset = cursor;
         cursor += e.stored_size;
     }
-    const uint64_t file_size = align_up(cursor, kSectionAlignment);
-
-    out.assign(file_size, 0);
-    for (size_t i = 0; i < table.size(); ++i) {
-        const std::vector<uint8_t>& bytes =
-            table[i].compression == static_cast<uint32_t>(Compression::Zstd) ? stored[i]
-                                                                             : sections_[i].bytes;
-        if (!bytes.empty()) std::memcpy(out.data() + table[i].offset, bytes.data(), bytes.size());
-    }
-    if (!table.empty()) {
-        std::memcpy(out.data() + table_offset, table.data(), table.size() * sizeof(SectionEntry));
-    }
-
-    FileHeader h{};
+    FileHeader& h = out.header;
+    h = FileHeader{};
     std::memcpy(h.magic, kMagic, sizeof(kMagic));
     h.version_major = kVersionMajor;
     h.version_minor = kVersionMinor;
     h.header_size = sizeof(FileHeader);
-    h.file_size = file_size;
-    h.section_count = static_cast<uint32_t>(table.size());
+    h.file_size = align_up(cursor, kSectionAlignment);
+    h.section_count = static_cast<uint32_t>(out.table.size());
     h.section_entry_size = sizeof(SectionEntry);
     h.section_table_offset = table_offset;
-    h.section_table_checksum = xxhash64(out.data() + table_offset, table.size() * sizeof(SectionEntry));
+    h.section_table_checksum = xxhash64(out.table.data(), out.table.size() * sizeof(SectionEntry));
     h.header_checksum = xxhash64(&h, offsetof(FileHeader, header_checksum));
-    std::memcpy(out.data(), &h, sizeof(h));
     return Status::success();
 }
 
-Status KilnWriter::write(const std::string& path, int zstd_level) const {
-    std::vector<uint8_t> image;
-    KILN_TRY(to_bytes(image, zstd_level));
-    return write_file_atomically(path, image);
+Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
+    Layout l;
+    KILN_TRY(layout(l, zstd_level));
+    out.assign(l.header.file_size, 0);
+    std::memcpy(out.data(), &l.header, sizeof(l.header));
+    if (!l.table.empty()) {
+        std::memcpy(out.data() + l.header.section_table_offset, l.table.data(),
+                    l.table.size() * sizeof(SectionEntry));
+    }
+    for (size_t i = 0; i < l.table.size(); ++i) {
+        if (!l.stored[i].empty()) std::memcpy(out.data() + l.table[i].offset, l.stored[i].data(), l.stored[i].size());
+    }
+    return Status::success();
 }
 
-Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes) {
+Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file_bytes) const {
+    Layout l;
+    KILN_TRY(layout(l, zstd_level));
+    AtomicFile f;
+    KILN_TRY(f.open(path));
+    KILN_TRY(f.write({reinterpret_cast<const uint8_t*>(&l.header), sizeof(l.header)}));
+    uint64_t cursor = sizeof(l.header);
+    KILN_TRY(f.write_zeros(l.header.section_table_offset - cursor));
+    KILN_TRY(f.write({reinterpret_cast<const uint8_t*>(l.table.data()), l.table.size() * sizeof(SectionEntry)}));
+    cursor = l.header.section_table_offset + l.table.size() * sizeof(SectionEntry);
+    for (size_t i = 0; i < l.table.size(); ++i) {
+        KILN_TRY(f.write_zeros(l.table[i].offset - cursor));
+        KILN_TRY(f.write(l.stored[i]));
+        cursor = l.table[i].offset + l.stored[i].size();
+    }
+    KILN_TRY(f.write_zeros(l.header.file_size - cursor));
+    KILN_TRY(f.commit());
+    if (file_bytes != nullptr) *file_bytes = l.header.file_size;
+    return Status::success();
+}
+
+AtomicFile::~AtomicFile() {
+    if (fd_ >= 0) {
+        ::close(fd_);
+        ::unlink(temp_.c_str());
+    }
+}
+
+Status AtomicFile::fail(const char* what) {
+    const int err = errno;
+    if (fd_ >= 0) {
+        ::close(fd_);
+        ::unlink(temp_.c_str());
+        fd_ = -1;
+    }
+    return Status::error(path_ + ": " + what + ": " + std::strerror(err));
+}
+
+Status AtomicFile::open(const std::string& path) {
     namespace fs = std::filesystem;
+    path_ = path;
     const fs::path target(path);
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-    const int fd = ::mkstemp(tmpl.data());
-    if (fd < 0) {
+    std::string name = ".";
+    name += target.filename().string();
+    name += ".tmp-XXXXXX";
+    temp_ = (dir / name).string();
+    fd_ = ::mkstemp(temp_.data());
+    if (fd_ < 0) {
         return Status::error(path + ": cannot create a temporary file in " + dir.string() + ": " +
                              std::strerror(errno));
     }
-    auto fail = [&](const char* what) {
-        const int err = errno;
-        ::close(fd);
-        ::unlink(tmpl.c_str());
-        return Status::error(path + ": " + what + ": " + std::strerror(err));
-    };
-    if (!write_all(fd, bytes.data(), bytes.size())) return fail("write failed");
-    if (::fsync(fd) != 0) return fail("fsync failed");
-    if (::fchmod(fd, 0644) != 0) return fail("chmod failed");
+    return Status::success();
+}
+
+Status AtomicFile::write(std::span<const uint8_t> bytes) {
+    const uint8_t* data = bytes.data();
+    size_t size = bytes.size();
+    while (size > 0) {
+        const ssize_t n = ::write(fd_, data, size);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            return fail("write failed");
+        }
+        data += n;
+        size -= static_cast<size_t>(n);
+    }
+    return Status::success();
+}
+
+Status AtomicFile::write_zeros(uint64_t count) {
+    static const uint8_t kZeros[4096] = {};
+    while (count > 0) {
+        const uint64_t n = count < sizeof(kZeros) ? count : sizeof(kZeros);
+        KILN_TRY(write({kZeros, n}));
+        count -= n;
+    }
+    return Status::success();
+}
+
+Status AtomicFile::commit() {
+    if (::fsync(fd_) != 0) return fail("fsync failed");
+    if (::fchmod(fd_, 0644) != 0) return fail("chmod failed");
+    const int fd = fd_;
+    fd_ = -1;
     if (::close(fd) != 0) {
         const int err = errno;
-        ::unlink(tmpl.c_str());
-        return Status::error(path + ": close failed: " + std::strerror(err));
+        ::unlink(temp_.c_str());
+        return Status::error(path_ + ": close failed: " + std::strerror(err));
     }
-    if (::rename(tmpl.c_str(), path.c_str()) != 0) {
+    if (::rename(temp_.c_str(), path_.c_str()) != 0) {
         const int err = errno;
-        ::unlink(tmpl.c_str());
-        return Status::error(path + ": rename failed: " + std::strerror(err));
+        ::unlink(temp_.c_str());
+        return Status::error(path_ + ": rename failed: " + std::strerror(err));
     }
     // Make the rename durable.
+    const std::filesystem::path dir = std::filesystem::path(path_).has_parent_path()
+                                          ? std::filesystem::path(path_).parent_path()
+                                          : std::filesystem::path(".");
     const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
     if (dfd >= 0) {
         ::fsync(dfd);
         ::close(dfd);
     }
     return Status::success();
+}
+
+Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes) {
+    AtomicFile f;
+    KILN_TRY(f.open(path));
+    KILN_TRY(f.write(bytes));
+    return f.commit();
 }
 
 } // namespace kiln::format

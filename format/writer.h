@@ -41,11 +41,21 @@ class KilnWriter {
              Compression compression = Compression::None) {
         add_section(kind, elements.data(), elements.size(), sizeof(T), flags, compression);
     }
+    /// Adds a section WITHOUT copying: `elements` must stay alive and unchanged until the last
+    /// to_bytes / write. For the large geometry arrays, so a compile holds them once.
+    template <class T>
+    void add_view(SectionKind kind, std::span<const T> elements, uint32_t flags = kSectionRequired,
+                  Compression compression = Compression::None) {
+        add_view_bytes(static_cast<uint32_t>(kind),
+                       {reinterpret_cast<const uint8_t*>(elements.data()), elements.size_bytes()},
+                       elements.size(), sizeof(T), flags, compression);
+    }
 
     /// Serialises the whole file image (zstd level `zstd_level` for compressed sections).
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
-    /// Writes the file atomically.
-    Status write(const std::string& path, int zstd_level = 3) const;
+    /// Writes the file atomically, streaming the sections (no whole-file image in memory).
+    /// `file_bytes` receives the size written.
+    Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr) const;
 
   private:
     struct Pending {
@@ -54,9 +64,45 @@ class KilnWriter {
         uint32_t compression;
         uint32_t stride;
         uint64_t count;
-        std::vector<uint8_t> bytes;
+        std::vector<uint8_t> owned;     ///< copied bytes, or
+        std::span<const uint8_t> view;  ///< the caller's bytes (add_view)
+        std::span<const uint8_t> bytes() const { return view.data() ? view : std::span<const uint8_t>(owned); }
     };
+    /// The file's layout: header, table, and the bytes each section stores.
+    struct Layout {
+        FileHeader header{};
+        std::vector<SectionEntry> table;
+        std::vector<std::vector<uint8_t>> compressed; ///< per section, empty when stored raw
+        std::vector<std::span<const uint8_t>> stored;
+    };
+    void add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, uint64_t element_count,
+                        uint32_t element_stride, uint32_t flags, Compression compression);
+    Status layout(Layout& out, int zstd_level) const;
+
     std::vector<Pending> sections_;
+};
+
+/// A file written atomically: bytes go to a temporary file beside `path`; commit() fsyncs and
+/// renames it over `path`. Destroyed uncommitted, it removes the temporary file, so a failed
+/// write leaves nothing behind.
+class AtomicFile {
+  public:
+    AtomicFile() = default;
+    ~AtomicFile();
+    AtomicFile(const AtomicFile&) = delete;
+    AtomicFile& operator=(const AtomicFile&) = delete;
+
+    Status open(const std::string& path);
+    Status write(std::span<const uint8_t> bytes);
+    /// Writes `count` zero bytes.
+    Status write_zeros(uint64_t count);
+    Status commit();
+
+  private:
+    Status fail(const char* what);
+    std::string path_;
+    std::string temp_;
+    int fd_ = -1;
 };
 
 /// Writes `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).

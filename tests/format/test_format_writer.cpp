@@ -1,0 +1,80 @@
+/// The streamed KilnWriter::write against the in-memory image, sections added as views, and the
+/// atomic-write guarantee of the streaming path.
+
+#include "tests/format/tiny_scene.h"
+#include "tests/test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+namespace kiln::test {
+namespace {
+
+using format::Compression;
+using format::SectionKind;
+
+std::vector<uint8_t> read_all(const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+TEST(FormatWriter, StreamedFileEqualsTheInMemoryImage) {
+    const TinyScene s = make_tiny_scene();
+    const auto dir = temp_dir("writer-stream");
+    for (const Compression c : {Compression::None, Compression::Zstd}) {
+        const format::KilnWriter w = make_writer(s, c);
+        std::vector<uint8_t> image;
+        ASSERT_TRUE(w.to_bytes(image).ok());
+        uint64_t written = 0;
+        const auto path = dir / "tiny.kiln";
+        ASSERT_TRUE(w.write(path.string(), 3, &written).ok());
+        EXPECT_EQ(written, image.size());
+        EXPECT_EQ(read_all(path), image);
+    }
+}
+
+TEST(FormatWriter, ViewSectionsEqualCopiedSections) {
+    const TinyScene s = make_tiny_scene();
+    std::vector<uint8_t> copied, viewed;
+    ASSERT_TRUE(make_writer(s).to_bytes(copied).ok());
+    format::KilnWriter w;
+    const uint32_t req = format::kSectionRequired;
+    w.add_view(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&s.settings, 1), req);
+    w.add_view(SectionKind::Materials, std::span<const format::Material>(s.materials), req);
+    w.add_view(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(s.analytics), req);
+    w.add_view(SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(s.tri_positions), req);
+    w.add_view(SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(s.tri_attributes), req);
+    w.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(s.nodes), req);
+    w.add_view(SectionKind::StringTable, std::span<const uint8_t>(s.strings), req);
+    w.add_view(SectionKind::Objects, std::span<const format::ObjectInfo>(s.objects), req);
+    w.add_view(SectionKind::Lights, std::span<const format::Light>(s.lights), req);
+    w.add_view(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&s.info, 1), req);
+    ASSERT_TRUE(w.to_bytes(viewed).ok());
+    EXPECT_EQ(viewed, copied);
+}
+
+TEST(FormatWriter, FailedStreamedWriteLeavesNoFile) {
+    const auto dir = temp_dir("writer-fail");
+    const auto target = dir / "missing-dir" / "x.kiln";
+    const Status st = make_writer(make_tiny_scene()).write(target.string());
+    ASSERT_FALSE(st.ok());
+    EXPECT_NE(st.message().find(target.string()), std::string::npos) << st.message();
+    EXPECT_TRUE(std::filesystem::is_empty(dir));
+}
+
+TEST(FormatWriter, AtomicFileDiscardedWithoutCommit) {
+    const auto dir = temp_dir("writer-discard");
+    {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "partial.kiln").string()).ok());
+        const uint8_t bytes[4] = {1, 2, 3, 4};
+        ASSERT_TRUE(f.write(bytes).ok());
+    } // destroyed before commit: as if the compile failed half-way
+    EXPECT_TRUE(std::filesystem::is_empty(dir));
+}
+
+} // namespace
+} // namespace kiln::test
