@@ -49,7 +49,12 @@ class CudaBackend final : public RenderBackend {
         co.material_id = on(host::Aov::MaterialId);
         co.metal_rough = on(host::Aov::MetalRough);
         co.bvh_heat = on(host::Aov::BvhHeat);
+        co.pipeline = o.pipeline == "megakernel" ? cuda::Pipeline::Megakernel : cuda::Pipeline::Wavefront;
+        co.sort = o.sort;
+        co.compact = o.compact;
+        co.max_samples_per_wave = o.samples_per_wave;
         pixels_ = uint64_t{settings.width} * settings.height;
+        options_ = o;
         return renderer_.init(scene, settings, co);
     }
     const char* name() const override { return "cuda"; }
@@ -72,11 +77,26 @@ class CudaBackend final : public RenderBackend {
         s.device_free_before = c.device_free_before;
         s.device_free_after = c.device_free_after;
         s.device_total = c.device_total;
+        s.device_scene_bytes = c.scene_bytes;
+        s.film_bytes = c.film_bytes;
+        s.queue_bytes = c.queue_bytes;
+        s.path_capacity = c.path_capacity;
+        s.pipeline = options_.pipeline;
+        s.sort = options_.pipeline == "wavefront" && options_.sort;
+        s.compact = options_.pipeline == "wavefront" && options_.compact;
+        const cuda::StageTimes t = renderer_.stage_times();
+        s.generate_ms = t.generate_ms;
+        s.intersect_ms = t.intersect_ms;
+        s.sort_ms = t.sort_ms;
+        s.shade_ms = t.shade_ms;
+        s.compact_ms = t.compact_ms;
+        s.accumulate_ms = t.accumulate_ms;
     }
 
   private:
     cuda::CudaRenderer renderer_;
     uint64_t pixels_ = 0;
+    BackendOptions options_;
 };
 
 } // namespace

@@ -29,7 +29,8 @@ class RenderBackend {
     virtual uint32_t thread_count() const = 0;
     virtual Status mean_radiance(std::vector<float>& out) const = 0;
     virtual Status mean_aov(host::Aov aov, std::vector<float>& out) const = 0;
-    /// Adds backend-specific start-up figures (device, upload) to the statistics.
+    /// Adds backend-specific figures (device, upload, stage times) to the statistics; call it
+    /// after rendering.
     virtual void fill_stats(RenderStats&) const {}
 };
 
@@ -39,6 +40,10 @@ struct BackendOptions {
     uint32_t tile_size = 16;   ///< CPU
     uint32_t aov_mask = 0;
     bool verbose = true;       ///< say which backend auto picked
+    std::string pipeline = "wavefront"; ///< CUDA: wavefront or megakernel
+    bool sort = false;         ///< CUDA wavefront: material sort
+    bool compact = true;       ///< CUDA wavefront: stream compaction
+    uint32_t samples_per_wave = 4; ///< CUDA wavefront: most samples of every pixel per wave
 };
 
 /// Creates and initialises the backend `options.kind` names; auto takes CUDA when a device is

@@ -48,6 +48,10 @@ struct Options {
     std::string png_encoding = "srgb";
     std::string exr_type = "float";
     std::string rr = "on";
+    std::string pipeline = "wavefront";
+    std::string sort = "off";
+    std::string compact = "on";
+    uint32_t samples_per_wave = 4;
 };
 
 std::string version_text() {
@@ -113,6 +117,16 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"float", "half"}));
     cli.add_option("--rr", opt.rr, "Russian roulette: on or off")
         ->check(CLI::IsMember({"on", "off"}));
+    cli.add_option("--pipeline", opt.pipeline,
+                   "CUDA: wavefront (a kernel per stage over path queues) or megakernel (default wavefront)")
+        ->check(CLI::IsMember({"wavefront", "megakernel"}));
+    cli.add_option("--sort", opt.sort, "CUDA wavefront: sort paths by material before shading (default off)")
+        ->check(CLI::IsMember({"on", "off"}));
+    cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
+        ->check(CLI::IsMember({"on", "off"}));
+    cli.add_option("--samples-per-wave", opt.samples_per_wave,
+                   "CUDA wavefront: most samples of every pixel per wave (default 4; fewer if memory is short)")
+        ->check(CLI::Range(1u, 1024u));
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -179,11 +193,14 @@ int main(int argc, char** argv) {
     bo.tile_size = opt.tile;
     bo.aov_mask = aov_mask;
     bo.verbose = progress_on;
+    bo.pipeline = opt.pipeline;
+    bo.sort = opt.sort == "on";
+    bo.compact = opt.compact == "on";
+    bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;
     if (Status s = app::make_backend(scene, rs, bo, backend); !s.ok()) return fail(s.message());
     app::RenderBackend& renderer = *backend;
     stats.backend = renderer.name();
-    renderer.fill_stats(stats);
 
     // Progressive passes: one sample first, then passes sized to about kPassSeconds each, so
     // progress and the time limit are checked a few times a second.
@@ -214,6 +231,7 @@ int main(int argc, char** argv) {
         pass = static_cast<uint32_t>(std::clamp(next, 1.0, 1024.0));
     }
     stats.render_s = seconds_since(render_start);
+    renderer.fill_stats(stats);
     stats.samples = renderer.samples_traced();
     stats.rays = renderer.rays_traced();
     stats.nonfinite_samples = renderer.nonfinite_samples();

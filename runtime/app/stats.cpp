@@ -77,6 +77,13 @@ std::string format_stats(const RenderStats& s) {
             static_cast<double>(s.device_free_before) / 1048576.0,
             static_cast<double>(s.device_free_after) / 1048576.0,
             static_cast<double>(s.device_total) / 1048576.0);
+        add("device buffers   scene %.2f MiB, film %.2f MiB, path queues %.2f MiB (%llu paths/wave)\n",
+            static_cast<double>(s.device_scene_bytes) / 1048576.0, static_cast<double>(s.film_bytes) / 1048576.0,
+            static_cast<double>(s.queue_bytes) / 1048576.0, static_cast<unsigned long long>(s.path_capacity));
+        add("pipeline         %s, sort %s, compact %s\n", s.pipeline.c_str(), s.sort ? "on" : "off",
+            s.compact ? "on" : "off");
+        add("stage ms         generate %.1f, intersect %.1f, sort %.1f, shade %.1f, compact %.1f, accumulate %.1f\n",
+            s.generate_ms, s.intersect_ms, s.sort_ms, s.shade_ms, s.compact_ms, s.accumulate_ms);
     }
     add("map+validate     %.3f s\n", s.map_validate_s);
     add("scene view       %.3f s\n", s.scene_view_s);
@@ -126,7 +133,14 @@ std::string stats_json(const RenderStats& s) {
                           ", \"upload_bytes\": " + num(s.upload_bytes) +
                           ", \"device_free_before\": " + num(s.device_free_before) +
                           ", \"device_free_after\": " + num(s.device_free_after) +
-                          ", \"device_total\": " + num(s.device_total) + "}");
+                          ", \"device_total\": " + num(s.device_total) +
+                          ", \"pipeline\": " + json_string(s.pipeline) + ", \"sort\": " + (s.sort ? "true" : "false") +
+                          ", \"compact\": " + (s.compact ? "true" : "false") +
+                          ", \"scene_bytes\": " + num(s.device_scene_bytes) + ", \"film_bytes\": " + num(s.film_bytes) +
+                          ", \"queue_bytes\": " + num(s.queue_bytes) + ", \"path_capacity\": " + num(s.path_capacity) + "}");
+        field("stage_ms", "{\"generate\": " + num(s.generate_ms) + ", \"intersect\": " + num(s.intersect_ms) +
+                              ", \"sort\": " + num(s.sort_ms) + ", \"shade\": " + num(s.shade_ms) +
+                              ", \"compact\": " + num(s.compact_ms) + ", \"accumulate\": " + num(s.accumulate_ms) + "}");
     }
     field("peak_rss_bytes", num(s.peak_rss_bytes));
     field("scene_bytes", num(s.scene_bytes));

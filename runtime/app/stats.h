@@ -44,6 +44,12 @@ struct RenderStats {
     uint64_t device_free_before = 0; ///< free device memory before the upload
     uint64_t device_free_after = 0;  ///< free device memory after upload and film allocation
     uint64_t device_total = 0;
+    std::string pipeline;            ///< wavefront or megakernel
+    bool sort = false, compact = false;
+    uint64_t device_scene_bytes = 0, film_bytes = 0, queue_bytes = 0, path_capacity = 0;
+    /// Per-stage GPU milliseconds (CUDA events), summed over the render.
+    double generate_ms = 0.0, intersect_ms = 0.0, sort_ms = 0.0, shade_ms = 0.0, compact_ms = 0.0,
+           accumulate_ms = 0.0;
     double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
 };
 

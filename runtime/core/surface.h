@@ -84,6 +84,13 @@ KILN_HD KILN_INLINE SurfacePoint analytic_surface_point(const SceneView& scene, 
     return sp;
 }
 
+/// The material of a hit without the rest of its shading data (wavefront material sorting).
+KILN_HD KILN_INLINE uint32_t hit_material(const SceneView& scene, const Hit& hit) {
+    return hit.kind == static_cast<uint32_t>(HitKind::Triangle)
+               ? scene.triangle_attributes[hit.primitive].material
+               : scene.analytics[hit.primitive].material;
+}
+
 /// Shading data for a valid hit of `ray` (the same ray traversal was given).
 KILN_HD KILN_INLINE SurfacePoint surface_point(const SceneView& scene, const Ray& ray, const Hit& hit) {
     if (hit.kind == static_cast<uint32_t>(HitKind::Analytic)) return analytic_surface_point(scene, ray, hit);

@@ -2,6 +2,7 @@
 
 #include "runtime/core/film.h"
 #include "runtime/cuda/cuda_check.h"
+#include "runtime/cuda/wavefront.h"
 
 #include <chrono>
 #include <cstring>
@@ -82,6 +83,9 @@ class Uploader {
 
 struct CudaRenderer::Impl {
     std::vector<void*> allocations;
+    CudaRenderOptions options;
+    std::unique_ptr<Wavefront> wavefront;
+    StageTimes megakernel_times; ///< the megakernel has one stage: counted as "shade"
     SceneView device_scene;
     RenderSettings settings;
     Camera camera;
@@ -120,6 +124,7 @@ struct CudaRenderer::Impl {
         KILN_TRY(allocate(&d, bytes));
         KILN_TRY(up.copy(d, host, bytes));
         start.upload_bytes += bytes;
+        start.scene_bytes += bytes;
         device = static_cast<const T*>(d);
         return Status::success();
     }
@@ -129,6 +134,7 @@ struct CudaRenderer::Impl {
         if (!enabled) return Status::success();
         void* d = nullptr;
         KILN_TRY(allocate(&d, pixels * floats_per_pixel * sizeof(float)));
+        start.film_bytes += pixels * floats_per_pixel * sizeof(float);
         if (init == 0.0f) {
             KILN_CUDA_TRY(cudaMemset(d, 0, pixels * floats_per_pixel * sizeof(float)));
         } else {
@@ -204,6 +210,17 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     KILN_TRY(m.allocate(&rays, sizeof(unsigned long long)));
     KILN_CUDA_TRY(cudaMemset(rays, 0, sizeof(unsigned long long)));
     m.rays = static_cast<unsigned long long*>(rays);
+    m.options = options;
+    if (options.pipeline == Pipeline::Wavefront) {
+        KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
+        const bool firsts = options.albedo || options.normal || options.depth || options.material_id ||
+                            options.metal_rough || options.bvh_heat;
+        m.wavefront = std::make_unique<Wavefront>();
+        KILN_TRY(m.wavefront->init(d, settings, m.camera, m.film, firsts, options.sort, options.compact,
+                                   free_bytes / 2, options.max_samples_per_wave));
+        m.start.queue_bytes = m.wavefront->queue_bytes();
+        m.start.path_capacity = m.wavefront->path_capacity();
+    }
     KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
     m.start.device_free_after = free_bytes;
     return Status::success();
@@ -213,11 +230,27 @@ Status CudaRenderer::render_samples(uint32_t end) {
     Impl& m = *impl_;
     if (end < m.samples_done) return Status::error("CUDA renderer: samples already rendered");
     if (end == m.samples_done) return Status::success();
+    if (m.wavefront) {
+        KILN_TRY(m.wavefront->render(m.samples_done, end));
+        m.rays_total = m.wavefront->rays();
+        m.samples_done = end;
+        return Status::success();
+    }
+    cudaEvent_t begin = nullptr, stop = nullptr;
+    KILN_CUDA_TRY(cudaEventCreate(&begin));
+    KILN_CUDA_TRY(cudaEventCreate(&stop));
+    KILN_CUDA_TRY(cudaEventRecord(begin));
     const dim3 block(16, 8);
     const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
     render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, m.samples_done, end, m.rays);
     KILN_CUDA_TRY(cudaGetLastError());
+    KILN_CUDA_TRY(cudaEventRecord(stop));
     KILN_CUDA_TRY(cudaDeviceSynchronize());
+    float ms = 0.0f;
+    KILN_CUDA_TRY(cudaEventElapsedTime(&ms, begin, stop));
+    m.megakernel_times.shade_ms += static_cast<double>(ms);
+    cudaEventDestroy(begin);
+    cudaEventDestroy(stop);
     unsigned long long rays = 0;
     KILN_CUDA_TRY(cudaMemcpy(&rays, m.rays, sizeof(rays), cudaMemcpyDeviceToHost));
     m.rays_total = rays;
@@ -228,6 +261,9 @@ Status CudaRenderer::render_samples(uint32_t end) {
 uint32_t CudaRenderer::samples_done() const { return impl_->samples_done; }
 uint64_t CudaRenderer::rays_traced() const { return impl_->rays_total; }
 const CudaStartStats& CudaRenderer::start_stats() const { return impl_->start; }
+StageTimes CudaRenderer::stage_times() const {
+    return impl_->wavefront ? impl_->wavefront->times() : impl_->megakernel_times;
+}
 
 namespace {
 

@@ -21,8 +21,26 @@ bool built();
 /// Number of usable CUDA devices (0 without a driver or a GPU); `why` says why when 0.
 int device_count(std::string* why = nullptr);
 
+/// Milliseconds spent in each wavefront stage (CUDA events), summed over the render.
+struct StageTimes {
+    double generate_ms = 0.0;
+    double intersect_ms = 0.0;
+    double sort_ms = 0.0;
+    double shade_ms = 0.0;
+    double compact_ms = 0.0;
+    double accumulate_ms = 0.0;
+};
+
+enum class Pipeline { Wavefront, Megakernel };
+
 struct CudaRenderOptions {
     int device = 0;
+    Pipeline pipeline = Pipeline::Wavefront;
+    bool sort = false;    ///< wavefront: sort paths by material before shading
+    bool compact = true;  ///< wavefront: drop ended paths from the queue after each bounce
+    /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
+    /// many paths, fewer when free device memory says so).
+    uint32_t max_samples_per_wave = 4;
     bool albedo = false, normal = false, depth = false, material_id = false, metal_rough = false,
          bvh_heat = false; ///< first-hit channels to accumulate
 };
@@ -34,6 +52,10 @@ struct CudaStartStats {
     double upload_seconds = 0.0;
     uint64_t upload_bytes = 0;
     uint64_t device_free_before = 0, device_free_after = 0, device_total = 0;
+    uint64_t scene_bytes = 0;   ///< device memory of the scene sections
+    uint64_t film_bytes = 0;    ///< device memory of the accumulation buffers
+    uint64_t queue_bytes = 0;   ///< device memory of the wavefront path queues (0 for megakernel)
+    uint64_t path_capacity = 0; ///< paths per wave
 };
 
 class CudaRenderer {
@@ -52,6 +74,8 @@ class CudaRenderer {
     uint32_t samples_done() const;
     uint64_t rays_traced() const;
     const CudaStartStats& start_stats() const;
+    /// Per-stage times of the wavefront (zeros for the megakernel, whose only stage is "render").
+    StageTimes stage_times() const;
 
     /// Mean radiance, 3 floats per pixel, rows top to bottom.
     Status mean_radiance(std::vector<float>& out) const;

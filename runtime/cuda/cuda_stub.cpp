@@ -24,6 +24,7 @@ Status CudaRenderer::render_samples(uint32_t) { return Status::error("CUDA backe
 uint32_t CudaRenderer::samples_done() const { return 0; }
 uint64_t CudaRenderer::rays_traced() const { return 0; }
 const CudaStartStats& CudaRenderer::start_stats() const { return impl_->start; }
+StageTimes CudaRenderer::stage_times() const { return {}; }
 Status CudaRenderer::mean_radiance(std::vector<float>&) const { return Status::error("CUDA backend not built"); }
 Status CudaRenderer::mean_channel(const std::string&, std::vector<float>&) const {
     return Status::error("CUDA backend not built");
