@@ -28,6 +28,7 @@ else
     echo "compute-sanitizer not found" > "$OUT/sanitizer.txt"
 fi
 cat "$OUT/sanitizer.txt"
+[ "${GPU_CHECK_TIMINGS:-1}" = 0 ] && exit 0
 run() { # scene label args...
     local s=$1 label=$2
     shift 2
