@@ -79,6 +79,11 @@ std::string file_name_of(const std::string& path);
 std::string mesh_object_name(const std::string& path, const std::string& object_name,
                              const std::string& part, bool single);
 
+/// Records the single object an OBJ or PLY file yields (named `part` within the file) and warns
+/// when it kept no triangle. `format_name` ("OBJ", "PLY") is used in the warning.
+void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
+                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out);
+
 /// Format-specific importers behind import_mesh; same contract.
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
                    const std::string& object_name, SceneIR& out, GltfNodes nodes);

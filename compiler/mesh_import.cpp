@@ -199,6 +199,21 @@ MeshFormat mesh_format_from_path(const std::string& path) {
     return MeshFormat::Unknown;
 }
 
+void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
+                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out) {
+    ObjectIR obj;
+    obj.kind = format::ObjectKind::Mesh;
+    obj.name = mesh_object_name(path, object_name, part, true);
+    obj.source_file = path;
+    obj.material = material;
+    obj.triangle_count = result.triangles;
+    obj.dropped_triangles = result.dropped;
+    out.objects.push_back(obj);
+    if (result.triangles == 0) {
+        out.warnings.push_back(path + ": " + format_name + " file has no non-degenerate triangles");
+    }
+}
+
 Status import_mesh(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
                    const std::string& object_name, SceneIR& out, GltfNodes nodes) {
     if (material_override != format::kNone && material_override >= out.materials.size())

@@ -135,16 +135,8 @@ Status import_obj(const std::string& path, const glm::mat4& world_from_object, u
     MeshScratch scratch;
     const AppendResult r = append_mesh(md, world_from_object, material_override, scratch, out);
 
-    ObjectIR obj;
-    obj.kind = format::ObjectKind::Mesh;
     const std::string part = shapes.size() == 1 && !shapes[0].name.empty() ? shapes[0].name : std::string("mesh");
-    obj.name = mesh_object_name(path, object_name, part, true);
-    obj.source_file = path;
-    obj.material = material_override;
-    obj.triangle_count = r.triangles;
-    obj.dropped_triangles = r.dropped;
-    out.objects.push_back(obj);
-    if (r.triangles == 0) out.warnings.push_back(path + ": OBJ file has no non-degenerate triangles");
+    add_file_object(path, object_name, part, material_override, r, "OBJ", out);
     return Status::success();
 }
 

@@ -398,15 +398,7 @@ Status import_ply(const std::string& path, const glm::mat4& world_from_object, u
     MeshScratch scratch;
     const AppendResult r = append_mesh(md, world_from_object, material, scratch, out);
 
-    ObjectIR obj;
-    obj.kind = format::ObjectKind::Mesh;
-    obj.name = mesh_object_name(path, object_name, "mesh", true);
-    obj.source_file = path;
-    obj.material = material;
-    obj.triangle_count = r.triangles;
-    obj.dropped_triangles = r.dropped;
-    out.objects.push_back(obj);
-    if (r.triangles == 0) out.warnings.push_back(path + ": PLY file has no non-degenerate triangles");
+    add_file_object(path, object_name, "mesh", material, r, "PLY", out);
     return Status::success();
 }
 
