@@ -15,6 +15,39 @@
 
 namespace kiln {
 
+/// Reads node `i`. On the device: two 16-byte read-only loads (nodes are 32 bytes and device
+/// allocations 256-byte aligned) instead of eight 4-byte ones; on the host a plain copy.
+KILN_HD KILN_INLINE format::BvhNode load_node(const format::BvhNode* nodes, uint32_t i) {
+#if defined(__CUDA_ARCH__)
+    const float4* p = reinterpret_cast<const float4*>(nodes + i);
+    const float4 a = __ldg(p);
+    const float4 b = __ldg(p + 1);
+    format::BvhNode n;
+    n.bounds_min[0] = a.x;
+    n.bounds_min[1] = a.y;
+    n.bounds_min[2] = a.z;
+    n.first = __float_as_uint(a.w);
+    n.bounds_max[0] = b.x;
+    n.bounds_max[1] = b.y;
+    n.bounds_max[2] = b.z;
+    n.count = __float_as_uint(b.w);
+    return n;
+#else
+    return nodes[i];
+#endif
+}
+
+/// Reads triangle `i` (three 16-byte read-only loads on the device; see load_node).
+KILN_HD KILN_INLINE format::TrianglePositions load_triangle(const format::TrianglePositions* tris, uint32_t i) {
+#if defined(__CUDA_ARCH__)
+    const float4* p = reinterpret_cast<const float4*>(tris + i);
+    const float4 a = __ldg(p), b = __ldg(p + 1), c = __ldg(p + 2);
+    return {{a.x, a.y, a.z}, a.w, {b.x, b.y, b.z}, b.w, {c.x, c.y, c.z}, c.w};
+#else
+    return tris[i];
+#endif
+}
+
 /// Tests the primitives of one leaf, shrinking `closest` and filling `hit` on every nearer hit.
 KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const PreparedRay& r,
                                                 const format::BvhNode& leaf, float& closest, Hit& hit,
@@ -38,7 +71,7 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
     } else {
         for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
             float t, u, v;
-            if (intersect_triangle(r, scene.triangle_positions[i], closest, t, u, v)) {
+            if (intersect_triangle(r, load_triangle(scene.triangle_positions, i), closest, t, u, v)) {
                 closest = t;
                 hit.t = t;
                 hit.kind = static_cast<uint32_t>(HitKind::Triangle);
@@ -61,7 +94,7 @@ KILN_HD KILN_INLINE bool intersect_leaf_any(const SceneView& scene, const Prepar
         if (stats != nullptr) ++stats->primitives_tested;
         float t, u, v;
         const bool hit = analytic ? intersect_analytic(r, scene.analytics[i], t_max, t)
-                                  : intersect_triangle(r, scene.triangle_positions[i], t_max, t, u, v);
+                                  : intersect_triangle(r, load_triangle(scene.triangle_positions, i), t_max, t, u, v);
         if (hit) return true;
     }
     return false;
@@ -87,10 +120,10 @@ KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hi
     bool found = false;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
-        const format::BvhNode& n = scene.nodes[node];
+        const format::BvhNode n = load_node(scene.nodes, node);
         if (n.count == 0) {
-            const format::BvhNode& c0 = scene.nodes[n.first];
-            const format::BvhNode& c1 = scene.nodes[n.first + 1];
+            const format::BvhNode c0 = load_node(scene.nodes, n.first);
+            const format::BvhNode c1 = load_node(scene.nodes, n.first + 1);
             float t0, t1;
             const bool hit0 = intersect_aabb(r, c0.bounds_min, c0.bounds_max, closest, t0);
             const bool hit1 = intersect_aabb(r, c1.bounds_min, c1.bounds_max, closest, t1);
@@ -138,10 +171,10 @@ KILN_HD inline bool intersect_any(const SceneView& scene, const Ray& ray, Traver
     uint32_t size = 0;
     uint32_t node = 0;
     for (;;) {
-        const format::BvhNode& n = scene.nodes[node];
+        const format::BvhNode n = load_node(scene.nodes, node);
         if (n.count == 0) {
-            const format::BvhNode& c0 = scene.nodes[n.first];
-            const format::BvhNode& c1 = scene.nodes[n.first + 1];
+            const format::BvhNode c0 = load_node(scene.nodes, n.first);
+            const format::BvhNode c1 = load_node(scene.nodes, n.first + 1);
             float t0, t1;
             const bool hit0 = intersect_aabb(r, c0.bounds_min, c0.bounds_max, t_max, t0);
             const bool hit1 = intersect_aabb(r, c1.bounds_min, c1.bounds_max, t_max, t1);
