@@ -40,7 +40,7 @@ struct BackendOptions {
     uint32_t tile_size = 16;   ///< CPU
     uint32_t aov_mask = 0;
     bool verbose = true;       ///< say which backend auto picked
-    std::string pipeline = "wavefront"; ///< CUDA: wavefront or megakernel
+    std::string pipeline = "megakernel"; ///< CUDA: megakernel or wavefront
     bool sort = false;         ///< CUDA wavefront: material sort
     bool compact = true;       ///< CUDA wavefront: stream compaction
     uint32_t samples_per_wave = 4; ///< CUDA wavefront: most samples of every pixel per wave

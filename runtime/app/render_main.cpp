@@ -48,7 +48,7 @@ struct Options {
     std::string png_encoding = "srgb";
     std::string exr_type = "float";
     std::string rr = "on";
-    std::string pipeline = "wavefront";
+    std::string pipeline = "megakernel";
     std::string sort = "off";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;
@@ -118,7 +118,7 @@ int main(int argc, char** argv) {
     cli.add_option("--rr", opt.rr, "Russian roulette: on or off")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--pipeline", opt.pipeline,
-                   "CUDA: wavefront (a kernel per stage over path queues) or megakernel (default wavefront)")
+                   "CUDA: megakernel (default: fastest on the bench, bench/results) or wavefront (a kernel per stage over path queues)")
         ->check(CLI::IsMember({"wavefront", "megakernel"}));
     cli.add_option("--sort", opt.sort, "CUDA wavefront: sort paths by material before shading (default off)")
         ->check(CLI::IsMember({"on", "off"}));

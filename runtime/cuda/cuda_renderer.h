@@ -35,7 +35,7 @@ enum class Pipeline { Wavefront, Megakernel };
 
 struct CudaRenderOptions {
     int device = 0;
-    Pipeline pipeline = Pipeline::Wavefront;
+    Pipeline pipeline = Pipeline::Megakernel; ///< fastest on the bench (bench/results)
     bool sort = false;    ///< wavefront: sort paths by material before shading
     bool compact = true;  ///< wavefront: drop ended paths from the queue after each bounce
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
