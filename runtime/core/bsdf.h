@@ -14,14 +14,26 @@
 
 namespace kiln {
 
+/// Template argument of the dispatch functions meaning "read the type from the material".
+/// A kernel that knows every material it shades has one type (the CUDA wavefront after sorting by
+/// material class) passes that type instead, so the switch folds at compile time and the kernel
+/// holds one BSDF family only; the code path is the same either way.
+inline constexpr int kAnyMaterialType = -1;
+
+template <int kType = kAnyMaterialType>
 KILN_HD KILN_INLINE format::MaterialType material_type(const format::Material& m) {
-    return static_cast<format::MaterialType>(m.type);
+    if constexpr (kType >= 0) {
+        return static_cast<format::MaterialType>(kType);
+    } else {
+        return static_cast<format::MaterialType>(m.type);
+    }
 }
 
 /// True for materials that transmit light: they take the outward frame (wo.z < 0 = inside) and may
 /// return directions on the other side of the surface.
+template <int kType = kAnyMaterialType>
 KILN_HD KILN_INLINE bool material_is_two_sided_dielectric(const format::Material& m) {
-    const format::MaterialType t = material_type(m);
+    const format::MaterialType t = material_type<kType>(m);
     return t == format::MaterialType::Transmissive || t == format::MaterialType::Dielectric;
 }
 
@@ -59,8 +71,9 @@ KILN_HD KILN_INLINE float bsdf_pdf(const format::Material& m, Vec3 wo, Vec3 wi) 
 }
 
 /// Samples wi for wo. Emitting materials (and unknown types) return an invalid sample.
+template <int kType = kAnyMaterialType>
 KILN_HD KILN_INLINE BsdfSample bsdf_sample(const format::Material& m, Vec3 wo, BsdfRandom u) {
-    switch (material_type(m)) {
+    switch (material_type<kType>(m)) {
     case format::MaterialType::Diffuse: return diffuse_sample(m, wo, u);
     case format::MaterialType::Pbr: return pbr_sample(m, wo, u);
     case format::MaterialType::Specular: return specular_sample(m, wo, u);

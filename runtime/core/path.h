@@ -101,7 +101,9 @@ KILN_HD KILN_INLINE bool path_intersect(const SceneView& scene, const PathState&
 KILN_HD KILN_INLINE void path_miss(PathState& state) { path_end(state, kPathEscaped); }
 
 /// Stage 2 for a hit: adds emission, applies the depth limit and Russian roulette, samples the BSDF
-/// and spawns the next ray. `sp` is surface_point(scene, state.ray, hit).
+/// and spawns the next ray. `sp` is surface_point(scene, state.ray, hit). `kType` is the material's
+/// type when the caller knows it (kAnyMaterialType: read it from the material; see bsdf.h).
+template <int kType = kAnyMaterialType>
 KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& settings,
                                PathState& state, const SurfacePoint& sp) {
     if (sp.material >= scene.material_count) {
@@ -117,7 +119,7 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
     // Emission counts on both faces, for every material.
     const Vec3 emission = make_vec3(m.emission);
     if (!is_black(emission)) state.radiance += state.throughput * emission;
-    if (material_type(m) == format::MaterialType::Emitting) {
+    if (material_type<kType>(m) == format::MaterialType::Emitting) {
         path_end(state, kPathEmitterHit);
         return;
     }
@@ -140,7 +142,7 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
     const Vec3 wo = -normalize(state.ray.direction);
     Vec3 ng = normalize(sp.geometric_normal);
     Vec3 ns = normalize(sp.shading_normal);
-    const bool dielectric = material_is_two_sided_dielectric(m);
+    const bool dielectric = material_is_two_sided_dielectric<kType>(m);
     const bool front = dot(wo, ng) >= 0.0f;
     if (!dielectric && !front) {
         ng = -ng;
@@ -153,7 +155,7 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
     const Vec3 wo_local = frame.to_local(wo);
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),
                        rng_uniform(key, dim + 3u)};
-    const BsdfSample bs = bsdf_sample(m, wo_local, u);
+    const BsdfSample bs = bsdf_sample<kType>(m, wo_local, u);
     if (!bs.valid) {
         path_end(state, kPathAbsorbed);
         return;

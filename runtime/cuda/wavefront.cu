@@ -40,10 +40,11 @@ __device__ void count_rays(bool active, unsigned long long* rays) {
 }
 
 /// Closest hit of every queued path; on the camera bounce also the first-hit channels. With
-/// sorting, writes each queue entry's material key (misses last).
+/// sorting, writes each queue entry's key: material class (type) above the material index, so a
+/// sort groups classes and, within one, materials; misses last.
 __global__ void intersect_kernel(SceneView scene, const PathState* states, const uint32_t* queue,
                                  uint32_t n, Hit* hits, PixelSample* firsts, bool first_bounce,
-                                 uint32_t* keys, unsigned long long* rays) {
+                                 uint32_t* keys, uint32_t material_bits, unsigned long long* rays) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     bool active = false;
     if (i < n) {
@@ -56,7 +57,10 @@ __global__ void intersect_kernel(SceneView scene, const PathState* states, const
             Hit hit;
             const bool found = path_intersect(scene, st, hit, firsts != nullptr && first_bounce ? &stats : nullptr);
             hits[idx] = hit;
-            if (found) key = hit_material(scene, hit);
+            if (found) {
+                const uint32_t material = hit_material(scene, hit);
+                key = (scene.materials[material].type << material_bits) | material;
+            }
             if (firsts != nullptr && first_bounce) {
                 PixelSample& f = firsts[idx];
                 f.bvh_nodes = static_cast<float>(stats.nodes_visited);
@@ -68,7 +72,9 @@ __global__ void intersect_kernel(SceneView scene, const PathState* states, const
     count_rays(active, rays);
 }
 
-/// Shading of every queued path: emission, depth limit, roulette, BSDF sample, next ray.
+/// Shading of every queued path: emission, depth limit, roulette, BSDF sample, next ray. kType is
+/// the material class of every hit in the queue (sorted wavefront), or kAnyMaterialType.
+template <int kType>
 __global__ void shade_kernel(SceneView scene, RenderSettings settings, PathState* states,
                              const uint32_t* queue, uint32_t n, const Hit* hits) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
@@ -78,11 +84,26 @@ __global__ void shade_kernel(SceneView scene, RenderSettings settings, PathState
     if (!st.active()) return;
     const Hit hit = hits[idx];
     if (hit.valid()) {
-        path_shade(scene, settings, st, surface_point(scene, st.ray, hit));
+        path_shade<kType>(scene, settings, st, surface_point(scene, st.ray, hit));
     } else {
         path_miss(st);
     }
     states[idx] = st;
+}
+
+/// Queue entries per material class after sorting (classes 0..5, then misses in slot 6).
+__global__ void class_count_kernel(const uint32_t* keys, uint32_t n, uint32_t material_bits, uint32_t* counts) {
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n) return;
+    const uint32_t key = keys[i];
+    const uint32_t cls = key == kMissKey ? format::kMaterialTypeCount : key >> material_bits;
+    atomicAdd(&counts[cls < format::kMaterialTypeCount ? cls : format::kMaterialTypeCount], 1u);
+}
+
+template <int kType>
+void launch_shade(const SceneView& scene, const RenderSettings& settings, PathState* states,
+                  const uint32_t* queue, uint32_t n, const Hit* hits) {
+    if (n > 0) shade_kernel<kType><<<blocks_for(n), kBlock>>>(scene, settings, states, queue, n, hits);
 }
 
 /// Counts the queued paths still active (the loop's end test when compaction is off).
@@ -173,13 +194,16 @@ Status Wavefront::init(const SceneView& device_scene, const RenderSettings& sett
     }
     KILN_TRY(allocate(&p, sizeof(uint32_t)));
     counter_ = static_cast<uint32_t*>(p);
+    KILN_TRY(allocate(&p, (format::kMaterialTypeCount + 1) * sizeof(uint32_t)));
+    class_counts_ = static_cast<uint32_t*>(p);
     KILN_TRY(allocate(&p, sizeof(unsigned long long)));
     ray_counter_ = static_cast<unsigned long long*>(p);
     KILN_CUDA_TRY(cudaMemset(ray_counter_, 0, sizeof(unsigned long long)));
 
-    // Material keys need only as many radix bits as there are materials (+ the miss key's low bits).
-    key_bits_ = 1;
-    while (key_bits_ < 32 && (1ull << key_bits_) <= scene_.material_count) ++key_bits_;
+    // Keys: 3 bits of material class above enough bits for every material index (+ the miss key).
+    material_bits_ = 1;
+    while (material_bits_ < 28 && (1ull << material_bits_) <= scene_.material_count) ++material_bits_;
+    key_bits_ = material_bits_ + 3;
     const int n = static_cast<int>(capacity_);
     size_t sort_bytes = 0, select_bytes = 0;
     KILN_CUDA_TRY(cub::DeviceRadixSort::SortPairs(nullptr, sort_bytes, keys_[0], keys_[1], queue_[0], queue_[1], n));
@@ -228,7 +252,7 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
         t = timer(times_.intersect_ms);
         KILN_TRY(t.start());
         intersect_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, firsts_, bounce == 0,
-                                                    sort_ ? keys_[0] : nullptr, ray_counter_);
+                                                    sort_ ? keys_[0] : nullptr, material_bits_, ray_counter_);
         KILN_CUDA_TRY(cudaGetLastError());
         KILN_TRY(t.stop());
 
@@ -240,13 +264,38 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
             KILN_CUDA_TRY(cub::DeviceRadixSort::SortPairs(cub_temp_, bytes, keys_[0], keys_[1], queue_[cur],
                                                           queue_[cur ^ 1], static_cast<int>(n), 0,
                                                           static_cast<int>(key_bits_)));
-            KILN_TRY(t.stop());
             cur ^= 1;
+            // Segment sizes per material class, for one kernel per class.
+            KILN_CUDA_TRY(cudaMemset(class_counts_, 0, (format::kMaterialTypeCount + 1) * sizeof(uint32_t)));
+            class_count_kernel<<<blocks_for(n), kBlock>>>(keys_[1], n, material_bits_, class_counts_);
+            KILN_CUDA_TRY(cudaGetLastError());
+            KILN_CUDA_TRY(cudaMemcpy(class_sizes_, class_counts_, sizeof(class_sizes_), cudaMemcpyDeviceToHost));
+            KILN_TRY(t.stop());
         }
 
         t = timer(times_.shade_ms);
         KILN_TRY(t.start());
-        shade_kernel<<<blocks_for(n), kBlock>>>(scene_, settings_, states_, queue_[cur], n, hits_);
+        if (sort_) {
+            // One kernel per material class, each compiled for that class's BSDF alone; the misses
+            // (sorted last) go through the generic kernel.
+            const uint32_t* q = queue_[cur];
+            uint32_t offset = 0;
+            using T = format::MaterialType;
+            const auto segment = [&](uint32_t cls) {
+                const uint32_t* begin = q + offset;
+                offset += class_sizes_[cls];
+                return begin;
+            };
+            launch_shade<int(T::Diffuse)>(scene_, settings_, states_, segment(0), class_sizes_[0], hits_);
+            launch_shade<int(T::Emitting)>(scene_, settings_, states_, segment(1), class_sizes_[1], hits_);
+            launch_shade<int(T::Specular)>(scene_, settings_, states_, segment(2), class_sizes_[2], hits_);
+            launch_shade<int(T::Transmissive)>(scene_, settings_, states_, segment(3), class_sizes_[3], hits_);
+            launch_shade<int(T::Dielectric)>(scene_, settings_, states_, segment(4), class_sizes_[4], hits_);
+            launch_shade<int(T::Pbr)>(scene_, settings_, states_, segment(5), class_sizes_[5], hits_);
+            launch_shade<kAnyMaterialType>(scene_, settings_, states_, segment(6), class_sizes_[6], hits_);
+        } else {
+            launch_shade<kAnyMaterialType>(scene_, settings_, states_, queue_[cur], n, hits_);
+        }
         KILN_CUDA_TRY(cudaGetLastError());
         KILN_TRY(t.stop());
 

@@ -54,7 +54,10 @@ class Wavefront {
     uint32_t samples_per_wave_ = 1;
     uint64_t capacity_ = 0;
     uint64_t queue_bytes_ = 0;
-    uint32_t key_bits_ = 1;
+    uint32_t key_bits_ = 4;
+    uint32_t material_bits_ = 1;
+    uint32_t* class_counts_ = nullptr;       ///< device: queue entries per material class (+ misses)
+    uint32_t class_sizes_[format::kMaterialTypeCount + 1] = {};
 
     PathState* states_ = nullptr;
     Hit* hits_ = nullptr;
