@@ -51,6 +51,7 @@ class CudaBackend final : public RenderBackend {
         co.bvh_heat = on(host::Aov::BvhHeat);
         co.pipeline = o.pipeline == "megakernel" ? cuda::Pipeline::Megakernel : cuda::Pipeline::Wavefront;
         co.sort = o.sort;
+        co.per_class_kernels = o.per_class;
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
         pixels_ = uint64_t{settings.width} * settings.height;

@@ -42,6 +42,7 @@ struct BackendOptions {
     bool verbose = true;       ///< say which backend auto picked
     std::string pipeline = "megakernel"; ///< CUDA: megakernel or wavefront
     bool sort = false;         ///< CUDA wavefront: material sort
+    bool per_class = false;    ///< CUDA wavefront with sort: one shading kernel per material class
     bool compact = true;       ///< CUDA wavefront: stream compaction
     uint32_t samples_per_wave = 4; ///< CUDA wavefront: most samples of every pixel per wave
 };

@@ -50,6 +50,7 @@ struct Options {
     std::string rr = "on";
     std::string pipeline = "megakernel";
     std::string sort = "off";
+    std::string shade_kernels = "unified";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;
 };
@@ -122,6 +123,9 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"wavefront", "megakernel"}));
     cli.add_option("--sort", opt.sort, "CUDA wavefront: sort paths by material before shading (default off)")
         ->check(CLI::IsMember({"on", "off"}));
+    cli.add_option("--shade-kernels", opt.shade_kernels,
+                   "CUDA wavefront with --sort on: unified (one kernel, default) or per-class (one per material class)")
+        ->check(CLI::IsMember({"unified", "per-class"}));
     cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--samples-per-wave", opt.samples_per_wave,
@@ -195,6 +199,7 @@ int main(int argc, char** argv) {
     bo.verbose = progress_on;
     bo.pipeline = opt.pipeline;
     bo.sort = opt.sort == "on";
+    bo.per_class = opt.shade_kernels == "per-class";
     bo.compact = opt.compact == "on";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;

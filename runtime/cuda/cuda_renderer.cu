@@ -216,7 +216,8 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
         const bool firsts = options.albedo || options.normal || options.depth || options.material_id ||
                             options.metal_rough || options.bvh_heat;
         m.wavefront = std::make_unique<Wavefront>();
-        KILN_TRY(m.wavefront->init(d, settings, m.camera, m.film, firsts, options.sort, options.compact,
+        KILN_TRY(m.wavefront->init(d, settings, m.camera, m.film, firsts, options.sort,
+                                   options.per_class_kernels, options.compact,
                                    free_bytes / 2, options.max_samples_per_wave));
         m.start.queue_bytes = m.wavefront->queue_bytes();
         m.start.path_capacity = m.wavefront->path_capacity();

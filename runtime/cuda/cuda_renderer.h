@@ -37,6 +37,9 @@ struct CudaRenderOptions {
     int device = 0;
     Pipeline pipeline = Pipeline::Megakernel; ///< fastest on the bench (bench/results)
     bool sort = false;    ///< wavefront: sort paths by material before shading
+    /// wavefront with sort: one shading kernel per material class, each compiled for that BSDF
+    /// alone (measured slower than one kernel: bench/results/2026-12-13-h100-per-class-kernels.md)
+    bool per_class_kernels = false;
     bool compact = true;  ///< wavefront: drop ended paths from the queue after each bounce
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).

@@ -40,11 +40,12 @@ __device__ void count_rays(bool active, unsigned long long* rays) {
 }
 
 /// Closest hit of every queued path; on the camera bounce also the first-hit channels. With
-/// sorting, writes each queue entry's key: material class (type) above the material index, so a
-/// sort groups classes and, within one, materials; misses last.
+/// sorting, writes each queue entry's key: the material index, with its class (type) above it when
+/// `class_keys` (so a sort groups classes and, within one, materials); misses last.
 __global__ void intersect_kernel(SceneView scene, const PathState* states, const uint32_t* queue,
                                  uint32_t n, Hit* hits, PixelSample* firsts, bool first_bounce,
-                                 uint32_t* keys, uint32_t material_bits, unsigned long long* rays) {
+                                 uint32_t* keys, bool class_keys, uint32_t material_bits,
+                                 unsigned long long* rays) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     bool active = false;
     if (i < n) {
@@ -59,7 +60,7 @@ __global__ void intersect_kernel(SceneView scene, const PathState* states, const
             hits[idx] = hit;
             if (found) {
                 const uint32_t material = hit_material(scene, hit);
-                key = (scene.materials[material].type << material_bits) | material;
+                key = class_keys ? (scene.materials[material].type << material_bits) | material : material;
             }
             if (firsts != nullptr && first_bounce) {
                 PixelSample& f = firsts[idx];
@@ -157,7 +158,7 @@ Status Wavefront::allocate(void** p, size_t bytes) {
 }
 
 Status Wavefront::init(const SceneView& device_scene, const RenderSettings& settings, const Camera& camera,
-                       const FilmView& film, bool first_hit_channels, bool sort, bool compact,
+                       const FilmView& film, bool first_hit_channels, bool sort, bool per_class, bool compact,
                        size_t free_bytes_budget, uint32_t max_samples_per_wave) {
     scene_ = device_scene;
     settings_ = settings;
@@ -165,6 +166,7 @@ Status Wavefront::init(const SceneView& device_scene, const RenderSettings& sett
     film_ = film;
     first_hit_channels_ = first_hit_channels;
     sort_ = sort;
+    per_class_ = sort && per_class;
     compact_ = compact;
     pixels_ = settings.width * settings.height;
 
@@ -203,7 +205,7 @@ Status Wavefront::init(const SceneView& device_scene, const RenderSettings& sett
     // Keys: 3 bits of material class above enough bits for every material index (+ the miss key).
     material_bits_ = 1;
     while (material_bits_ < 28 && (1ull << material_bits_) <= scene_.material_count) ++material_bits_;
-    key_bits_ = material_bits_ + 3;
+    key_bits_ = per_class_ ? material_bits_ + 3 : material_bits_;
     const int n = static_cast<int>(capacity_);
     size_t sort_bytes = 0, select_bytes = 0;
     KILN_CUDA_TRY(cub::DeviceRadixSort::SortPairs(nullptr, sort_bytes, keys_[0], keys_[1], queue_[0], queue_[1], n));
@@ -252,7 +254,8 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
         t = timer(times_.intersect_ms);
         KILN_TRY(t.start());
         intersect_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, firsts_, bounce == 0,
-                                                    sort_ ? keys_[0] : nullptr, material_bits_, ray_counter_);
+                                                    sort_ ? keys_[0] : nullptr, per_class_, material_bits_,
+                                                    ray_counter_);
         KILN_CUDA_TRY(cudaGetLastError());
         KILN_TRY(t.stop());
 
@@ -265,17 +268,18 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
                                                           queue_[cur ^ 1], static_cast<int>(n), 0,
                                                           static_cast<int>(key_bits_)));
             cur ^= 1;
-            // Segment sizes per material class, for one kernel per class.
-            KILN_CUDA_TRY(cudaMemset(class_counts_, 0, (format::kMaterialTypeCount + 1) * sizeof(uint32_t)));
-            class_count_kernel<<<blocks_for(n), kBlock>>>(keys_[1], n, material_bits_, class_counts_);
-            KILN_CUDA_TRY(cudaGetLastError());
-            KILN_CUDA_TRY(cudaMemcpy(class_sizes_, class_counts_, sizeof(class_sizes_), cudaMemcpyDeviceToHost));
+            if (per_class_) { // segment sizes per material class, for one kernel per class
+                KILN_CUDA_TRY(cudaMemset(class_counts_, 0, (format::kMaterialTypeCount + 1) * sizeof(uint32_t)));
+                class_count_kernel<<<blocks_for(n), kBlock>>>(keys_[1], n, material_bits_, class_counts_);
+                KILN_CUDA_TRY(cudaGetLastError());
+                KILN_CUDA_TRY(cudaMemcpy(class_sizes_, class_counts_, sizeof(class_sizes_), cudaMemcpyDeviceToHost));
+            }
             KILN_TRY(t.stop());
         }
 
         t = timer(times_.shade_ms);
         KILN_TRY(t.start());
-        if (sort_) {
+        if (sort_ && per_class_) {
             // One kernel per material class, each compiled for that class's BSDF alone; the misses
             // (sorted last) go through the generic kernel.
             const uint32_t* q = queue_[cur];

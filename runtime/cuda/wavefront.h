@@ -27,8 +27,9 @@ class Wavefront {
 
     /// Allocates the path queues for `pixels` pixels: as many samples per pixel per wave as
     /// `free_bytes_budget` allows (at least one), at most `max_samples_per_wave`.
+    /// `per_class` (with `sort`): one shading kernel per material class instead of one for all.
     Status init(const SceneView& device_scene, const RenderSettings& settings, const Camera& camera,
-                const FilmView& film, bool first_hit_channels, bool sort, bool compact,
+                const FilmView& film, bool first_hit_channels, bool sort, bool per_class, bool compact,
                 size_t free_bytes_budget, uint32_t max_samples_per_wave);
 
     /// Traces samples [first, end) of every pixel and adds them to the film.
@@ -49,6 +50,7 @@ class Wavefront {
     FilmView film_;
     bool first_hit_channels_ = false;
     bool sort_ = false;
+    bool per_class_ = false;
     bool compact_ = true;
     uint32_t pixels_ = 0;
     uint32_t samples_per_wave_ = 1;

@@ -42,12 +42,14 @@ struct Variant {
     bool sort;
     bool compact;
     uint32_t samples_per_wave;
+    bool per_class = false;
 };
 
 constexpr Variant kVariants[] = {
     {"megakernel", cuda::Pipeline::Megakernel, false, false, 1},
     {"wavefront", cuda::Pipeline::Wavefront, false, true, 4},
     {"wavefront+sort", cuda::Pipeline::Wavefront, true, true, 3},
+    {"wavefront+sort/class", cuda::Pipeline::Wavefront, true, false, 2, true},
     {"wavefront-compact", cuda::Pipeline::Wavefront, false, false, 16},
 };
 
@@ -110,6 +112,7 @@ TEST(CudaAgreement, EveryCompiledSceneMatchesTheCpu) {
             go.sort = v.sort;
             go.compact = v.compact;
             go.max_samples_per_wave = v.samples_per_wave;
+            go.per_class_kernels = v.per_class;
             go.albedo = true;
             const Status init = gpu_r.init(scene, rs, go);
             ASSERT_TRUE(init.ok()) << init.message();
@@ -219,6 +222,7 @@ TEST(CudaFurnace, WhiteDiffuseSphereInUnitEmitterIsExactlyOne) {
         o.pipeline = v.pipeline;
         o.sort = v.sort;
         o.compact = v.compact;
+        o.per_class_kernels = v.per_class;
         ASSERT_TRUE(r.init(scene, rs, o).ok());
         ASSERT_TRUE(r.render_samples(32).ok());
         std::vector<float> img;
