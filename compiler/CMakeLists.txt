@@ -4,20 +4,43 @@ find_package(glm REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(CLI11 REQUIRED)
+# Debian's OpenImageIO config lists /usr/include/opencv4 even when OpenCV's headers are not
+# installed; CMake rejects non-existent interface include paths, so keep only the existing ones.
+# A function (CMake commands are global) so tests that write images can find OIIO the same way.
+function(kiln_find_openimageio)
+    find_package(OpenImageIO REQUIRED)
+    foreach(_kiln_prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES)
+        get_target_property(_kiln_dirs OpenImageIO::OpenImageIO ${_kiln_prop})
+        if(_kiln_dirs)
+            set(_kiln_kept "")
+            foreach(_kiln_dir IN LISTS _kiln_dirs)
+                if(EXISTS "${_kiln_dir}")
+                    list(APPEND _kiln_kept "${_kiln_dir}")
+                endif()
+            endforeach()
+            set_target_properties(OpenImageIO::OpenImageIO PROPERTIES ${_kiln_prop} "${_kiln_kept}")
+        endif()
+    endforeach()
+endfunction()
+kiln_find_openimageio() # textures: decoding and mip filtering (compiler only, never the runtime)
 
 add_library(kiln_compiler STATIC
     bvh_builder.cpp
     compile.cpp
     emit.cpp
+    gltf_textures.cpp
     mesh_gltf.cpp
     mesh_import.cpp
     mesh_obj.cpp
     mesh_ply.cpp
     scene_json.cpp
+    texture_import.cpp
+    texture_mips.cpp
 )
 target_link_libraries(kiln_compiler
     PUBLIC kiln_format_io kiln_format
-    PRIVATE nlohmann_json::nlohmann_json glm::glm tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF Threads::Threads)
+    PRIVATE nlohmann_json::nlohmann_json glm::glm tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF Threads::Threads
+            OpenImageIO::OpenImageIO)
 
 add_executable(kiln-compile main.cpp)
 target_link_libraries(kiln-compile PRIVATE kiln_compiler CLI11::CLI11)

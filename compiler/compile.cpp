@@ -2,6 +2,7 @@
 
 #include "compiler/bvh_builder.h"
 #include "compiler/emit.h"
+#include "compiler/mesh_import.h"
 #include "compiler/scene_json.h"
 #include "format/writer.h"
 
@@ -56,6 +57,10 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.output = options.output.empty() ? fs::path(options.input).replace_extension(".kiln").string()
                                            : options.output;
 
+    if (mesh_format_from_path(options.input) != MeshFormat::Unknown) {
+        return Status::error(options.input + ": this is a mesh file; kiln-compile takes a scene JSON that "
+                             "names it (an Objects entry with TYPE mesh, or a GLTF entry; docs/scene-format.md)");
+    }
     Clock::time_point t = Clock::now();
     SceneIR scene;
     KILN_TRY(load_scene_json(options.input, scene));

@@ -11,7 +11,7 @@
 namespace kiln::compiler {
 
 struct CompileOptions {
-    std::string input;            ///< scene JSON (or a bare .gltf/.glb/.obj/.ply)
+    std::string input;            ///< scene JSON (mesh files are named from it)
     std::string output;           ///< .kiln path; empty = next to the input with extension .kiln
     uint32_t bvh_bins = 0;        ///< 0 = builder default
     uint32_t bvh_max_leaf_size = 0; ///< 0 = builder default

@@ -92,6 +92,26 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         materials.push_back(out);
     }
 
+    // Textures: every mip chain appended to one TexturePixels blob, offsets rebased (each chain's
+    // size is a multiple of kMipAlignment, so every level stays 16-byte aligned).
+    std::vector<format::TextureInfo> textures;
+    std::vector<uint8_t> texture_pixels;
+    for (const TextureIR& t : scene.textures) {
+        format::TextureInfo info = t.info;
+        for (uint32_t l = 0; l < info.mip_count && l < format::kMaxMipLevels; ++l)
+            info.mip_offsets[l] += texture_pixels.size();
+        info.name = strings.add(t.name);
+        info.source_file = t.source_file.empty() ? format::kNone : strings.add(t.source_file);
+        texture_pixels.insert(texture_pixels.end(), t.pixels.begin(), t.pixels.end());
+        textures.push_back(info);
+    }
+    bool uses_textures = false;
+    for (const format::Material& m : materials)
+        uses_textures |= m.base_color_texture != format::kNone || m.metal_rough_texture != format::kNone ||
+                         m.normal_texture != format::kNone || m.emission_texture != format::kNone;
+    // Required when a material uses a texture: a reader that ignores them would render wrongly.
+    const uint32_t texture_flags = uses_textures ? format::kSectionRequired : 0u;
+
     std::vector<format::ObjectInfo> objects;
     objects.reserve(scene.objects.size());
     for (const ObjectIR& o : scene.objects) {
@@ -141,6 +161,11 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     writer.add(SectionKind::Lights, std::span<const format::Light>(lights));
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&bvh.info, 1), 0);
+    if (!textures.empty()) {
+        writer.add(SectionKind::Textures, std::span<const format::TextureInfo>(textures), texture_flags);
+        writer.add_section(SectionKind::TexturePixels, texture_pixels.data(), texture_pixels.size(), 1,
+                           texture_flags, cold);
+    }
     writer.add_section(SectionKind::StringTable, strings.bytes().data(), strings.bytes().size(), 1,
                        format::kSectionRequired, cold);
     return Status::success();

@@ -1,9 +1,10 @@
 /// \file
 /// glTF 2.0 import (.gltf with external or data-URI buffers, .glb) through tinygltf: the default
 /// scene's node hierarchy, TRIANGLES / TRIANGLE_STRIP / TRIANGLE_FAN primitives, metal-roughness
-/// materials. Images are never decoded (textures come later).
+/// materials with their textures (compiler/gltf_textures.h: images decoded by OpenImageIO, not tinygltf).
 
 #include "compiler/gltf_accessor.h"
+#include "compiler/gltf_textures.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
 
@@ -26,12 +27,6 @@ namespace {
 bool extension_supported(const std::string& name) {
     return name == "KHR_mesh_quantization" || name == "KHR_materials_emissive_strength" ||
            name == "KHR_materials_ior" || name == "KHR_materials_transmission";
-}
-
-/// Accepts every image without decoding it: textures are not baked yet.
-bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
-                void*) {
-    return true;
 }
 
 /// extensionsRequired / extensionsUsed straight from the JSON (the GLB JSON chunk for .glb), checked
@@ -100,7 +95,8 @@ double ext_number(const tinygltf::ExtensionMap& exts, const char* ext, const cha
     return v.IsNumber() || v.IsInt() ? v.GetNumberAsDouble() : fallback;
 }
 
-Status convert_material(const std::string& path, const tinygltf::Model& model, int index, MaterialIR& ir) {
+Status convert_material(const std::string& path, const tinygltf::Model& model, int index,
+                        gltf::TextureImporter& textures, MaterialIR& ir, SceneIR& out) {
     const tinygltf::Material& m = model.materials[static_cast<size_t>(index)];
     const std::string where = path + ": /materials/" + std::to_string(index) + ": ";
     const std::vector<double>& bc = m.pbrMetallicRoughness.baseColorFactor;
@@ -132,7 +128,7 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     if (!(f.ior > 0.0f) || !std::isfinite(f.ior)) return Status::error(where + "KHR_materials_ior ior must be > 0");
     if (!(f.transmission >= 0.0f && f.transmission <= 1.0f))
         return Status::error(where + "transmissionFactor must be in [0, 1]");
-    return Status::success();
+    return textures.import_material(index, f, out);
 }
 
 /// Triangle list of one primitive (corners into the primitive's vertices) for modes 4, 5 and 6.
@@ -174,7 +170,8 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     KILN_TRY(check_extensions(path, binary, out));
 
     tinygltf::TinyGLTF loader;
-    loader.SetImageLoader(skip_image, nullptr);
+    gltf::ImageBytes image_bytes;
+    loader.SetImageLoader(gltf::capture_image, &image_bytes);
     tinygltf::Model model;
     std::string err, warn;
     const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
@@ -250,6 +247,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     out.triangle_positions.reserve(out.triangle_positions.size() + expected / 3 + 1);
     out.triangle_attributes.reserve(out.triangle_attributes.size() + expected / 3 + 1);
 
+    gltf::TextureImporter textures(path, model, image_bytes);
     std::vector<uint32_t> material_map(model.materials.size(), format::kNone);
     uint32_t default_material = format::kNone;
     MeshData md;
@@ -324,7 +322,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
                     uint32_t& slot = material_map[static_cast<size_t>(prim.material)];
                     if (slot == format::kNone) {
                         MaterialIR ir;
-                        KILN_TRY(convert_material(path, model, prim.material, ir));
+                        KILN_TRY(convert_material(path, model, prim.material, textures, ir, out));
                         out.materials.push_back(ir);
                         slot = static_cast<uint32_t>(out.materials.size() - 1);
                     }

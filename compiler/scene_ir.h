@@ -17,6 +17,16 @@ struct MaterialIR {
     format::Material material{}; ///< string ids and texture ids are filled in by the emitter
 };
 
+/// One texture with its whole mip chain, ready to emit. `info.mip_offsets` are relative to `pixels`;
+/// the emitter rebases them into the TexturePixels section. String ids are filled in by the emitter.
+struct TextureIR {
+    std::string name;
+    std::string source_file;
+    format::TextureInfo info{};
+    std::vector<uint8_t> pixels; ///< levels packed, each at a multiple of format::kMipAlignment
+    uint64_t hash = 0;           ///< of level 0, size, format and wrap modes (deduplication)
+};
+
 struct ObjectIR {
     format::ObjectKind kind = format::ObjectKind::Box;
     std::string name;        ///< "Objects/3", "GLTF/0", or "<file>#<node name>"
@@ -33,6 +43,8 @@ struct SceneIR {
     std::string source_file;          ///< the scene file
 
     std::vector<MaterialIR> materials;
+    /// Textures referenced by material texture ids; identical ones are stored once.
+    std::vector<TextureIR> textures;
     std::vector<ObjectIR> objects;
     /// Analytic primitives with both transforms and world bounds set; `object` indexes `objects`.
     std::vector<format::AnalyticPrimitive> analytics;

@@ -13,7 +13,7 @@ namespace kiln::format {
 /// Major: layout/ABI change; readers reject another major.
 /// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 0;
+inline constexpr uint16_t kVersionMinor = 1;
 
 /// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
 inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
@@ -61,7 +61,12 @@ enum class SectionKind : uint32_t {
     Objects = 8,             ///< ObjectInfo[], one per scene object (diagnostics, kiln-dump)
     Lights = 9,              ///< Light[], every emissive primitive
     BvhInfo = 10,            ///< one BvhInfo: build parameters and cost of the tree
+    Textures = 11,           ///< TextureInfo[] (minor 1)
+    TexturePixels = 12,      ///< bytes: every texture's mip levels, each level 16-byte aligned (minor 1)
 };
+
+/// The highest SectionKind value this reader knows (kinds 1..kLastSectionKind).
+inline constexpr uint32_t kLastSectionKind = static_cast<uint32_t>(SectionKind::TexturePixels);
 
 /// SectionEntry::flags bits.
 enum SectionFlags : uint32_t {
@@ -134,7 +139,7 @@ enum MaterialFlags : uint32_t {
     kMaterialDoubleSided = 1u << 0,
 };
 
-/// One material. Texture ids are kNone until the texture section exists.
+/// One material. Texture ids index the Textures section, or are kNone.
 struct Material {
     uint32_t type;            ///< MaterialType
     float base_color[3];      ///< RGB, linear
@@ -291,5 +296,50 @@ struct Light {
     friend bool operator==(const Light&, const Light&) = default;
 };
 static_assert(sizeof(Light) == 16 && alignof(Light) == 4);
+
+/// TextureInfo::format values: 4 bytes per texel, R G B A.
+enum class TextureFormat : uint32_t {
+    Rgba8Srgb = 0,   ///< colour (base colour, emission): RGB sRGB-encoded, A linear
+    Rgba8Linear = 1, ///< data (metal-roughness, normal map): all channels linear
+};
+inline constexpr uint32_t kTextureFormatCount = 2;
+
+/// TextureInfo::wrap_s / wrap_t values (the glTF sampler wrap modes).
+enum class TextureWrap : uint32_t {
+    Repeat = 0,
+    MirroredRepeat = 1,
+    ClampToEdge = 2,
+};
+inline constexpr uint32_t kTextureWrapCount = 3;
+
+/// Most mip levels one texture may store (a full chain of a 32768-texel edge).
+inline constexpr uint32_t kMaxMipLevels = 16;
+/// Every mip level starts at a multiple of this within TexturePixels.
+inline constexpr uint64_t kMipAlignment = 16;
+
+/// One texture: a mip chain in TexturePixels. Level l is max(1, width >> l) x max(1, height >> l)
+/// texels, row-major from the top-left texel (the glTF uv origin), 4 bytes each, tightly packed.
+struct TextureInfo {
+    uint32_t width;       ///< level 0 width, >= 1
+    uint32_t height;      ///< level 0 height, >= 1
+    uint32_t mip_count;   ///< levels stored, [1, kMaxMipLevels]
+    uint32_t format;      ///< TextureFormat
+    uint32_t wrap_s;      ///< TextureWrap along u
+    uint32_t wrap_t;      ///< TextureWrap along v
+    uint32_t name;        ///< string id
+    uint32_t source_file; ///< string id of the image file (or "<gltf>#images/N" when embedded)
+    uint64_t mip_offsets[kMaxMipLevels]; ///< byte offset of each level in TexturePixels; unused = 0
+    uint32_t reserved[8]; ///< 0
+
+    /// Field-by-field equality (round-trip tests).
+    friend bool operator==(const TextureInfo&, const TextureInfo&) = default;
+};
+static_assert(sizeof(TextureInfo) == 192 && alignof(TextureInfo) == 8);
+static_assert(offsetof(TextureInfo, mip_offsets) == 32);
+
+/// Width or height of mip level `level` of a `size`-texel edge: max(1, size >> level).
+constexpr uint32_t mip_extent(uint32_t size, uint32_t level) {
+    return level >= 32 || (size >> level) == 0 ? 1u : size >> level;
+}
 
 } // namespace kiln::format

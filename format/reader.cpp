@@ -25,6 +25,8 @@ std::string section_kind_name(uint32_t kind) {
     case SectionKind::Objects: return "Objects";
     case SectionKind::Lights: return "Lights";
     case SectionKind::BvhInfo: return "BvhInfo";
+    case SectionKind::Textures: return "Textures";
+    case SectionKind::TexturePixels: return "TexturePixels";
     }
     return "unknown(" + std::to_string(kind) + ")";
 }
@@ -106,7 +108,7 @@ Status KilnFile::load(const std::string& name) {
         // An optional section of a kind this reader does not know was skipped by validate_layout
         // (its placement is unchecked): never form a view of it, never decompress it.
         if (e.kind < static_cast<uint32_t>(SectionKind::SceneSettings) ||
-            e.kind > static_cast<uint32_t>(SectionKind::BvhInfo)) {
+            e.kind > kLastSectionKind) {
             continue;
         }
         const std::span<const uint8_t> stored(bytes_.data() + e.offset, e.stored_size);

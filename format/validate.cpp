@@ -18,7 +18,7 @@ std::string section_label(const SectionEntry& e, size_t row) {
 
 bool known_kind(uint32_t kind) {
     return kind >= static_cast<uint32_t>(SectionKind::SceneSettings) &&
-           kind <= static_cast<uint32_t>(SectionKind::BvhInfo);
+           kind <= kLastSectionKind;
 }
 
 /// sizeof the element of a known kind (StringTable: 1).
@@ -34,6 +34,8 @@ uint32_t expected_stride(uint32_t kind) {
     case SectionKind::Objects: return sizeof(ObjectInfo);
     case SectionKind::Lights: return sizeof(Light);
     case SectionKind::BvhInfo: return sizeof(BvhInfo);
+    case SectionKind::Textures: return sizeof(TextureInfo);
+    case SectionKind::TexturePixels: return 1;
     }
     return 0;
 }
@@ -87,7 +89,7 @@ Status check_settings(const Checker& c, std::span<const SceneSettings> s) {
     return Status::success();
 }
 
-Status check_materials(const Checker& c, std::span<const Material> m) {
+Status check_materials(const Checker& c, std::span<const Material> m, size_t texture_count) {
     if (m.empty()) return c.fail("Materials", "no materials");
     for (size_t i = 0; i < m.size(); ++i) {
         const Material& v = m[i];
@@ -105,7 +107,48 @@ Status check_materials(const Checker& c, std::span<const Material> m) {
         const uint32_t textures[] = {v.base_color_texture, v.metal_rough_texture, v.normal_texture,
                                      v.emission_texture};
         for (uint32_t t : textures) {
-            if (t != kNone) return c.fail(where, "texture id " + std::to_string(t) + " but the file has no textures");
+            if (t != kNone && t >= texture_count) {
+                return c.fail(where, "texture id " + std::to_string(t) + " out of range (" +
+                                         std::to_string(texture_count) + " textures)");
+            }
+        }
+    }
+    return Status::success();
+}
+
+/// Every texture's levels: sizes that halve, 16-byte aligned offsets, bytes inside TexturePixels.
+Status check_textures(const Checker& c, std::span<const TextureInfo> t, uint64_t pixel_bytes) {
+    for (size_t i = 0; i < t.size(); ++i) {
+        const TextureInfo& v = t[i];
+        const std::string where = "Textures[" + std::to_string(i) + "]";
+        if (v.width == 0 || v.height == 0 || v.width > 65536 || v.height > 65536) {
+            return c.fail(where, "size " + std::to_string(v.width) + "x" + std::to_string(v.height) +
+                                     " out of range [1, 65536]");
+        }
+        uint32_t full_chain = 1;
+        while (mip_extent(v.width, full_chain - 1) > 1 || mip_extent(v.height, full_chain - 1) > 1) ++full_chain;
+        if (v.mip_count == 0 || v.mip_count > kMaxMipLevels || v.mip_count > full_chain) {
+            return c.fail(where, "mip_count " + std::to_string(v.mip_count) + " outside [1, " +
+                                     std::to_string(std::min(full_chain, kMaxMipLevels)) + "]");
+        }
+        if (v.format >= kTextureFormatCount) return c.fail(where, "unknown format " + std::to_string(v.format));
+        if (v.wrap_s >= kTextureWrapCount || v.wrap_t >= kTextureWrapCount) return c.fail(where, "unknown wrap mode");
+        if (!c.string_ok(v.name) || !c.string_ok(v.source_file)) return c.fail(where, "string id out of range");
+        for (uint32_t l = 0; l < kMaxMipLevels; ++l) {
+            const uint64_t offset = v.mip_offsets[l];
+            if (l >= v.mip_count) {
+                if (offset != 0) return c.fail(where, "unused mip level " + std::to_string(l) + " has an offset");
+                continue;
+            }
+            const uint64_t bytes = uint64_t{mip_extent(v.width, l)} * mip_extent(v.height, l) * 4u;
+            if (offset % kMipAlignment != 0) {
+                return c.fail(where, "mip level " + std::to_string(l) + " offset not 16-byte aligned");
+            }
+            if (offset > pixel_bytes || bytes > pixel_bytes - offset) {
+                return c.fail(where, "mip level " + std::to_string(l) + " bytes [" + std::to_string(offset) + ", +" +
+                                         std::to_string(bytes) + ") outside TexturePixels (" +
+                                         std::to_string(pixel_bytes) + " bytes)");
+            }
         }
     }
     return Status::success();
@@ -315,7 +358,10 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     const auto lights = typed<Light>(views.find(SectionKind::Lights));
 
     KILN_TRY(check_settings(c, typed<SceneSettings>(views.find(SectionKind::SceneSettings))));
-    KILN_TRY(check_materials(c, materials));
+    const auto textures = typed<TextureInfo>(views.find(SectionKind::Textures));
+    const auto* texture_pixels = views.find(SectionKind::TexturePixels);
+    KILN_TRY(check_textures(c, textures, texture_pixels == nullptr ? 0 : texture_pixels->size()));
+    KILN_TRY(check_materials(c, materials, textures.size()));
     if (analytics.size() > 0x7fffffffu || tri_pos.size() > 0x7fffffffu) {
         return c.fail("primitives", "more than 2^31 primitives");
     }

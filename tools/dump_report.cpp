@@ -43,7 +43,7 @@ std::string compression_name(uint32_t c) {
 
 bool known_kind(uint32_t kind) {
     return kind >= static_cast<uint32_t>(SectionKind::SceneSettings) &&
-           kind <= static_cast<uint32_t>(SectionKind::BvhInfo);
+           kind <= format::kLastSectionKind;
 }
 
 std::string material_type_name(uint32_t t) {
@@ -187,6 +187,8 @@ Json memory_block(const format::KilnFile& file) {
     return m;
 }
 
+Json texture_id(uint32_t id) { return id == format::kNone ? Json(nullptr) : Json(id); }
+
 Json materials_block(const format::KilnFile& file) {
     Json rows = Json::array();
     const auto materials = file.section<format::Material>(SectionKind::Materials);
@@ -202,7 +204,45 @@ Json materials_block(const format::KilnFile& file) {
                         {"metallic", fnum(m.metallic)},
                         {"reflection_odds", fnum(m.reflection_odds)},
                         {"transmission", fnum(m.transmission)},
-                        {"double_sided", (m.flags & format::kMaterialDoubleSided) != 0}});
+                        {"double_sided", (m.flags & format::kMaterialDoubleSided) != 0},
+                        {"textures",
+                         {{"base_color", texture_id(m.base_color_texture)},
+                          {"metal_rough", texture_id(m.metal_rough_texture)},
+                          {"normal", texture_id(m.normal_texture)},
+                          {"emission", texture_id(m.emission_texture)}}}});
+    }
+    return rows;
+}
+
+const char* wrap_name(uint32_t w) {
+    switch (static_cast<format::TextureWrap>(w)) {
+    case format::TextureWrap::Repeat: return "repeat";
+    case format::TextureWrap::MirroredRepeat: return "mirrored_repeat";
+    case format::TextureWrap::ClampToEdge: return "clamp_to_edge";
+    }
+    return "unknown";
+}
+
+/// Every texture: size, levels, format, wrap modes and the bytes its levels occupy.
+Json textures_block(const format::KilnFile& file) {
+    Json rows = Json::array();
+    const auto textures = file.section<format::TextureInfo>(SectionKind::Textures);
+    for (size_t i = 0; i < textures.size(); ++i) {
+        const format::TextureInfo& t = textures[i];
+        uint64_t bytes = 0;
+        for (uint32_t l = 0; l < t.mip_count; ++l)
+            bytes += uint64_t{format::mip_extent(t.width, l)} * format::mip_extent(t.height, l) * 4u;
+        rows.push_back({{"index", i},
+                        {"name", file.string(t.name)},
+                        {"source_file", t.source_file == format::kNone ? Json(nullptr) : Json(file.string(t.source_file))},
+                        {"width", t.width},
+                        {"height", t.height},
+                        {"mip_count", t.mip_count},
+                        {"format", t.format == static_cast<uint32_t>(format::TextureFormat::Rgba8Srgb) ? "rgba8_srgb"
+                                                                                                        : "rgba8_linear"},
+                        {"wrap_s", wrap_name(t.wrap_s)},
+                        {"wrap_t", wrap_name(t.wrap_t)},
+                        {"bytes", bytes}});
     }
     return rows;
 }
@@ -250,12 +290,13 @@ Json build_dump_report(const format::KilnFile& file, const DumpOptions& options)
             {"boxes", boxes},
             {"materials", file.section<format::Material>(SectionKind::Materials).size()},
             {"lights", file.section<format::Light>(SectionKind::Lights).size()},
-            {"textures", 0},
+            {"textures", file.section<format::TextureInfo>(SectionKind::Textures).size()},
             {"objects", file.section<format::ObjectInfo>(SectionKind::Objects).size()}};
         r["bounds"] = {{"min", vec3(s.bounds_min)}, {"max", vec3(s.bounds_max)}};
         r["camera"] = camera(file);
         r["bvh"] = bvh_block(file);
         r["memory"] = memory_block(file);
+        r["textures"] = textures_block(file);
     }
     if (options.materials) r["materials"] = materials_block(file);
     if (options.objects) r["objects"] = objects_block(file);

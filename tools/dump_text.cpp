@@ -154,6 +154,17 @@ std::string render_dump_text(const Json& r) {
         line(o, "output name", num(cam["output_name"]));
         render_bvh(o, r["bvh"]);
         render_memory(o, r["memory"]);
+        if (!r["textures"].empty()) {
+            uint64_t total = 0;
+            for (const Json& t : r["textures"]) total += t["bytes"].get<uint64_t>();
+            o << "\nTextures (" << r["textures"].size() << ", " << total << " bytes of texels)\n";
+            for (const Json& t : r["textures"]) {
+                o << "  [" << num(t["index"]) << "] " << pad(num(t["name"]), 28) << ' ' << pad(num(t["width"]) + " x " + num(t["height"]), 13)
+                  << pad(num(t["mip_count"]) + " levels", 11) << pad(num(t["format"]), 14) << "wrap "
+                  << num(t["wrap_s"]) << "/" << num(t["wrap_t"]) << "  " << num(t["bytes"]) << " bytes"
+                  << (t["source_file"].is_null() ? "" : "  from " + num(t["source_file"])) << '\n';
+            }
+        }
     }
     if (r.contains("materials")) {
         o << "\nMaterials (" << r["materials"].size() << ")\n";
@@ -162,7 +173,16 @@ std::string render_dump_text(const Json& r) {
               << "base " << vec(m["base_color"]) << "  emission " << vec(m["emission"]) << "  ior "
               << num(m["ior"]) << "  rough " << num(m["roughness"]) << "  metal " << num(m["metallic"])
               << "  refl_odds " << num(m["reflection_odds"]) << "  transm " << num(m["transmission"])
-              << (m["double_sided"].get<bool>() ? "  double-sided" : "") << '\n';
+              << (m["double_sided"].get<bool>() ? "  double-sided" : "");
+            if (m.contains("textures")) {
+                std::string ids;
+                for (const char* k : {"base_color", "metal_rough", "normal", "emission"}) {
+                    if (!ids.empty()) ids.push_back('/');
+                    ids.append(m["textures"][k].is_null() ? std::string("-") : num(m["textures"][k]));
+                }
+                if (ids != "-/-/-/-") o << "  textures (base/mr/normal/emission) " << ids;
+            }
+            o << '\n';
         }
     }
     if (r.contains("objects")) {

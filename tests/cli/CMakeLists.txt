@@ -17,3 +17,7 @@ add_test(NAME Cli.RenderRefusesTruncatedFile
          COMMAND sh -c "head -c 100 ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln > ${CMAKE_CURRENT_BINARY_DIR}/trunc.kiln; $<TARGET_FILE:kiln-render> ${CMAKE_CURRENT_BINARY_DIR}/trunc.kiln -o ${CMAKE_CURRENT_BINARY_DIR}/t.png 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/t.png && echo EXIT_NONZERO")
 set_tests_properties(Cli.RenderRefusesTruncatedFile PROPERTIES
     PASS_REGULAR_EXPRESSION "trunc.kiln:.*EXIT_NONZERO")
+add_test(NAME Cli.MeshFileGivenAsSceneIsExplained
+         COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes/tetra.ply -o ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln && echo EXIT_NONZERO")
+set_tests_properties(Cli.MeshFileGivenAsSceneIsExplained PROPERTIES
+    PASS_REGULAR_EXPRESSION "tetra.ply: this is a mesh file.*EXIT_NONZERO")

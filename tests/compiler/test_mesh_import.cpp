@@ -103,7 +103,7 @@ INSTANTIATE_TEST_SUITE_P(MeshImport, GltfModels,
                                            GltfCase{"Duck/Duck.gltf", 4212, 1},
                                            GltfCase{"Duck/glTF-Quantized/Duck.gltf", 4212, 1},
                                            GltfCase{"CesiumMan/CesiumMan.gltf", 4672, 1}),
-                         [](const auto& info) { return kiln::test::param_name(info.param.path); });
+                         [](const auto& test_param) { return kiln::test::param_name(test_param.param.path); });
 
 TEST(MeshImport, MeshPrimitiveModesSkipsPointsAndLines) {
     KILN_REQUIRE_ASSETS(assets);
@@ -256,7 +256,9 @@ TEST(MeshImport, GltfNodeTransformsAndMirrorFlipsWinding) {
         EXPECT_LE(q[0], 0.0f);
 }
 
-TEST(MeshImport, MissingImageIsOnlyAWarning) {
+TEST(MeshImport, MissingUnreferencedImageIsOnlyAWarning) {
+    // No material uses the image, so nothing is decoded; a referenced missing image is an error
+    // (tests/compiler/test_textures.cpp).
     const fs::path dir = kiln::test::temp_dir("gltf-missing-image");
     const fs::path p = write_synthetic_gltf(dir);
     nlohmann::json j = nlohmann::json::parse(std::ifstream(p));
@@ -268,6 +270,22 @@ TEST(MeshImport, MissingImageIsOnlyAWarning) {
     bool warned = false;
     for (const auto& w : ir.warnings) warned |= w.find("image") != std::string::npos;
     EXPECT_TRUE(warned);
+}
+
+TEST(MeshImport, MissingReferencedImageIsAnError) {
+    const fs::path dir = kiln::test::temp_dir("gltf-missing-used-image");
+    const fs::path p = write_synthetic_gltf(dir);
+    nlohmann::json j = nlohmann::json::parse(std::ifstream(p));
+    j["images"] = {{{"uri", "nowhere.png"}}};
+    j["textures"] = {{{"source", 0}}};
+    j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+    j["meshes"][0]["primitives"][0]["material"] = 0;
+    std::ofstream(p) << j.dump();
+    SceneIR ir;
+    const kiln::Status s = import(p, ir);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("tri.gltf: /images/0"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("nowhere.png"), std::string::npos) << s.message();
 }
 
 TEST(MeshImport, ObjArmadillo) {

@@ -96,7 +96,7 @@ INSTANTIATE_TEST_SUITE_P(SceneJson, SeedScenes,
                                            SeedScene{"scenes/test.json", 2, 1, 0},
                                            SeedScene{"reference/cornell_basecode.json", 5, 7, 0},
                                            SeedScene{"reference/cornell_reference.json", 5, 7, 0}),
-                         [](const auto& info) { return kiln::test::param_name(info.param.file); });
+                         [](const auto& test_param) { return kiln::test::param_name(test_param.param.file); });
 
 TEST(SceneJson, MatGltfReportsTheMissingBuffer) {
     KILN_REQUIRE_ASSETS(assets);

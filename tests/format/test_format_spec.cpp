@@ -129,6 +129,16 @@ const Field kFields[] = {
     KILN_FIELD(Light, index),
     KILN_FIELD(Light, power),
     KILN_FIELD(Light, area),
+    KILN_FIELD(TextureInfo, width),
+    KILN_FIELD(TextureInfo, height),
+    KILN_FIELD(TextureInfo, mip_count),
+    KILN_FIELD(TextureInfo, format),
+    KILN_FIELD(TextureInfo, wrap_s),
+    KILN_FIELD(TextureInfo, wrap_t),
+    KILN_FIELD(TextureInfo, name),
+    KILN_FIELD(TextureInfo, source_file),
+    KILN_FIELD(TextureInfo, mip_offsets),
+    KILN_FIELD(TextureInfo, reserved),
 };
 
 const std::map<std::string, size_t> kStructSizes = {
@@ -138,6 +148,7 @@ const std::map<std::string, size_t> kStructSizes = {
     {"Material", sizeof(Material)},
     {"AnalyticPrimitive", sizeof(AnalyticPrimitive)},
     {"TrianglePositions", sizeof(TrianglePositions)},
+    {"TextureInfo", sizeof(TextureInfo)},
     {"TriangleAttributes", sizeof(TriangleAttributes)},
     {"BvhNode", sizeof(BvhNode)},
     {"BvhInfo", sizeof(BvhInfo)},

@@ -29,6 +29,9 @@ struct TinyScene {
     std::vector<format::ObjectInfo> objects;
     std::vector<format::Light> lights;
     format::BvhInfo info{};
+    /// Empty in the tiny scene (the golden file has no texture sections); written when non-empty.
+    std::vector<format::TextureInfo> textures;
+    std::vector<uint8_t> texture_pixels;
 };
 
 inline void set3(float* d, float x, float y, float z) {
@@ -183,6 +186,10 @@ inline format::KilnWriter make_writer(const TinyScene& s,
     w.add(SectionKind::Objects, std::span<const format::ObjectInfo>(s.objects), req, c);
     w.add(SectionKind::Lights, std::span<const format::Light>(s.lights), req, c);
     w.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&s.info, 1), req, c);
+    if (!s.textures.empty() || !s.texture_pixels.empty()) {
+        w.add(SectionKind::Textures, std::span<const format::TextureInfo>(s.textures), req, c);
+        w.add(SectionKind::TexturePixels, std::span<const uint8_t>(s.texture_pixels), req, c);
+    }
     return w;
 }
 

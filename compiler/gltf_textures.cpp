@@ -1,0 +1,126 @@
+#include "compiler/gltf_textures.h"
+
+#include "compiler/mesh_builder.h"
+
+#include <filesystem>
+
+namespace kiln::compiler::gltf {
+
+namespace {
+
+format::TextureWrap wrap_mode(int gl) {
+    switch (gl) {
+    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return format::TextureWrap::MirroredRepeat;
+    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return format::TextureWrap::ClampToEdge;
+    default: return format::TextureWrap::Repeat;
+    }
+}
+
+bool is_data_uri(const std::string& uri) { return uri.rfind("data:", 0) == 0; }
+
+/// A file name whose extension tells OpenImageIO which decoder to use.
+std::string name_hint(const tinygltf::Image& image, int index) {
+    if (!image.uri.empty() && !is_data_uri(image.uri)) return image.uri;
+    const std::string& mime = image.mimeType;
+    const std::string base = "image" + std::to_string(index);
+    if (mime == "image/jpeg" || mime == "image/jpg") return base + ".jpg";
+    if (mime == "image/webp") return base + ".webp";
+    if (mime == "image/ktx2") return base + ".ktx2";
+    return base + ".png";
+}
+
+} // namespace
+
+bool capture_image(tinygltf::Image*, const int image_index, std::string*, std::string*, int, int,
+                   const unsigned char* bytes, int size, void* user_data) {
+    auto* images = static_cast<ImageBytes*>(user_data);
+    if (image_index < 0 || size < 0) return true;
+    const size_t i = static_cast<size_t>(image_index);
+    if (images->bytes.size() <= i) {
+        images->bytes.resize(i + 1);
+        images->loaded.resize(i + 1, 0);
+    }
+    images->bytes[i].assign(bytes, bytes + size);
+    images->loaded[i] = 1;
+    return true;
+}
+
+TextureImporter::TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images)
+    : path_(path), model_(model), images_(images), decoded_(model.images.size()),
+      decoded_done_(model.images.size(), 0) {}
+
+Status TextureImporter::decoded(int image, const std::string& where, const DecodedImage*& out) {
+    const size_t i = static_cast<size_t>(image);
+    if (decoded_done_[i] == 0) {
+        const tinygltf::Image& img = model_.images[i];
+        const std::string at = path_ + ": /images/" + std::to_string(image);
+        if (i >= images_.loaded.size() || images_.loaded[i] == 0) {
+            const std::string file = img.uri.empty() || is_data_uri(img.uri)
+                                         ? std::string("(embedded)")
+                                         : (std::filesystem::path(path_).parent_path() / img.uri).string();
+            return Status::error(at + ": cannot read image file '" + file + "' (used by " + where + ")");
+        }
+        KILN_TRY(decode_image(images_.bytes[i], name_hint(img, image), at, decoded_[i]));
+        decoded_done_[i] = 1;
+    }
+    out = &decoded_[i];
+    return Status::success();
+}
+
+Status TextureImporter::resolve(int texture, int tex_coord, format::TextureFormat texture_format,
+                                const std::string& where, SceneIR& out, uint32_t& id) {
+    id = format::kNone;
+    if (texture < 0) return Status::success();
+    if (static_cast<size_t>(texture) >= model_.textures.size())
+        return Status::error(where + ": texture " + std::to_string(texture) + " does not exist");
+    if (tex_coord != 0) {
+        out.warnings.push_back(where + ": uses TEXCOORD_" + std::to_string(tex_coord) +
+                               "; only TEXCOORD_0 is imported, texture ignored");
+        return Status::success();
+    }
+    const tinygltf::Texture& t = model_.textures[static_cast<size_t>(texture)];
+    const std::string at = path_ + ": /textures/" + std::to_string(texture);
+    if (t.source < 0) {
+        out.warnings.push_back(at + ": no source image Kiln can read (extension-only source?); texture ignored");
+        return Status::success();
+    }
+    if (static_cast<size_t>(t.source) >= model_.images.size())
+        return Status::error(at + ": image " + std::to_string(t.source) + " does not exist");
+    TextureRequest request;
+    request.format = texture_format;
+    if (t.sampler >= 0) {
+        if (static_cast<size_t>(t.sampler) >= model_.samplers.size())
+            return Status::error(at + ": sampler " + std::to_string(t.sampler) + " does not exist");
+        const tinygltf::Sampler& s = model_.samplers[static_cast<size_t>(t.sampler)];
+        request.wrap_s = wrap_mode(s.wrapS);
+        request.wrap_t = wrap_mode(s.wrapT);
+    }
+    const tinygltf::Image& img = model_.images[static_cast<size_t>(t.source)];
+    request.name = file_name_of(path_) + "#" + (t.name.empty() ? "textures/" + std::to_string(texture) : t.name);
+    request.source_file = img.uri.empty() || is_data_uri(img.uri)
+                              ? path_ + "#images/" + std::to_string(t.source)
+                              : (std::filesystem::path(path_).parent_path() / img.uri).string();
+    const DecodedImage* image = nullptr;
+    KILN_TRY(decoded(t.source, where, image));
+    return add_texture(*image, request, out, id);
+}
+
+Status TextureImporter::import_material(int index, format::Material& material, SceneIR& out) {
+    const tinygltf::Material& m = model_.materials[static_cast<size_t>(index)];
+    const std::string where = path_ + ": /materials/" + std::to_string(index);
+    using format::TextureFormat;
+    const auto& pbr = m.pbrMetallicRoughness;
+    KILN_TRY(resolve(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, TextureFormat::Rgba8Srgb,
+                     where + "/pbrMetallicRoughness/baseColorTexture", out, material.base_color_texture));
+    KILN_TRY(resolve(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
+                     TextureFormat::Rgba8Linear, where + "/pbrMetallicRoughness/metallicRoughnessTexture", out,
+                     material.metal_rough_texture));
+    KILN_TRY(resolve(m.normalTexture.index, m.normalTexture.texCoord, TextureFormat::Rgba8Linear,
+                     where + "/normalTexture", out, material.normal_texture));
+    KILN_TRY(resolve(m.emissiveTexture.index, m.emissiveTexture.texCoord, TextureFormat::Rgba8Srgb,
+                     where + "/emissiveTexture", out, material.emission_texture));
+    if (material.normal_texture != format::kNone) material.normal_scale = static_cast<float>(m.normalTexture.scale);
+    return Status::success();
+}
+
+} // namespace kiln::compiler::gltf

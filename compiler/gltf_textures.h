@@ -1,0 +1,51 @@
+#pragma once
+/// \file
+/// glTF material textures: the encoded bytes of every image captured from tinygltf's image-loader
+/// callback (external files, data URIs and bufferViews alike; tinygltf itself decodes nothing),
+/// decoded with OpenImageIO once per image and turned into Kiln textures. Internal to
+/// compiler/mesh_gltf.cpp.
+
+#include "compiler/scene_ir.h"
+#include "compiler/texture_import.h"
+#include "format/status.h"
+
+#include <tiny_gltf.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kiln::compiler::gltf {
+
+/// The encoded bytes of each glTF image, by image index (empty when tinygltf could not read it).
+struct ImageBytes {
+    std::vector<std::vector<uint8_t>> bytes;
+    std::vector<uint8_t> loaded;
+};
+
+/// tinygltf LoadImageDataFunction: stores the encoded bytes in the ImageBytes at `user_data`.
+bool capture_image(tinygltf::Image* image, const int image_index, std::string* err, std::string* warn, int req_width,
+                   int req_height, const unsigned char* bytes, int size, void* user_data);
+
+/// Resolves a glTF file's material textures into SceneIR textures.
+class TextureImporter {
+  public:
+    TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images);
+
+    /// Sets the texture ids (and normal_scale) of `material` from glTF material `index`.
+    Status import_material(int index, format::Material& material, SceneIR& out);
+
+  private:
+    /// `texture` (a glTF texture index, -1 for none) as a Kiln texture id, or kNone.
+    Status resolve(int texture, int tex_coord, format::TextureFormat texture_format, const std::string& where,
+                   SceneIR& out, uint32_t& id);
+    Status decoded(int image, const std::string& where, const DecodedImage*& out);
+
+    const std::string& path_;
+    const tinygltf::Model& model_;
+    const ImageBytes& images_;
+    std::vector<DecodedImage> decoded_;
+    std::vector<uint8_t> decoded_done_;
+};
+
+} // namespace kiln::compiler::gltf

@@ -1,0 +1,44 @@
+#pragma once
+/// \file
+/// Compile-time textures: decoding encoded images (PNG, JPEG and whatever else OpenImageIO reads)
+/// to RGBA8, and adding them to a SceneIR once each.
+
+#include "compiler/scene_ir.h"
+#include "format/status.h"
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kiln::compiler {
+
+/// An image decoded to 8-bit RGBA, row-major from the top-left pixel.
+struct DecodedImage {
+    uint32_t width = 0;
+    uint32_t height = 0;
+    std::vector<uint8_t> rgba; ///< width * height * 4 bytes
+};
+
+/// Decodes `encoded` (the bytes of an image file) with OpenImageIO, from memory. `name_hint` is a
+/// file name whose extension picks the decoder (".png", ".jpg"); `where` prefixes error messages.
+/// Grey images are replicated to RGB, missing alpha is 255, extra channels are dropped, other
+/// bit depths are converted to 8 bits.
+Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
+                    DecodedImage& out);
+
+/// How a texture is sampled and stored.
+struct TextureRequest {
+    std::string name;        ///< e.g. "BoxTextured.gltf#textures/0"
+    std::string source_file; ///< the image file, or "<gltf>#images/N" when embedded
+    format::TextureFormat format = format::TextureFormat::Rgba8Srgb;
+    format::TextureWrap wrap_s = format::TextureWrap::Repeat;
+    format::TextureWrap wrap_t = format::TextureWrap::Repeat;
+};
+
+/// Builds the mip chain of `image` and appends it to `scene.textures`, unless a texture with the
+/// same level-0 pixels, size, format and wrap modes is already there (then that one is reused, so
+/// an image referenced twice is stored once). `index` receives the texture id.
+Status add_texture(const DecodedImage& image, const TextureRequest& request, SceneIR& scene, uint32_t& index);
+
+} // namespace kiln::compiler
