@@ -70,28 +70,11 @@ class CudaBackend final : public RenderBackend {
         return renderer_.mean_channel(host::aov_desc(aov).name, out);
     }
     void fill_stats(RenderStats& s) const override {
-        const cuda::CudaStartStats& c = renderer_.start_stats();
-        s.device = c.device_name;
-        s.context_s = c.context_seconds;
-        s.upload_s = c.upload_seconds;
-        s.upload_bytes = c.upload_bytes;
-        s.device_free_before = c.device_free_before;
-        s.device_free_after = c.device_free_after;
-        s.device_total = c.device_total;
-        s.device_scene_bytes = c.scene_bytes;
-        s.film_bytes = c.film_bytes;
-        s.queue_bytes = c.queue_bytes;
-        s.path_capacity = c.path_capacity;
+        s.cuda = renderer_.start_stats();
+        s.stage_ms = renderer_.stage_times();
         s.pipeline = options_.pipeline;
         s.sort = options_.pipeline == "wavefront" && options_.sort;
         s.compact = options_.pipeline == "wavefront" && options_.compact;
-        const cuda::StageTimes t = renderer_.stage_times();
-        s.generate_ms = t.generate_ms;
-        s.intersect_ms = t.intersect_ms;
-        s.sort_ms = t.sort_ms;
-        s.shade_ms = t.shade_ms;
-        s.compact_ms = t.compact_ms;
-        s.accumulate_ms = t.accumulate_ms;
     }
 
   private:

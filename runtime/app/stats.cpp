@@ -67,23 +67,23 @@ std::string format_stats(const RenderStats& s) {
     if (s.nonfinite_samples) {
         add("non-finite       %llu samples\n", static_cast<unsigned long long>(s.nonfinite_samples));
     }
-    if (!s.device.empty()) {
-        const double gbps = s.upload_s > 0.0 ? static_cast<double>(s.upload_bytes) / s.upload_s * 1e-9 : 0.0;
-        add("device           %s\n", s.device.c_str());
-        add("cuda context     %.3f s\n", s.context_s);
-        add("upload           %.3f s, %.2f MiB, %.2f GB/s\n", s.upload_s,
-            static_cast<double>(s.upload_bytes) / 1048576.0, gbps);
+    if (!s.cuda.device_name.empty()) {
+        const double gbps = s.cuda.upload_seconds > 0.0 ? static_cast<double>(s.cuda.upload_bytes) / s.cuda.upload_seconds * 1e-9 : 0.0;
+        add("device           %s\n", s.cuda.device_name.c_str());
+        add("cuda context     %.3f s\n", s.cuda.context_seconds);
+        add("upload           %.3f s, %.2f MiB, %.2f GB/s\n", s.cuda.upload_seconds,
+            static_cast<double>(s.cuda.upload_bytes) / 1048576.0, gbps);
         add("device memory    %.0f MiB free before, %.0f MiB after, %.0f MiB total\n",
-            static_cast<double>(s.device_free_before) / 1048576.0,
-            static_cast<double>(s.device_free_after) / 1048576.0,
-            static_cast<double>(s.device_total) / 1048576.0);
+            static_cast<double>(s.cuda.device_free_before) / 1048576.0,
+            static_cast<double>(s.cuda.device_free_after) / 1048576.0,
+            static_cast<double>(s.cuda.device_total) / 1048576.0);
         add("device buffers   scene %.2f MiB, film %.2f MiB, path queues %.2f MiB (%llu paths/wave)\n",
-            static_cast<double>(s.device_scene_bytes) / 1048576.0, static_cast<double>(s.film_bytes) / 1048576.0,
-            static_cast<double>(s.queue_bytes) / 1048576.0, static_cast<unsigned long long>(s.path_capacity));
+            static_cast<double>(s.cuda.scene_bytes) / 1048576.0, static_cast<double>(s.cuda.film_bytes) / 1048576.0,
+            static_cast<double>(s.cuda.queue_bytes) / 1048576.0, static_cast<unsigned long long>(s.cuda.path_capacity));
         add("pipeline         %s, sort %s, compact %s\n", s.pipeline.c_str(), s.sort ? "on" : "off",
             s.compact ? "on" : "off");
         add("stage ms         generate %.1f, intersect %.1f, sort %.1f, shade %.1f, compact %.1f, accumulate %.1f\n",
-            s.generate_ms, s.intersect_ms, s.sort_ms, s.shade_ms, s.compact_ms, s.accumulate_ms);
+            s.stage_ms.generate_ms, s.stage_ms.intersect_ms, s.stage_ms.sort_ms, s.stage_ms.shade_ms, s.stage_ms.compact_ms, s.stage_ms.accumulate_ms);
     }
     add("map+validate     %.3f s\n", s.map_validate_s);
     add("scene view       %.3f s\n", s.scene_view_s);
@@ -127,20 +127,20 @@ std::string stats_json(const RenderStats& s) {
                                ", \"write\": " + num(s.write_s) + ", \"total\": " +
                                num(s.total_s) + "}");
     field("time_to_first_sample_seconds", num(s.time_to_first_sample_s));
-    if (!s.device.empty()) {
-        field("cuda", "{\"device\": " + json_string(s.device) + ", \"context_seconds\": " +
-                          num(s.context_s) + ", \"upload_seconds\": " + num(s.upload_s) +
-                          ", \"upload_bytes\": " + num(s.upload_bytes) +
-                          ", \"device_free_before\": " + num(s.device_free_before) +
-                          ", \"device_free_after\": " + num(s.device_free_after) +
-                          ", \"device_total\": " + num(s.device_total) +
+    if (!s.cuda.device_name.empty()) {
+        field("cuda", "{\"device\": " + json_string(s.cuda.device_name) + ", \"context_seconds\": " +
+                          num(s.cuda.context_seconds) + ", \"upload_seconds\": " + num(s.cuda.upload_seconds) +
+                          ", \"upload_bytes\": " + num(s.cuda.upload_bytes) +
+                          ", \"device_free_before\": " + num(s.cuda.device_free_before) +
+                          ", \"device_free_after\": " + num(s.cuda.device_free_after) +
+                          ", \"device_total\": " + num(s.cuda.device_total) +
                           ", \"pipeline\": " + json_string(s.pipeline) + ", \"sort\": " + (s.sort ? "true" : "false") +
                           ", \"compact\": " + (s.compact ? "true" : "false") +
-                          ", \"scene_bytes\": " + num(s.device_scene_bytes) + ", \"film_bytes\": " + num(s.film_bytes) +
-                          ", \"queue_bytes\": " + num(s.queue_bytes) + ", \"path_capacity\": " + num(s.path_capacity) + "}");
-        field("stage_ms", "{\"generate\": " + num(s.generate_ms) + ", \"intersect\": " + num(s.intersect_ms) +
-                              ", \"sort\": " + num(s.sort_ms) + ", \"shade\": " + num(s.shade_ms) +
-                              ", \"compact\": " + num(s.compact_ms) + ", \"accumulate\": " + num(s.accumulate_ms) + "}");
+                          ", \"scene_bytes\": " + num(s.cuda.scene_bytes) + ", \"film_bytes\": " + num(s.cuda.film_bytes) +
+                          ", \"queue_bytes\": " + num(s.cuda.queue_bytes) + ", \"path_capacity\": " + num(s.cuda.path_capacity) + "}");
+        field("stage_ms", "{\"generate\": " + num(s.stage_ms.generate_ms) + ", \"intersect\": " + num(s.stage_ms.intersect_ms) +
+                              ", \"sort\": " + num(s.stage_ms.sort_ms) + ", \"shade\": " + num(s.stage_ms.shade_ms) +
+                              ", \"compact\": " + num(s.stage_ms.compact_ms) + ", \"accumulate\": " + num(s.stage_ms.accumulate_ms) + "}");
     }
     field("peak_rss_bytes", num(s.peak_rss_bytes));
     field("scene_bytes", num(s.scene_bytes));

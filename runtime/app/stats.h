@@ -4,6 +4,7 @@
 /// --stats-json (by hand: the runtime carries no JSON library).
 
 #include "format/status.h"
+#include "runtime/cuda/cuda_renderer.h"
 
 #include <cstdint>
 #include <string>
@@ -36,20 +37,11 @@ struct RenderStats {
     uint64_t peak_rss_bytes = 0;
     uint64_t scene_bytes = 0; ///< bytes of scene data the renderer reads
     uint64_t file_bytes = 0;  ///< size of the .kiln file
-    // CUDA backend only (device empty otherwise).
-    std::string device;
-    double context_s = 0.0;          ///< CUDA context creation
-    double upload_s = 0.0;           ///< scene upload through pinned staging buffers
-    uint64_t upload_bytes = 0;
-    uint64_t device_free_before = 0; ///< free device memory before the upload
-    uint64_t device_free_after = 0;  ///< free device memory after upload and film allocation
-    uint64_t device_total = 0;
+    // CUDA backend only (cuda.device_name empty otherwise): the backend's own records, not copies.
+    cuda::CudaStartStats cuda;
+    cuda::StageTimes stage_ms;       ///< per-stage GPU milliseconds (CUDA events), summed
     std::string pipeline;            ///< wavefront or megakernel
     bool sort = false, compact = false;
-    uint64_t device_scene_bytes = 0, film_bytes = 0, queue_bytes = 0, path_capacity = 0;
-    /// Per-stage GPU milliseconds (CUDA events), summed over the render.
-    double generate_ms = 0.0, intersect_ms = 0.0, sort_ms = 0.0, shade_ms = 0.0, compact_ms = 0.0,
-           accumulate_ms = 0.0;
     double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
 };
 
