@@ -53,6 +53,16 @@ constexpr Variant kVariants[] = {
     {"wavefront-compact", cuda::Pipeline::Wavefront, false, false, 16},
 };
 
+cuda::CudaRenderOptions options_for(const Variant& v) {
+    cuda::CudaRenderOptions o;
+    o.pipeline = v.pipeline;
+    o.sort = v.sort;
+    o.compact = v.compact;
+    o.max_samples_per_wave = v.samples_per_wave;
+    o.per_class_kernels = v.per_class;
+    return o;
+}
+
 /// |a - b| summed over the image relative to sum |a|, and the fraction of identical values.
 struct Difference {
     double relative = 0.0, max_abs = 0.0, identical = 0.0;
@@ -107,12 +117,7 @@ TEST(CudaAgreement, EveryCompiledSceneMatchesTheCpu) {
         for (const Variant& v : kVariants) {
             SCOPED_TRACE(v.name);
             cuda::CudaRenderer gpu_r;
-            cuda::CudaRenderOptions go;
-            go.pipeline = v.pipeline;
-            go.sort = v.sort;
-            go.compact = v.compact;
-            go.max_samples_per_wave = v.samples_per_wave;
-            go.per_class_kernels = v.per_class;
+            cuda::CudaRenderOptions go = options_for(v);
             go.albedo = true;
             const Status init = gpu_r.init(scene, rs, go);
             ASSERT_TRUE(init.ok()) << init.message();
@@ -218,11 +223,7 @@ TEST(CudaFurnace, WhiteDiffuseSphereInUnitEmitterIsExactlyOne) {
     for (const Variant& v : kVariants) {
         SCOPED_TRACE(v.name);
         cuda::CudaRenderer r;
-        cuda::CudaRenderOptions o;
-        o.pipeline = v.pipeline;
-        o.sort = v.sort;
-        o.compact = v.compact;
-        o.per_class_kernels = v.per_class;
+        const cuda::CudaRenderOptions o = options_for(v);
         ASSERT_TRUE(r.init(scene, rs, o).ok());
         ASSERT_TRUE(r.render_samples(32).ok());
         std::vector<float> img;
