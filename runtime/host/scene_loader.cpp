@@ -32,37 +32,18 @@ Status get_section(const format::KilnFile& file, format::SectionKind kind, bool 
 } // namespace
 
 Status make_scene_view(const format::KilnFile& file, SceneView& out) {
+    // A KilnFile exists only once validate_layout and validate_contents passed: required sections,
+    // strides, counts and every index are already checked there, so this only points at them.
     using format::SectionKind;
     SceneView v;
-    uint32_t settings_count = 0;
+    uint32_t settings_count = 0, attribute_count = 0;
     KILN_TRY(get_section(file, SectionKind::SceneSettings, true, v.settings, settings_count));
-    if (settings_count != 1) {
-        return Status::error(file.path() + ": section SceneSettings holds " +
-                             std::to_string(settings_count) + " elements, expected 1");
-    }
-    KILN_TRY(get_section(file, SectionKind::Materials, false, v.materials, v.material_count));
+    KILN_TRY(get_section(file, SectionKind::Materials, true, v.materials, v.material_count));
     KILN_TRY(get_section(file, SectionKind::BvhNodes, true, v.nodes, v.node_count));
-    KILN_TRY(get_section(file, SectionKind::TrianglePositions, false, v.triangle_positions,
-                         v.triangle_count));
-    uint32_t attribute_count = 0;
-    KILN_TRY(get_section(file, SectionKind::TriangleAttributes, false, v.triangle_attributes,
-                         attribute_count));
-    if (attribute_count != v.triangle_count) {
-        return Status::error(file.path() + ": section TriangleAttributes holds " +
-                             std::to_string(attribute_count) + " elements but TrianglePositions " +
-                             std::to_string(v.triangle_count));
-    }
-    KILN_TRY(get_section(file, SectionKind::AnalyticPrimitives, false, v.analytics,
-                         v.analytic_count));
+    KILN_TRY(get_section(file, SectionKind::TrianglePositions, false, v.triangle_positions, v.triangle_count));
+    KILN_TRY(get_section(file, SectionKind::TriangleAttributes, false, v.triangle_attributes, attribute_count));
+    KILN_TRY(get_section(file, SectionKind::AnalyticPrimitives, false, v.analytics, v.analytic_count));
     KILN_TRY(get_section(file, SectionKind::Lights, false, v.lights, v.light_count));
-    if ((v.triangle_count != 0 || v.analytic_count != 0) && v.material_count == 0) {
-        return Status::error(file.path() + ": section Materials is missing but the scene has " +
-                             "primitives");
-    }
-    const format::SceneSettings& s = *v.settings;
-    if (s.width == 0 || s.height == 0) {
-        return Status::error(file.path() + ": section SceneSettings has an empty resolution");
-    }
     out = v;
     return Status::success();
 }
