@@ -5,19 +5,6 @@
 #include <thread>
 
 namespace kiln::cpu {
-namespace {
-
-/// Rays one sample traced, as the integrator reports them.
-template <class S> KILN_INLINE uint32_t sample_rays(const S& sample) {
-    if constexpr (requires { sample.ray_count; }) {
-        return static_cast<uint32_t>(sample.ray_count);
-    } else {
-        return 1u; // the integrator does not count: at least the camera ray was traced
-    }
-}
-
-} // namespace
-
 Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
                          const CpuRenderOptions& options) {
     if (scene.settings == nullptr) return Status::error("CPU renderer: the scene has no settings");
@@ -85,7 +72,7 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
             for (uint32_t s = first; s < end; ++s) {
                 const PixelSample r = render_pixel_sample(scene, camera_, settings_, x, y, s);
                 film_add(film, p, r, s);
-                rays += sample_rays(r);
+                rays += r.ray_count;
                 nonfinite += is_finite(r.radiance) ? 0u : 1u;
             }
         }
