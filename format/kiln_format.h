@@ -13,7 +13,7 @@ namespace kiln::format {
 /// Major: layout/ABI change; readers reject another major.
 /// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 1;
+inline constexpr uint16_t kVersionMinor = 2;
 
 /// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
 inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
@@ -63,10 +63,34 @@ enum class SectionKind : uint32_t {
     BvhInfo = 10,            ///< one BvhInfo: build parameters and cost of the tree
     Textures = 11,           ///< TextureInfo[] (minor 1)
     TexturePixels = 12,      ///< bytes: every texture's mip levels, each level 16-byte aligned (minor 1)
+    // Minor 2. Reserved here so the features being added in parallel do not collide; each kind's
+    // struct, validation and SPEC.md table arrive with its feature.
+    Environments = 13,       ///< environment maps (issue 6)
+    EnvironmentData = 14,    ///< environment texels and sampling tables (issue 6)
+    LightSampling = 15,      ///< light selection table parallel to Lights (issue 6)
+    WideBvhNodes = 16,       ///< compressed wide BVH for the GPU (issue 7)
+    TriangleTangents = 17,   ///< per-vertex tangents parallel to TriangleAttributes (issue 5)
 };
 
-/// The highest SectionKind value this reader knows (kinds 1..kLastSectionKind).
-inline constexpr uint32_t kLastSectionKind = static_cast<uint32_t>(SectionKind::TexturePixels);
+/// Whether this reader knows (validates and uses) sections of kind `kind`. A feature adds its
+/// kind here together with its validation.
+constexpr bool is_known_section_kind(uint32_t kind) {
+    switch (static_cast<SectionKind>(kind)) {
+    case SectionKind::SceneSettings:
+    case SectionKind::Materials:
+    case SectionKind::AnalyticPrimitives:
+    case SectionKind::TrianglePositions:
+    case SectionKind::TriangleAttributes:
+    case SectionKind::BvhNodes:
+    case SectionKind::StringTable:
+    case SectionKind::Objects:
+    case SectionKind::Lights:
+    case SectionKind::BvhInfo:
+    case SectionKind::Textures:
+    case SectionKind::TexturePixels: return true;
+    default: return false;
+    }
+}
 
 /// SectionEntry::flags bits.
 enum SectionFlags : uint32_t {

@@ -107,10 +107,7 @@ Status KilnFile::load(const std::string& name) {
         const SectionEntry& e = table_[i];
         // An optional section of a kind this reader does not know was skipped by validate_layout
         // (its placement is unchecked): never form a view of it, never decompress it.
-        if (e.kind < static_cast<uint32_t>(SectionKind::SceneSettings) ||
-            e.kind > kLastSectionKind) {
-            continue;
-        }
+        if (!is_known_section_kind(e.kind)) continue;
         const std::span<const uint8_t> stored(bytes_.data() + e.offset, e.stored_size);
         if (e.compression == static_cast<uint32_t>(Compression::None)) {
             views_[i] = stored;

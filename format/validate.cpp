@@ -17,8 +17,7 @@ std::string section_label(const SectionEntry& e, size_t row) {
 }
 
 bool known_kind(uint32_t kind) {
-    return kind >= static_cast<uint32_t>(SectionKind::SceneSettings) &&
-           kind <= kLastSectionKind;
+    return is_known_section_kind(kind);
 }
 
 /// sizeof the element of a known kind (StringTable: 1).

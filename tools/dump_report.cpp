@@ -42,8 +42,7 @@ std::string compression_name(uint32_t c) {
 }
 
 bool known_kind(uint32_t kind) {
-    return kind >= static_cast<uint32_t>(SectionKind::SceneSettings) &&
-           kind <= format::kLastSectionKind;
+    return format::is_known_section_kind(kind);
 }
 
 std::string material_type_name(uint32_t t) {
