@@ -8,6 +8,7 @@ option(KILN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KILN_SANITIZE "Build host code with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KILN_WERROR "Treat warnings as errors" OFF)
 option(KILN_ENABLE_CUDA "Build the CUDA backend when nvcc is found" ON)
+option(KILN_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; implies ASan + UBSan)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -55,6 +56,18 @@ if(KILN_SANITIZE)
     add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer build (docs/fuzzing.md): every object instrumented for coverage and sanitizers; the
+# fuzz executables add -fsanitize=fuzzer at link time (tests/fuzz/CMakeLists.txt).
+if(KILN_FUZZ)
+    if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+        message(FATAL_ERROR "KILN_FUZZ needs clang (CC=clang CXX=clang++)")
+    endif()
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=fuzzer-no-link,address,undefined>
+                        $<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize-recover=all>
+                        $<$<COMPILE_LANGUAGE:CXX>:-fno-omit-frame-pointer>)
+    add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
@@ -83,6 +96,8 @@ add_subdirectory(runtime)
 add_subdirectory(compiler)
 add_subdirectory(tools)
 add_subdirectory(bench/bvh_build)
+add_subdirectory(bench/bvh) # optional Embree peer benchmark, not in the default build
+add_subdirectory(bench/nee_efficiency)
 
 if(KILN_BUILD_TESTS)
     enable_testing()

@@ -26,11 +26,16 @@ kiln_find_openimageio() # textures: decoding and mip filtering (compiler only, n
 
 add_library(kiln_compiler STATIC
     bvh_builder.cpp
+    bvh_sbvh.cpp
+    bvh_wide.cpp
     compile.cpp
     emit.cpp
+    environment_import.cpp
     gltf_textures.cpp
+    light_tables.cpp
     mesh_gltf.cpp
     mesh_import.cpp
+    mesh_tangents.cpp
     mesh_obj.cpp
     mesh_ply.cpp
     scene_json.cpp

@@ -6,10 +6,32 @@
 
 #include "format/kiln_format.h"
 
+#include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cstdint>
+#include <memory>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace kiln::compiler::bvh {
+
+/// Asks for transparent huge pages over the 2 MiB-aligned interior of [p, p + bytes) before it is
+/// first touched: page faults on fresh memory cost more than the build's inner loops on some VMs.
+/// A hint only; nothing changes where the kernel says no.
+inline void advise_huge_pages(void* p, size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
 
 /// Four floats in one SSE/NEON register (GCC/Clang vector extension); lane 3 is unused by boxes.
 typedef float V4 __attribute__((vector_size(16)));
@@ -81,5 +103,101 @@ struct BuildNode {
     }
 };
 static_assert(sizeof(BuildNode) == 32);
+
+/// Bounds and centroid bounds of refs[begin, end).
+inline void ref_bounds(const PrimRef* refs, uint32_t begin, uint32_t end, Box4& box, Box4& centroids) {
+    for (uint32_t i = begin; i < end; ++i) {
+        box.grow(refs[i].lo_xyz(), refs[i].hi_xyz());
+        const V4 c = refs[i].centroid();
+        centroids.grow(c, c);
+    }
+}
+
+/// The build nodes of one tree: node 0 the root, slot 1 unused, sibling pairs from an atomic
+/// counter (any allocation order; the emitter writes the depth-first layout). Allocated once,
+/// uninitialised, for at most `capacity` nodes.
+class NodeArena {
+  public:
+    explicit NodeArena(size_t capacity)
+        : nodes_(std::make_unique_for_overwrite<BuildNode[]>(capacity)), next_(1) {
+        advise_huge_pages(nodes_.get(), capacity * sizeof(BuildNode));
+    }
+    BuildNode& operator[](uint32_t i) { return nodes_[i]; }
+    const BuildNode* data() const { return nodes_.get(); }
+    /// Nodes in the tree including the unused slot 1 (the emitted layout has the same count).
+    uint32_t node_count() const { return next_.load() + 1; }
+    /// Allocates a sibling pair; returns the even index of its first node.
+    uint32_t allocate_pair() { return next_.fetch_add(2, std::memory_order_relaxed) + 1; }
+
+    void set_interior(uint32_t index, uint32_t pair) {
+        nodes_[index].first = pair;
+        nodes_[index].count = 0;
+    }
+
+    /// Makes refs[begin, end) (boxed by nodes_[index]'s box, already set) a leaf, or two leaves
+    /// under `index` when the range mixes triangles and analytic primitives (triangles first; the
+    /// order within each kind is kept).
+    void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end) {
+        uint32_t analytic = 0;
+        for (uint32_t i = begin; i < end; ++i) analytic += refs[i].analytic() ? 1u : 0u;
+        const uint32_t n = end - begin;
+        if (analytic == 0 || analytic == n) {
+            nodes_[index].first = begin;
+            nodes_[index].count = n | (analytic != 0 ? format::kLeafAnalyticBit : 0u);
+            return;
+        }
+        std::stable_partition(refs + begin, refs + end, [](const PrimRef& r) { return !r.analytic(); });
+        const uint32_t mid = end - analytic;
+        const uint32_t pair = allocate_pair();
+        set_interior(index, pair);
+        typed_leaf(pair, refs, begin, mid, 0);
+        typed_leaf(pair + 1, refs, mid, end, format::kLeafAnalyticBit);
+    }
+
+  private:
+    void typed_leaf(uint32_t index, const PrimRef* refs, uint32_t begin, uint32_t end, uint32_t bit) {
+        Box4 box = Box4::empty(), centroids = Box4::empty();
+        ref_bounds(refs, begin, end, box, centroids);
+        nodes_[index].set_box(box);
+        nodes_[index].first = begin;
+        nodes_[index].count = (end - begin) | bit;
+    }
+
+    std::unique_ptr<BuildNode[]> nodes_;
+    std::atomic<uint32_t> next_;
+};
+
+/// Edges a balanced split of n primitives needs below a node until every leaf holds <= leaf_size.
+inline uint32_t levels_needed(uint32_t n, uint32_t leaf_size) {
+    const uint64_t leaves = (uint64_t{n} + leaf_size - 1) / leaf_size;
+    uint32_t levels = 0;
+    while ((uint64_t{1} << levels) < leaves) ++levels;
+    return levels;
+}
+
+/// Whether an SAH split may be used at `depth` for n primitives: only while a balanced (median)
+/// subtree below each child still fits kMaxBvhDepth (+1 for a split by primitive type).
+inline bool sah_allowed(uint32_t depth, uint32_t n, uint32_t leaf_size) {
+    return depth + levels_needed(n, leaf_size) + 2 <= format::kMaxBvhDepth;
+}
+
+/// Splits refs[begin, end) at its middle: by centroid along the widest centroid axis when the
+/// centroids differ (nth_element, ties by id so the result is unique), else in the middle of
+/// the index range.
+inline uint32_t median_split(PrimRef* refs, uint32_t begin, uint32_t end, const Box4& centroids) {
+    const uint32_t mid = begin + (end - begin) / 2;
+    const V4 e = centroids.half_extent();
+    int axis = 0;
+    for (int k = 1; k < 3; ++k) {
+        if (e[k] > e[axis]) axis = k;
+    }
+    if (e[axis] > 0.0f) {
+        std::nth_element(refs + begin, refs + mid, refs + end, [axis](const PrimRef& a, const PrimRef& b) {
+            const float ca = a.centroid()[axis], cb = b.centroid()[axis];
+            return ca < cb || (ca == cb && a.id() < b.id());
+        });
+    }
+    return mid;
+}
 
 } // namespace kiln::compiler::bvh

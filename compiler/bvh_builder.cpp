@@ -1,12 +1,15 @@
 #include "compiler/bvh_builder.h"
 
 #include "compiler/bvh_binned_sah.h"
-#include "format/bvh_stats.h"
 #include "compiler/bvh_build_types.h"
+#include "compiler/bvh_sbvh.h"
+#include "compiler/bvh_task_queue.h"
+#include "format/bvh_stats.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <thread>
 #include <utility>
@@ -17,48 +20,120 @@ namespace {
 
 using format::BvhNode;
 using format::kLeafAnalyticBit;
-using format::kMaxBvhDepth;
 
 using bvh::BuildNode;
+using bvh::NodeArena;
 using bvh::PrimRef;
 
-/// Emits the traversal layout depth-first: a pair is allocated, then the left child's subtree is
-/// emitted, then the right's. Leaves are met in PrimRef order, which becomes the leaf order.
-struct Emitter {
-    const BuildNode* build;
-    const std::vector<PrimRef>& refs;
-    BvhBuildResult& out;
-
-    void emit(uint32_t from, uint32_t to) {
-        const BuildNode& b = build[from];
-        BvhNode node{};
+/// Writes the traversal layout depth-first: at an interior node a pair is allocated at the end,
+/// then the left subtree is written, then the right. Leaves are met in PrimRef order (every
+/// builder leaves refs in leaf order), so a leaf's first primitive is the running count of its
+/// kind; the orders are the refs' ids in that order.
+void emit_tree(const BuildNode* build, uint32_t node_count, const PrimRef* refs, uint32_t ref_count,
+               BvhBuildResult& out) {
+    out.nodes.reserve(node_count);
+    bvh::advise_huge_pages(out.nodes.data(), node_count * sizeof(BvhNode));
+    out.nodes.resize(node_count);
+    out.nodes[1] = BvhNode{};
+    struct Item {
+        uint32_t from, to;
+    };
+    std::vector<Item> stack;
+    stack.reserve(2 * format::kMaxBvhDepth + 2);
+    stack.push_back({0, 0});
+    uint32_t next = 2, next_tri = 0, next_ana = 0;
+    while (!stack.empty()) {
+        const Item it = stack.back();
+        stack.pop_back();
+        const BuildNode& b = build[it.from];
+        BvhNode& node = out.nodes[it.to];
         for (int k = 0; k < 3; ++k) {
             node.bounds_min[k] = b.lo[k];
             node.bounds_max[k] = b.hi[k];
         }
+        node.count = b.count;
         if (b.count != 0) {
-            const bool analytic = (b.count & kLeafAnalyticBit) != 0;
-            std::vector<uint32_t>& order = analytic ? out.analytic_order : out.triangle_order;
-            node.first = static_cast<uint32_t>(order.size());
-            node.count = b.count;
             const uint32_t n = b.count & format::kLeafCountMask;
-            for (uint32_t i = b.first; i < b.first + n; ++i) order.push_back(refs[i].id());
-            out.nodes[to] = node;
-            return;
+            uint32_t& cursor = (b.count & kLeafAnalyticBit) != 0 ? next_ana : next_tri;
+            node.first = cursor;
+            cursor += n;
+            continue;
         }
-        const uint32_t pair = static_cast<uint32_t>(out.nodes.size());
-        out.nodes.resize(out.nodes.size() + 2);
-        node.first = pair;
-        node.count = 0;
-        out.nodes[to] = node;
-        emit(b.first, pair);
-        emit(b.first + 1, pair + 1);
+        node.first = next;
+        next += 2;
+        stack.push_back({b.first + 1, node.first + 1});
+        stack.push_back({b.first, node.first});
     }
-};
+    out.nodes.resize(next);
+    out.triangle_order.resize(next_tri);
+    out.analytic_order.resize(next_ana);
+    uint32_t t = 0, a = 0;
+    for (uint32_t i = 0; i < ref_count; ++i) {
+        if (refs[i].analytic()) {
+            out.analytic_order[a++] = refs[i].id();
+        } else {
+            out.triangle_order[t++] = refs[i].id();
+        }
+    }
+}
 
 bool finite3(const float* p) { return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]); }
 
+/// One PrimRef per primitive, triangles first; false (and `bad` set) on non-finite input.
+bool make_refs(std::span<const format::TrianglePositions> triangles,
+               std::span<const format::AnalyticPrimitive> analytics, uint32_t threads, PrimRef* refs,
+               std::string& bad) {
+    const uint32_t nt = static_cast<uint32_t>(triangles.size());
+    const uint32_t n = nt + static_cast<uint32_t>(analytics.size());
+    const uint32_t chunks = std::max(1u, n / bvh::kChunkPrims);
+    std::vector<uint32_t> first_bad(chunks, 0xffffffffu);
+    parallel_chunks(threads, chunks, [&](uint32_t c) {
+        const uint32_t b = static_cast<uint32_t>(uint64_t{n} * c / chunks);
+        const uint32_t e = static_cast<uint32_t>(uint64_t{n} * (c + 1) / chunks);
+        for (uint32_t i = b; i < e; ++i) {
+            if (i < nt) {
+                const format::TrianglePositions& t = triangles[i];
+                if (!finite3(t.p0) || !finite3(t.p1) || !finite3(t.p2)) {
+                    first_bad[c] = std::min(first_bad[c], i);
+                    continue;
+                }
+                float lo[3], hi[3];
+                for (int k = 0; k < 3; ++k) {
+                    lo[k] = std::min(std::min(t.p0[k], t.p1[k]), t.p2[k]);
+                    hi[k] = std::max(std::max(t.p0[k], t.p1[k]), t.p2[k]);
+                }
+                refs[i] = PrimRef::make(lo, hi, i, false);
+            } else {
+                const format::AnalyticPrimitive& a = analytics[i - nt];
+                if (!finite3(a.bounds_min) || !finite3(a.bounds_max) || a.bounds_min[0] > a.bounds_max[0] ||
+                    a.bounds_min[1] > a.bounds_max[1] || a.bounds_min[2] > a.bounds_max[2]) {
+                    first_bad[c] = std::min(first_bad[c], i);
+                    continue;
+                }
+                refs[i] = PrimRef::make(a.bounds_min, a.bounds_max, i - nt, true);
+            }
+        }
+    });
+    for (uint32_t c = 0; c < chunks; ++c) {
+        if (first_bad[c] == 0xffffffffu) continue;
+        const uint32_t i = first_bad[c];
+        bad = i < nt ? "triangle " + std::to_string(i) + " has a non-finite vertex"
+                     : "analytic primitive " + std::to_string(i - nt) + " has non-finite or inverted bounds";
+        return false;
+    }
+    return true;
+}
+
 } // namespace
+
+const char* bvh_builder_name(uint32_t builder) {
+    switch (static_cast<BvhBuilder>(builder)) {
+    case BvhBuilder::Binned: return "binned";
+    case BvhBuilder::Sweep: return "sweep";
+    case BvhBuilder::Sbvh: return "sbvh";
+    }
+    return "unknown";
+}
 
 Status build_bvh(std::span<const format::TrianglePositions> triangles,
                  std::span<const format::AnalyticPrimitive> analytics, const BvhBuildConfig& config,
@@ -66,7 +141,7 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
     const auto start = std::chrono::steady_clock::now();
     out = BvhBuildResult{};
     if (triangles.empty() && analytics.empty()) return Status::error("BVH build: the scene has no primitives");
-    constexpr size_t kMaxPrims = format::kLeafCountMask;
+    constexpr size_t kMaxPrims = format::kLeafCountMask / 2; // room for SBVH duplicates
     if (triangles.size() + analytics.size() > kMaxPrims) {
         return Status::error("BVH build: more than " + std::to_string(kMaxPrims) + " primitives");
     }
@@ -76,51 +151,58 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
         !std::isfinite(config.traversal_cost) || !std::isfinite(config.intersection_cost)) {
         return Status::error("BVH build: SAH costs must be finite, C_t >= 0 and C_i > 0");
     }
-
-    std::vector<PrimRef> refs(triangles.size() + analytics.size());
-    for (size_t i = 0; i < triangles.size(); ++i) {
-        const format::TrianglePositions& t = triangles[i];
-        if (!finite3(t.p0) || !finite3(t.p1) || !finite3(t.p2)) {
-            return Status::error("BVH build: triangle " + std::to_string(i) + " has a non-finite vertex");
-        }
-        float lo[3], hi[3];
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min({t.p0[k], t.p1[k], t.p2[k]});
-            hi[k] = std::max({t.p0[k], t.p1[k], t.p2[k]});
-        }
-        refs[i] = PrimRef::make(lo, hi, static_cast<uint32_t>(i), false);
-    }
-    for (size_t i = 0; i < analytics.size(); ++i) {
-        const format::AnalyticPrimitive& a = analytics[i];
-        if (!finite3(a.bounds_min) || !finite3(a.bounds_max) || a.bounds_min[0] > a.bounds_max[0] ||
-            a.bounds_min[1] > a.bounds_max[1] || a.bounds_min[2] > a.bounds_max[2]) {
-            return Status::error("BVH build: analytic primitive " + std::to_string(i) +
-                                 " has non-finite or inverted bounds");
-        }
-        refs[triangles.size() + i] = PrimRef::make(a.bounds_min, a.bounds_max, static_cast<uint32_t>(i), true);
-    }
-
+    const uint32_t kind = static_cast<uint32_t>(config.builder);
+    if (kind > static_cast<uint32_t>(BvhBuilder::Sbvh)) return Status::error("BVH build: unknown builder");
     uint32_t threads = config.threads != 0 ? config.threads : std::thread::hardware_concurrency();
     threads = std::max(threads, 1u);
-    bvh::BinnedSahBuilder builder(refs, bins, leaf_size, config.traversal_cost, config.intersection_cost);
-    builder.build(threads);
 
-    out.nodes.reserve(builder.node_count());
-    out.nodes.resize(2); // root and the zeroed padding node
-    out.triangle_order.reserve(triangles.size());
-    out.analytic_order.reserve(analytics.size());
-    Emitter{builder.nodes(), refs, out}.emit(0, 0);
+    const uint32_t n = static_cast<uint32_t>(triangles.size() + analytics.size());
+    auto refs = std::make_unique_for_overwrite<PrimRef[]>(n);
+    bvh::advise_huge_pages(refs.get(), size_t{n} * sizeof(PrimRef));
+    std::string bad;
+    if (!make_refs(triangles, analytics, threads, refs.get(), bad)) return Status::error("BVH build: " + bad);
+
+    if (config.builder == BvhBuilder::Sbvh) {
+        bvh::SbvhParams p;
+        p.bins = bins;
+        p.leaf_size = leaf_size;
+        p.ct = config.traversal_cost;
+        p.ci = config.intersection_cost;
+        p.alpha = std::max(0.0f, config.sbvh_alpha);
+        p.max_duplication = std::max(0.0f, config.sbvh_max_duplication);
+        p.threads = threads;
+        std::vector<PrimRef> leaf_refs;
+        std::unique_ptr<NodeArena> arena = bvh::build_sbvh(triangles, std::span<const PrimRef>(refs.get(), n), p, leaf_refs);
+        refs.reset();
+        emit_tree(arena->data(), arena->node_count(), leaf_refs.data(), static_cast<uint32_t>(leaf_refs.size()), out);
+    } else {
+        NodeArena arena(2 * size_t{n} + 2);
+        bvh::BinnedSahBuilder builder(refs.get(), n, arena, bins, leaf_size, config.traversal_cost,
+                                      config.intersection_cost, config.builder == BvhBuilder::Sweep);
+        builder.build(threads);
+        emit_tree(arena.data(), arena.node_count(), refs.get(), n, out);
+    }
 
     format::BvhInfo& info = out.info;
-    info.builder = 0;
-    info.bin_count = bins;
+    info.builder = kind;
+    info.bin_count = config.builder == BvhBuilder::Sweep ? 0 : bins;
     info.max_leaf_size = leaf_size;
     info.traversal_cost = config.traversal_cost;
     info.intersection_cost = config.intersection_cost;
-    info.sah_cost = static_cast<float>(
-        kiln::bvh_sah_cost(out.nodes, config.traversal_cost, config.intersection_cost));
-    info.build_seconds =
-        std::chrono::duration<float>(std::chrono::steady_clock::now() - start).count();
+    info.triangle_refs = static_cast<uint32_t>(out.triangle_order.size());
+    info.unique_triangles = static_cast<uint32_t>(triangles.size());
+    info.build_seconds = std::chrono::duration<float>(std::chrono::steady_clock::now() - start).count();
+    info.sah_cost = static_cast<float>(kiln::bvh_sah_cost(out.nodes, config.traversal_cost, config.intersection_cost));
+    return Status::success();
+}
+
+Status add_bvh_epo(std::span<const format::TrianglePositions> triangles, uint32_t threads, BvhBuildResult& out) {
+    if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+    kiln::BvhEpo epo;
+    KILN_TRY(kiln::compute_bvh_epo(out.nodes, triangles, out.triangle_order, out.info.traversal_cost,
+                                   out.info.intersection_cost, threads, epo));
+    out.info.epo_cost = static_cast<float>(epo.epo_cost);
+    out.info.flags |= format::kBvhInfoHasEpo;
     return Status::success();
 }
 

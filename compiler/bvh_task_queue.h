@@ -3,6 +3,8 @@
 /// A minimal work queue for task-parallel tree builds: tasks may push more tasks; run() returns
 /// when every task, including those pushed while running, has finished.
 
+#include <algorithm>
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -53,5 +55,24 @@ class TaskQueue {
     std::deque<std::function<void()>> tasks_;
     uint64_t pending_ = 0; ///< queued + running tasks
 };
+
+/// Runs fn(c) for every chunk c in [0, chunks) on up to `threads` threads (the caller's included).
+/// Which thread runs which chunk varies; callers keep results per chunk and combine them in chunk
+/// order, so the outcome never depends on the thread count.
+template <class F> void parallel_chunks(uint32_t threads, uint32_t chunks, const F& fn) {
+    const uint32_t n = std::min(threads, chunks);
+    if (n <= 1) {
+        for (uint32_t c = 0; c < chunks; ++c) fn(c);
+        return;
+    }
+    std::atomic<uint32_t> next{0};
+    auto work = [&] {
+        for (uint32_t c = next.fetch_add(1); c < chunks; c = next.fetch_add(1)) fn(c);
+    };
+    std::vector<std::thread> workers;
+    for (uint32_t i = 1; i < n; ++i) workers.emplace_back(work);
+    work();
+    for (std::thread& w : workers) w.join();
+}
 
 } // namespace kiln::compiler

@@ -2,6 +2,7 @@
 
 #include "compiler/bvh_builder.h"
 #include "compiler/emit.h"
+#include "compiler/environment_import.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_json.h"
 #include "format/writer.h"
@@ -64,6 +65,11 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     Clock::time_point t = Clock::now();
     SceneIR scene;
     KILN_TRY(load_scene_json(options.input, scene));
+    for (const std::string& path : options.environments) {
+        EnvironmentIR env;
+        KILN_TRY(load_environment_image(path, env, &scene.warnings));
+        scene.environments.push_back(std::move(env));
+    }
     report.stage_seconds.emplace_back("parse + import", seconds_since(t));
     if (scene.triangle_positions.empty() && scene.analytics.empty()) {
         return Status::error(options.input + ": the scene has no primitives (no objects, no mesh triangles)");
@@ -75,14 +81,31 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
     if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
     config.threads = options.threads;
+    if (options.bvh_builder == "binned") {
+        config.builder = BvhBuilder::Binned;
+    } else if (options.bvh_builder == "sweep") {
+        config.builder = BvhBuilder::Sweep;
+    } else if (options.bvh_builder == "sbvh") {
+        config.builder = BvhBuilder::Sbvh;
+    } else {
+        return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
+    }
     BvhBuildResult bvh;
     KILN_TRY(build_bvh(scene.triangle_positions, scene.analytics, config, bvh));
     report.stage_seconds.emplace_back("bvh build", seconds_since(t));
+    if (options.bvh_epo) {
+        t = Clock::now();
+        KILN_TRY(add_bvh_epo(scene.triangle_positions, config.threads, bvh));
+        report.stage_seconds.emplace_back("bvh epo", seconds_since(t));
+    }
 
     t = Clock::now();
     format::KilnWriter writer;
     EmitSummary summary;
-    KILN_TRY(emit_sections(scene, bvh, EmitOptions{options.compress}, writer, summary));
+    EmitOptions emit_options{options.compress};
+    emit_options.wide_bvh = options.wide_bvh;
+    KILN_TRY(emit_sections(scene, bvh, emit_options, writer, summary));
+    if (!summary.wide_bvh_skipped.empty()) scene.warnings.push_back("no wide BVH: " + summary.wide_bvh_skipped);
     report.stage_seconds.emplace_back("emit", seconds_since(t));
 
     t = Clock::now();
@@ -94,9 +117,14 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.analytics = scene.analytics.size();
     report.materials = scene.materials.size();
     report.lights = summary.lights;
+    report.environments = summary.environments;
     for (const ObjectIR& o : scene.objects) report.dropped_triangles += o.dropped_triangles;
     report.bvh_nodes = bvh.nodes.size();
+    report.wide_bvh_nodes = summary.wide_bvh_nodes;
     report.sah_cost = bvh.info.sah_cost;
+    report.epo_cost = bvh.info.epo_cost;
+    report.bvh_triangle_refs = bvh.info.triangle_refs;
+    report.bvh_build_seconds = bvh.info.build_seconds;
     report.file_bytes = file_bytes;
     report.warnings = std::move(scene.warnings);
     return Status::success();

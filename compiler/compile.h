@@ -15,9 +15,14 @@ struct CompileOptions {
     std::string output;           ///< .kiln path; empty = next to the input with extension .kiln
     uint32_t bvh_bins = 0;        ///< 0 = builder default
     uint32_t bvh_max_leaf_size = 0; ///< 0 = builder default
+    std::string bvh_builder = "binned"; ///< `--bvh`: binned, sweep or sbvh (BvhBuilder)
+    bool bvh_epo = false;         ///< compute End-Point Overlap into BvhInfo (`--epo`; slow on big scenes)
     uint32_t threads = 0;         ///< 0 = all cores
     bool compress = false;        ///< zstd-compress the cold sections
+    bool wide_bvh = true;         ///< write the wide BVH section (`--no-wide-bvh` clears)
     int zstd_level = 3;
+    /// Extra environment maps (`--env`), stored after the scene's own, chosen at render time.
+    std::vector<std::string> environments;
 };
 
 /// What a compile did, for `-v`.
@@ -27,9 +32,14 @@ struct CompileReport {
     uint64_t analytics = 0;
     uint64_t materials = 0;
     uint64_t lights = 0;
+    uint64_t environments = 0;
     uint64_t dropped_triangles = 0;
     uint64_t bvh_nodes = 0;
+    uint64_t wide_bvh_nodes = 0;  ///< WideBvhNodes written (0 = none)
     float sah_cost = 0.0f;
+    float epo_cost = 0.0f;        ///< 0 when not computed
+    uint64_t bvh_triangle_refs = 0; ///< > triangles when SBVH duplicated references
+    double bvh_build_seconds = 0.0; ///< the builder alone (BvhInfo::build_seconds)
     uint64_t file_bytes = 0;
     std::vector<std::string> warnings;
     /// (stage name, seconds) in order.

@@ -1,5 +1,9 @@
 #include "compiler/emit.h"
 
+#include "compiler/bvh_wide.h"
+#include "compiler/environment_import.h"
+#include "compiler/light_tables.h"
+
 #include <array>
 #include <cmath>
 
@@ -23,6 +27,24 @@ float triangle_area(const format::TrianglePositions& t) {
     const Vec e1{t.p1[0] - t.p0[0], t.p1[1] - t.p0[1], t.p1[2] - t.p0[2]};
     const Vec e2{t.p2[0] - t.p0[0], t.p2[1] - t.p0[1], t.p2[2] - t.p0[2]};
     return 0.5f * norm(cross(e1, e2));
+}
+
+/// Mean linear value of an emission texture (its 1x1 mip level, the area average of level 0),
+/// luminance-weighted; 1 when the material has none.
+float emission_texture_scale(const SceneIR& scene, const format::Material& m) {
+    if (m.emission_texture == format::kNone || m.emission_texture >= scene.textures.size()) return 1.0f;
+    const TextureIR& t = scene.textures[m.emission_texture];
+    const uint32_t last = t.info.mip_count == 0 ? 0 : t.info.mip_count - 1;
+    const uint64_t offset = t.info.mip_offsets[last];
+    if (offset + 4 > t.pixels.size()) return 1.0f;
+    float rgb[3];
+    for (int c = 0; c < 3; ++c) {
+        const float v = t.pixels[offset + static_cast<uint64_t>(c)] / 255.0f;
+        rgb[c] = t.info.format == static_cast<uint32_t>(format::TextureFormat::Rgba8Srgb)
+                     ? (v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f))
+                     : v;
+    }
+    return luminance(rgb);
 }
 
 bool emissive(const format::Material& m) {
@@ -50,6 +72,13 @@ template <class T> void reorder_in_place(std::vector<T>& a, const std::vector<ui
     }
 }
 
+/// a[i] = old a[order[i]] where `order` may repeat indices (SBVH copies): one gathered copy.
+template <class T> void gather_copies(std::vector<T>& a, const std::vector<uint32_t>& order) {
+    std::vector<T> out(order.size());
+    for (size_t i = 0; i < order.size(); ++i) out[i] = a[order[i]];
+    a.swap(out);
+}
+
 } // namespace
 
 float analytic_area(const format::AnalyticPrimitive& prim) {
@@ -73,9 +102,16 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     using format::Compression;
     using format::SectionKind;
     const Compression cold = options.compress ? Compression::Zstd : Compression::None;
-    if (bvh.triangle_order.size() != scene.triangle_positions.size() ||
+    // An SBVH order may name a triangle more than once (one copy per leaf), never skip one.
+    const bool duplicated = bvh.triangle_order.size() != scene.triangle_positions.size();
+    if (bvh.triangle_order.size() < scene.triangle_positions.size() ||
         bvh.analytic_order.size() != scene.analytics.size()) {
         return Status::error("internal error: BVH order does not cover the scene's primitives");
+    }
+    const size_t triangles = scene.triangle_positions.size();
+    if ((!scene.triangle_tangents.empty() && scene.triangle_tangents.size() != triangles) ||
+        (!scene.triangle_colors.empty() && scene.triangle_colors.size() != triangles)) {
+        return Status::error("internal error: tangents or colours not parallel to the triangles");
     }
 
     format::StringTableBuilder strings;
@@ -125,8 +161,28 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         objects.push_back(out);
     }
 
-    reorder_in_place(scene.triangle_positions, bvh.triangle_order);
-    reorder_in_place(scene.triangle_attributes, bvh.triangle_order);
+    // first_copy[i]: leaf-order triangle i is the first copy of its input triangle (lights and
+    // counts take each real triangle once).
+    std::vector<uint8_t> first_copy;
+    if (duplicated) {
+        std::vector<uint8_t> seen(scene.triangle_positions.size(), 0);
+        first_copy.resize(bvh.triangle_order.size());
+        for (size_t i = 0; i < bvh.triangle_order.size(); ++i) {
+            const uint32_t t = bvh.triangle_order[i];
+            if (t >= seen.size()) return Status::error("internal error: BVH order names a triangle out of range");
+            first_copy[i] = seen[t] == 0 ? 1 : 0;
+            seen[t] = 1;
+        }
+        gather_copies(scene.triangle_positions, bvh.triangle_order);
+        gather_copies(scene.triangle_attributes, bvh.triangle_order);
+        if (!scene.triangle_tangents.empty()) gather_copies(scene.triangle_tangents, bvh.triangle_order);
+        if (!scene.triangle_colors.empty()) gather_copies(scene.triangle_colors, bvh.triangle_order);
+    } else {
+        reorder_in_place(scene.triangle_positions, bvh.triangle_order);
+        reorder_in_place(scene.triangle_attributes, bvh.triangle_order);
+        if (!scene.triangle_tangents.empty()) reorder_in_place(scene.triangle_tangents, bvh.triangle_order);
+        if (!scene.triangle_colors.empty()) reorder_in_place(scene.triangle_colors, bvh.triangle_order);
+    }
     reorder_in_place(scene.analytics, bvh.analytic_order);
     const std::vector<format::TrianglePositions>& positions = scene.triangle_positions;
     const std::vector<format::TriangleAttributes>& attributes = scene.triangle_attributes;
@@ -136,10 +192,10 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     std::vector<format::Light> lights;
     for (uint32_t i = 0; i < positions.size(); ++i) {
         const format::Material& m = materials[attributes[i].material];
-        if (!emissive(m)) continue;
+        if (!emissive(m) || (duplicated && first_copy[i] == 0)) continue;
         const float area = triangle_area(positions[i]);
         lights.push_back({static_cast<uint32_t>(format::LightKind::Triangle), i,
-                          luminance(m.emission) * area * 3.14159265f, area});
+                          luminance(m.emission) * emission_texture_scale(scene, m) * area * 3.14159265f, area});
     }
     for (uint32_t i = 0; i < analytics.size(); ++i) {
         const format::Material& m = materials[analytics[i].material];
@@ -149,6 +205,34 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
                           luminance(m.emission) * area * 3.14159265f, area});
     }
     summary.lights = lights.size();
+    // Lights are in (kind, index) order by construction, as LightSampling requires.
+    std::vector<float> light_power;
+    float total_light_power = 0.0f;
+    for (const format::Light& l : lights) {
+        light_power.push_back(l.power);
+        total_light_power += l.power;
+    }
+    const std::vector<format::LightAlias> light_alias = build_alias_table(light_power);
+
+    // Environments: every map baked into one EnvironmentData blob, offsets rebased.
+    std::vector<format::EnvironmentMap> environments;
+    std::vector<uint8_t> environment_data;
+    for (const EnvironmentIR& e : scene.environments) {
+        BakedEnvironment baked;
+        KILN_TRY(bake_environment(e, baked));
+        format::EnvironmentMap map = baked.map;
+        const uint64_t base = environment_data.size();
+        for (uint32_t l = 0; l < map.mip_count; ++l) map.mip_offsets[l] += base;
+        map.marginal_offset += base;
+        map.conditional_offset += base;
+        map.name = strings.add(e.name);
+        map.source_file = strings.add(e.source_file);
+        map.select_probability = environment_select_probability(
+            map.luminance_integral, lights.empty() ? 0.0f : total_light_power, settings.bounds_min, settings.bounds_max);
+        environment_data.insert(environment_data.end(), baked.bytes.begin(), baked.bytes.end());
+        environments.push_back(map);
+    }
+    summary.environments = environments.size();
 
     writer.add(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&settings, 1));
     writer.add(SectionKind::Materials, std::span<const format::Material>(materials));
@@ -159,8 +243,41 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
                     format::kSectionRequired, cold);
     writer.add_view(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(analytics));
     writer.add(SectionKind::Lights, std::span<const format::Light>(lights));
+    // Optional shading extras: an older reader renders without normal maps and vertex colours.
+    if (!scene.triangle_tangents.empty())
+        writer.add_view(SectionKind::TriangleTangents, std::span<const format::TriangleTangents>(scene.triangle_tangents), 0,
+                        cold);
+    if (!scene.triangle_colors.empty())
+        writer.add_view(SectionKind::TriangleColors, std::span<const format::TriangleColors>(scene.triangle_colors), 0,
+                        cold);
+    // A reader without light sampling still renders correctly; one without the scene's own
+    // environment would not (a black background).
+    if (!light_alias.empty()) writer.add(SectionKind::LightSampling, std::span<const format::LightAlias>(light_alias), 0);
+    if (!environments.empty()) {
+        bool has_default = false;
+        for (const format::EnvironmentMap& e : environments) has_default |= (e.flags & format::kEnvironmentDefault) != 0;
+        const uint32_t env_flags = has_default ? format::kSectionRequired : 0u;
+        writer.add(SectionKind::Environments, std::span<const format::EnvironmentMap>(environments), env_flags);
+        writer.add_section(SectionKind::EnvironmentData, environment_data.data(), environment_data.size(), 1,
+                           env_flags, cold);
+    }
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&bvh.info, 1), 0);
+    // Optional (flag 0): a reader without it traverses BvhNodes, over the same leaves.
+    if (options.wide_bvh) {
+        WideBvhConfig wide_config;
+        wide_config.traversal_cost = bvh.info.traversal_cost;
+        wide_config.intersection_cost = bvh.info.intersection_cost;
+        WideBvhResult wide;
+        const Status ws = build_wide_bvh(bvh.nodes, wide_config, wide);
+        if (ws.ok()) {
+            writer.add(SectionKind::WideBvhNodes, std::span<const format::WideBvhNode>(wide.nodes), 0);
+            summary.wide_bvh_nodes = wide.nodes.size();
+            summary.wide_bvh_sah = wide.sah_cost;
+        } else {
+            summary.wide_bvh_skipped = ws.message();
+        }
+    }
     if (!textures.empty()) {
         writer.add(SectionKind::Textures, std::span<const format::TextureInfo>(textures), texture_flags);
         writer.add_section(SectionKind::TexturePixels, texture_pixels.data(), texture_pixels.size(), 1,

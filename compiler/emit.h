@@ -8,14 +8,21 @@
 #include "format/status.h"
 #include "format/writer.h"
 
+#include <string>
+
 namespace kiln::compiler {
 
 struct EmitOptions {
     bool compress = false; ///< zstd-compress the cold sections (attributes, objects, strings)
+    bool wide_bvh = true;  ///< also write WideBvhNodes (compiler/bvh_wide.h; `kiln-compile --no-wide-bvh` skips)
 };
 
 struct EmitSummary {
     uint64_t lights = 0;
+    uint64_t environments = 0;
+    uint64_t wide_bvh_nodes = 0;  ///< WideBvhNodes written (0 = none)
+    float wide_bvh_sah = 0.0f;    ///< its collapse's SAH cost
+    std::string wide_bvh_skipped; ///< why no wide tree was written although asked for, else empty
 };
 
 /// Fills `writer` with every section. `bvh` must have been built over `scene`'s primitives.

@@ -2,6 +2,7 @@
 
 #include "compiler/mesh_builder.h"
 
+#include <cmath>
 #include <filesystem>
 
 namespace kiln::compiler::gltf {
@@ -29,7 +30,51 @@ std::string name_hint(const tinygltf::Image& image, int index) {
     return base + ".png";
 }
 
+/// A finite number from extension object `v`, or `fallback` when absent.
+Status ext_numbers(const tinygltf::Value& v, const char* key, size_t count, const double* fallback, double* out,
+                   const std::string& where) {
+    for (size_t i = 0; i < count; ++i) out[i] = fallback[i];
+    if (!v.Has(key)) return Status::success();
+    const tinygltf::Value& x = v.Get(key);
+    if (count == 1 && x.IsNumber()) {
+        out[0] = x.GetNumberAsDouble();
+    } else if (x.IsArray() && x.ArrayLen() == count) {
+        for (size_t i = 0; i < count; ++i) {
+            if (!x.Get(static_cast<int>(i)).IsNumber()) return Status::error(where + "/" + key + ": expected numbers");
+            out[i] = x.Get(static_cast<int>(i)).GetNumberAsDouble();
+        }
+    } else {
+        return Status::error(where + "/" + key + ": expected " + (count == 1 ? "a number" : std::to_string(count) + " numbers"));
+    }
+    for (size_t i = 0; i < count; ++i)
+        if (!std::isfinite(out[i])) return Status::error(where + "/" + key + ": not finite");
+    return Status::success();
+}
+
 } // namespace
+
+Status texture_transform(const tinygltf::ExtensionMap& extensions, const std::string& where, TextureRequest& request,
+                         int& tex_coord) {
+    const auto it = extensions.find("KHR_texture_transform");
+    if (it == extensions.end()) return Status::success();
+    const std::string at = where + "/extensions/KHR_texture_transform";
+    const double zero2[2] = {0.0, 0.0}, one2[2] = {1.0, 1.0}, zero1[1] = {0.0};
+    double offset[2], scale[2], rotation[1];
+    KILN_TRY(ext_numbers(it->second, "offset", 2, zero2, offset, at));
+    KILN_TRY(ext_numbers(it->second, "scale", 2, one2, scale, at));
+    KILN_TRY(ext_numbers(it->second, "rotation", 1, zero1, rotation, at));
+    if (it->second.Has("texCoord")) {
+        const tinygltf::Value& tc = it->second.Get("texCoord");
+        if (!tc.IsInt()) return Status::error(at + "/texCoord: expected an integer");
+        tex_coord = tc.GetNumberAsInt();
+    }
+    // uv' = T(offset) R(rotation) S(scale) uv, the extension's matrix order.
+    const double c = std::cos(rotation[0]), s = std::sin(rotation[0]);
+    const double m[6] = {scale[0] * c, scale[1] * s, offset[0], -scale[0] * s, scale[1] * c, offset[1]};
+    for (int i = 0; i < 6; ++i) request.uv_transform[i] = static_cast<float>(m[i]);
+    request.transformed = true;
+    return Status::success();
+}
 
 bool capture_image(tinygltf::Image*, const int image_index, std::string*, std::string*, int, int,
                    const unsigned char* bytes, int size, void* user_data) {
@@ -67,10 +112,13 @@ Status TextureImporter::decoded(int image, const std::string& where, const Decod
     return Status::success();
 }
 
-Status TextureImporter::resolve(int texture, int tex_coord, format::TextureFormat texture_format,
-                                const std::string& where, SceneIR& out, uint32_t& id) {
+Status TextureImporter::resolve(int texture, int tex_coord, const tinygltf::ExtensionMap& extensions,
+                                format::TextureFormat texture_format, const std::string& where, SceneIR& out,
+                                uint32_t& id) {
     id = format::kNone;
     if (texture < 0) return Status::success();
+    TextureRequest request;
+    KILN_TRY(texture_transform(extensions, where, request, tex_coord));
     if (static_cast<size_t>(texture) >= model_.textures.size())
         return Status::error(where + ": texture " + std::to_string(texture) + " does not exist");
     if (tex_coord != 0) {
@@ -86,7 +134,6 @@ Status TextureImporter::resolve(int texture, int tex_coord, format::TextureForma
     }
     if (static_cast<size_t>(t.source) >= model_.images.size())
         return Status::error(at + ": image " + std::to_string(t.source) + " does not exist");
-    TextureRequest request;
     request.format = texture_format;
     if (t.sampler >= 0) {
         if (static_cast<size_t>(t.sampler) >= model_.samplers.size())
@@ -110,14 +157,17 @@ Status TextureImporter::import_material(int index, format::Material& material, S
     const std::string where = path_ + ": /materials/" + std::to_string(index);
     using format::TextureFormat;
     const auto& pbr = m.pbrMetallicRoughness;
-    KILN_TRY(resolve(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, TextureFormat::Rgba8Srgb,
+    KILN_TRY(resolve(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, pbr.baseColorTexture.extensions,
+                     TextureFormat::Rgba8Srgb,
                      where + "/pbrMetallicRoughness/baseColorTexture", out, material.base_color_texture));
     KILN_TRY(resolve(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
-                     TextureFormat::Rgba8Linear, where + "/pbrMetallicRoughness/metallicRoughnessTexture", out,
+                     pbr.metallicRoughnessTexture.extensions, TextureFormat::Rgba8Linear, where + "/pbrMetallicRoughness/metallicRoughnessTexture", out,
                      material.metal_rough_texture));
-    KILN_TRY(resolve(m.normalTexture.index, m.normalTexture.texCoord, TextureFormat::Rgba8Linear,
+    KILN_TRY(resolve(m.normalTexture.index, m.normalTexture.texCoord, m.normalTexture.extensions,
+                     TextureFormat::Rgba8Linear,
                      where + "/normalTexture", out, material.normal_texture));
-    KILN_TRY(resolve(m.emissiveTexture.index, m.emissiveTexture.texCoord, TextureFormat::Rgba8Srgb,
+    KILN_TRY(resolve(m.emissiveTexture.index, m.emissiveTexture.texCoord, m.emissiveTexture.extensions,
+                     TextureFormat::Rgba8Srgb,
                      where + "/emissiveTexture", out, material.emission_texture));
     if (material.normal_texture != format::kNone) material.normal_scale = static_cast<float>(m.normalTexture.scale);
     return Status::success();

@@ -27,6 +27,11 @@ struct ImageBytes {
 bool capture_image(tinygltf::Image* image, const int image_index, std::string* err, std::string* warn, int req_width,
                    int req_height, const unsigned char* bytes, int size, void* user_data);
 
+/// KHR_texture_transform of a texture reference (`extensions` of a glTF textureInfo) into
+/// request.uv_transform; its texCoord, when given, overrides `tex_coord`. No extension: unchanged.
+Status texture_transform(const tinygltf::ExtensionMap& extensions, const std::string& where, TextureRequest& request,
+                         int& tex_coord);
+
 /// Resolves a glTF file's material textures into SceneIR textures.
 class TextureImporter {
   public:
@@ -37,8 +42,8 @@ class TextureImporter {
 
   private:
     /// `texture` (a glTF texture index, -1 for none) as a Kiln texture id, or kNone.
-    Status resolve(int texture, int tex_coord, format::TextureFormat texture_format, const std::string& where,
-                   SceneIR& out, uint32_t& id);
+    Status resolve(int texture, int tex_coord, const tinygltf::ExtensionMap& extensions,
+                   format::TextureFormat texture_format, const std::string& where, SceneIR& out, uint32_t& id);
     Status decoded(int image, const std::string& where, const DecodedImage*& out);
 
     const std::string& path_;

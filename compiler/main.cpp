@@ -5,8 +5,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <string>
+#include <sys/resource.h>
 
 int main(int argc, char** argv) {
     CLI::App app{"kiln-compile: compiles a scene (CIS 565 JSON dialect, glTF/OBJ/PLY meshes) into a .kiln file"};
@@ -20,10 +22,20 @@ int main(int argc, char** argv) {
     app.add_option("--max-leaf-size", options.bvh_max_leaf_size, "most primitives per BVH leaf")
         ->check(CLI::Range(1u, 255u));
     app.add_option("--threads", options.threads, "build threads (default: all cores)");
+    app.add_option("--bvh", options.bvh_builder, "BVH builder: binned (default), sweep (full-sweep SAH) or sbvh (spatial splits)")
+        ->check(CLI::IsMember({"binned", "sweep", "sbvh"}));
+    app.add_flag("--epo", options.bvh_epo,
+                 "also compute the End-Point Overlap metric into BvhInfo (seconds per million triangles)");
     app.add_flag("--compress", options.compress, "zstd-compress the cold sections");
+    bool no_wide_bvh = false;
+    app.add_flag("--no-wide-bvh", no_wide_bvh, "do not write the 8-wide compressed BVH for the GPU (WideBvhNodes)");
+    app.add_option("--env", options.environments,
+                   "extra environment map(s) (.hdr, .exr) stored after the scene's own; kiln-render --env picks one")
+        ->check(CLI::ExistingFile);
     app.add_flag("-v,--verbose", verbose, "print stage timings and counts");
     app.add_flag("--version", version, "print the version");
     CLI11_PARSE(app, argc, argv);
+    options.wide_bvh = !no_wide_bvh;
 
     if (version) {
         std::printf("kiln-compile %s (writes .kiln format %u.%u)\n", KILN_VERSION,
@@ -35,6 +47,9 @@ int main(int argc, char** argv) {
         return 2;
     }
 
+    // Past RLIMIT_FSIZE, fail the write with EFBIG (clear error, temporary file removed) rather
+    // than be killed by SIGXFSZ half-way through the atomic write.
+    std::signal(SIGXFSZ, SIG_IGN);
     kiln::compiler::CompileReport report;
     const kiln::Status status = kiln::compiler::compile_scene(options, report);
     for (const std::string& w : report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
@@ -49,16 +64,28 @@ int main(int argc, char** argv) {
             total += seconds;
         }
         std::printf("  %-16s %9.3f s\n", "total", total);
-        std::printf("  triangles %llu (dropped %llu degenerate), analytic %llu, materials %llu, lights %llu\n",
+        std::printf("  environment maps %llu\n", static_cast<unsigned long long>(report.environments));
+    std::printf("  triangles %llu (dropped %llu degenerate), analytic %llu, materials %llu, lights %llu\n",
                     static_cast<unsigned long long>(report.triangles),
                     static_cast<unsigned long long>(report.dropped_triangles),
                     static_cast<unsigned long long>(report.analytics),
                     static_cast<unsigned long long>(report.materials),
                     static_cast<unsigned long long>(report.lights));
         const double build = report.stage_seconds.size() > 1 ? report.stage_seconds[1].second : 0.0;
-        std::printf("  bvh: %llu nodes, SAH cost %.3f, %.2f M triangles/s\n",
-                    static_cast<unsigned long long>(report.bvh_nodes), static_cast<double>(report.sah_cost),
-                    build > 0.0 ? static_cast<double>(report.triangles + report.analytics) / build * 1e-6 : 0.0);
+        (void)build;
+        const double builder = report.bvh_build_seconds;
+        std::printf("  bvh (%s): %llu nodes, %llu triangle references, SAH cost %.3f, EPO %.3f, "
+                    "%.2f M primitives/s (builder %.3f s)\n",
+                    options.bvh_builder.c_str(), static_cast<unsigned long long>(report.bvh_nodes),
+                    static_cast<unsigned long long>(report.bvh_triangle_refs), static_cast<double>(report.sah_cost),
+                    static_cast<double>(report.epo_cost),
+                    builder > 0.0 ? static_cast<double>(report.triangles + report.analytics) / builder * 1e-6 : 0.0,
+                    builder);
+        std::printf("  wide bvh: %llu nodes\n", static_cast<unsigned long long>(report.wide_bvh_nodes));
+        rusage usage{}; // the compiler's host memory high-water mark (Linux: kilobytes)
+        if (getrusage(RUSAGE_SELF, &usage) == 0) {
+            std::printf("  peak RSS %.1f MiB\n", static_cast<double>(usage.ru_maxrss) / 1024.0);
+        }
     }
     std::printf("wrote %s (%.2f MiB)\n", report.output.c_str(),
                 static_cast<double>(report.file_bytes) / (1024.0 * 1024.0));

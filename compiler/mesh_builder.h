@@ -33,6 +33,15 @@ struct MeshData {
     /// One material per triangle, or empty to use the batch's material.
     std::vector<uint32_t> materials;
 
+    /// Per-vertex tangents (object space xyz, bitangent sign w; glTF TANGENT), indexed like
+    /// positions; empty = none given.
+    std::vector<glm::vec4> tangents;
+    /// Per-vertex linear RGBA colours (glTF COLOR_0), indexed like positions; empty = white.
+    std::vector<glm::vec4> colors;
+    /// The material is normal-mapped: generate tangents (mesh_tangents.h) when none are given and
+    /// per-vertex uvs exist.
+    bool want_tangents = false;
+
     void clear() {
         positions.clear();
         indices.clear();
@@ -41,6 +50,9 @@ struct MeshData {
         uvs.clear();
         uv_indices.clear();
         materials.clear();
+        tangents.clear();
+        colors.clear();
+        want_tangents = false;
     }
 };
 
@@ -48,6 +60,9 @@ struct MeshData {
 struct MeshScratch {
     std::vector<glm::vec3> world_positions;
     std::vector<glm::vec3> computed_normals;
+    std::vector<glm::vec3> world_tangents;   ///< per vertex: given (transformed) or summed tangents
+    std::vector<glm::vec3> world_bitangents; ///< per vertex, generated tangents only: summed bitangents
+    std::vector<float> tangent_signs;        ///< per vertex, given tangents only: bitangent sign
 };
 
 /// What append_mesh added.
@@ -60,13 +75,15 @@ struct AppendResult {
 /// triangle_attributes. A negative-determinant transform flips the winding so the geometric normal
 /// stays outward. Missing normals are computed as angle-weighted vertex normals in world space
 /// (G. Thuermer and C. A. Wuethrich, "Computing Vertex Normals from Polygonal Facets", 1998).
-/// Given normals go through the inverse transpose and are renormalised. Indices must already be
-/// validated by the caller.
+/// Given normals go through the inverse transpose and are renormalised. Tangents (given, or
+/// generated when `mesh.want_tangents`) and colours go to out.triangle_tangents / triangle_colors,
+/// which are kept either empty or parallel to the triangles (earlier triangles get the defaults:
+/// no tangent frame, white). Indices must already be validated by the caller.
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out);
 
 /// A Material of `type` with Kiln's defaults: ior 1.5, roughness 0, metallic 0, reflection_odds -1
-/// (Fresnel), no transmission, no emission, no textures, normal_scale 1, alpha_cutoff 0.
+/// (Fresnel), no transmission, no emission, no textures, normal_scale 1, opaque (base_alpha 1).
 format::Material make_material(format::MaterialType type, const glm::vec3& base_color);
 
 /// Index of the default white diffuse material ("kiln/default_diffuse"), added once per scene.

@@ -115,7 +115,18 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     f.transmission =
         static_cast<float>(ext_number(m.extensions, "KHR_materials_transmission", "transmissionFactor", 0.0));
     if (m.doubleSided) f.flags |= format::kMaterialDoubleSided;
-    if (m.alphaMode == "MASK") f.alpha_cutoff = static_cast<float>(m.alphaCutoff);
+    f.base_alpha = bc.size() >= 4 ? static_cast<float>(bc[3]) : 1.0f;
+    if (m.alphaMode == "MASK") {
+        f.alpha_mode = static_cast<uint32_t>(format::AlphaMode::Mask);
+        f.alpha_cutoff = static_cast<float>(m.alphaCutoff);
+    } else if (m.alphaMode == "BLEND") {
+        f.alpha_mode = static_cast<uint32_t>(format::AlphaMode::Blend);
+    } else if (!m.alphaMode.empty() && m.alphaMode != "OPAQUE") {
+        return Status::error(where + "alphaMode '" + m.alphaMode + "' is not OPAQUE, MASK or BLEND");
+    }
+    if (!(f.base_alpha >= 0.0f && f.base_alpha <= 1.0f)) return Status::error(where + "baseColorFactor alpha must be in [0, 1]");
+    if (!(f.alpha_cutoff >= 0.0f) || !std::isfinite(f.alpha_cutoff))
+        return Status::error(where + "alphaCutoff must be finite and >= 0");
     for (int i = 0; i < 3; ++i)
         if (!(f.base_color[i] >= 0.0f && f.base_color[i] <= 1.0f))
             return Status::error(where + "baseColorFactor must be in [0, 1]");
@@ -128,7 +139,32 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     if (!(f.ior > 0.0f) || !std::isfinite(f.ior)) return Status::error(where + "KHR_materials_ior ior must be > 0");
     if (!(f.transmission >= 0.0f && f.transmission <= 1.0f))
         return Status::error(where + "transmissionFactor must be in [0, 1]");
+    // KHR_materials_transmission: a (smooth) dielectric tinted by the base colour, picked when
+    // transmission dominates a non-metal (metals do not transmit; Kiln has no mixed lobe).
+    if (f.transmission >= 0.5f && f.metallic < 0.5f) {
+        f.type = static_cast<uint32_t>(format::MaterialType::Dielectric);
+        if (f.roughness > 0.0f)
+            out.warnings.push_back(where + "KHR_materials_transmission with roughness " + std::to_string(f.roughness) +
+                                   " is rendered as a smooth dielectric");
+    }
     return textures.import_material(index, f, out);
+}
+
+/// COLOR_0 (VEC3 or VEC4; float or normalised integers) into md.colors, alpha 1 for VEC3.
+Status read_colors(const tinygltf::Model& model, int accessor, size_t vcount, const std::string& where,
+                   std::vector<float>& floats, MeshData& md) {
+    const std::string at = where + "/attributes/COLOR_0";
+    if (accessor < 0 || static_cast<size_t>(accessor) >= model.accessors.size())
+        return Status::error(at + ": accessor " + std::to_string(accessor) + " does not exist");
+    const int comps = model.accessors[static_cast<size_t>(accessor)].type == TINYGLTF_TYPE_VEC3 ? 3 : 4;
+    KILN_TRY(gltf::read_accessor(model, accessor, comps, floats, at));
+    if (floats.size() != vcount * static_cast<size_t>(comps)) return Status::error(at + ": count differs from POSITION");
+    md.colors.resize(vcount);
+    for (size_t i = 0; i < vcount; ++i) {
+        const float* c = floats.data() + i * static_cast<size_t>(comps);
+        md.colors[i] = glm::vec4(c[0], c[1], c[2], comps == 4 ? c[3] : 1.0f);
+    }
+    return Status::success();
 }
 
 /// Triangle list of one primitive (corners into the primitive's vertices) for modes 4, 5 and 6.
@@ -302,6 +338,16 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
                 md.uvs.resize(vcount);
                 std::memcpy(md.uvs.data(), floats.data(), vcount * sizeof(glm::vec2));
             }
+            const auto tan_it = prim.attributes.find("TANGENT");
+            if (tan_it != prim.attributes.end()) {
+                KILN_TRY(gltf::read_accessor(model, tan_it->second, 4, floats, where + "/attributes/TANGENT"));
+                if (floats.size() != vcount * 4)
+                    return Status::error(where + "/attributes/TANGENT: count differs from POSITION");
+                md.tangents.resize(vcount);
+                std::memcpy(md.tangents.data(), floats.data(), vcount * sizeof(glm::vec4));
+            }
+            const auto col_it = prim.attributes.find("COLOR_0");
+            if (col_it != prim.attributes.end()) KILN_TRY(read_colors(model, col_it->second, vcount, where, floats, md));
             if (prim.indices >= 0) {
                 KILN_TRY(gltf::read_accessor(model, prim.indices, 1, corner_indices, where + "/indices"));
                 for (uint32_t i : corner_indices)
@@ -341,6 +387,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
                     material = default_material;
                 }
             }
+            md.want_tangents = out.materials[material].material.normal_texture != format::kNone;
             const AppendResult r = append_mesh(md, inst.world, material, scratch, out);
             obj.triangle_count += r.triangles;
             obj.dropped_triangles += r.dropped;

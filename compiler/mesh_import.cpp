@@ -2,6 +2,7 @@
 /// import_mesh dispatch and the shared world-space triangle writer of the mesh importers.
 
 #include "compiler/mesh_builder.h"
+#include "compiler/mesh_tangents.h"
 #include "compiler/mesh_import.h"
 #include "compiler/transform.h"
 
@@ -67,6 +68,8 @@ format::Material make_material(format::MaterialType type, const glm::vec3& base_
     m.metal_rough_texture = format::kNone;
     m.normal_texture = format::kNone;
     m.emission_texture = format::kNone;
+    m.alpha_mode = static_cast<uint32_t>(format::AlphaMode::Opaque);
+    m.base_alpha = 1.0f;
     m.normal_scale = 1.0f;
     m.alpha_cutoff = 0.0f;
     return m;
@@ -93,6 +96,52 @@ std::string mesh_object_name(const std::string& path, const std::string& object_
     return object_name + "#" + part;
 }
 
+namespace {
+
+enum class TangentSource { None, Given, Generated };
+
+/// World-space per-vertex tangent data of `mesh` into `scratch`: the given tangents transformed
+/// (signs kept, flipped by a mirroring transform), or angle-weighted tangent and bitangent sums
+/// when tangents are wanted but missing.
+TangentSource world_tangents(const MeshData& mesh, const std::vector<glm::vec3>& wp, const glm::mat3& linear,
+                             bool flip, bool vertex_uvs, MeshScratch& scratch) {
+    if (!mesh.tangents.empty()) {
+        scratch.world_tangents.resize(mesh.tangents.size());
+        scratch.tangent_signs.resize(mesh.tangents.size());
+        for (size_t i = 0; i < mesh.tangents.size(); ++i) {
+            const glm::vec4& t = mesh.tangents[i];
+            scratch.world_tangents[i] = linear * glm::vec3(t);
+            // A mirroring transform flips the handedness of cross(normal, tangent).
+            scratch.tangent_signs[i] = (t.w < 0.0f ? -1.0f : 1.0f) * (flip ? -1.0f : 1.0f);
+        }
+        return TangentSource::Given;
+    }
+    if (!mesh.want_tangents || !vertex_uvs) return TangentSource::None;
+    TangentSums sums;
+    accumulate_tangents(wp, mesh.uvs, mesh.indices, sums);
+    scratch.world_tangents = std::move(sums.tangent);
+    scratch.world_bitangents = std::move(sums.bitangent);
+    return TangentSource::Generated;
+}
+
+/// The tangent row of vertex `v` at a corner with unit normal `n`.
+glm::vec4 corner_tangent(TangentSource source, const MeshScratch& scratch, uint32_t v, const glm::vec3& n) {
+    if (source == TangentSource::None) return glm::vec4(0.0f);
+    const glm::vec3 t = scratch.world_tangents[v];
+    const glm::vec3 b =
+        source == TangentSource::Given ? glm::cross(n, t) * scratch.tangent_signs[v] : scratch.world_bitangents[v];
+    return finish_tangent(t, b, n);
+}
+
+format::TriangleColors white_triangle() {
+    format::TriangleColors c{};
+    float* rows[3] = {c.c0, c.c1, c.c2};
+    for (float* r : rows) std::fill(r, r + 4, 1.0f);
+    return c;
+}
+
+} // namespace
+
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out) {
     AppendResult result;
@@ -117,6 +166,12 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
 
     const bool has_uvs = !mesh.uvs.empty();
     const bool vertex_uvs = has_uvs && mesh.uv_indices.empty();
+    const TangentSource tangents = world_tangents(mesh, wp, linear, flip, vertex_uvs, scratch);
+    // Once any triangle has a tangent frame (a colour), every triangle gets a row, earlier ones included.
+    const bool keep_tangents = tangents != TangentSource::None || !out.triangle_tangents.empty();
+    const bool keep_colors = !mesh.colors.empty() || !out.triangle_colors.empty();
+    if (keep_tangents) out.triangle_tangents.resize(out.triangle_positions.size(), format::TriangleTangents{});
+    if (keep_colors) out.triangle_colors.resize(out.triangle_positions.size(), white_triangle());
 
     // Grow geometrically: an exact reserve per batch would copy everything for every primitive.
     const size_t needed = out.triangle_positions.size() + tris;
@@ -182,6 +237,23 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
             us[k][1] = uv.y;
         }
         ta.material = mesh.materials.empty() ? material : mesh.materials[t];
+        if (keep_tangents) {
+            format::TriangleTangents tt{};
+            float* rows[3] = {tt.t0, tt.t1, tt.t2};
+            for (int k = 0; k < 3; ++k) {
+                const glm::vec4 f = corner_tangent(tangents, scratch, vi[k], glm::vec3(ns[k][0], ns[k][1], ns[k][2]));
+                for (int j = 0; j < 4; ++j) rows[k][j] = f[j];
+            }
+            out.triangle_tangents.push_back(tt);
+        }
+        if (keep_colors) {
+            format::TriangleColors tc = white_triangle();
+            float* rows[3] = {tc.c0, tc.c1, tc.c2};
+            for (int k = 0; !mesh.colors.empty() && k < 3; ++k) {
+                for (int j = 0; j < 4; ++j) rows[k][j] = std::clamp(mesh.colors[vi[k]][j], 0.0f, 1.0f);
+            }
+            out.triangle_colors.push_back(tc);
+        }
         out.triangle_positions.push_back(tp);
         out.triangle_attributes.push_back(ta);
         ++result.triangles;

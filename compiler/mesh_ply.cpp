@@ -202,11 +202,13 @@ Status read_body(const std::string& path, Source& src, const std::vector<PlyElem
                 case Role::X: mesh.positions[i].x = f; break;
                 case Role::Y: mesh.positions[i].y = f; break;
                 case Role::Z: mesh.positions[i].z = f; break;
-                case Role::NX: mesh.normals[i].x = f; break;
-                case Role::NY: mesh.normals[i].y = f; break;
-                case Role::NZ: mesh.normals[i].z = f; break;
-                case Role::U: mesh.uvs[i].x = f; break;
-                case Role::V: mesh.uvs[i].y = 1.0f - f; break;
+                // A lone nx (or u) without the rest of its set is ignored: the arrays exist only
+                // for complete sets (fuzz finding tests/fuzz/regressions/ply/partial_normals.ply).
+                case Role::NX: if (mesh.has_normals) mesh.normals[i].x = f; break;
+                case Role::NY: if (mesh.has_normals) mesh.normals[i].y = f; break;
+                case Role::NZ: if (mesh.has_normals) mesh.normals[i].z = f; break;
+                case Role::U: if (mesh.has_uvs) mesh.uvs[i].x = f; break;
+                case Role::V: if (mesh.has_uvs) mesh.uvs[i].y = 1.0f - f; break;
                 case Role::Skip:
                 case Role::Indices: break;
                 }

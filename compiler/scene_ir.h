@@ -27,6 +27,19 @@ struct TextureIR {
     uint64_t hash = 0;           ///< of level 0, size, format and wrap modes (deduplication)
 };
 
+/// One environment map as read (level 0 only); the emitter bakes the mip chain and the sampling
+/// tables (compiler/environment_import.h). String ids are filled in by the emitter.
+struct EnvironmentIR {
+    std::string name;        ///< file base name (what `kiln-render --env NAME` matches)
+    std::string source_file;
+    uint32_t width = 0;
+    uint32_t height = 0;
+    std::vector<float> texels; ///< width * height RGB floats, row-major from the top-left texel
+    float intensity = 1.0f;
+    float world_from_env[9] = {1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 1.0f};
+    bool scene_default = false; ///< the scene's own EnvironmentMap (rendered unless --env picks another)
+};
+
 struct ObjectIR {
     format::ObjectKind kind = format::ObjectKind::Box;
     std::string name;        ///< "Objects/3", "GLTF/0", or "<file>#<node name>"
@@ -51,6 +64,11 @@ struct SceneIR {
     /// World-space triangles; attributes parallel to positions (normals unit length, world space).
     std::vector<format::TrianglePositions> triangle_positions;
     std::vector<format::TriangleAttributes> triangle_attributes;
+    /// Empty, or parallel to triangle_positions (only scenes with normal maps / vertex colours).
+    std::vector<format::TriangleTangents> triangle_tangents;
+    std::vector<format::TriangleColors> triangle_colors;
+    /// The scene's EnvironmentMap first (if any), then the maps of `kiln-compile --env`.
+    std::vector<EnvironmentIR> environments;
 
     std::vector<std::string> warnings;
 };

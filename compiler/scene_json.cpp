@@ -3,6 +3,7 @@
 
 #include "compiler/scene_json.h"
 
+#include "compiler/environment_import.h"
 #include "compiler/json_reader.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
@@ -394,6 +395,7 @@ Status Loader::gltf_list(const Json& v, const std::string& ptr) {
 Status Loader::environment(const Json& v, const std::string& ptr) {
     std::string rel;
     std::string path_p = ptr;
+    EnvironmentIR env;
     if (v.is_string()) {
         rel = v.get<std::string>();
     } else {
@@ -409,13 +411,19 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
             float intensity;
             KILN_TRY(json::read_float(ctx, *f, p, intensity));
             if (intensity < 0.0f) return ctx.error(p, "INTENSITY must be >= 0, got " + f->dump());
+            env.intensity = intensity;
         }
         KILN_TRY(r.find({"ROTATION", "ROT", "ROTAT"}, f, p));
         if (f) {
             glm::vec3 rot;
             float angle;
-            if (f->is_array()) KILN_TRY(json::read_vec3(ctx, *f, p, rot));
-            else KILN_TRY(json::read_float(ctx, *f, p, angle));
+            if (f->is_array()) {
+                KILN_TRY(json::read_vec3(ctx, *f, p, rot));
+            } else {
+                KILN_TRY(json::read_float(ctx, *f, p, angle));
+                rot = glm::vec3(0.0f, angle, 0.0f); // one number: about +y (up)
+            }
+            environment_rotation(rot.x, rot.y, rot.z, env.world_from_env);
         }
         r.warn_unknown();
     }
@@ -423,7 +431,10 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         return ctx.error(path_p, "environment map '" + path + "' not found");
-    ctx.warn(ptr, "environment maps are not baked yet; '" + path + "' is ignored (the background stays black)");
+    if (const Status s = load_environment_image(path, env, &out.warnings); !s.ok())
+        return ctx.error(path_p, s.message());
+    env.scene_default = true;
+    out.environments.insert(out.environments.begin(), std::move(env));
     return Status::success();
 }
 

@@ -62,10 +62,12 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
     const uint32_t key[5] = {image.width, image.height, static_cast<uint32_t>(request.format),
                              static_cast<uint32_t>(request.wrap_s), static_cast<uint32_t>(request.wrap_t)};
     const uint64_t hash = format::xxhash64(image.rgba.data(), image.rgba.size(), format::xxhash64(key, sizeof(key)));
+    const uint32_t flags = request.transformed ? format::kTextureTransformed : 0u;
     for (size_t i = 0; i < scene.textures.size(); ++i) {
         const TextureIR& t = scene.textures[i];
         if (t.hash != hash || t.info.width != image.width || t.info.height != image.height ||
-            t.info.format != key[2] || t.info.wrap_s != key[3] || t.info.wrap_t != key[4])
+            t.info.format != key[2] || t.info.wrap_s != key[3] || t.info.wrap_t != key[4] || t.info.flags != flags ||
+            std::memcmp(t.info.uv_transform, request.uv_transform, sizeof(request.uv_transform)) != 0)
             continue;
         if (std::memcmp(t.pixels.data(), image.rgba.data(), image.rgba.size()) != 0) continue;
         index = static_cast<uint32_t>(i);
@@ -79,6 +81,8 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
         return Status::error(request.name + ": " + s.message());
     t.info.wrap_s = key[3];
     t.info.wrap_t = key[4];
+    t.info.flags = flags;
+    std::memcpy(t.info.uv_transform, request.uv_transform, sizeof(request.uv_transform));
     scene.textures.push_back(std::move(t));
     index = static_cast<uint32_t>(scene.textures.size() - 1);
     return Status::success();

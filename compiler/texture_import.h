@@ -34,11 +34,13 @@ struct TextureRequest {
     format::TextureFormat format = format::TextureFormat::Rgba8Srgb;
     format::TextureWrap wrap_s = format::TextureWrap::Repeat;
     format::TextureWrap wrap_t = format::TextureWrap::Repeat;
+    bool transformed = false;  ///< KHR_texture_transform present
+    float uv_transform[6] = {1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f}; ///< 2x3 row-major
 };
 
 /// Builds the mip chain of `image` and appends it to `scene.textures`, unless a texture with the
-/// same level-0 pixels, size, format and wrap modes is already there (then that one is reused, so
-/// an image referenced twice is stored once). `index` receives the texture id.
+/// same level-0 pixels, size, format, wrap modes and uv transform is already there (then that one
+/// is reused, so an image referenced twice is stored once). `index` receives the texture id.
 Status add_texture(const DecodedImage& image, const TextureRequest& request, SceneIR& scene, uint32_t& index);
 
 } // namespace kiln::compiler

@@ -8,6 +8,9 @@ add_library(kiln_format_io STATIC
     checksum.cpp
     reader.cpp
     validate.cpp
+    validate_environment.cpp
+    validate_shading.cpp
+    validate_wide_bvh.cpp
     writer.cpp
 )
 target_link_libraries(kiln_format_io PUBLIC kiln_format PRIVATE kiln_zstd)

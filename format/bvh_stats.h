@@ -48,7 +48,50 @@ struct BvhStats {
     /// SAH cost relative to the root area (see the file comment); the expected cost of a ray that
     /// hits the root box, in units of the constants.
     double sah_cost = 0.0;
+    /// depth_histogram[d]: leaves at depth d (d <= kMaxBvhDepth). Sums to leaf_nodes.
+    std::vector<uint64_t> depth_histogram = std::vector<uint64_t>(format::kMaxBvhDepth + 1, 0);
+    /// level_nodes[d]: nodes (interior and leaf) at depth d. Sums to reachable_nodes.
+    std::vector<uint64_t> level_nodes = std::vector<uint64_t>(format::kMaxBvhDepth + 1, 0);
+    /// level_area[d]: summed surface area of the nodes at depth d over the root's (level 0 is 1;
+    /// the share of level d is level_area[d] / total_area).
+    std::vector<double> level_area = std::vector<double>(format::kMaxBvhDepth + 1, 0.0);
+    double total_area = 0.0; ///< sum of level_area
+    /// Interior node visits over primitive tests in the SAH (sum of interior A / root A); the SAH
+    /// cost is traversal_cost * this + intersection_cost * sah_leaf_term.
+    double sah_interior_term = 0.0;
+    double sah_leaf_term = 0.0; ///< sum over leaves of count * A / root A
 };
+
+/// End-Point Overlap (Aila, Karras and Laine, "On Quality Metrics of Bounding Volume
+/// Hierarchies", HPG 2013): the expected cost a ray pays for nodes whose boxes it enters at a
+/// surface point that is not in their subtree,
+///
+///     EPO = sum over nodes n of C(n) * A((S \ Q(n)) ∩ box(n)) / A(S)
+///
+/// with S every triangle's surface, Q(n) the triangles referenced under n, A surface area and
+/// C(n) = C_t for interior nodes, C_i * count for leaves (Kiln's SAH leaf cost). Analytic
+/// primitives are not surfaces here (their leaves still count as nodes containing nothing).
+struct BvhEpo {
+    double epo_cost = 0.0;
+    double interior_term = 0.0;   ///< the C_t part divided by C_t
+    double leaf_term = 0.0;       ///< the C_i part divided by C_i
+    double scene_area = 0.0;      ///< A(S), each real triangle once
+    uint64_t unique_triangles = 0;
+};
+
+/// Computes EPO of a tree whose i-th leaf-order triangle is triangles[leaf_triangle[i]] (empty
+/// leaf_triangle: triangles is in leaf order). Entries of leaf_triangle that are equal are copies
+/// of one real triangle (SBVH). Work is split into fixed chunks on `threads` threads and summed in
+/// chunk order, so the result does not depend on the thread count. O(sum over triangles of the
+/// nodes overlapping their bounds).
+Status compute_bvh_epo(std::span<const format::BvhNode> nodes,
+                       std::span<const format::TrianglePositions> triangles,
+                       std::span<const uint32_t> leaf_triangle, float traversal_cost, float intersection_cost,
+                       uint32_t threads, BvhEpo& out);
+
+/// leaf_triangle for compute_bvh_epo from leaf-ordered positions alone: each copy maps to the
+/// first of the copies with bit-identical vertices. For files, where the compiler's order is gone.
+std::vector<uint32_t> triangle_ids_by_position(std::span<const format::TrianglePositions> triangles);
 
 /// Surface area of an axis-aligned box given by min/max corners (0 for inverted or flat boxes'
 /// missing faces; never negative).

@@ -65,11 +65,12 @@ enum class SectionKind : uint32_t {
     TexturePixels = 12,      ///< bytes: every texture's mip levels, each level 16-byte aligned (minor 1)
     // Minor 2. Reserved here so the features being added in parallel do not collide; each kind's
     // struct, validation and SPEC.md table arrive with its feature.
-    Environments = 13,       ///< environment maps (issue 6)
-    EnvironmentData = 14,    ///< environment texels and sampling tables (issue 6)
-    LightSampling = 15,      ///< light selection table parallel to Lights (issue 6)
-    WideBvhNodes = 16,       ///< compressed wide BVH for the GPU (issue 7)
-    TriangleTangents = 17,   ///< per-vertex tangents parallel to TriangleAttributes (issue 5)
+    Environments = 13,       ///< EnvironmentMap[] (issue 6)
+    EnvironmentData = 14,    ///< bytes: environment mip chains and sampling tables (issue 6)
+    LightSampling = 15,      ///< LightAlias[] parallel to Lights; Lights then sorted by (kind, index) (issue 6)
+    WideBvhNodes = 16,       ///< WideBvhNode[]: 8-wide compressed BVH over the binary tree's leaves (minor 2)
+    TriangleTangents = 17,   ///< TriangleTangents[] parallel to TriangleAttributes (minor 2)
+    TriangleColors = 18,     ///< TriangleColors[] parallel to TriangleAttributes (minor 2)
 };
 
 /// Whether this reader knows (validates and uses) sections of kind `kind`. A feature adds its
@@ -87,7 +88,13 @@ constexpr bool is_known_section_kind(uint32_t kind) {
     case SectionKind::Lights:
     case SectionKind::BvhInfo:
     case SectionKind::Textures:
-    case SectionKind::TexturePixels: return true;
+    case SectionKind::TexturePixels:
+    case SectionKind::TriangleTangents:
+    case SectionKind::TriangleColors:
+    case SectionKind::Environments:
+    case SectionKind::EnvironmentData:
+    case SectionKind::LightSampling:
+    case SectionKind::WideBvhNodes: return true;
     default: return false;
     }
 }
@@ -163,6 +170,15 @@ enum MaterialFlags : uint32_t {
     kMaterialDoubleSided = 1u << 0,
 };
 
+/// Material::alpha_mode values (glTF alphaMode). Coverage alpha = base_alpha x base-colour texture
+/// alpha x COLOR_0 alpha.
+enum class AlphaMode : uint32_t {
+    Opaque = 0, ///< alpha ignored
+    Mask = 1,   ///< a hit with alpha < alpha_cutoff is not a hit (closest and any-hit traversal)
+    Blend = 2,  ///< a hit is kept with probability alpha (stochastic opacity, in traversal)
+};
+inline constexpr uint32_t kAlphaModeCount = 3;
+
 /// One material. Texture ids index the Textures section, or are kNone.
 struct Material {
     uint32_t type;            ///< MaterialType
@@ -180,8 +196,10 @@ struct Material {
     uint32_t normal_texture;      ///< texture id or kNone
     uint32_t emission_texture;    ///< texture id or kNone
     float normal_scale;       ///< glTF normalTexture.scale
-    float alpha_cutoff;       ///< glTF alphaCutoff (MASK), 0 = opaque
-    uint32_t reserved[8];     ///< 0
+    float alpha_cutoff;       ///< glTF alphaCutoff (alpha_mode Mask)
+    uint32_t alpha_mode;      ///< AlphaMode (minor 2; 0 = Opaque in older files)
+    float base_alpha;         ///< glTF baseColorFactor alpha (minor 2)
+    uint32_t reserved[6];     ///< 0
 
     /// Field-by-field equality (round-trip tests); floats compare with ==.
     friend bool operator==(const Material&, const Material&) = default;
@@ -266,7 +284,7 @@ static_assert(sizeof(BvhNode) == 32 && alignof(BvhNode) == 4);
 
 /// How the tree was built and what it costs (for comparing builders on one number).
 struct BvhInfo {
-    uint32_t builder;          ///< 0 = binned SAH
+    uint32_t builder;          ///< 0 = binned SAH, 1 = full-sweep SAH, 2 = SBVH (spatial splits)
     uint32_t bin_count;
     uint32_t max_leaf_size;
     uint32_t reserved0;
@@ -274,12 +292,67 @@ struct BvhInfo {
     float intersection_cost;   ///< SAH constant C_i per primitive tested
     float sah_cost;            ///< SAH cost of the tree with those constants, relative to the root area
     float build_seconds;
-    uint32_t reserved[8];
+    /// End-Point Overlap (Aila, Karras, Laine 2013) with the same constants; valid when flags has
+    /// kBvhInfoHasEpo, else 0.
+    float epo_cost;
+    uint32_t triangle_refs;    ///< triangles referenced by leaves (= TrianglePositions count)
+    uint32_t unique_triangles; ///< input triangles; < triangle_refs when SBVH duplicated some
+    uint32_t flags;            ///< BvhInfoFlags
+    uint32_t reserved[4];
 
     /// Field-by-field equality (round-trip tests); floats compare with ==.
     friend bool operator==(const BvhInfo&, const BvhInfo&) = default;
 };
 static_assert(sizeof(BvhInfo) == 64 && alignof(BvhInfo) == 4);
+
+/// BvhInfo::flags bits.
+enum BvhInfoFlags : uint32_t {
+    kBvhInfoHasEpo = 1u << 0, ///< epo_cost was computed
+};
+
+/// Children per WideBvhNode.
+inline constexpr uint32_t kWideBvhWidth = 8;
+/// WideBvhNode::primitive_base bit: the node's leaf children index AnalyticPrimitives, not
+/// TrianglePositions (the mask gives the index).
+inline constexpr uint32_t kWideLeafAnalyticBit = 0x80000000u;
+inline constexpr uint32_t kWidePrimitiveBaseMask = 0x7fffffffu;
+/// Most primitives one wide leaf child may hold (3 bits of WideBvhNode::meta).
+inline constexpr uint32_t kWideMaxLeafPrimitives = 7;
+/// The leaf children of one wide node lie in [primitive_base, primitive_base + this).
+inline constexpr uint32_t kWidePrimitiveWindow = 32;
+
+/// An 8-wide compressed BVH node (section WideBvhNodes), after Ylitie, Karras and Laine,
+/// "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", HPG 2017. Child slot
+/// i's box along axis k decodes as origin[k] + q * 2^exponent[k] for q = q_lo_*[i] (min) and
+/// q_hi_*[i] (max); the compiler rounds outward so the decoded box holds the child's exact box.
+/// Slot i is empty when meta[i] == 0, interior when imask bit i is set (meta[i] = 0x20 | (24 + i)),
+/// else a leaf: primitives [base + (meta[i] & 31), base + (meta[i] & 31) + (meta[i] >> 5)) with
+/// base = primitive_base & kWidePrimitiveBaseMask, of AnalyticPrimitives when primitive_base has
+/// kWideLeafAnalyticBit, else of TrianglePositions. The interior children of a node are stored
+/// contiguously from child_base in slot order: slot i's node is child_base + popcount(imask & ((1 << i) - 1)).
+/// Node 0 is the root. Children are placed in slots by direction (slot i holds the child farthest
+/// towards the octant whose axis k is negative when bit k of i is clear), so a traversal visiting
+/// slots in the order j ^ octant(ray) goes roughly front to back. Leaves are exactly the binary
+/// tree's leaves (same primitive ranges), so both trees index the same primitive arrays.
+struct WideBvhNode {
+    float origin[3];        ///< quantization origin p (the node box's min corner)
+    int8_t exponent[3];     ///< per-axis scale 2^e, e in [-126, 127]
+    uint8_t imask;          ///< bit i: slot i is an interior child
+    uint32_t child_base;    ///< index of the first interior child
+    uint32_t primitive_base; ///< first primitive of the leaf children | kWideLeafAnalyticBit
+    uint8_t meta[8];        ///< per-slot: 0 empty; interior 0x20 | (24 + i); leaf (count << 5) | offset
+    uint8_t q_lo_x[8];
+    uint8_t q_lo_y[8];
+    uint8_t q_lo_z[8];
+    uint8_t q_hi_x[8];
+    uint8_t q_hi_y[8];
+    uint8_t q_hi_z[8];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const WideBvhNode&, const WideBvhNode&) = default;
+};
+static_assert(sizeof(WideBvhNode) == 80 && alignof(WideBvhNode) == 4);
+static_assert(offsetof(WideBvhNode, meta) == 24 && offsetof(WideBvhNode, q_lo_x) == 32);
 
 /// Object kinds as written in the scene.
 enum class ObjectKind : uint32_t {
@@ -336,6 +409,11 @@ enum class TextureWrap : uint32_t {
 };
 inline constexpr uint32_t kTextureWrapCount = 3;
 
+/// TextureInfo::flags bits.
+enum TextureFlags : uint32_t {
+    kTextureTransformed = 1u << 0, ///< uv_transform applies (KHR_texture_transform); else identity
+};
+
 /// Most mip levels one texture may store (a full chain of a 32768-texel edge).
 inline constexpr uint32_t kMaxMipLevels = 16;
 /// Every mip level starts at a multiple of this within TexturePixels.
@@ -353,13 +431,94 @@ struct TextureInfo {
     uint32_t name;        ///< string id
     uint32_t source_file; ///< string id of the image file (or "<gltf>#images/N" when embedded)
     uint64_t mip_offsets[kMaxMipLevels]; ///< byte offset of each level in TexturePixels; unused = 0
-    uint32_t reserved[8]; ///< 0
+    /// With kTextureTransformed: the lookup uses (u', v') = M (u, v, 1), M 2x3 row-major
+    /// (KHR_texture_transform's translation * rotation * scale). Minor 2.
+    float uv_transform[6];
+    uint32_t flags;       ///< TextureFlags (minor 2)
+    uint32_t reserved;    ///< 0
 
     /// Field-by-field equality (round-trip tests).
     friend bool operator==(const TextureInfo&, const TextureInfo&) = default;
 };
 static_assert(sizeof(TextureInfo) == 192 && alignof(TextureInfo) == 8);
 static_assert(offsetof(TextureInfo, mip_offsets) == 32);
+
+/// Per-vertex tangents of one triangle, parallel to TriangleAttributes (section TriangleTangents,
+/// present when a normal-mapped material needs them). xyz: unit world-space tangent along +u;
+/// w: bitangent sign, bitangent = w * cross(normal, tangent) (the glTF TANGENT convention). An
+/// all-zero row means "no tangent frame": the normal map is not applied to that triangle.
+struct TriangleTangents {
+    float t0[4];
+    float t1[4];
+    float t2[4];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TriangleTangents&, const TriangleTangents&) = default;
+};
+static_assert(sizeof(TriangleTangents) == 48 && alignof(TriangleTangents) == 4);
+
+/// Per-vertex colours of one triangle (glTF COLOR_0, linear RGBA), parallel to TriangleAttributes
+/// (section TriangleColors, present when any mesh has vertex colours; others get 1, 1, 1, 1).
+struct TriangleColors {
+    float c0[4];
+    float c1[4];
+    float c2[4];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TriangleColors&, const TriangleColors&) = default;
+};
+static_assert(sizeof(TriangleColors) == 48 && alignof(TriangleColors) == 4);
+
+/// EnvironmentMap::flags bits.
+enum EnvironmentFlags : uint32_t {
+    kEnvironmentDefault = 1u << 0, ///< the map the scene names: rendered unless the user picks another
+};
+
+/// One equirectangular environment map (minor 2). Direction d in the map's frame has
+/// theta = acos(d.y) (row axis, 0 = top row = +y) and phi = atan2(d.z, d.x) in [0, 2 pi) (column
+/// axis); a world direction w maps to d = transpose(world_from_env) w. Every offset is a byte
+/// offset into EnvironmentData, a multiple of kMipAlignment. Mip level l holds
+/// max(1, width >> l) x max(1, height >> l) RGB float texels (12 bytes each), row-major from the
+/// top-left texel. The importance-sampling tables cover level 0: `marginal_offset` holds height + 1
+/// floats (the CDF over rows of the row sums of luminance * sin(theta)), `conditional_offset`
+/// height rows of width + 1 floats (the CDF over columns within each row). Every CDF starts at 0,
+/// is non-decreasing and ends at exactly 1.
+struct EnvironmentMap {
+    uint32_t width;          ///< level 0 texels along phi, >= 1
+    uint32_t height;         ///< level 0 texels along theta, >= 1
+    uint32_t mip_count;      ///< levels stored, [1, kMaxMipLevels]
+    uint32_t flags;          ///< EnvironmentFlags
+    uint32_t name;           ///< string id (the file's base name)
+    uint32_t source_file;    ///< string id of the image file
+    float intensity;         ///< radiance scale (INTENSITY), >= 0
+    float select_probability; ///< odds that next-event estimation samples this map instead of a light, [0, 1]
+    float world_from_env[9]; ///< rotation (ROTATION), 3x3 row-major, orthonormal
+    float luminance_integral; ///< integral of luminance * intensity over the sphere (W sr^-1 m^-2 sr)
+    uint64_t marginal_offset;    ///< height + 1 floats
+    uint64_t conditional_offset; ///< height * (width + 1) floats
+    uint64_t mip_offsets[kMaxMipLevels]; ///< byte offset of each level; unused = 0
+    uint32_t reserved[6];    ///< 0
+
+    /// Field-by-field equality (round-trip tests).
+    friend bool operator==(const EnvironmentMap&, const EnvironmentMap&) = default;
+};
+static_assert(sizeof(EnvironmentMap) == 240 && alignof(EnvironmentMap) == 8);
+static_assert(offsetof(EnvironmentMap, marginal_offset) == 72);
+
+/// One entry of the light-selection alias table (LightSampling, parallel to Lights; minor 2),
+/// built with Vose's method (Vose, "A Linear Algorithm for Generating Random Numbers with a Given
+/// Distribution", IEEE TSE 1991): column i keeps light i with probability `threshold`, otherwise it
+/// picks `alias`. `pmf` is the probability of light i (power-proportional), for MIS weights.
+struct LightAlias {
+    float threshold; ///< [0, 1]
+    uint32_t alias;  ///< index into Lights
+    float pmf;       ///< selection probability of light i, [0, 1]; the pmfs sum to 1
+    uint32_t reserved; ///< 0
+
+    /// Field-by-field equality (round-trip tests).
+    friend bool operator==(const LightAlias&, const LightAlias&) = default;
+};
+static_assert(sizeof(LightAlias) == 16 && alignof(LightAlias) == 4);
 
 /// Width or height of mip level `level` of a `size`-texel edge: max(1, size >> level).
 constexpr uint32_t mip_extent(uint32_t size, uint32_t level) {

@@ -27,6 +27,12 @@ std::string section_kind_name(uint32_t kind) {
     case SectionKind::BvhInfo: return "BvhInfo";
     case SectionKind::Textures: return "Textures";
     case SectionKind::TexturePixels: return "TexturePixels";
+    case SectionKind::Environments: return "Environments";
+    case SectionKind::EnvironmentData: return "EnvironmentData";
+    case SectionKind::LightSampling: return "LightSampling";
+    case SectionKind::WideBvhNodes: return "WideBvhNodes";
+    case SectionKind::TriangleTangents: return "TriangleTangents";
+    case SectionKind::TriangleColors: return "TriangleColors";
     }
     return "unknown(" + std::to_string(kind) + ")";
 }

@@ -2,6 +2,7 @@
 
 #include "format/checksum.h"
 #include "format/reader.h"
+#include "format/validate_support.h"
 
 #include <algorithm>
 #include <cmath>
@@ -35,35 +36,16 @@ uint32_t expected_stride(uint32_t kind) {
     case SectionKind::BvhInfo: return sizeof(BvhInfo);
     case SectionKind::Textures: return sizeof(TextureInfo);
     case SectionKind::TexturePixels: return 1;
+    case SectionKind::TriangleTangents: return sizeof(TriangleTangents);
+    case SectionKind::TriangleColors: return sizeof(TriangleColors);
+    case SectionKind::Environments: return sizeof(EnvironmentMap);
+    case SectionKind::EnvironmentData: return 1;
+    case SectionKind::LightSampling: return sizeof(LightAlias);
+    case SectionKind::WideBvhNodes: return sizeof(WideBvhNode);
+    default: break; // reserved kinds: not known yet (is_known_section_kind)
     }
     return 0;
 }
-
-bool finite_all(const float* v, size_t n) {
-    for (size_t i = 0; i < n; ++i) {
-        if (!std::isfinite(v[i])) return false;
-    }
-    return true;
-}
-
-template <class T> std::span<const T> typed(const std::span<const uint8_t>* bytes) {
-    if (bytes == nullptr) return {};
-    return {reinterpret_cast<const T*>(bytes->data()), bytes->size() / sizeof(T)};
-}
-
-/// Validation context: the file name for messages plus the string table.
-struct Checker {
-    const std::string& name;
-    std::span<const uint8_t> strings;
-
-    Status fail(const std::string& where, const std::string& what) const {
-        return Status::error(name + ": " + where + ": " + what);
-    }
-    bool string_ok(uint32_t id) const {
-        if (id == kNone) return true;
-        return id < strings.size() && (id == 0 || strings[id - 1] == 0);
-    }
-};
 
 Status check_settings(const Checker& c, std::span<const SceneSettings> s) {
     if (s.size() != 1) return c.fail("SceneSettings", "expected exactly 1 element");
@@ -102,6 +84,8 @@ Status check_materials(const Checker& c, std::span<const Material> m, size_t tex
         if (v.roughness < 0.0f || v.roughness > 1.0f) return c.fail(where, "roughness outside [0, 1]");
         if (v.metallic < 0.0f || v.metallic > 1.0f) return c.fail(where, "metallic outside [0, 1]");
         if (v.reflection_odds > 1.0f) return c.fail(where, "reflection_odds > 1");
+        if (v.alpha_mode >= kAlphaModeCount) return c.fail(where, "unknown alpha_mode " + std::to_string(v.alpha_mode));
+        if (!(v.base_alpha >= 0.0f && v.base_alpha <= 1.0f)) return c.fail(where, "base_alpha outside [0, 1]");
         if (!c.string_ok(v.name)) return c.fail(where, "name string id out of range");
         const uint32_t textures[] = {v.base_color_texture, v.metal_rough_texture, v.normal_texture,
                                      v.emission_texture};
@@ -133,6 +117,8 @@ Status check_textures(const Checker& c, std::span<const TextureInfo> t, uint64_t
         if (v.format >= kTextureFormatCount) return c.fail(where, "unknown format " + std::to_string(v.format));
         if (v.wrap_s >= kTextureWrapCount || v.wrap_t >= kTextureWrapCount) return c.fail(where, "unknown wrap mode");
         if (!c.string_ok(v.name) || !c.string_ok(v.source_file)) return c.fail(where, "string id out of range");
+        if ((v.flags & ~uint32_t{kTextureTransformed}) != 0) return c.fail(where, "unknown flags");
+        if (!finite_all(v.uv_transform, 6)) return c.fail(where, "non-finite uv_transform");
         for (uint32_t l = 0; l < kMaxMipLevels; ++l) {
             const uint64_t offset = v.mip_offsets[l];
             if (l >= v.mip_count) {
@@ -366,6 +352,7 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     }
     KILN_TRY(check_primitives(c, analytics, tri_pos, tri_attr, static_cast<uint32_t>(materials.size()),
                               objects.size()));
+    KILN_TRY(check_triangle_shading(c, views, tri_pos.size()));
     for (size_t i = 0; i < objects.size(); ++i) {
         const ObjectInfo& o = objects[i];
         const std::string where = "Objects[" + std::to_string(i) + "]";
@@ -380,6 +367,8 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
         if (l.kind > static_cast<uint32_t>(LightKind::Analytic) || l.index >= limit) return c.fail(where, "primitive index out of range");
         if (!std::isfinite(l.power) || l.power < 0.0f || !std::isfinite(l.area) || l.area < 0.0f) return c.fail(where, "bad power or area");
     }
+    KILN_TRY(validate_environment_sections(views, name));
+    KILN_TRY(validate_wide_bvh(views, name));
     if (const auto* info = views.find(SectionKind::BvhInfo); info != nullptr && info->size() != sizeof(BvhInfo)) {
         return c.fail("BvhInfo", "expected exactly 1 element");
     }

@@ -28,4 +28,15 @@ struct SectionViews {
 /// reached twice, every primitive in exactly one leaf) and non-finite numbers.
 Status validate_contents(const SectionViews& views, const std::string& name);
 
+/// The environment and light-sampling sections (validate_environment.cpp), called by
+/// validate_contents after the Lights check: every offset, size and count of Environments inside
+/// EnvironmentData, finite texels, CDFs that start at 0, never decrease and end at 1, a light table
+/// parallel to Lights with aliases in range, and Lights sorted by (kind, index) when it is present.
+Status validate_environment_sections(const SectionViews& views, const std::string& name);
+
+/// The WideBvhNodes section when present (validate_wide_bvh.cpp): every child index and leaf
+/// range in bounds, a tree reaching every node exactly once from node 0 within kMaxBvhDepth
+/// levels, and every primitive in exactly one leaf.
+Status validate_wide_bvh(const SectionViews& views, const std::string& name);
+
 } // namespace kiln::format

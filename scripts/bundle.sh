@@ -109,14 +109,19 @@ for t in kiln-render kiln-compile kiln-dump; do
 done
 
 # The benchmark script, the bench scenes and the assets they read.
-cp "$root/bench/render_bench.sh" "$OUT/bench/"
+cp "$root"/bench/*.sh "$OUT/bench/"
 cp "$root"/scenes/bench/*.json "$OUT/scenes/bench/"
+for d in gltf env; do
+    [ -d "$root/scenes/$d" ] || continue
+    mkdir -p "$OUT/scenes/$d"
+    cp "$root/scenes/$d"/*.json "$OUT/scenes/$d/"
+done
 cp "$root/docs/bench.md" "$OUT/BENCH.md"
 if [ $WITH_ASSETS = 1 ]; then
     [ -d "$ASSETS" ] || die "assets folder '$ASSETS' not found (use --assets or --no-assets)"
     mkdir -p "$OUT/assets"
     # Each mesh's whole folder (a glTF's buffers and every licence/source note travel with it).
-    dirs=$(grep -ho '"\.\./\.\./\.\./shared/assets/[^"]*"' "$root"/scenes/bench/*.json |
+    dirs=$(grep -ho '"\.\./\.\./\.\./shared/assets/[^"]*"' "$root"/scenes/{bench,gltf,env}/*.json 2>/dev/null |
         sed 's|^"\.\./\.\./\.\./shared/assets/||; s|"$||; s|/[^/]*$||' | sort -u)
     for d in $dirs seed-scenes/scenes; do
         (cd "$ASSETS" && cp -r --parents "$d" "$OUT/assets/")

@@ -10,6 +10,8 @@ packages=(
     libzstd-dev libxxhash-dev zlib1g-dev
     libstb-dev libtinyexr-dev libcli11-dev libfmt-dev
     libgtest-dev libgmock-dev
+    libembree-dev # bench/bvh only (Kiln vs Embree), optional
+    clang libclang-rt-14-dev # the libFuzzer build (docs/fuzzing.md, scripts/fuzz-smoke.sh)
 )
 
 missing=()

@@ -2,11 +2,14 @@
 
 #include "format/checksum.h"
 #include "format/bvh_stats.h"
+#include "tools/dump_environment.h"
 
 #include <array>
 #include <charconv>
 #include <cstdlib>
+#include <span>
 #include <string>
+#include <vector>
 
 namespace kiln {
 
@@ -109,7 +112,87 @@ Json camera(const format::KilnFile& file) {
     return c;
 }
 
-Json bvh_block(const format::KilnFile& file) {
+/// BvhInfo::builder as kiln-compile's `--bvh` names it.
+std::string builder_name(uint32_t builder) {
+    switch (builder) {
+    case 0: return "binned-sah";
+    case 1: return "sweep-sah";
+    case 2: return "sbvh";
+    default: return "unknown(" + std::to_string(builder) + ")";
+    }
+}
+
+/// Bytes of one traversal layout: its node section plus the TrianglePositions it indexes.
+Json layout_json(uint64_t node_bytes, uint64_t node_count, uint64_t triangle_bytes, uint64_t triangles) {
+    const auto per = [&](uint64_t bytes) {
+        return triangles == 0 ? Json(nullptr) : Json(static_cast<double>(bytes) / static_cast<double>(triangles));
+    };
+    return {{"nodes", node_count},
+            {"node_bytes", node_bytes},
+            {"triangle_bytes", triangle_bytes},
+            {"bytes_per_triangle", per(node_bytes + triangle_bytes)},
+            {"node_bytes_per_triangle", per(node_bytes)}};
+}
+
+/// The statistics added in format 1.2's BVH work (issue 7): depth histogram, per-level nodes and
+/// surface area, End-Point Overlap and bytes per triangle per layout. Appended after the older keys.
+void add_bvh_details(const format::KilnFile& file, const BvhStats& st, const Json& epo, float ct, float ci,
+                     Json& b) {
+    Json depth_histogram = Json::array();
+    Json levels = Json::array();
+    for (uint32_t d = 0; d <= st.max_depth && d < st.level_nodes.size(); ++d) {
+        if (st.depth_histogram[d] != 0) depth_histogram.push_back({{"depth", d}, {"leaves", st.depth_histogram[d]}});
+        levels.push_back({{"depth", d},
+                          {"nodes", st.level_nodes[d]},
+                          {"leaves", st.depth_histogram[d]},
+                          {"relative_area", st.level_area[d]},
+                          {"area_share", st.total_area > 0.0 ? st.level_area[d] / st.total_area : 0.0}});
+    }
+    b["depth_histogram"] = std::move(depth_histogram);
+    b["levels"] = std::move(levels);
+    b["epo"] = epo;
+    if (!b["epo"].is_null()) {
+        b["epo"]["traversal_cost"] = fnum(ct);
+        b["epo"]["intersection_cost"] = fnum(ci);
+    }
+    const uint64_t triangles = file.section<format::TrianglePositions>(SectionKind::TrianglePositions).size();
+    const uint64_t triangle_bytes = file.section_bytes(SectionKind::TrianglePositions).size();
+    Json layouts;
+    layouts["binary"] = layout_json(file.section_bytes(SectionKind::BvhNodes).size(),
+                                    file.section<format::BvhNode>(SectionKind::BvhNodes).size(), triangle_bytes,
+                                    triangles);
+    const uint64_t wide_bytes = file.section_bytes(SectionKind::WideBvhNodes).size();
+    layouts["wide"] = wide_bytes == 0 ? Json(nullptr)
+                                      : layout_json(wide_bytes, wide_bytes / sizeof(format::WideBvhNode),
+                                                    triangle_bytes, triangles);
+    b["layouts"] = std::move(layouts);
+}
+
+/// End-Point Overlap: BvhInfo's stored value and, when `recompute`, kiln::compute_bvh_epo over
+/// the file's triangles (copies of one triangle recognised by identical positions).
+Json epo_json(const format::KilnFile& file, std::span<const format::BvhNode> nodes, float ct, float ci,
+              bool recompute) {
+    const auto info = file.section<format::BvhInfo>(SectionKind::BvhInfo);
+    Json e;
+    const bool has_stored = !info.empty() && (info[0].flags & format::kBvhInfoHasEpo) != 0;
+    e["stored"] = has_stored ? fnum(info[0].epo_cost) : Json(nullptr);
+    e["recomputed"] = nullptr;
+    if (recompute) {
+        const auto tris = file.section<format::TrianglePositions>(SectionKind::TrianglePositions);
+        const std::vector<uint32_t> ids = triangle_ids_by_position(tris);
+        BvhEpo epo;
+        if (compute_bvh_epo(nodes, tris, ids, ct, ci, 0, epo).ok()) {
+            e["recomputed"] = epo.epo_cost;
+            e["interior_term"] = epo.interior_term;
+            e["leaf_term"] = epo.leaf_term;
+            e["scene_area"] = epo.scene_area;
+            e["unique_triangles"] = epo.unique_triangles;
+        }
+    }
+    return e;
+}
+
+Json bvh_block(const format::KilnFile& file, bool recompute_epo) {
     const auto nodes = file.section<format::BvhNode>(SectionKind::BvhNodes);
     const auto info = file.section<format::BvhInfo>(SectionKind::BvhInfo);
     // Without a BvhInfo section the SAH uses C_t = C_i = 1.
@@ -122,6 +205,7 @@ Json bvh_block(const format::KilnFile& file) {
         b["error"] = status.message();
         return b;
     }
+    const Json epo = epo_json(file, nodes, ct, ci, recompute_epo);
     b["node_array_size"] = st.node_array_size;
     b["nodes"] = st.reachable_nodes;
     b["interior_nodes"] = st.interior_nodes;
@@ -146,20 +230,26 @@ Json bvh_block(const format::KilnFile& file) {
     sah["constants_from"] = info.empty() ? "default" : "BvhInfo";
     sah["recomputed"] = st.sah_cost;
     sah["stored"] = info.empty() ? Json(nullptr) : fnum(info[0].sah_cost);
+    sah["interior_term"] = st.sah_interior_term;
+    sah["leaf_term"] = st.sah_leaf_term;
     b["sah"] = std::move(sah);
     if (!info.empty()) {
-        b["build"] = {{"builder", info[0].builder == 0 ? "binned-sah" : "unknown(" + std::to_string(info[0].builder) + ")"},
+        b["build"] = {{"builder", builder_name(info[0].builder)},
                       {"bin_count", info[0].bin_count},
                       {"max_leaf_size", info[0].max_leaf_size},
-                      {"build_seconds", fnum(info[0].build_seconds)}};
+                      {"build_seconds", fnum(info[0].build_seconds)},
+                      {"triangle_refs", info[0].triangle_refs},
+                      {"unique_triangles", info[0].unique_triangles}};
     } else {
         b["build"] = nullptr;
     }
-    const uint64_t triangles = file.section<format::TrianglePositions>(SectionKind::TrianglePositions).size();
+    const auto triangle_span = file.section<format::TrianglePositions>(SectionKind::TrianglePositions);
+    const uint64_t triangles = triangle_span.size();
     const uint64_t hot = file.section_bytes(SectionKind::BvhNodes).size() +
                          file.section_bytes(SectionKind::TrianglePositions).size();
     b["bytes_per_triangle"] =
         triangles == 0 ? Json(nullptr) : Json(static_cast<double>(hot) / static_cast<double>(triangles));
+    add_bvh_details(file, st, epo, ct, ci, b);
     return b;
 }
 
@@ -293,9 +383,11 @@ Json build_dump_report(const format::KilnFile& file, const DumpOptions& options)
             {"objects", file.section<format::ObjectInfo>(SectionKind::Objects).size()}};
         r["bounds"] = {{"min", vec3(s.bounds_min)}, {"max", vec3(s.bounds_max)}};
         r["camera"] = camera(file);
-        r["bvh"] = bvh_block(file);
+        r["bvh"] = bvh_block(file, options.epo);
         r["memory"] = memory_block(file);
         r["textures"] = textures_block(file);
+        r["environments"] = environments_block(file);
+        r["light_sampling"] = light_sampling_block(file);
     }
     if (options.materials) r["materials"] = materials_block(file);
     if (options.objects) r["objects"] = objects_block(file);

@@ -18,6 +18,8 @@ struct DumpOptions {
     bool materials = false;
     /// Add the per-object listing.
     bool objects = false;
+    /// Recompute End-Point Overlap (bvh.epo.recomputed; O(triangles x overlapping nodes)).
+    bool epo = false;
 };
 
 /// Builds the report of `file` (already validated by KilnFile::open). Keys keep insertion order.

@@ -1,6 +1,7 @@
 /// \file
 /// Text rendering of a kiln-dump report (the layout is shown in docs/kiln-dump.md).
 
+#include "tools/dump_environment.h"
 #include "tools/dump_report.h"
 
 #include <charconv>
@@ -65,6 +66,43 @@ void render_sections(std::ostringstream& o, const Json& rows) {
     }
 }
 
+/// The issue-7 statistics: SAH terms, EPO, layouts, depth histogram and per-level table.
+void render_bvh_details(std::ostringstream& o, const Json& b) {
+    if (!b.contains("levels")) return;
+    const Json& s = b["sah"];
+    line(o, "SAH terms", "interior " + num(s["interior_term"]) + " x C_t + leaf " + num(s["leaf_term"]) +
+                             " x C_i (node visits, primitive tests per root-box ray)");
+    const Json& e = b["epo"];
+    std::string epo = num(e["recomputed"]) + " recomputed, " + num(e["stored"]) + " stored in BvhInfo";
+    if (e["recomputed"].is_null()) epo = num(e["stored"]) + " stored in BvhInfo" + (e["stored"].is_null() ? " (none; --epo recomputes)" : "");
+    line(o, "EPO", epo + " (C_t " + num(e["traversal_cost"]) + ", C_i " + num(e["intersection_cost"]) + ")");
+    for (const char* name : {"binary", "wide"}) {
+        const Json& l = b["layouts"][name];
+        const std::string label = std::string("layout ") + name;
+        if (l.is_null()) {
+            line(o, label, "-");
+            continue;
+        }
+        line(o, label, num(l["nodes"]) + " nodes, " + num(l["node_bytes"]) + " node bytes; " +
+                           num(l["bytes_per_triangle"]) + " bytes per triangle (" + num(l["node_bytes_per_triangle"]) +
+                           " of them nodes)");
+    }
+    std::string hist;
+    for (const Json& h : b["depth_histogram"]) {
+        if (!hist.empty()) hist += ", ";
+        hist += num(h["depth"]) + ": " + num(h["leaves"]);
+    }
+    line(o, "leaf depths", hist.empty() ? "-" : hist + "  (depth: leaves)");
+    o << "  levels\n";
+    o << "    " << pad("depth", 7) << pad("nodes", 12, true) << pad("leaves", 12, true) << pad("area / root", 14, true)
+      << pad("area share %", 14, true) << '\n';
+    for (const Json& l : b["levels"]) {
+        o << "    " << pad(num(l["depth"]), 7) << pad(num(l["nodes"]), 12, true) << pad(num(l["leaves"]), 12, true)
+          << pad(num(l["relative_area"]), 14, true) << pad(fixed2(Json(100.0 * l["area_share"].get<double>())), 14, true)
+          << '\n';
+    }
+}
+
 void render_bvh(std::ostringstream& o, const Json& b) {
     o << "\nBVH\n";
     if (b.contains("error")) {
@@ -98,6 +136,7 @@ void render_bvh(std::ostringstream& o, const Json& b) {
                                num(bu["max_leaf_size"]) + ", built in " + num(bu["build_seconds"]) + " s");
     }
     line(o, "bytes per triangle", num(b["bytes_per_triangle"]) + " (BvhNodes + TrianglePositions bytes / triangles)");
+    render_bvh_details(o, b);
 }
 
 void render_memory(std::ostringstream& o, const Json& m) {
@@ -165,6 +204,7 @@ std::string render_dump_text(const Json& r) {
                   << (t["source_file"].is_null() ? "" : "  from " + num(t["source_file"])) << '\n';
             }
         }
+        render_environment_text(o, r);
     }
     if (r.contains("materials")) {
         o << "\nMaterials (" << r["materials"].size() << ")\n";

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
                  "only the header and the section table (no scene summary, no BVH walk)");
     app.add_flag("--materials", options.materials, "also list every material");
     app.add_flag("--objects", options.objects, "also list every object");
+    app.add_flag("--epo", options.epo, "recompute the BVH's End-Point Overlap (slow on big scenes)");
     CLI11_PARSE(app, argc, argv);
 
     kiln::format::KilnFile file;

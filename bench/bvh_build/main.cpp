@@ -1,7 +1,8 @@
 /// \file
 /// BVH build benchmark: for each mesh of the shared assets and each (bins, max leaf size) pair,
 /// the best-of-N build time and the SAH cost. Prints a Markdown table (docs/bvh.md).
-/// Usage: bvh_build_bench [--threads N] [--repeat N] [--bins 8,16,...] [--leaf 1,2,...] [mesh...]
+/// Usage: bvh_build_bench [--threads N] [--repeat N] [--bins 8,16,...] [--leaf 1,2,...]
+///        [--builder binned|sweep|sbvh] [mesh...]
 
 #include "compiler/bvh_builder.h"
 #include "compiler/mesh_import.h"
@@ -40,12 +41,19 @@ int main(int argc, char** argv) {
     uint32_t threads = 0, repeat = 3;
     std::vector<uint32_t> bins = {8, 16, 32, 64}, leaves = {1, 2, 4, 8};
     std::vector<std::string> meshes;
+    kiln::compiler::BvhBuilder builder = kiln::compiler::BvhBuilder::Binned;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--threads" && i + 1 < argc) threads = static_cast<uint32_t>(std::stoul(argv[++i]));
         else if (a == "--repeat" && i + 1 < argc) repeat = static_cast<uint32_t>(std::stoul(argv[++i]));
         else if (a == "--bins" && i + 1 < argc) bins = parse_list(argv[++i]);
         else if (a == "--leaf" && i + 1 < argc) leaves = parse_list(argv[++i]);
+        else if (a == "--builder" && i + 1 < argc) {
+            const std::string b = argv[++i];
+            builder = b == "sweep" ? kiln::compiler::BvhBuilder::Sweep
+                      : b == "sbvh" ? kiln::compiler::BvhBuilder::Sbvh
+                                    : kiln::compiler::BvhBuilder::Binned;
+        }
         else meshes.push_back(a);
     }
     const std::filesystem::path assets = KILN_SHARED_ASSETS_DIR;
@@ -70,6 +78,7 @@ int main(int argc, char** argv) {
             for (uint32_t l : leaves) {
                 kiln::compiler::BvhBuildConfig config;
                 config.bin_count = b;
+                config.builder = builder;
                 config.max_leaf_size = l;
                 config.threads = threads;
                 float best = 1e30f;

@@ -4,14 +4,41 @@ find_package(CLI11 REQUIRED)
 
 # Output assembly, progress and statistics, apart from main() so the tests can use them.
 add_library(kiln_render_app STATIC
+    checkpoint.cpp
     outputs.cpp
     progress.cpp
     stats.cpp
     backend.cpp
+    environment_choice.cpp
+    accumulation.cpp
+    multi_device.cpp
 )
 target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io)
 
-add_executable(kiln-render render_main.cpp)
+add_executable(kiln-render render_main.cpp render_group_single.cpp)
 target_link_libraries(kiln-render PRIVATE kiln_render_app kiln_runtime_cpu kiln_runtime_host
                                           kiln_image kiln_format_io CLI11::CLI11 Threads::Threads)
 target_link_options(kiln-render PRIVATE -static-libstdc++ -static-libgcc)
+
+# kiln-render-mpi (docs/multi-gpu.md): the same main() over the ranks of an MPI job. Optional:
+# KILN_MPI=AUTO builds it when find_package(MPI) finds one, ON requires it, OFF skips it. kiln-render
+# itself never links MPI (the bare GPU machine has none).
+set(KILN_MPI AUTO CACHE STRING "Build kiln-render-mpi: AUTO (when MPI is found), ON or OFF")
+set_property(CACHE KILN_MPI PROPERTY STRINGS AUTO ON OFF)
+if(NOT KILN_MPI STREQUAL "OFF")
+    if(KILN_MPI STREQUAL "ON")
+        find_package(MPI REQUIRED COMPONENTS C)
+    else()
+        find_package(MPI QUIET COMPONENTS C)
+    endif()
+    if(MPI_C_FOUND)
+        add_executable(kiln-render-mpi render_main.cpp render_group_mpi.cpp mpi_backend.cpp mpi_protocol.cpp)
+        target_link_libraries(kiln-render-mpi PRIVATE kiln_render_app kiln_runtime_cpu kiln_runtime_host
+                                                      kiln_image kiln_format_io CLI11::CLI11 Threads::Threads
+                                                      MPI::MPI_C)
+        target_link_options(kiln-render-mpi PRIVATE -static-libstdc++ -static-libgcc)
+        # The C API only: no deprecated C++ bindings (Open MPI, MPICH).
+        target_compile_definitions(kiln-render-mpi PRIVATE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+    endif()
+endif()
+message(STATUS "Kiln: kiln-render-mpi ${MPI_C_FOUND}")

@@ -20,6 +20,7 @@ class CpuBackend final : public RenderBackend {
     }
     const char* name() const override { return "cpu"; }
     Status render_samples(uint32_t end) override { return renderer_.render_samples(end); }
+    Status render_range(uint32_t first, uint32_t end) override { return renderer_.render_range(first, end); }
     uint32_t samples_done() const override { return renderer_.samples_done(); }
     uint64_t samples_traced() const override { return renderer_.totals().samples; }
     uint64_t rays_traced() const override { return renderer_.totals().rays; }
@@ -32,6 +33,22 @@ class CpuBackend final : public RenderBackend {
     Status mean_aov(host::Aov aov, std::vector<float>& out) const override {
         out = renderer_.mean_aov(aov);
         return Status::success();
+    }
+    Status save_state(AccumulationState& out) const override {
+        out.samples_done = renderer_.samples_done();
+        out.samples = renderer_.totals().samples;
+        out.rays = renderer_.totals().rays;
+        out.nonfinite = renderer_.totals().nonfinite_samples;
+        out.radiance = renderer_.radiance_sum();
+        for (uint32_t i = 0; i < host::kAovCount; ++i) out.aovs[i] = renderer_.aov_sum(static_cast<host::Aov>(i));
+        return Status::success();
+    }
+    Status load_state(const AccumulationState& in) override {
+        cpu::PassStats totals;
+        totals.samples = in.samples;
+        totals.rays = in.rays;
+        totals.nonfinite_samples = in.nonfinite;
+        return renderer_.restore(in.samples_done, totals, in.radiance, in.aovs);
     }
 
   private:
@@ -52,22 +69,57 @@ class CudaBackend final : public RenderBackend {
         co.pipeline = o.pipeline == "megakernel" ? cuda::Pipeline::Megakernel : cuda::Pipeline::Wavefront;
         co.sort = o.sort;
         co.per_class_kernels = o.per_class;
+        co.hardware_textures = o.hardware_textures;
+        co.wide_bvh = o.wide_bvh;
+        co.wide_ordered = o.wide_ordered;
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
+        co.device = o.device;
         pixels_ = uint64_t{settings.width} * settings.height;
         options_ = o;
         return renderer_.init(scene, settings, co);
     }
     const char* name() const override { return "cuda"; }
     Status render_samples(uint32_t end) override { return renderer_.render_samples(end); }
+    Status render_range(uint32_t first, uint32_t end) override {
+        KILN_TRY(renderer_.render_range(first, end));
+        ranged_samples_ += pixels_ * (end - first);
+        return Status::success();
+    }
     uint32_t samples_done() const override { return renderer_.samples_done(); }
-    uint64_t samples_traced() const override { return pixels_ * renderer_.samples_done(); }
+    uint64_t samples_traced() const override { return pixels_ * renderer_.samples_done() + ranged_samples_; }
     uint64_t rays_traced() const override { return renderer_.rays_traced(); }
     uint64_t nonfinite_samples() const override { return 0; }
     uint32_t thread_count() const override { return 0; }
     Status mean_radiance(std::vector<float>& out) const override { return renderer_.mean_radiance(out); }
     Status mean_aov(host::Aov aov, std::vector<float>& out) const override {
         return renderer_.mean_channel(host::aov_desc(aov).name, out);
+    }
+    Status save_state(AccumulationState& out) const override {
+        out.samples_done = renderer_.samples_done();
+        out.samples = pixels_ * renderer_.samples_done();
+        out.rays = renderer_.rays_traced();
+        out.nonfinite = 0;
+        KILN_TRY(renderer_.channel_sums("radiance", out.radiance));
+        for (uint32_t i = 0; i < host::kAovCount; ++i) {
+            out.aovs[i].clear();
+            if (options_.aov_mask & (1u << i)) {
+                KILN_TRY(renderer_.channel_sums(host::kAovDescs[i].name, out.aovs[i]));
+            }
+        }
+        return Status::success();
+    }
+    Status load_state(const AccumulationState& in) override {
+        KILN_TRY(renderer_.set_channel_sums("radiance", in.radiance));
+        for (uint32_t i = 0; i < host::kAovCount; ++i) {
+            const bool on = (options_.aov_mask & (1u << i)) != 0;
+            if (on != !in.aovs[i].empty()) {
+                return Status::error(std::string("checkpoint: AOV ") + host::kAovDescs[i].name +
+                                     (on ? " is missing" : " is not enabled in this render"));
+            }
+            if (on) KILN_TRY(renderer_.set_channel_sums(host::kAovDescs[i].name, in.aovs[i]));
+        }
+        return renderer_.set_progress(in.samples_done, in.rays);
     }
     void fill_stats(RenderStats& s) const override {
         s.cuda = renderer_.start_stats();
@@ -80,6 +132,7 @@ class CudaBackend final : public RenderBackend {
   private:
     cuda::CudaRenderer renderer_;
     uint64_t pixels_ = 0;
+    uint64_t ranged_samples_ = 0; ///< pixel samples of render_range calls
     BackendOptions options_;
 };
 

@@ -16,12 +16,28 @@
 
 namespace kiln::app {
 
+/// What a backend has accumulated: sums (not means) and counters. A checkpoint stores it; loading
+/// it into a fresh backend of the same scene and settings continues the render exactly where it
+/// stopped (both backends add a pixel's samples in index order, so the sums do not depend on how
+/// the samples were split into passes or runs).
+struct AccumulationState {
+    uint32_t samples_done = 0;  ///< samples [0, samples_done) of every pixel are in the sums
+    uint64_t samples = 0;       ///< pixel samples traced
+    uint64_t rays = 0;          ///< rays traced
+    uint64_t nonfinite = 0;     ///< samples whose radiance was not finite (CPU)
+    std::vector<float> radiance;                 ///< 3 floats per pixel
+    std::vector<float> aovs[host::kAovCount];    ///< per enabled AOV (MaterialId: sample 0's value)
+};
+
 class RenderBackend {
   public:
     virtual ~RenderBackend() = default;
     virtual const char* name() const = 0;
     /// Traces samples [samples_done(), end) of every pixel.
     virtual Status render_samples(uint32_t end) = 0;
+    /// Adds samples [first, end) of every pixel to the sums without moving samples_done() (for
+    /// runtime/app/multi_device.h and the MPI ranks, which track which samples the sums hold).
+    virtual Status render_range(uint32_t first, uint32_t end) = 0;
     virtual uint32_t samples_done() const = 0;
     virtual uint64_t samples_traced() const = 0;
     virtual uint64_t rays_traced() const = 0;
@@ -29,6 +45,11 @@ class RenderBackend {
     virtual uint32_t thread_count() const = 0;
     virtual Status mean_radiance(std::vector<float>& out) const = 0;
     virtual Status mean_aov(host::Aov aov, std::vector<float>& out) const = 0;
+    /// Copies the sums and counters out (radiance and every enabled AOV).
+    virtual Status save_state(AccumulationState& out) const = 0;
+    /// Replaces the sums and counters of a backend that has not rendered yet; the buffer sizes must
+    /// match the image size and the enabled AOVs.
+    virtual Status load_state(const AccumulationState& in) = 0;
     /// Adds backend-specific figures (device, upload, stage times) to the statistics; call it
     /// after rendering.
     virtual void fill_stats(RenderStats&) const {}
@@ -45,6 +66,10 @@ struct BackendOptions {
     bool per_class = false;    ///< CUDA wavefront with sort: one shading kernel per material class
     bool compact = true;       ///< CUDA wavefront: stream compaction
     uint32_t samples_per_wave = 4; ///< CUDA wavefront: most samples of every pixel per wave
+    bool hardware_textures = true; ///< CUDA: texture objects (else the CPU's sampler on device)
+    bool wide_bvh = false;     ///< CUDA: closest-hit rays traverse WideBvhNodes when the file has them (--gpu-bvh)
+    bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
+    int device = 0;            ///< CUDA device index (--gpus, MPI local rank)
 };
 
 /// Creates and initialises the backend `options.kind` names; auto takes CUDA when a device is

@@ -1,5 +1,6 @@
 // kiln-render: maps a .kiln file, validates it, path traces it and writes the image.
-// Exit status: 0 success, 1 bad input file / render or write failure, 2 bad command line.
+// Exit status: 0 success, 1 bad input file / render or write failure, 2 bad command line,
+// 128 + N stopped by signal N (SIGINT, SIGTERM) after writing the checkpoint and the partial image.
 
 #include "format/kiln_format.h"
 #include "format/reader.h"
@@ -8,13 +9,19 @@
 #include "runtime/app/progress.h"
 #include "runtime/app/stats.h"
 #include "runtime/app/backend.h"
+#include "runtime/app/checkpoint.h"
+#include "format/checksum.h"
+#include "runtime/app/environment_choice.h"
+#include "runtime/app/render_group.h"
 #include "runtime/host/scene_loader.h"
 
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -51,8 +58,18 @@ struct Options {
     std::string pipeline = "megakernel";
     std::string sort = "off";
     std::string shade_kernels = "unified";
+    std::string gpu_textures = "hardware";
+    std::string gpu_bvh = "binary";
+    std::string gpu_bvh_order = "octant";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;
+    std::string integrator = "path";
+    std::string env; // empty = the scene's own map
+    std::string checkpoint;
+    double checkpoint_every = 300.0;
+    std::string resume;
+    double partial_every = 0.0;
+    std::string gpus; // empty: one device
 };
 
 std::string version_text() {
@@ -75,7 +92,9 @@ bool parse_resolution(const std::string& text, uint32_t& w, uint32_t& h) {
 }
 
 int fail(const std::string& message, int code = 1) {
-    std::fprintf(stderr, "kiln-render: %s\n", message.c_str());
+    const app::RenderGroup* group = app::current_render_group();
+    std::fprintf(stderr, "kiln-render: %s%s\n", group ? group->message_prefix().c_str() : "", message.c_str());
+    if (group != nullptr) group->abort_if_distributed(code); // no rank waits for this one forever
     return code;
 }
 
@@ -83,6 +102,7 @@ int fail(const std::string& message, int code = 1) {
 
 int main(int argc, char** argv) {
     const Clock::time_point start = Clock::now();
+    app::RenderGroup group(argc, argv); // kiln-render-mpi: the MPI job (docs/multi-gpu.md)
     Options opt;
     CLI::App cli{"kiln-render: path traces a compiled .kiln scene", "kiln-render"};
     cli.set_version_flag("--version", version_text());
@@ -126,11 +146,40 @@ int main(int argc, char** argv) {
     cli.add_option("--shade-kernels", opt.shade_kernels,
                    "CUDA wavefront with --sort on: unified (one kernel, default) or per-class (one per material class)")
         ->check(CLI::IsMember({"unified", "per-class"}));
+    cli.add_option("--gpu-textures", opt.gpu_textures,
+                   "CUDA: hardware (texture objects, default) or software (the CPU's sampler, bit-exact with --backend cpu)")
+        ->check(CLI::IsMember({"hardware", "software"}));
+    cli.add_option("--gpu-bvh", opt.gpu_bvh,
+                   "CUDA: binary (default until measured faster) or wide (the file's 8-wide compressed BVH; binary when absent)")
+        ->check(CLI::IsMember({"binary", "wide"}));
+    cli.add_option("--gpu-bvh-order", opt.gpu_bvh_order,
+                   "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off (stored order)")
+        ->check(CLI::IsMember({"octant", "off"}));
     cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--samples-per-wave", opt.samples_per_wave,
                    "CUDA wavefront: most samples of every pixel per wave (default 4; fewer if memory is short)")
         ->check(CLI::Range(1u, 1024u));
+    cli.add_option("--integrator", opt.integrator,
+                   "path (next-event estimation + MIS, default) or bsdf (BSDF sampling only, the reference)")
+        ->check(CLI::IsMember({"path", "bsdf"}));
+    cli.add_option("--env", opt.env,
+                   "Environment map: a name or index of the file's maps (kiln-dump lists them), or none "
+                   "(default: the scene's own)");
+    cli.add_option("--checkpoint", opt.checkpoint,
+                   "Save the render state here (atomically) periodically, on SIGINT/SIGTERM, at the "
+                   "time limit and at the end; --resume FILE continues it");
+    cli.add_option("--checkpoint-every", opt.checkpoint_every,
+                   "Seconds between checkpoints (default 300)")
+        ->check(CLI::PositiveNumber);
+    cli.add_option("--resume", opt.resume,
+                   "Continue the render saved in this checkpoint (same scene, settings and version)");
+    cli.add_option("--write-partial-images", opt.partial_every,
+                   "Also write the image so far every this many seconds (atomically)")
+        ->check(CLI::PositiveNumber);
+    cli.add_option("--gpus", opt.gpus,
+                   "CUDA: all, or a count of devices to render on (one process: a thread each; MPI: the "
+                   "ranks of a machine share them; docs/multi-gpu.md)");
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -181,6 +230,12 @@ int main(int argc, char** argv) {
     rs.max_depth = opt.depth ? opt.depth : ss.max_depth;
     rs.seed = opt.seed;
     if (opt.rr == "off") rs.rr_start_depth = 0;
+    rs.integrator = static_cast<uint32_t>(opt.integrator == "bsdf" ? IntegratorMode::Bsdf : IntegratorMode::Path);
+    if (!opt.env.empty()) {
+        if (Status s = app::resolve_environment(file, scene, opt.env, rs.environment); !s.ok()) {
+            return fail(s.message(), 2);
+        }
+    }
     const uint32_t spp = opt.spp ? opt.spp : ss.samples_per_pixel;
     if (spp == 0) return fail(opt.scene + ": the scene asks for 0 samples per pixel; pass --spp");
 
@@ -201,11 +256,89 @@ int main(int argc, char** argv) {
     bo.sort = opt.sort == "on";
     bo.per_class = opt.shade_kernels == "per-class";
     bo.compact = opt.compact == "on";
+    bo.hardware_textures = opt.gpu_textures == "hardware";
+    bo.wide_bvh = opt.gpu_bvh == "wide";
+    bo.wide_ordered = opt.gpu_bvh_order == "octant";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;
-    if (Status s = app::make_backend(scene, rs, bo, backend); !s.ok()) return fail(s.message());
+    if (Status s = group.make_backend(scene, rs, bo, opt.gpus, backend); !s.ok()) return fail(s.message());
+    if (!group.root()) return group.serve(*backend); // MPI ranks 1..N-1: rank 0 drives the render
     app::RenderBackend& renderer = *backend;
     stats.backend = renderer.name();
+
+    // Checkpoints: what identifies this render, and the state of the one being resumed.
+    app::Checkpoint ckpt;
+    ckpt.width = rs.width;
+    ckpt.height = rs.height;
+    ckpt.spp_target = spp;
+    ckpt.tool_version = KILN_VERSION;
+    if (!opt.checkpoint.empty() || !opt.resume.empty()) {
+        ckpt.scene_bytes = file.file_bytes().size();
+        ckpt.scene_hash = format::xxhash64(file.file_bytes().data(), file.file_bytes().size());
+        const bool cuda = std::string(renderer.name()) == "cuda";
+        ckpt.settings = app::render_settings_key(
+            {{"resolution", std::to_string(rs.width) + "x" + std::to_string(rs.height)},
+             {"depth", std::to_string(rs.max_depth)},
+             {"seed", std::to_string(rs.seed)},
+             {"rr_start_depth", std::to_string(rs.rr_start_depth)},
+             {"integrator", opt.integrator},
+             {"env", opt.env},
+             {"aov_mask", std::to_string(aov_mask)},
+             {"backend", cuda ? "cuda/" + opt.pipeline : std::string(renderer.name())}});
+    }
+    app::install_stop_handlers(); // SIGINT/SIGTERM: finish the pass, save, write the image, exit
+    app::install_mapping_fault_handler(opt.scene);
+    double resumed_seconds = 0.0;
+    if (!opt.resume.empty()) {
+        app::Checkpoint saved;
+        if (Status s = app::read_checkpoint(opt.resume, saved); !s.ok()) return fail(s.message());
+        if (Status s = app::check_checkpoint_matches(saved, opt.resume, ckpt.scene_hash, ckpt.scene_bytes,
+                                                     ckpt.settings);
+            !s.ok()) {
+            return fail(s.message());
+        }
+        if (saved.state.samples_done > spp) {
+            return fail(opt.resume + ": the checkpoint already holds " + std::to_string(saved.state.samples_done) +
+                        " spp, more than the " + std::to_string(spp) + " asked for");
+        }
+        if (Status s = renderer.load_state(saved.state); !s.ok()) return fail(opt.resume + ": " + s.message());
+        resumed_seconds = saved.render_seconds;
+        if (progress_on) {
+            std::fprintf(stderr, "kiln-render: resuming %s at %u of %u spp\n", opt.resume.c_str(),
+                         saved.state.samples_done, spp);
+        }
+    }
+    const auto save_checkpoint = [&](double render_s) -> Status {
+        ckpt.render_seconds = resumed_seconds + render_s;
+        KILN_TRY(renderer.save_state(ckpt.state));
+        return app::write_checkpoint(opt.checkpoint, ckpt);
+    };
+    // The image so far (means), written atomically: the final image, and partial ones.
+    const auto write_image = [&](double render_s, std::vector<std::string>& written) -> Status {
+        app::RenderedImage image;
+        image.width = rs.width;
+        image.height = rs.height;
+        KILN_TRY(renderer.mean_radiance(image.rgb));
+        for (uint32_t i = 0; i < host::kAovCount; ++i) {
+            if ((aov_mask & (1u << i)) == 0) continue;
+            KILN_TRY(renderer.mean_aov(static_cast<host::Aov>(i), image.aovs[i]));
+        }
+        app::OutputOptions out;
+        out.path = output;
+        out.exr_type = opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
+        out.png_encoding = opt.png_encoding == "linear" ? image::PngEncoding::Linear
+                                                        : image::PngEncoding::Srgb;
+        char seconds[32];
+        std::snprintf(seconds, sizeof(seconds), "%.3f", resumed_seconds + render_s);
+        out.metadata = {{"kiln:spp", std::to_string(renderer.samples_done())},
+                        {"kiln:seed", std::to_string(rs.seed)},
+                        {"kiln:depth", std::to_string(rs.max_depth)},
+                        {"kiln:render_seconds", seconds},
+                        {"kiln:version", KILN_VERSION},
+                        {"kiln:backend", renderer.name()},
+                        {"kiln:scene", opt.scene}};
+        return app::write_outputs(image, out, written);
+    };
 
     // Progressive passes: one sample first, then passes sized to about kPassSeconds each, so
     // progress and the time limit are checked a few times a second.
@@ -213,6 +346,25 @@ int main(int argc, char** argv) {
     const bool terminal = isatty(STDERR_FILENO) != 0;
     app::ProgressReporter progress(progress_on, terminal, spp, opt.time_limit);
     const Clock::time_point render_start = Clock::now();
+    // Fail now, not after hours, when the outputs cannot be written: the output directory must be
+    // writable, and the first checkpoint (the state we start from) is written right away.
+    {
+        const std::filesystem::path dir = std::filesystem::path(output).has_parent_path()
+                                              ? std::filesystem::path(output).parent_path()
+                                              : std::filesystem::path(".");
+        if (::access(dir.c_str(), W_OK) != 0) {
+            return fail(output + ": cannot write to the directory " + dir.string() + ": " + std::strerror(errno));
+        }
+    }
+    if (!opt.checkpoint.empty()) {
+        if (Status s = save_checkpoint(0.0); !s.ok()) return fail(s.message());
+    }
+    app::PeriodicTimer checkpoint_timer(opt.checkpoint.empty() ? 0.0 : opt.checkpoint_every);
+    app::PeriodicTimer partial_timer(opt.partial_every);
+    checkpoint_timer.start(0.0);
+    partial_timer.start(0.0);
+    int stopped_by = 0;
+    const uint64_t rays_before = renderer.rays_traced(); // a resumed render's earlier rays
     uint32_t pass = 1;
     while (renderer.samples_done() < spp) {
         const uint32_t first = renderer.samples_done();
@@ -222,16 +374,26 @@ int main(int argc, char** argv) {
         const double pass_s = seconds_since(pass_start);
         const double elapsed = seconds_since(render_start);
         if (first == 0) stats.time_to_first_sample_s = seconds_since(start);
-        const double rate = elapsed > 0.0 ? static_cast<double>(renderer.rays_traced()) / elapsed : 0.0;
+        const double rate =
+            elapsed > 0.0 ? static_cast<double>(renderer.rays_traced() - rays_before) / elapsed : 0.0;
         progress.update(renderer.samples_done(), elapsed, rate);
+        if (renderer.samples_done() < spp && (stopped_by = app::stop_signal()) != 0) break;
         if (opt.time_limit > 0.0 && elapsed >= opt.time_limit && renderer.samples_done() < spp) {
             stats.time_limit_hit = true;
             break;
         }
+        if (renderer.samples_done() < spp && checkpoint_timer.due(elapsed)) {
+            if (Status s = save_checkpoint(elapsed); !s.ok()) return fail(s.message());
+        }
+        if (renderer.samples_done() < spp && partial_timer.due(elapsed)) {
+            std::vector<std::string> written;
+            if (Status s = write_image(elapsed, written); !s.ok()) return fail(s.message());
+        }
         const double per_sample = pass_s / (end - first);
         double next = per_sample > 0.0 ? kPassSeconds / per_sample : 1024.0;
         if (opt.time_limit > 0.0 && per_sample > 0.0) {
-            next = std::min(next, (opt.time_limit - elapsed) / per_sample + 1.0);
+            // Passes never plan past the limit: it is overrun by at most one pass of one sample.
+            next = std::min(next, (opt.time_limit - elapsed) / per_sample);
         }
         pass = static_cast<uint32_t>(std::clamp(next, 1.0, 1024.0));
     }
@@ -250,33 +412,17 @@ int main(int argc, char** argv) {
                      static_cast<unsigned long long>(stats.nonfinite_samples));
     }
 
+    if (stopped_by != 0 && progress_on) {
+        std::fprintf(stderr, "kiln-render: stopped by signal %d after %u of %u spp\n", stopped_by,
+                     renderer.samples_done(), spp);
+    }
+    if (!opt.checkpoint.empty()) {
+        if (Status s = save_checkpoint(stats.render_s); !s.ok()) return fail(s.message());
+    }
+
     // Write.
     t = Clock::now();
-    app::RenderedImage image;
-    image.width = rs.width;
-    image.height = rs.height;
-    if (Status s = renderer.mean_radiance(image.rgb); !s.ok()) return fail(s.message());
-    for (uint32_t i = 0; i < host::kAovCount; ++i) {
-        if ((aov_mask & (1u << i)) == 0) continue;
-        if (Status s = renderer.mean_aov(static_cast<host::Aov>(i), image.aovs[i]); !s.ok()) {
-            return fail(s.message());
-        }
-    }
-    app::OutputOptions out;
-    out.path = output;
-    out.exr_type = opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
-    out.png_encoding = opt.png_encoding == "linear" ? image::PngEncoding::Linear
-                                                    : image::PngEncoding::Srgb;
-    char seconds[32];
-    std::snprintf(seconds, sizeof(seconds), "%.3f", stats.render_s);
-    out.metadata = {{"kiln:spp", std::to_string(renderer.samples_done())},
-                    {"kiln:seed", std::to_string(rs.seed)},
-                    {"kiln:depth", std::to_string(rs.max_depth)},
-                    {"kiln:render_seconds", seconds},
-                    {"kiln:version", KILN_VERSION},
-                    {"kiln:backend", renderer.name()},
-                    {"kiln:scene", opt.scene}};
-    if (Status s = app::write_outputs(image, out, stats.outputs); !s.ok()) return fail(s.message());
+    if (Status s = write_image(stats.render_s, stats.outputs); !s.ok()) return fail(s.message());
     stats.write_s = seconds_since(t);
     stats.total_s = seconds_since(start);
 
@@ -301,5 +447,5 @@ int main(int argc, char** argv) {
             return fail(s.message());
         }
     }
-    return 0;
+    return stopped_by != 0 ? 128 + stopped_by : 0;
 }

@@ -25,6 +25,9 @@ struct Camera {
     float aspect = 1.0f; ///< width / height
     float lens_radius = 0.0f;
     float focal_distance = 1.0f;
+    /// Angle one pixel subtends at the image centre: the spread of the camera's ray cones
+    /// (runtime/core/shading.h).
+    float pixel_spread = 0.0f;
     uint32_t width = 0;
     uint32_t height = 0;
 };
@@ -43,6 +46,7 @@ KILN_HD inline Camera make_camera(const format::SceneSettings& settings, uint32_
     c.focal_distance = settings.focal_distance > 0.0f ? settings.focal_distance : 1.0f;
     c.width = width;
     c.height = height;
+    c.pixel_spread = height > 0 ? atanf(2.0f * c.tan_half_fovy / static_cast<float>(height)) : 0.0f;
     return c;
 }
 

@@ -33,12 +33,14 @@ struct PixelSample {
 };
 
 /// Fills the first-hit AOVs of `out` from the camera ray's surface point.
-KILN_HD KILN_INLINE void write_first_hit_aovs(const SceneView& scene, const Ray& ray, float t,
-                                              const SurfacePoint& sp, PixelSample& out) {
-    out.normal = sp.shading_normal;
+/// `shading` is the hit's textured material (path.h shading_point), so the albedo, normal and
+/// metal-roughness channels show the textures. sp.material is valid.
+KILN_HD KILN_INLINE void write_first_hit_aovs(const Ray& ray, float t,
+                                              const SurfacePoint& sp, const ShadingPoint& shading,
+                                              PixelSample& out) {
+    out.normal = shading.shading_normal;
     out.depth = t * length(ray.direction);
-    if (sp.material >= scene.material_count) return;
-    const format::Material& m = scene.materials[sp.material];
+    const format::Material& m = shading.material;
     out.material_id = static_cast<float>(sp.material);
     out.albedo = static_cast<format::MaterialType>(m.type) == format::MaterialType::Emitting
                      ? make_vec3(m.emission)
@@ -63,10 +65,15 @@ KILN_HD inline PixelSample render_pixel_sample(const SceneView& scene, const Cam
         out.bvh_nodes = static_cast<float>(stats.nodes_visited);
         if (found) {
             const SurfacePoint sp = surface_point(scene, state.ray, hit);
-            write_first_hit_aovs(scene, state.ray, hit.t, sp, out);
-            path_shade(scene, settings, state, sp);
+            if (sp.material < scene.material_count) { // always, in a validated file
+                const ShadingPoint shading = shading_point(scene, state, sp);
+                write_first_hit_aovs(state.ray, hit.t, sp, shading, out);
+                path_shade_at(scene, settings, state, sp, shading);
+            } else {
+                path_end(state, kPathAbsorbed);
+            }
         } else {
-            path_miss(state);
+            path_miss(scene, settings, state);
         }
         while (state.active()) {
             path_step(scene, settings, state);

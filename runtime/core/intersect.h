@@ -31,12 +31,14 @@ struct PreparedRay {
     Vec3 inv_direction; ///< 1 / direction per axis, +-inf for zero components
     int kx = 0, ky = 1, kz = 2; ///< kz: dominant axis of the direction; kx, ky keep the winding
     float sx = 0.0f, sy = 0.0f, sz = 1.0f; ///< shear so that the ray becomes the +z axis
+    uint32_t alpha_seed = 0; ///< Ray::alpha_seed
 };
 
 KILN_HD KILN_INLINE PreparedRay prepare_ray(const Ray& ray) {
     PreparedRay r;
     r.origin = ray.origin;
     r.direction = ray.direction;
+    r.alpha_seed = ray.alpha_seed;
     r.inv_direction = {1.0f / ray.direction.x, 1.0f / ray.direction.y, 1.0f / ray.direction.z};
     r.kz = max_dimension(vabs(ray.direction));
     r.kx = r.kz == 2 ? 0 : r.kz + 1;

@@ -7,22 +7,35 @@
 /// Conventions (docs/integrator.md): `depth` counts ray-surface intersections, the camera ray's hit
 /// included; light found at intersection max_depth still counts and the path ends there. Russian
 /// roulette from rr_start_depth intersections on (0 = off), survival min(1, max throughput), and
-/// the survivors' throughput is divided by it (unbiased). Misses return black.
+/// the survivors' throughput is divided by it (unbiased). Misses return the environment (black
+/// without one). The default integrator adds next-event estimation with MIS (nee.h) at every
+/// non-delta vertex; IntegratorMode::Bsdf finds light by BSDF sampling alone (the reference).
 
 #include "format/kiln_format.h"
 #include "format/platform.h"
 #include "runtime/core/bsdf.h"
 #include "runtime/core/camera.h"
+#include "runtime/core/environment.h"
+#include "runtime/core/light_sample.h"
 #include "runtime/core/math.h"
+#include "runtime/core/nee.h"
 #include "runtime/core/ray.h"
 #include "runtime/core/rng.h"
 #include "runtime/core/scene_view.h"
+#include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/core/traverse.h"
+#include "runtime/core/traverse_wide.h"
 
 #include <cstdint>
 
 namespace kiln {
+
+/// RenderSettings::integrator values.
+enum class IntegratorMode : uint32_t {
+    Path = 0, ///< BSDF sampling plus next-event estimation, combined by MIS (default)
+    Bsdf = 1, ///< BSDF sampling only: emitters and the environment are found by chance
+};
 
 /// Per-render parameters (from the scene's defaults and the command line).
 struct RenderSettings {
@@ -31,6 +44,9 @@ struct RenderSettings {
     uint32_t max_depth = 8;      ///< DEPTH: intersections per path, camera hit included
     uint32_t seed = 0;
     uint32_t rr_start_depth = 3; ///< Russian roulette from this many intersections on; 0 = off
+    uint32_t integrator = static_cast<uint32_t>(IntegratorMode::Path); ///< IntegratorMode
+    /// Environments index, kEnvironmentSceneDefault (the scene's own map) or kNone (black).
+    uint32_t environment = kEnvironmentSceneDefault;
 };
 
 /// PathState::flags bits.
@@ -46,9 +62,10 @@ enum PathFlags : uint32_t {
 
 /// Random dimensions of the camera ray: pixel jitter (2) and lens position (2).
 inline constexpr uint32_t kCameraDimensions = 4;
-/// Random dimensions of one shading event: roulette, lobe choice, direction (2). Fixed, so a
-/// dimension index never depends on which branch an earlier bounce took.
-inline constexpr uint32_t kBounceDimensions = 4;
+/// Random dimensions of one shading event: roulette, lobe choice, direction (2), then the light
+/// sample: light pick and point (2). Fixed, so a dimension index never depends on which branch an
+/// earlier bounce took (the light dimensions are skipped where no light is sampled).
+inline constexpr uint32_t kBounceDimensions = 7;
 
 /// The state of one path between stages.
 struct PathState {
@@ -61,6 +78,10 @@ struct PathState {
     uint32_t sample_index = 0;
     uint32_t rng_dimension = 0; ///< next random dimension to draw
     uint32_t flags = 0;         ///< PathFlags
+    RayCone cone;               ///< the ray's cone at its origin (texture level of detail)
+    /// BSDF density of the direction of `ray` when the vertex it left also sampled a light (MIS
+    /// weights the emission it finds); 0 after the camera, a delta lobe or in Bsdf mode.
+    float prev_pdf = 0.0f;
 
     KILN_HD KILN_INLINE bool active() const { return (flags & kPathActive) != 0u; }
 };
@@ -85,6 +106,8 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
     const Sample2 jitter = rng_uniform2(key, 0u);
     const Sample2 lens = rng_uniform2(key, 2u);
     s.ray = camera_ray(camera, x, y, jitter.x, jitter.y, lens.x, lens.y);
+    s.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u);
+    s.cone.spread = camera.pixel_spread;
     s.rng_dimension = kCameraDimensions;
     s.flags = settings.max_depth > 0u ? kPathActive : kPathTruncated;
     return s;
@@ -94,15 +117,62 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
 KILN_HD KILN_INLINE bool path_intersect(const SceneView& scene, const PathState& state, Hit& hit,
                                         TraversalStats* stats = nullptr) {
     hit = Hit{};
-    return intersect_closest(scene, state.ray, hit, stats);
+    return scene_intersect_closest(scene, state.ray, hit, stats); // wide tree with kSceneWideBvh
 }
 
-/// Stage 2 for a miss: no environment yet, so the path just ends.
-KILN_HD KILN_INLINE void path_miss(PathState& state) { path_end(state, kPathEscaped); }
+/// Stage 2 for a miss: adds the environment's radiance (MIS-weighted against its light sample
+/// when the last vertex took one; camera rays read the mip level of their pixel footprint) and
+/// ends the path.
+KILN_HD inline void path_miss(const SceneView& scene, const RenderSettings& settings, PathState& state) {
+    const format::EnvironmentMap* env = active_environment(scene, settings.environment);
+    if (env != nullptr) {
+        const Vec3 w = normalize(state.ray.direction);
+        float lod = 0.0f;
+        if (state.depth == 0u && scene.settings != nullptr && settings.height > 0u) {
+            const float pixel_angle =
+                2.0f * tanf(scene.settings->fovy_degrees * (kPi / 180.0f)) / static_cast<float>(settings.height);
+            lod = environment_lod(*env, pixel_angle);
+        }
+        float weight = 1.0f;
+        if (state.prev_pdf > 0.0f) {
+            weight = power_heuristic(state.prev_pdf,
+                                     nee_environment_pdf(scene, light_selection(scene, settings.environment), w));
+        }
+        state.radiance += state.throughput * environment_radiance(scene, *env, w, lod) * weight;
+    }
+    path_end(state, kPathEscaped);
+}
 
 /// Stage 2 for a hit: adds emission, applies the depth limit and Russian roulette, samples the BSDF
 /// and spawns the next ray. `sp` is surface_point(scene, state.ray, hit). `kType` is the material's
 /// type when the caller knows it (kAnyMaterialType: read it from the material; see bsdf.h).
+/// The material and shading normal at a hit after textures, at the path's ray-cone level of detail.
+struct ShadingPoint {
+    format::Material material;
+    Vec3 shading_normal;
+    float distance = 0.0f; ///< from the ray origin to the hit
+};
+
+/// Evaluates the textured material of `sp` (a hit of state.ray). sp.material must be valid.
+KILN_HD KILN_INLINE ShadingPoint shading_point(const SceneView& scene, const PathState& state,
+                                               const SurfacePoint& sp) {
+    ShadingPoint s;
+    const format::Material& m = scene.materials[sp.material];
+    s.distance = length(sp.position - state.ray.origin);
+    if (scene.textures.count == 0u && scene.triangle_colors == nullptr) {
+        s.material = m;
+        s.shading_normal = sp.shading_normal;
+        return s;
+    }
+    const float lod = cone_lod(sp, state.cone, s.distance, normalize(state.ray.direction));
+    s.material = textured_material(scene, m, sp, lod, s.shading_normal);
+    return s;
+}
+
+template <int kType = kAnyMaterialType>
+KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& settings, PathState& state,
+                                  const SurfacePoint& sp, const ShadingPoint& shading);
+
 template <int kType = kAnyMaterialType>
 KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& settings,
                                PathState& state, const SurfacePoint& sp) {
@@ -110,15 +180,31 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
         path_end(state, kPathAbsorbed);
         return;
     }
-    const format::Material& m = scene.materials[sp.material];
+    path_shade_at<kType>(scene, settings, state, sp, shading_point(scene, state, sp));
+}
+
+/// path_shade with the shading point already evaluated (the camera ray's first hit also feeds the
+/// AOVs from it). sp.material is valid.
+template <int kType>
+KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& settings, PathState& state,
+                                  const SurfacePoint& sp, const ShadingPoint& shading) {
+    const format::Material& m = shading.material;
     const RngKey key = path_rng_key(settings, state);
     const uint32_t dim = state.rng_dimension;
     state.rng_dimension += kBounceDimensions;
     state.depth += 1u;
 
-    // Emission counts on both faces, for every material.
+    // Emission counts on both faces, for every material; MIS-weighted against the light sample of
+    // the previous vertex when it took one.
     const Vec3 emission = make_vec3(m.emission);
-    if (!is_black(emission)) state.radiance += state.throughput * emission;
+    if (!is_black(emission)) {
+        float weight = 1.0f;
+        if (state.prev_pdf > 0.0f) {
+            const LightSelection sel = light_selection(scene, settings.environment);
+            weight = power_heuristic(state.prev_pdf, nee_emitter_pdf(scene, sel, sp, state.ray.origin));
+        }
+        state.radiance += state.throughput * emission * weight;
+    }
     if (material_type<kType>(m) == format::MaterialType::Emitting) {
         path_end(state, kPathEmitterHit);
         return;
@@ -141,7 +227,7 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
     // disagrees with the geometric side of wo is replaced by the geometric normal.
     const Vec3 wo = -normalize(state.ray.direction);
     Vec3 ng = normalize(sp.geometric_normal);
-    Vec3 ns = normalize(sp.shading_normal);
+    Vec3 ns = normalize(shading.shading_normal);
     const bool dielectric = material_is_two_sided_dielectric<kType>(m);
     const bool front = dot(wo, ng) >= 0.0f;
     if (!dielectric && !front) {
@@ -153,6 +239,20 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
 
     const Frame frame = Frame::from_normal(ns);
     const Vec3 wo_local = frame.to_local(wo);
+    const bool mis = settings.integrator == static_cast<uint32_t>(IntegratorMode::Path) && !material_is_delta(m);
+    const float alpha = material_type<kType>(m) == format::MaterialType::Pbr
+                            ? roughness_to_alpha(saturate(m.roughness))
+                            : 1.0f;
+    if (mis) {
+        const NeeRandom un{rng_uniform(key, dim + 4u), rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
+        const Vec3 origin = offset_ray_origin(sp.position, ng);
+        // The cone of a non-delta BSDF ray from here: the light sample reads emission textures as
+        // that ray would (light_emission).
+        const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
+        const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
+                                       origin, ng, cone, un, hash4(key.pixel, key.sample_index, key.seed, dim + 4u));
+        state.radiance += state.throughput * direct;
+    }
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),
                        rng_uniform(key, dim + 3u)};
     const BsdfSample bs = bsdf_sample<kType>(m, wo_local, u);
@@ -178,7 +278,10 @@ KILN_HD inline void path_shade(const SceneView& scene, const RenderSettings& set
     state.ray.origin = offset_ray_origin(sp.position, cos_g > 0.0f ? ng : -ng);
     state.ray.direction = wi;
     state.ray.t_max = kInfinity;
+    state.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, dim);
+    state.cone = cone_after_bounce(state.cone, shading.distance, bs.is_delta, alpha);
     state.flags = bs.is_delta ? (state.flags | kPathLastDelta) : (state.flags & ~kPathLastDelta);
+    state.prev_pdf = mis && !bs.is_delta ? bs.pdf : 0.0f;
 }
 
 /// Intersection and shading of one bounce (both stages); does nothing for an ended path.
@@ -187,7 +290,7 @@ KILN_HD inline void path_step(const SceneView& scene, const RenderSettings& sett
     if (!state.active()) return;
     Hit hit;
     if (!path_intersect(scene, state, hit, stats)) {
-        path_miss(state);
+        path_miss(scene, settings, state);
         return;
     }
     path_shade(scene, settings, state, surface_point(scene, state.ray, hit));

@@ -13,6 +13,9 @@ struct Ray {
     Vec3 origin;
     float t_max = kInfinity;
     Vec3 direction; ///< not necessarily unit length
+    /// Seeds the stochastic coverage test of alpha-blended surfaces (runtime/core/alpha.h): one value
+    /// per ray, so a closest-hit and an any-hit query of the same ray agree on every surface.
+    uint32_t alpha_seed = 0;
 };
 
 /// Hit::kind values.

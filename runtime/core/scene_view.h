@@ -10,6 +10,24 @@
 
 namespace kiln {
 
+/// All textures of a scene (runtime/core/texture.h samples them). `objects` holds one CUDA texture
+/// object per texture when the CUDA backend samples with the texture units; null on the CPU and on
+/// the CUDA software path.
+struct TextureSet {
+    const format::TextureInfo* infos = nullptr;
+    uint32_t count = 0;
+    const uint8_t* pixels = nullptr;
+    uint64_t pixel_bytes = 0; ///< size of TexturePixels
+    const unsigned long long* objects = nullptr;
+};
+
+/// SceneView::flags bits.
+enum SceneViewFlags : uint32_t {
+    kSceneAlphaTested = 1u << 0, ///< some material has alpha_mode Mask or Blend: traversal tests coverage
+    kSceneWideBvh = 1u << 1,     ///< path_intersect traverses wide_nodes (set by a backend, e.g. --gpu-bvh wide)
+    kSceneWideUnordered = 1u << 2, ///< wide traversal visits slots in stored order, not by ray octant (measurement)
+};
+
 struct SceneView {
     const format::SceneSettings* settings = nullptr;
     const format::Material* materials = nullptr;
@@ -23,6 +41,21 @@ struct SceneView {
     uint32_t analytic_count = 0;
     const format::Light* lights = nullptr;
     uint32_t light_count = 0;
+    /// LightSampling, parallel to `lights` (light_count entries), or nullptr: no light sampling.
+    const format::LightAlias* light_alias = nullptr;
+    const format::EnvironmentMap* environments = nullptr;
+    uint32_t environment_count = 0;
+    uint32_t default_environment = format::kNone; ///< the map flagged kEnvironmentDefault, or kNone
+    const uint8_t* environment_data = nullptr;    ///< EnvironmentData bytes
+    TextureSet textures;
+    /// TriangleTangents / TriangleColors parallel to triangle_attributes, or nullptr when absent.
+    const format::TriangleTangents* triangle_tangents = nullptr;
+    const format::TriangleColors* triangle_colors = nullptr;
+    uint32_t flags = 0; ///< SceneViewFlags
+    uint64_t environment_data_size = 0;
+    /// WideBvhNodes (an 8-wide compressed tree over the same leaves as `nodes`), or nullptr.
+    const format::WideBvhNode* wide_nodes = nullptr;
+    uint32_t wide_node_count = 0;
 };
 
 } // namespace kiln

@@ -22,6 +22,17 @@ struct SurfacePoint {
     Vec3 shading_normal;
     Vec2 uv;
     uint32_t material = 0;
+    /// Vertex colour (glTF COLOR_0, linear RGBA), 1 without a TriangleColors section.
+    float color[4] = {1.0f, 1.0f, 1.0f, 1.0f};
+    /// Interpolated tangent (not normalised) and bitangent sign; sign 0 = no tangent frame.
+    Vec3 tangent;
+    float tangent_sign = 0.0f;
+    /// 0.5 log2(uv area / world area) of the triangle: the geometry's part of the ray-cone texture
+    /// level of detail (docs/textures.md). 0 for analytic shapes, which carry no textures.
+    float lod_uv = 0.0f;
+    /// The primitive hit (Hit::kind and Hit::primitive): finds the light of an emissive hit.
+    uint32_t hit_kind = 0;
+    uint32_t primitive = 0;
 };
 
 /// Normalises `n`, or returns `fallback` when `n` has no usable direction.
@@ -48,6 +59,24 @@ KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, 
         sp.uv = {at.uv0[0] * b0 + at.uv1[0] * hit.u + at.uv2[0] * hit.v,
                  at.uv0[1] * b0 + at.uv1[1] * hit.u + at.uv2[1] * hit.v};
         sp.material = at.material;
+        if (scene.textures.count > 0u) {
+            const float uv_area = fabsf((at.uv1[0] - at.uv0[0]) * (at.uv2[1] - at.uv0[1]) -
+                                        (at.uv2[0] - at.uv0[0]) * (at.uv1[1] - at.uv0[1]));
+            const float world_area = length(cross(p1 - p0, p2 - p0));
+            // A triangle without a uv extent samples one texel everywhere: the finest level.
+            sp.lod_uv = uv_area > 0.0f && world_area > 0.0f ? 0.5f * log2f(uv_area / world_area) : -64.0f;
+        }
+    }
+    if (scene.triangle_colors != nullptr) {
+        const format::TriangleColors& c = scene.triangle_colors[hit.primitive];
+        for (int k = 0; k < 4; ++k) sp.color[k] = c.c0[k] * b0 + c.c1[k] * hit.u + c.c2[k] * hit.v;
+    }
+    if (scene.triangle_tangents != nullptr) {
+        const format::TriangleTangents& t = scene.triangle_tangents[hit.primitive];
+        // A vertex without a frame has w = 0; the triangle's sign is that of its first framed vertex.
+        sp.tangent_sign = t.t0[3] != 0.0f ? t.t0[3] : (t.t1[3] != 0.0f ? t.t1[3] : t.t2[3]);
+        sp.tangent = Vec3{t.t0[0], t.t0[1], t.t0[2]} * b0 + Vec3{t.t1[0], t.t1[1], t.t1[2]} * hit.u +
+                     Vec3{t.t2[0], t.t2[1], t.t2[2]} * hit.v;
     }
     return sp;
 }
@@ -93,8 +122,11 @@ KILN_HD KILN_INLINE uint32_t hit_material(const SceneView& scene, const Hit& hit
 
 /// Shading data for a valid hit of `ray` (the same ray traversal was given).
 KILN_HD KILN_INLINE SurfacePoint surface_point(const SceneView& scene, const Ray& ray, const Hit& hit) {
-    if (hit.kind == static_cast<uint32_t>(HitKind::Analytic)) return analytic_surface_point(scene, ray, hit);
-    return triangle_surface_point(scene, hit);
+    SurfacePoint sp = hit.kind == static_cast<uint32_t>(HitKind::Analytic) ? analytic_surface_point(scene, ray, hit)
+                                                                            : triangle_surface_point(scene, hit);
+    sp.hit_kind = hit.kind;
+    sp.primitive = hit.primitive;
+    return sp;
 }
 
 } // namespace kiln

@@ -6,6 +6,7 @@
 
 #include "format/kiln_format.h"
 #include "format/platform.h"
+#include "runtime/core/alpha.h"
 #include "runtime/core/intersect.h"
 #include "runtime/core/math.h"
 #include "runtime/core/ray.h"
@@ -72,6 +73,7 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
         for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
             float t, u, v;
             if (intersect_triangle(r, load_triangle(scene.triangle_positions, i), closest, t, u, v)) {
+                if ((scene.flags & kSceneAlphaTested) != 0u && !triangle_covers(scene, i, u, v, r.alpha_seed)) continue;
                 closest = t;
                 hit.t = t;
                 hit.kind = static_cast<uint32_t>(HitKind::Triangle);
@@ -93,9 +95,11 @@ KILN_HD KILN_INLINE bool intersect_leaf_any(const SceneView& scene, const Prepar
     for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
         if (stats != nullptr) ++stats->primitives_tested;
         float t, u, v;
-        const bool hit = analytic ? intersect_analytic(r, scene.analytics[i], t_max, t)
-                                  : intersect_triangle(r, load_triangle(scene.triangle_positions, i), t_max, t, u, v);
-        if (hit) return true;
+        if (analytic) {
+            if (intersect_analytic(r, scene.analytics[i], t_max, t)) return true;
+        } else if (intersect_triangle(r, load_triangle(scene.triangle_positions, i), t_max, t, u, v)) {
+            if ((scene.flags & kSceneAlphaTested) == 0u || triangle_covers(scene, i, u, v, r.alpha_seed)) return true;
+        }
     }
     return false;
 }

@@ -98,6 +98,14 @@ Status CpuRenderer::render_samples(uint32_t end, PassStats* stats) {
         return Status::error("CPU renderer: samples [0, " + std::to_string(first) +
                              ") are already rendered, cannot render up to " + std::to_string(end));
     }
+    KILN_TRY(render_range(first, end, stats));
+    samples_done_ = end;
+    return Status::success();
+}
+
+Status CpuRenderer::render_range(uint32_t first, uint32_t end, PassStats* stats) {
+    if (scene_ == nullptr) return Status::error("CPU renderer: render_range before init");
+    if (end < first) return Status::error("CPU renderer: reversed sample range");
     PassStats pass;
     if (end > first) {
         next_tile_.store(0, std::memory_order_relaxed);
@@ -117,11 +125,32 @@ Status CpuRenderer::render_samples(uint32_t end, PassStats* stats) {
             pass.nonfinite_samples += s.nonfinite_samples;
         }
     }
-    samples_done_ = end;
     totals_.samples += pass.samples;
     totals_.rays += pass.rays;
     totals_.nonfinite_samples += pass.nonfinite_samples;
     if (stats != nullptr) *stats = pass;
+    return Status::success();
+}
+
+Status CpuRenderer::restore(uint32_t samples_done, const PassStats& totals, const std::vector<float>& radiance,
+                            const std::vector<float> (&aovs)[host::kAovCount]) {
+    if (scene_ == nullptr) return Status::error("CPU renderer: restore before init");
+    if (samples_done_ != 0) return Status::error("CPU renderer: restore after rendering started");
+    if (radiance.size() != radiance_.size()) {
+        return Status::error("CPU renderer: saved radiance has " + std::to_string(radiance.size()) +
+                             " floats, this image needs " + std::to_string(radiance_.size()));
+    }
+    for (uint32_t i = 0; i < host::kAovCount; ++i) {
+        if (aovs[i].size() != aovs_[i].size()) {
+            return Status::error(std::string("CPU renderer: saved AOV ") + host::kAovDescs[i].name + " has " +
+                                 std::to_string(aovs[i].size()) + " floats, this render needs " +
+                                 std::to_string(aovs_[i].size()));
+        }
+    }
+    radiance_ = radiance;
+    for (uint32_t i = 0; i < host::kAovCount; ++i) aovs_[i] = aovs[i];
+    samples_done_ = samples_done;
+    totals_ = totals;
     return Status::success();
 }
 

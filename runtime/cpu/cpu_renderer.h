@@ -43,6 +43,10 @@ class CpuRenderer {
 
     /// Traces samples [samples_done(), end) of every pixel and adds them to the sums.
     Status render_samples(uint32_t end, PassStats* stats = nullptr);
+    /// Adds samples [first, end) of every pixel to the sums without moving samples_done() (the
+    /// caller tracks which samples the sums hold: multi-device and MPI renders, docs/multi-gpu.md).
+    /// Ranges given in increasing order keep every pixel's samples in index order.
+    Status render_range(uint32_t first, uint32_t end, PassStats* stats = nullptr);
 
     uint32_t samples_done() const { return samples_done_; }
     uint32_t width() const { return settings_.width; }
@@ -57,6 +61,13 @@ class CpuRenderer {
 
     /// Sum of the radiance samples, 3 floats per pixel, rows top to bottom.
     const std::vector<float>& radiance_sum() const { return radiance_; }
+    /// Sum of one AOV (MaterialId: sample 0's value); empty when the AOV is not enabled.
+    const std::vector<float>& aov_sum(host::Aov aov) const { return aovs_[static_cast<uint32_t>(aov)]; }
+    /// Continues a render from saved sums (a checkpoint): samples [0, samples_done) of every pixel
+    /// are in `radiance` and `aovs`, whose sizes must match this renderer's image and AOV mask.
+    /// Only before the first render_samples call.
+    Status restore(uint32_t samples_done, const PassStats& totals, const std::vector<float>& radiance,
+                   const std::vector<float> (&aovs)[host::kAovCount]);
     /// Mean radiance (sum / samples_done), 3 floats per pixel; zeros before the first pass.
     std::vector<float> mean_radiance() const;
     /// Mean of one AOV, host::aov_desc(aov).channels floats per pixel (MaterialId: the value of

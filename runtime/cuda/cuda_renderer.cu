@@ -2,6 +2,7 @@
 
 #include "runtime/core/film.h"
 #include "runtime/cuda/cuda_check.h"
+#include "runtime/cuda/cuda_textures.h"
 #include "runtime/cuda/wavefront.h"
 
 #include <chrono>
@@ -85,6 +86,7 @@ struct CudaRenderer::Impl {
     std::vector<void*> allocations;
     CudaRenderOptions options;
     std::unique_ptr<Wavefront> wavefront;
+    DeviceTextures textures;
     StageTimes megakernel_times; ///< the megakernel has one stage: counted as "shade"
     SceneView device_scene;
     RenderSettings settings;
@@ -94,6 +96,7 @@ struct CudaRenderer::Impl {
     unsigned long long* rays = nullptr;
     uint32_t samples_done = 0;
     uint64_t rays_total = 0;
+    uint64_t rays_before = 0; ///< rays of the run a checkpoint continues (set_progress)
     CudaStartStats start;
 
     ~Impl() {
@@ -146,6 +149,30 @@ struct CudaRenderer::Impl {
     }
 };
 
+namespace {
+
+/// Device bytes the scene sections take once uploaded (what init uploads).
+uint64_t device_scene_bytes(const SceneView& s) {
+    return sizeof(format::SceneSettings) + uint64_t{sizeof(format::Material)} * s.material_count +
+           uint64_t{sizeof(format::BvhNode)} * s.node_count +
+           uint64_t{sizeof(format::WideBvhNode)} * s.wide_node_count +
+           uint64_t{sizeof(*s.triangle_positions)} * s.triangle_count +
+           uint64_t{sizeof(*s.triangle_attributes)} * s.triangle_count +
+           uint64_t{sizeof(*s.analytics)} * s.analytic_count + uint64_t{sizeof(*s.lights)} * s.light_count +
+           uint64_t{sizeof(format::TextureInfo)} * s.textures.count + s.textures.pixel_bytes +
+           (s.triangle_tangents ? uint64_t{sizeof(format::TriangleTangents)} * s.triangle_count : 0) +
+           (s.triangle_colors ? uint64_t{sizeof(format::TriangleColors)} * s.triangle_count : 0);
+}
+
+/// Device bytes of the accumulation buffers init allocates.
+uint64_t film_bytes(const RenderSettings& settings, const CudaRenderOptions& o) {
+    const uint64_t floats = 3 + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
+                            (o.material_id ? 1 : 0) + (o.metal_rough ? 2 : 0) + (o.bvh_heat ? 1 : 0);
+    return uint64_t{settings.width} * settings.height * floats * sizeof(float);
+}
+
+} // namespace
+
 bool built() { return true; }
 
 int device_count(std::string* why) {
@@ -181,6 +208,16 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     m.start.device_free_before = free_bytes;
     m.start.device_total = total;
 
+    // Fail before uploading anything when the scene and the film cannot fit.
+    const uint64_t scene_needed = device_scene_bytes(host);
+    const uint64_t film_needed = film_bytes(settings, options);
+    if (scene_needed + film_needed > free_bytes) {
+        return Status::error("the scene does not fit in device memory: it needs " + std::to_string(scene_needed) +
+                             " bytes of scene data + " + std::to_string(film_needed) + " bytes of film, " +
+                             std::to_string(free_bytes) + " bytes are free of " + std::to_string(total) + " on " +
+                             prop.name + " (render it with --backend cpu, or at a lower --res / fewer --aov)");
+    }
+
     t = Clock::now();
     Uploader up;
     KILN_TRY(up.init());
@@ -189,11 +226,26 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     KILN_TRY(m.upload(up, host.settings, 1u, d.settings));
     KILN_TRY(m.upload(up, host.materials, host.material_count, d.materials));
     KILN_TRY(m.upload(up, host.nodes, host.node_count, d.nodes));
+    KILN_TRY(m.upload(up, host.wide_nodes, options.wide_bvh ? host.wide_node_count : 0u, d.wide_nodes));
+    if (!options.wide_bvh) d.wide_node_count = 0;
+    d.flags &= ~(kSceneWideBvh | kSceneWideUnordered);
+    if (options.wide_bvh && d.wide_node_count != 0) d.flags |= kSceneWideBvh | (options.wide_ordered ? 0u : kSceneWideUnordered);
     KILN_TRY(m.upload(up, host.triangle_positions, host.triangle_count, d.triangle_positions));
     KILN_TRY(m.upload(up, host.triangle_attributes, host.triangle_count, d.triangle_attributes));
     KILN_TRY(m.upload(up, host.analytics, host.analytic_count, d.analytics));
     KILN_TRY(m.upload(up, host.lights, host.light_count, d.lights));
+    KILN_TRY(m.upload(up, host.light_alias, host.light_alias ? host.light_count : 0u, d.light_alias));
+    KILN_TRY(m.upload(up, host.environments, host.environment_count, d.environments));
+    if (host.environment_data_size > 0xffffffffull) return Status::error("CUDA: EnvironmentData over 4 GiB");
+    KILN_TRY(m.upload(up, host.environment_data, static_cast<uint32_t>(host.environment_data_size), d.environment_data));
+    KILN_TRY(m.upload(up, host.triangle_tangents, host.triangle_tangents ? host.triangle_count : 0u,
+                      d.triangle_tangents));
+    KILN_TRY(m.upload(up, host.triangle_colors, host.triangle_colors ? host.triangle_count : 0u, d.triangle_colors));
     KILN_TRY(up.finish());
+    uint64_t texture_bytes = 0;
+    KILN_TRY(m.textures.create(host.textures, options.hardware_textures, d.textures, texture_bytes));
+    m.start.upload_bytes += texture_bytes;
+    m.start.scene_bytes += texture_bytes;
     m.start.upload_seconds = seconds_since(t);
 
     m.settings = settings;
@@ -231,10 +283,19 @@ Status CudaRenderer::render_samples(uint32_t end) {
     Impl& m = *impl_;
     if (end < m.samples_done) return Status::error("CUDA renderer: samples already rendered");
     if (end == m.samples_done) return Status::success();
+    KILN_TRY(render_range(m.samples_done, end));
+    m.samples_done = end;
+    return Status::success();
+}
+
+Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
+    Impl& m = *impl_;
+    if (end < first) return Status::error("CUDA renderer: reversed sample range");
+    if (end == first) return Status::success();
+    KILN_CUDA_TRY(cudaSetDevice(m.options.device)); // callers may be on another thread
     if (m.wavefront) {
-        KILN_TRY(m.wavefront->render(m.samples_done, end));
-        m.rays_total = m.wavefront->rays();
-        m.samples_done = end;
+        KILN_TRY(m.wavefront->render(first, end));
+        m.rays_total = m.rays_before + m.wavefront->rays();
         return Status::success();
     }
     cudaEvent_t begin = nullptr, stop = nullptr;
@@ -243,10 +304,10 @@ Status CudaRenderer::render_samples(uint32_t end) {
     KILN_CUDA_TRY(cudaEventRecord(begin));
     const dim3 block(16, 8);
     const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
-    render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, m.samples_done, end, m.rays);
-    KILN_CUDA_TRY(cudaGetLastError());
+    render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_kernel");
     KILN_CUDA_TRY(cudaEventRecord(stop));
-    KILN_CUDA_TRY(cudaDeviceSynchronize());
+    KILN_CUDA_KERNEL_TRY(cudaDeviceSynchronize(), "render_kernel");
     float ms = 0.0f;
     KILN_CUDA_TRY(cudaEventElapsedTime(&ms, begin, stop));
     m.megakernel_times.shade_ms += static_cast<double>(ms);
@@ -254,8 +315,7 @@ Status CudaRenderer::render_samples(uint32_t end) {
     cudaEventDestroy(stop);
     unsigned long long rays = 0;
     KILN_CUDA_TRY(cudaMemcpy(&rays, m.rays, sizeof(rays), cudaMemcpyDeviceToHost));
-    m.rays_total = rays;
-    m.samples_done = end;
+    m.rays_total = m.rays_before + rays;
     return Status::success();
 }
 
@@ -281,6 +341,59 @@ Status download_mean(const float* device, size_t count, uint32_t samples, bool d
 }
 
 } // namespace
+
+namespace {
+
+/// The device sums of channel `name` ("radiance" or a first-hit channel) and floats per pixel.
+float* channel_pointer(const FilmView& f, const std::string& name, size_t& per_pixel) {
+    struct Entry {
+        const char* name;
+        float* p;
+        size_t n;
+    };
+    const Entry entries[] = {{"radiance", f.radiance, 3}, {"albedo", f.albedo, 3},       {"normal", f.normal, 3},
+                             {"depth", f.depth, 1},       {"material_id", f.material_id, 1},
+                             {"metal_rough", f.metal_rough, 2}, {"bvh_heat", f.bvh_heat, 1}};
+    for (const Entry& e : entries) {
+        if (name == e.name) {
+            per_pixel = e.n;
+            return e.p;
+        }
+    }
+    per_pixel = 0;
+    return nullptr;
+}
+
+} // namespace
+
+Status CudaRenderer::channel_sums(const std::string& name, std::vector<float>& out) const {
+    KILN_CUDA_TRY(cudaSetDevice(impl_->options.device));
+    size_t per_pixel = 0;
+    const float* p = channel_pointer(impl_->film, name, per_pixel);
+    if (p == nullptr) return Status::error("CUDA renderer: channel " + name + " not enabled");
+    return download_mean(p, impl_->pixels * per_pixel, impl_->samples_done, false, out);
+}
+
+Status CudaRenderer::set_channel_sums(const std::string& name, const std::vector<float>& in) {
+    size_t per_pixel = 0;
+    float* p = channel_pointer(impl_->film, name, per_pixel);
+    if (p == nullptr) return Status::error("CUDA renderer: channel " + name + " not enabled");
+    if (in.size() != impl_->pixels * per_pixel) {
+        return Status::error("CUDA renderer: saved channel " + name + " has " + std::to_string(in.size()) +
+                             " floats, this image needs " + std::to_string(impl_->pixels * per_pixel));
+    }
+    KILN_CUDA_TRY(cudaMemcpy(p, in.data(), in.size() * sizeof(float), cudaMemcpyHostToDevice));
+    return Status::success();
+}
+
+Status CudaRenderer::set_progress(uint32_t samples_done, uint64_t rays) {
+    Impl& m = *impl_;
+    if (m.samples_done != 0) return Status::error("CUDA renderer: set_progress after rendering started");
+    m.samples_done = samples_done;
+    m.rays_before = rays;
+    m.rays_total = rays;
+    return Status::success();
+}
 
 Status CudaRenderer::mean_radiance(std::vector<float>& out) const {
     return download_mean(impl_->film.radiance, impl_->pixels * 3, impl_->samples_done, true, out);

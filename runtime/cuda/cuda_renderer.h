@@ -41,6 +41,13 @@ struct CudaRenderOptions {
     /// alone (measured slower than one kernel: bench/results/2026-12-13-h100-per-class-kernels.md)
     bool per_class_kernels = false;
     bool compact = true;  ///< wavefront: drop ended paths from the queue after each bounce
+    /// Textures through CUDA texture objects (texture units: trilinear, hardware sRGB), else the
+    /// CPU's software sampler on the same bytes (bit-exact agreement; tests).
+    bool hardware_textures = true;
+    /// Closest-hit rays traverse the WideBvhNodes section (when the file has one) instead of the
+    /// binary tree (`kiln-render --gpu-bvh wide`); `wide_ordered`: children by ray octant.
+    bool wide_bvh = false;
+    bool wide_ordered = true;
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).
     uint32_t max_samples_per_wave = 4;
@@ -73,6 +80,10 @@ class CudaRenderer {
                 const CudaRenderOptions& options);
     /// Traces samples [samples_done(), end) of every pixel (synchronous).
     Status render_samples(uint32_t end);
+    /// Adds samples [first, end) of every pixel to the sums without moving samples_done() (the
+    /// caller tracks which samples the sums hold: multi-device and MPI renders). Binds this
+    /// renderer's device on the calling thread first, so any thread may call it.
+    Status render_range(uint32_t first, uint32_t end);
 
     uint32_t samples_done() const;
     uint64_t rays_traced() const;
@@ -85,6 +96,13 @@ class CudaRenderer {
     /// Mean of one first-hit channel (by name: albedo, normal, depth, material_id, metal_rough,
     /// bvh_heat); material_id is sample 0's value.
     Status mean_channel(const std::string& name, std::vector<float>& out) const;
+
+    /// The raw sums of one channel ("radiance" or a first-hit channel name), for checkpoints.
+    Status channel_sums(const std::string& name, std::vector<float>& out) const;
+    /// Replaces the sums of one channel (a checkpoint's); the size must match. Before rendering.
+    Status set_channel_sums(const std::string& name, const std::vector<float>& in);
+    /// Continues a checkpointed render: samples [0, samples_done) are in the sums, `rays` traced.
+    Status set_progress(uint32_t samples_done, uint64_t rays);
 
   private:
     struct Impl;

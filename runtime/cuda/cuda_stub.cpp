@@ -21,6 +21,7 @@ Status CudaRenderer::init(const SceneView&, const RenderSettings&, const CudaRen
     return Status::error("the CUDA backend is not built into this kiln-render");
 }
 Status CudaRenderer::render_samples(uint32_t) { return Status::error("CUDA backend not built"); }
+Status CudaRenderer::render_range(uint32_t, uint32_t) { return Status::error("CUDA backend not built"); }
 uint32_t CudaRenderer::samples_done() const { return 0; }
 uint64_t CudaRenderer::rays_traced() const { return 0; }
 const CudaStartStats& CudaRenderer::start_stats() const { return impl_->start; }
@@ -29,5 +30,12 @@ Status CudaRenderer::mean_radiance(std::vector<float>&) const { return Status::e
 Status CudaRenderer::mean_channel(const std::string&, std::vector<float>&) const {
     return Status::error("CUDA backend not built");
 }
+Status CudaRenderer::channel_sums(const std::string&, std::vector<float>&) const {
+    return Status::error("CUDA backend not built");
+}
+Status CudaRenderer::set_channel_sums(const std::string&, const std::vector<float>&) {
+    return Status::error("CUDA backend not built");
+}
+Status CudaRenderer::set_progress(uint32_t, uint64_t) { return Status::error("CUDA backend not built"); }
 
 } // namespace kiln::cuda

@@ -65,7 +65,10 @@ __global__ void intersect_kernel(SceneView scene, const PathState* states, const
             if (firsts != nullptr && first_bounce) {
                 PixelSample& f = firsts[idx];
                 f.bvh_nodes = static_cast<float>(stats.nodes_visited);
-                if (found) write_first_hit_aovs(scene, st.ray, hit.t, surface_point(scene, st.ray, hit), f);
+                if (found) {
+                    const SurfacePoint sp = surface_point(scene, st.ray, hit);
+                    write_first_hit_aovs(st.ray, hit.t, sp, shading_point(scene, st, sp), f);
+                }
             }
         }
         if (keys != nullptr) keys[i] = key;
@@ -87,7 +90,7 @@ __global__ void shade_kernel(SceneView scene, RenderSettings settings, PathState
     if (hit.valid()) {
         path_shade<kType>(scene, settings, st, surface_point(scene, st.ray, hit));
     } else {
-        path_miss(st);
+        path_miss(scene, settings, st);
     }
     states[idx] = st;
 }
@@ -222,13 +225,14 @@ namespace {
 struct StageTimer {
     cudaEvent_t begin, end;
     double* total;
+    const char* stage; ///< names the kernels of the stage in error messages
     Status start() {
         KILN_CUDA_TRY(cudaEventRecord(begin));
         return Status::success();
     }
     Status stop() {
         KILN_CUDA_TRY(cudaEventRecord(end));
-        KILN_CUDA_TRY(cudaEventSynchronize(end));
+        KILN_CUDA_KERNEL_TRY(cudaEventSynchronize(end), stage);
         float ms = 0.0f;
         KILN_CUDA_TRY(cudaEventElapsedTime(&ms, begin, end));
         *total += static_cast<double>(ms);
@@ -240,27 +244,27 @@ struct StageTimer {
 
 Status Wavefront::wave(uint32_t first, uint32_t samples) {
     const uint32_t count = pixels_ * samples;
-    auto timer = [&](double& total) { return StageTimer{events_[0], events_[1], &total}; };
+    auto timer = [&](double& total, const char* stage) { return StageTimer{events_[0], events_[1], &total, stage}; };
 
-    StageTimer t = timer(times_.generate_ms);
+    StageTimer t = timer(times_.generate_ms, "generate_kernel");
     KILN_TRY(t.start());
     generate_kernel<<<blocks_for(count), kBlock>>>(camera_, settings_, pixels_, first, count, states_, firsts_, queue_[0]);
-    KILN_CUDA_TRY(cudaGetLastError());
+    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "generate_kernel");
     KILN_TRY(t.stop());
 
     uint32_t n = count;
     int cur = 0;
     for (uint32_t bounce = 0; n > 0 && bounce < settings_.max_depth; ++bounce) {
-        t = timer(times_.intersect_ms);
+        t = timer(times_.intersect_ms, "intersect_kernel");
         KILN_TRY(t.start());
         intersect_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, firsts_, bounce == 0,
                                                     sort_ ? keys_[0] : nullptr, per_class_, material_bits_,
                                                     ray_counter_);
-        KILN_CUDA_TRY(cudaGetLastError());
+        KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "intersect_kernel");
         KILN_TRY(t.stop());
 
         if (sort_) {
-            t = timer(times_.sort_ms);
+            t = timer(times_.sort_ms, "sort (cub::DeviceRadixSort, class_count_kernel)");
             KILN_TRY(t.start());
             size_t bytes = cub_temp_bytes_;
             // The miss key sorts last whatever the bit count: it is all ones in the low bits too.
@@ -271,13 +275,13 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
             if (per_class_) { // segment sizes per material class, for one kernel per class
                 KILN_CUDA_TRY(cudaMemset(class_counts_, 0, (format::kMaterialTypeCount + 1) * sizeof(uint32_t)));
                 class_count_kernel<<<blocks_for(n), kBlock>>>(keys_[1], n, material_bits_, class_counts_);
-                KILN_CUDA_TRY(cudaGetLastError());
+                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "class_count_kernel");
                 KILN_CUDA_TRY(cudaMemcpy(class_sizes_, class_counts_, sizeof(class_sizes_), cudaMemcpyDeviceToHost));
             }
             KILN_TRY(t.stop());
         }
 
-        t = timer(times_.shade_ms);
+        t = timer(times_.shade_ms, "shade_kernel");
         KILN_TRY(t.start());
         if (sort_ && per_class_) {
             // One kernel per material class, each compiled for that class's BSDF alone; the misses
@@ -300,10 +304,10 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
         } else {
             launch_shade<kAnyMaterialType>(scene_, settings_, states_, queue_[cur], n, hits_);
         }
-        KILN_CUDA_TRY(cudaGetLastError());
+        KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "shade_kernel");
         KILN_TRY(t.stop());
 
-        t = timer(times_.compact_ms);
+        t = timer(times_.compact_ms, "compact (cub::DeviceSelect, count_active_kernel)");
         KILN_TRY(t.start());
         uint32_t left = 0;
         if (compact_) {
@@ -316,17 +320,17 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
         } else {
             KILN_CUDA_TRY(cudaMemset(counter_, 0, sizeof(uint32_t)));
             count_active_kernel<<<blocks_for(n), kBlock>>>(states_, queue_[cur], n, counter_);
-            KILN_CUDA_TRY(cudaGetLastError());
+            KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "count_active_kernel");
             KILN_CUDA_TRY(cudaMemcpy(&left, counter_, sizeof(left), cudaMemcpyDeviceToHost));
             if (left == 0) n = 0; // every path ended; otherwise keep the whole queue
         }
         KILN_TRY(t.stop());
     }
 
-    t = timer(times_.accumulate_ms);
+    t = timer(times_.accumulate_ms, "accumulate_kernel");
     KILN_TRY(t.start());
     accumulate_kernel<<<blocks_for(pixels_), kBlock>>>(states_, firsts_, pixels_, first, samples, film_);
-    KILN_CUDA_TRY(cudaGetLastError());
+    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "accumulate_kernel");
     KILN_TRY(t.stop());
     return Status::success();
 }

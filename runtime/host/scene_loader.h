@@ -16,6 +16,9 @@ namespace kiln::host {
 /// section, when a section the renderer needs is missing or inconsistent.
 Status make_scene_view(const format::KilnFile& file, SceneView& out);
 
+/// SceneViewFlags implied by the view's materials (kSceneAlphaTested when any is masked or blended).
+uint32_t scene_view_flags(const SceneView& view);
+
 /// Bytes of scene data `view` covers (every section it points at).
 uint64_t scene_view_bytes(const SceneView& view);
 

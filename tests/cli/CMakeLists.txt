@@ -21,3 +21,10 @@ add_test(NAME Cli.MeshFileGivenAsSceneIsExplained
          COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes/tetra.ply -o ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln && echo EXIT_NONZERO")
 set_tests_properties(Cli.MeshFileGivenAsSceneIsExplained PROPERTIES
     PASS_REGULAR_EXPRESSION "tetra.ply: this is a mesh file.*EXIT_NONZERO")
+
+# Checkpoint/resume (SIGKILL at random moments, bit-identical result), SIGTERM, refusals, and a full
+# disk during a checkpoint or a compile (tests/cli/checkpoint_resume.sh).
+add_test(NAME Cli.CheckpointResumeIsBitIdenticalAndFaultsAreClean
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint_resume.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.CheckpointResumeIsBitIdenticalAndFaultsAreClean PROPERTIES
+    TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIP:")

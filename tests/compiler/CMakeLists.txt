@@ -1,10 +1,14 @@
 kiln_add_test(test_compiler
-    SOURCES test_scene_json.cpp test_mesh_import.cpp test_compile.cpp
+    SOURCES test_scene_json.cpp test_mesh_import.cpp test_compile.cpp test_gltf_materials.cpp
     LIBS kiln_compiler)
 kiln_add_test(test_bvh
-    SOURCES test_bvh_build.cpp test_traversal.cpp
+    SOURCES test_bvh_build.cpp test_traversal.cpp test_bvh_builders.cpp
     LIBS kiln_compiler kiln_runtime_core)
 kiln_find_openimageio() # the texture tests write PNG files
 kiln_add_test(test_textures
     SOURCES test_textures.cpp
     LIBS kiln_compiler OpenImageIO::OpenImageIO)
+# Environment maps and light tables baked by the compiler, and their validation.
+kiln_add_test(test_compile_environment
+    SOURCES test_environment.cpp
+    LIBS kiln_compiler kiln_runtime_core)

@@ -211,13 +211,13 @@ TEST(SceneJson, AcceptsDocumentedVariants) {
     EXPECT_FLOAT_EQ(ir.settings.lens_radius, 0.25f);
     EXPECT_FLOAT_EQ(ir.settings.focal_distance, 7.0f);
     EXPECT_FLOAT_EQ(ir.materials[1].material.emission[1], 2.0f);
-    bool comment_warned = false, env_warned = false;
-    for (const std::string& w : ir.warnings) {
-        comment_warned |= w.find("/objects/1/COMMENT") != std::string::npos;
-        env_warned |= w.find("/EnvMap") != std::string::npos && w.find("not baked") != std::string::npos;
-    }
+    bool comment_warned = false;
+    for (const std::string& w : ir.warnings) comment_warned |= w.find("/objects/1/COMMENT") != std::string::npos;
     EXPECT_TRUE(comment_warned);
-    EXPECT_TRUE(env_warned);
+    // The EnvMap spelling with PATH, INTENSITY and ROTATION (a 2x1 RGBE file) is the scene's map.
+    ASSERT_EQ(ir.environments.size(), 1u);
+    EXPECT_TRUE(ir.environments[0].scene_default);
+    EXPECT_FLOAT_EQ(ir.environments[0].intensity, 2.0f);
 }
 
 TEST(SceneJson, SyntaxErrorGivesFileLineColumn) {

@@ -31,6 +31,13 @@ set_tests_properties(kiln_dump.rejects_truncated_copy PROPERTIES PASS_REGULAR_EX
 # The --json output against the documented schema, where Python has jsonschema.
 find_package(Python3 COMPONENTS Interpreter QUIET)
 if(Python3_Interpreter_FOUND)
+    # The BVH histograms of --json sum to the node counts (tools/dump_report.cpp, docs/kiln-dump.md).
+    add_test(NAME kiln_dump.bvh_histograms_sum_to_node_counts
+        COMMAND sh -c "\"$0\" \"$1\" --json --epo > \"$2\" && \"$3\" \"$4\" \"$2\""
+                $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_FILE} ${CMAKE_CURRENT_BINARY_DIR}/golden_bvh_report.json
+                ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_dump_bvh_sums.py)
+    set_tests_properties(kiln_dump.bvh_histograms_sum_to_node_counts PROPERTIES
+        PASS_REGULAR_EXPRESSION "kiln-dump BVH histograms consistent")
     execute_process(COMMAND ${Python3_EXECUTABLE} -c "import jsonschema" RESULT_VARIABLE KILN_NO_JSONSCHEMA
                     OUTPUT_QUIET ERROR_QUIET)
     if(KILN_NO_JSONSCHEMA EQUAL 0)

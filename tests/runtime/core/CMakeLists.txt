@@ -1,3 +1,11 @@
 kiln_add_test(test_runtime_core
-    SOURCES test_sampling.cpp test_bsdf.cpp test_furnace.cpp
+    SOURCES test_sampling.cpp test_bsdf.cpp test_furnace.cpp test_texture.cpp
     LIBS kiln_runtime_core)
+# Environment maps and light sampling: the tables come from the compiler's bakers.
+kiln_add_test(test_environment
+    SOURCES test_environment.cpp test_light_sampling.cpp
+    LIBS kiln_runtime_core kiln_compiler)
+# The wide compressed BVH: collapse (compiler) and traversal (runtime/core) against the binary tree.
+kiln_add_test(test_traverse_wide
+    SOURCES test_traverse_wide.cpp
+    LIBS kiln_runtime_core kiln_runtime_host kiln_compiler)

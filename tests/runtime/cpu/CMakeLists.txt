@@ -7,3 +7,11 @@ kiln_add_test(test_image_writer
 kiln_add_test(test_runtime_cpu
     SOURCES test_cpu_render.cpp test_reference_image.cpp
     LIBS kiln_runtime_cpu kiln_runtime_host kiln_image kiln_compiler)
+# Next-event estimation + MIS against BSDF sampling, environment furnace and rotation.
+kiln_add_test(test_nee
+    SOURCES test_nee.cpp
+    LIBS kiln_runtime_core kiln_runtime_cpu kiln_runtime_host kiln_compiler kiln_image)
+# Checkpoints: resumed renders bit-identical, refusals, damaged files (runtime/app/checkpoint.h).
+kiln_add_test(test_checkpoint
+    SOURCES test_checkpoint.cpp
+    LIBS kiln_render_app)

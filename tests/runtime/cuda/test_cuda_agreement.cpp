@@ -43,6 +43,8 @@ struct Variant {
     bool compact;
     uint32_t samples_per_wave;
     bool per_class = false;
+    bool wide_bvh = false;          ///< traverse the compressed wide BVH (same hits as the binary one)
+    bool hardware_textures = false; ///< texture units instead of the CPU's sampler
 };
 
 constexpr Variant kVariants[] = {
@@ -51,7 +53,20 @@ constexpr Variant kVariants[] = {
     {"wavefront+sort", cuda::Pipeline::Wavefront, true, true, 3},
     {"wavefront+sort/class", cuda::Pipeline::Wavefront, true, false, 2, true},
     {"wavefront-compact", cuda::Pipeline::Wavefront, false, false, 16},
+    {"megakernel+wide", cuda::Pipeline::Megakernel, false, false, 1, false, true},
+    {"wavefront+wide", cuda::Pipeline::Wavefront, false, true, 4, false, true},
+    {"megakernel+hwtex", cuda::Pipeline::Megakernel, false, false, 1, false, false, true},
 };
+
+/// Bound on the relative image difference of a variant. Software texturing runs the CPU's code:
+/// only libm-versus-CUDA rounding separates the images (measured up to 4e-5; bound 1e-3). The
+/// texture units filter with 8-bit weights (CUDA programming guide, "Texture Fetching": 9-bit fixed
+/// point with 8 fractional bits), so every bilinear weight may be off by up to 1/512 and a textured
+/// value by 1/512 of the local texel contrast; over an image that stays below a few 1e-3 of its mean,
+/// and paths that see a different albedo then diverge in Russian roulette: bound 2e-2.
+double relative_bound(const Variant& v, const SceneView& scene) {
+    return v.hardware_textures && scene.textures.count > 0 ? 2e-2 : 1e-3;
+}
 
 cuda::CudaRenderOptions options_for(const Variant& v) {
     cuda::CudaRenderOptions o;
@@ -60,6 +75,8 @@ cuda::CudaRenderOptions options_for(const Variant& v) {
     o.compact = v.compact;
     o.max_samples_per_wave = v.samples_per_wave;
     o.per_class_kernels = v.per_class;
+    o.wide_bvh = v.wide_bvh;
+    o.hardware_textures = v.hardware_textures;
     return o;
 }
 
@@ -134,10 +151,11 @@ TEST(CudaAgreement, EveryCompiledSceneMatchesTheCpu) {
             std::printf("%-24s %-18s relative %.3g  max|d| %.3g  identical %.1f%%  albedo identical %.1f%%\n",
                         path.filename().c_str(), v.name, d.relative, d.max_abs, 100.0 * d.identical,
                         100.0 * da.identical);
-            EXPECT_LT(d.relative, 1e-3) << "CPU and CUDA images differ by more than rounding";
-            EXPECT_LT(da.relative, 1e-3) << "first-hit albedo differs";
+            const double bound = relative_bound(v, scene);
+            EXPECT_LT(d.relative, bound) << "CPU and CUDA images differ by more than rounding";
+            EXPECT_LT(da.relative, bound) << "first-hit albedo differs";
             const double rays_cpu = double(cpu_r.totals().rays), rays_gpu = double(gpu_r.rays_traced());
-            EXPECT_LT(std::fabs(rays_gpu - rays_cpu), 1e-3 * rays_cpu) << "both traced the same paths";
+            EXPECT_LT(std::fabs(rays_gpu - rays_cpu), bound * rays_cpu) << "both traced the same paths";
         }
     }
 }

@@ -1,0 +1,282 @@
+/// \file
+/// bench/bvh: Kiln's BVH builders against Embree 3 on the same triangles. For every input (a mesh
+/// file or a course-dialect scene, whose analytic primitives are left out: Embree gets triangles
+/// only) and every builder it reports build time, triangles/s, SAH cost and End-Point Overlap
+/// (both from format/bvh_stats with the same constants), and CPU traversal rates for coherent
+/// primary and incoherent diffuse rays, checked against Embree's hits. docs/bvh.md explains the
+/// rows. A benchmark, not a test: run it by hand (bench/bvh/run.sh).
+///
+/// Usage: bvh_embree_bench [--threads N] [--width W] [--height H] [--sbvh-max-tris N]
+///                         [--commit SHA] [--json FILE] [--md FILE] input...
+///        bvh_embree_bench --chart results.json chart.png
+
+#include "bench/bvh/chart.h"
+#include "bench/bvh/embree_peer.h"
+#include "bench/bvh/rays.h"
+#include "bench/bvh/report.h"
+#include "compiler/bvh_builder.h"
+#include "compiler/mesh_import.h"
+#include "compiler/scene_ir.h"
+#include "compiler/scene_json.h"
+#include "format/bvh_stats.h"
+
+#include <glm/glm.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using kiln::bench::BenchHit;
+using kiln::bench::BenchRow;
+using Json = nlohmann::ordered_json;
+
+constexpr float kTraversalCost = 1.0f;
+constexpr float kIntersectionCost = 1.0f;
+constexpr uint32_t kMaxLeafSize = 4;
+constexpr float kHitTolerance = 1e-4f;
+
+struct Options {
+    uint32_t threads = 0;
+    uint32_t width = 480;
+    uint32_t height = 360;
+    uint64_t sbvh_max_tris = 2000000;
+    std::string commit = "unknown";
+    std::string json_path, md_path;
+    std::vector<std::string> inputs;
+};
+
+/// A camera framing the triangles' bounds from +z, slightly above (for plain mesh files).
+kiln::bench::BenchCamera frame_bounds(const std::vector<kiln::format::TrianglePositions>& tris) {
+    float lo[3] = {3.4e38f, 3.4e38f, 3.4e38f}, hi[3] = {-3.4e38f, -3.4e38f, -3.4e38f};
+    for (const auto& t : tris) {
+        for (const float* p : {t.p0, t.p1, t.p2}) {
+            for (int a = 0; a < 3; ++a) {
+                lo[a] = std::min(lo[a], p[a]);
+                hi[a] = std::max(hi[a], p[a]);
+            }
+        }
+    }
+    float c[3], diag = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+        c[a] = 0.5f * (lo[a] + hi[a]);
+        diag = std::max(diag, hi[a] - lo[a]);
+    }
+    return {{c[0], c[1] + 0.3f * diag, c[2] + 1.6f * diag}, {c[0], c[1], c[2]}, {0.0f, 1.0f, 0.0f}, 22.0f};
+}
+
+/// Stats, EPO and traversal of one tree in Kiln's layout.
+BenchRow measure_tree(const std::string& name, const std::vector<kiln::format::BvhNode>& nodes,
+                      const std::vector<uint32_t>& order, std::span<const kiln::format::TrianglePositions> tris,
+                      double build_seconds, const std::vector<kiln::Ray>& primary, const std::vector<BenchHit>& ref_primary,
+                      const std::vector<kiln::Ray>& diffuse, const std::vector<BenchHit>& ref_diffuse, uint32_t threads) {
+    BenchRow row;
+    row.builder = name;
+    row.build_seconds = build_seconds;
+    row.triangles = tris.size();
+    kiln::BvhStats st;
+    if (kiln::compute_bvh_stats(nodes, kTraversalCost, kIntersectionCost, st).ok()) {
+        row.has_sah = true;
+        row.sah = st.sah_cost;
+        row.sah_interior = st.sah_interior_term;
+        row.sah_leaf = st.sah_leaf_term;
+        row.nodes = st.reachable_nodes;
+        row.leaves = st.leaf_nodes;
+        row.max_depth = st.max_depth;
+        row.triangle_refs = st.triangle_refs;
+    }
+    kiln::BvhEpo epo;
+    if (kiln::compute_bvh_epo(nodes, tris, order, kTraversalCost, kIntersectionCost, threads, epo).ok()) {
+        row.has_epo = true;
+        row.epo = epo.epo_cost;
+    }
+    std::vector<kiln::format::TrianglePositions> leaf_tris(order.size());
+    for (size_t i = 0; i < order.size(); ++i) leaf_tris[i] = tris[order[i]];
+    kiln::SceneView view;
+    view.nodes = nodes.data();
+    view.node_count = static_cast<uint32_t>(nodes.size());
+    view.triangle_positions = leaf_tris.data();
+    view.triangle_count = static_cast<uint32_t>(leaf_tris.size());
+    std::vector<BenchHit> hits;
+    double best = 1e30;
+    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, primary, threads, hits));
+    row.primary_rays_per_s = static_cast<double>(primary.size()) / best;
+    row.primary = kiln::bench::compare_hits(hits, ref_primary, kHitTolerance);
+    best = 1e30;
+    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, diffuse, threads, hits));
+    row.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
+    row.diffuse = kiln::bench::compare_hits(hits, ref_diffuse, kHitTolerance);
+    row.has_traversal = true;
+    return row;
+}
+
+int run_input(const std::string& path, const Options& opt, RTCDevice device, Json& out_rows,
+              std::vector<std::pair<std::string, std::vector<BenchRow>>>& md) {
+    kiln::compiler::SceneIR scene;
+    kiln::bench::BenchCamera camera{};
+    const bool is_scene = std::filesystem::path(path).extension() == ".json";
+    kiln::Status s;
+    if (is_scene) {
+        s = kiln::compiler::load_scene_json(path, scene);
+    } else {
+        scene.materials.emplace_back();
+        s = kiln::compiler::import_mesh(path, glm::mat4(1.0f), 0, "bench", scene);
+    }
+    if (!s.ok() || scene.triangle_positions.empty()) {
+        std::fprintf(stderr, "%s: %s\n", path.c_str(), s.ok() ? "no triangles" : s.message().c_str());
+        return 1;
+    }
+    const auto& tris = scene.triangle_positions;
+    if (is_scene) {
+        const auto& st = scene.settings;
+        camera = {{st.eye[0], st.eye[1], st.eye[2]}, {st.lookat[0], st.lookat[1], st.lookat[2]},
+                  {st.up[0], st.up[1], st.up[2]}, st.fovy_degrees};
+    } else {
+        camera = frame_bounds(tris);
+    }
+    // Inputs named like "drone/scene.gltf" keep their folder's name.
+    const std::filesystem::path fs_path(path);
+    const std::string name = fs_path.stem() == "scene" ? (fs_path.parent_path().filename() / fs_path.filename()).string()
+                                                        : fs_path.filename().string();
+    std::fprintf(stderr, "%s: %zu triangles (%zu analytic primitives left out)\n", name.c_str(), tris.size(),
+                 scene.analytics.size());
+
+    // Embree's own scene (BVH4, the peer's real build), HIGH for the reference hits.
+    std::vector<BenchRow> rows;
+    kiln::bench::EmbreeScene high, medium;
+    if (!kiln::bench::build_embree_scene(device, tris, RTC_BUILD_QUALITY_MEDIUM, medium).ok() ||
+        !kiln::bench::build_embree_scene(device, tris, RTC_BUILD_QUALITY_HIGH, high).ok()) {
+        std::fprintf(stderr, "%s: embree scene failed\n", name.c_str());
+        return 1;
+    }
+    const std::vector<kiln::Ray> primary = kiln::bench::make_primary_rays(camera, opt.width, opt.height);
+    std::vector<BenchHit> ref_primary, ref_diffuse;
+    double best = 1e30;
+    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, primary, opt.threads, ref_primary));
+    const std::vector<kiln::Ray> diffuse = kiln::bench::make_diffuse_rays(primary, ref_primary, tris);
+    BenchRow eh;
+    eh.builder = "embree-scene-high";
+    eh.build_seconds = high.build_seconds;
+    eh.triangles = tris.size();
+    eh.primary_rays_per_s = static_cast<double>(primary.size()) / best;
+    eh.primary = kiln::bench::compare_hits(ref_primary, ref_primary, kHitTolerance);
+    best = 1e30;
+    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, diffuse, opt.threads, ref_diffuse));
+    eh.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
+    eh.diffuse = kiln::bench::compare_hits(ref_diffuse, ref_diffuse, kHitTolerance);
+    eh.has_traversal = true;
+    BenchRow em;
+    em.builder = "embree-scene-medium";
+    em.build_seconds = medium.build_seconds;
+    em.triangles = tris.size();
+    rtcReleaseScene(medium.scene);
+    rtcReleaseScene(high.scene);
+
+    // Kiln's builders.
+    const struct { const char* name; kiln::compiler::BvhBuilder builder; } kiln_builders[] = {
+        {"kiln-binned", kiln::compiler::BvhBuilder::Binned},
+        {"kiln-sweep", kiln::compiler::BvhBuilder::Sweep},
+        {"kiln-sbvh", kiln::compiler::BvhBuilder::Sbvh},
+    };
+    for (const auto& kb : kiln_builders) {
+        if (kb.builder == kiln::compiler::BvhBuilder::Sbvh && tris.size() > opt.sbvh_max_tris) {
+            std::fprintf(stderr, "  %s skipped (> %llu triangles)\n", kb.name,
+                         static_cast<unsigned long long>(opt.sbvh_max_tris));
+            continue;
+        }
+        kiln::compiler::BvhBuildConfig config;
+        config.builder = kb.builder;
+        config.max_leaf_size = kMaxLeafSize;
+        config.traversal_cost = kTraversalCost;
+        config.intersection_cost = kIntersectionCost;
+        config.threads = opt.threads;
+        kiln::compiler::BvhBuildResult built;
+        const kiln::Status bs = kiln::compiler::build_bvh(tris, {}, config, built);
+        if (!bs.ok()) {
+            std::fprintf(stderr, "  %s: %s\n", kb.name, bs.message().c_str());
+            continue;
+        }
+        rows.push_back(measure_tree(kb.name, built.nodes, built.triangle_order, tris, built.info.build_seconds,
+                                    primary, ref_primary, diffuse, ref_diffuse, opt.threads));
+        std::fprintf(stderr, "  %s done\n", kb.name);
+    }
+    // Embree's builder API: binary trees converted into Kiln's layout.
+    for (const RTCBuildQuality q : {RTC_BUILD_QUALITY_HIGH, RTC_BUILD_QUALITY_MEDIUM}) {
+        kiln::bench::EmbreeTree tree;
+        const kiln::Status es = kiln::bench::build_embree_tree(device, tris, q, kMaxLeafSize, kTraversalCost,
+                                                               kIntersectionCost, 0.5f, tree);
+        const char* tname = q == RTC_BUILD_QUALITY_HIGH ? "embree-tree-high" : "embree-tree-medium";
+        if (!es.ok()) {
+            std::fprintf(stderr, "  %s: %s\n", tname, es.message().c_str());
+            continue;
+        }
+        rows.push_back(measure_tree(tname, tree.nodes, tree.triangle_order, tris, tree.build_seconds, primary,
+                                    ref_primary, diffuse, ref_diffuse, opt.threads));
+        std::fprintf(stderr, "  %s done\n", tname);
+    }
+    rows.push_back(eh);
+    rows.push_back(em);
+    Json entry;
+    entry["input"] = name;
+    entry["path"] = path;
+    entry["triangles"] = tris.size();
+    entry["analytic_primitives_left_out"] = scene.analytics.size();
+    entry["primary_rays"] = primary.size();
+    entry["diffuse_rays"] = diffuse.size();
+    entry["rows"] = Json::array();
+    for (const BenchRow& r : rows) entry["rows"].push_back(kiln::bench::row_json(r));
+    out_rows.push_back(std::move(entry));
+    md.emplace_back(name + " (" + std::to_string(tris.size()) + " triangles)", rows);
+    return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    Options opt;
+    if (argc == 4 && std::string(argv[1]) == "--chart") {
+        const kiln::Status s = kiln::bench::write_chart(argv[2], argv[3]);
+        if (!s.ok()) std::fprintf(stderr, "%s\n", s.message().c_str());
+        return s.ok() ? 0 : 1;
+    }
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto next = [&]() { return std::string(i + 1 < argc ? argv[++i] : ""); };
+        if (a == "--threads") opt.threads = static_cast<uint32_t>(std::stoul(next()));
+        else if (a == "--width") opt.width = static_cast<uint32_t>(std::stoul(next()));
+        else if (a == "--height") opt.height = static_cast<uint32_t>(std::stoul(next()));
+        else if (a == "--sbvh-max-tris") opt.sbvh_max_tris = std::stoull(next());
+        else if (a == "--commit") opt.commit = next();
+        else if (a == "--json") opt.json_path = next();
+        else if (a == "--md") opt.md_path = next();
+        else opt.inputs.push_back(a);
+    }
+    if (opt.threads == 0) opt.threads = std::max(1u, std::thread::hardware_concurrency());
+    if (opt.inputs.empty()) {
+        std::fprintf(stderr, "usage: bvh_embree_bench [options] mesh-or-scene...\n");
+        return 2;
+    }
+    const std::string config = "threads=" + std::to_string(opt.threads);
+    RTCDevice device = rtcNewDevice(config.c_str());
+    if (device == nullptr) {
+        std::fprintf(stderr, "rtcNewDevice failed\n");
+        return 1;
+    }
+    Json results = Json::array();
+    std::vector<std::pair<std::string, std::vector<BenchRow>>> md;
+    int rc = 0;
+    for (const std::string& in : opt.inputs) rc |= run_input(in, opt, device, results, md);
+    rtcReleaseDevice(device);
+    kiln::bench::BenchSetup setup{opt.threads, opt.width, opt.height, kMaxLeafSize, kTraversalCost,
+                                  kIntersectionCost, kHitTolerance, opt.commit};
+    const Json doc = kiln::bench::make_document(setup, std::move(results));
+    const std::string text = kiln::bench::render_markdown(setup, doc, md);
+    std::fputs(text.c_str(), stdout);
+    if (!opt.json_path.empty()) kiln::bench::write_file(opt.json_path, doc.dump(2) + "\n");
+    if (!opt.md_path.empty()) kiln::bench::write_file(opt.md_path, text);
+    return rc;
+}

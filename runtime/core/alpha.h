@@ -1,0 +1,43 @@
+#pragma once
+/// \file
+/// Coverage of alpha-tested triangles during traversal (glTF alphaMode): a MASK surface is absent
+/// where its alpha is below alpha_cutoff; a BLEND surface is present with probability alpha
+/// (stochastic opacity: unbiased in expectation, no sorting of transparent layers). Both the
+/// closest-hit and the any-hit query call this, so shadow rays see the same cut-outs as camera rays.
+
+#include "format/kiln_format.h"
+#include "format/platform.h"
+#include "runtime/core/math.h"
+#include "runtime/core/rng.h"
+#include "runtime/core/scene_view.h"
+#include "runtime/core/shading.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+/// Level of detail used for coverage: the finest level (traversal has no ray cone; cut-out edges
+/// then match what the base-colour texture shows up close).
+inline constexpr float kCoverageLod = -64.0f;
+
+/// Whether triangle `prim` is hit at barycentrics (u, v) by a ray with `alpha_seed`.
+KILN_HD KILN_INLINE bool triangle_covers(const SceneView& scene, uint32_t prim, float u, float v,
+                                         uint32_t alpha_seed) {
+    const format::TriangleAttributes& at = scene.triangle_attributes[prim];
+    if (at.material >= scene.material_count) return true;
+    const format::Material& m = scene.materials[at.material];
+    const auto mode = static_cast<format::AlphaMode>(m.alpha_mode);
+    if (mode == format::AlphaMode::Opaque) return true;
+    const float b0 = 1.0f - u - v;
+    const Vec2 uv{at.uv0[0] * b0 + at.uv1[0] * u + at.uv2[0] * v, at.uv0[1] * b0 + at.uv1[1] * u + at.uv2[1] * v};
+    float vertex_alpha = 1.0f;
+    if (scene.triangle_colors != nullptr) {
+        const format::TriangleColors& c = scene.triangle_colors[prim];
+        vertex_alpha = c.c0[3] * b0 + c.c1[3] * u + c.c2[3] * v;
+    }
+    const float alpha = material_alpha(scene.textures, m, uv, vertex_alpha, kCoverageLod);
+    if (mode == format::AlphaMode::Mask) return alpha >= m.alpha_cutoff;
+    return bits_to_unit_float(hash4(alpha_seed, prim, 0x61706861u, 0u)) < alpha;
+}
+
+} // namespace kiln

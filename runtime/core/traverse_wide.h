@@ -1,0 +1,216 @@
+#pragma once
+/// \file
+/// Closest-hit and any-hit traversal of the 8-wide compressed BVH (format::WideBvhNode), after
+/// Ylitie, Karras and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide
+/// BVHs", HPG 2017: the stack holds node groups (a node's child base, its interior mask and the
+/// bits of its interior children still to visit), one entry per level, so kMaxBvhDepth entries
+/// suffice. Leaf children are tested as soon as their node is, with traverse.h's leaf routines
+/// (the same primitive tests and alpha coverage hook), so both trees return the same hits.
+/// Children are visited in slot order j ^ octant(ray direction) (front to back by the compiler's
+/// slot assignment) unless the scene has kSceneWideUnordered.
+
+#include "format/kiln_format.h"
+#include "format/platform.h"
+#include "runtime/core/intersect.h"
+#include "runtime/core/math.h"
+#include "runtime/core/ray.h"
+#include "runtime/core/scene_view.h"
+#include "runtime/core/traverse.h"
+
+#include <cstdint>
+
+namespace kiln {
+
+/// 2^e as a float for a wide node exponent e in [-126, 127] (built from its bits).
+KILN_HD KILN_INLINE float wide_scale(int8_t e) {
+    const uint32_t bits = static_cast<uint32_t>(static_cast<int32_t>(e) + 127) << 23;
+    float f;
+    __builtin_memcpy(&f, &bits, sizeof(f));
+    return f;
+}
+
+/// A quantized box plane: origin + q * scale. q * scale is exact (an 8-bit integer times a power
+/// of two), so a fused multiply-add rounds the same as the separate operations: the compiler's
+/// conservative rounding check and the traversal see the same float.
+KILN_HD KILN_INLINE float wide_decode(float origin, float scale, uint8_t q) {
+    return origin + static_cast<float>(q) * scale;
+}
+
+/// Reads wide node `i`: five 16-byte read-only loads on the device, a plain copy on the host.
+KILN_HD KILN_INLINE format::WideBvhNode load_wide_node(const format::WideBvhNode* nodes, uint32_t i) {
+#if defined(__CUDA_ARCH__)
+    const float4* p = reinterpret_cast<const float4*>(nodes + i);
+    float4 v[5];
+    for (int k = 0; k < 5; ++k) v[k] = __ldg(p + k);
+    format::WideBvhNode n;
+    __builtin_memcpy(&n, v, sizeof(n));
+    return n;
+#else
+    return nodes[i];
+#endif
+}
+
+KILN_HD KILN_INLINE uint32_t wide_popcount(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+    return static_cast<uint32_t>(__popc(x));
+#else
+    return static_cast<uint32_t>(__builtin_popcount(x));
+#endif
+}
+
+KILN_HD KILN_INLINE uint32_t wide_lowest_bit(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+    return static_cast<uint32_t>(__ffs(static_cast<int>(x)) - 1);
+#else
+    return static_cast<uint32_t>(__builtin_ctz(x));
+#endif
+}
+
+/// The slot order mask of a ray: bit k set when direction[k] < 0 (0 when unordered).
+KILN_HD KILN_INLINE uint32_t wide_ray_order(const SceneView& scene, const Ray& ray) {
+    if ((scene.flags & kSceneWideUnordered) != 0u) return 0u;
+    return (ray.direction.x < 0.0f ? 1u : 0u) | (ray.direction.y < 0.0f ? 2u : 0u) | (ray.direction.z < 0.0f ? 4u : 0u);
+}
+
+/// Slot `s`'s decoded box.
+KILN_HD KILN_INLINE void wide_child_box(const format::WideBvhNode& n, uint32_t s, float lo[3], float hi[3]) {
+    const float sx = wide_scale(n.exponent[0]), sy = wide_scale(n.exponent[1]), sz = wide_scale(n.exponent[2]);
+    lo[0] = wide_decode(n.origin[0], sx, n.q_lo_x[s]);
+    lo[1] = wide_decode(n.origin[1], sy, n.q_lo_y[s]);
+    lo[2] = wide_decode(n.origin[2], sz, n.q_lo_z[s]);
+    hi[0] = wide_decode(n.origin[0], sx, n.q_hi_x[s]);
+    hi[1] = wide_decode(n.origin[1], sy, n.q_hi_y[s]);
+    hi[2] = wide_decode(n.origin[2], sz, n.q_hi_z[s]);
+}
+
+/// Box-tests every child of `n` against (0, t_max). Hit bits are in visit order: slot s sets
+/// bit s ^ order of `interior` or `leaves`.
+KILN_HD KILN_INLINE void wide_test_children(const PreparedRay& r, const format::WideBvhNode& n, float t_max,
+                                            uint32_t order, uint32_t& interior, uint32_t& leaves) {
+    interior = 0;
+    leaves = 0;
+    for (uint32_t s = 0; s < format::kWideBvhWidth; ++s) {
+        if (n.meta[s] == 0) continue;
+        float lo[3], hi[3], t_entry;
+        wide_child_box(n, s, lo, hi);
+        if (!intersect_aabb(r, lo, hi, t_max, t_entry)) continue;
+        const uint32_t bit = 1u << (s ^ order);
+        if ((n.imask >> s & 1u) != 0) {
+            interior |= bit;
+        } else {
+            leaves |= bit;
+        }
+    }
+}
+
+/// Slot `s` of `n` as a binary leaf (first, count | kLeafAnalyticBit) for traverse.h's leaf tests.
+KILN_HD KILN_INLINE format::BvhNode wide_leaf(const format::WideBvhNode& n, uint32_t s) {
+    format::BvhNode leaf{};
+    leaf.first = (n.primitive_base & format::kWidePrimitiveBaseMask) + (n.meta[s] & 31u);
+    leaf.count = static_cast<uint32_t>(n.meta[s] >> 5) |
+                 ((n.primitive_base & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u);
+    return leaf;
+}
+
+/// A node group: the interior children of one node still to visit.
+struct WideGroup {
+    uint32_t base = 0;  ///< the node's child_base
+    uint32_t imask = 0; ///< the node's imask
+    uint32_t hits = 0;  ///< interior children to visit, in visit order
+};
+
+/// Next node of group `g` (which must have hits), removing it from the group.
+KILN_HD KILN_INLINE uint32_t wide_group_next(WideGroup& g, uint32_t order) {
+    const uint32_t b = wide_lowest_bit(g.hits);
+    g.hits &= g.hits - 1u;
+    const uint32_t s = b ^ order;
+    return g.base + wide_popcount(g.imask & ((1u << s) - 1u));
+}
+
+/// Closest hit with t in (0, ray.t_max) through scene.wide_nodes; the same hit as
+/// intersect_closest over the binary tree (up to primitives hit at exactly the same t).
+KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ray, Hit& hit,
+                                           TraversalStats* stats = nullptr) {
+    if (scene.wide_node_count == 0) return false;
+    const PreparedRay r = prepare_ray(ray);
+    const uint32_t order = wide_ray_order(scene, ray);
+    float closest = ray.t_max;
+    bool found = false;
+    WideGroup stack[format::kMaxBvhDepth];
+    uint32_t size = 0;
+    WideGroup g;
+    uint32_t node = 0;
+    for (;;) {
+        if (stats != nullptr) ++stats->nodes_visited;
+        const format::WideBvhNode n = load_wide_node(scene.wide_nodes, node);
+        uint32_t interior, leaves;
+        wide_test_children(r, n, closest, order, interior, leaves);
+        while (leaves != 0u) {
+            const uint32_t s = wide_lowest_bit(leaves) ^ order;
+            leaves &= leaves - 1u;
+            found |= intersect_leaf_closest(scene, r, wide_leaf(n, s), closest, hit, stats);
+        }
+        if (interior != 0u) {
+            if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
+            g.base = n.child_base;
+            g.imask = n.imask;
+            g.hits = interior;
+        }
+        while (g.hits == 0u) {
+            if (size == 0) return found;
+            g = stack[--size];
+        }
+        node = wide_group_next(g, order);
+    }
+}
+
+/// Whether anything is hit with t in (0, ray.t_max) through scene.wide_nodes; stops at the first hit.
+KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
+    if (scene.wide_node_count == 0) return false;
+    const PreparedRay r = prepare_ray(ray);
+    const uint32_t order = wide_ray_order(scene, ray);
+    const float t_max = ray.t_max;
+    WideGroup stack[format::kMaxBvhDepth];
+    uint32_t size = 0;
+    WideGroup g;
+    uint32_t node = 0;
+    for (;;) {
+        if (stats != nullptr) ++stats->nodes_visited;
+        const format::WideBvhNode n = load_wide_node(scene.wide_nodes, node);
+        uint32_t interior, leaves;
+        wide_test_children(r, n, t_max, order, interior, leaves);
+        while (leaves != 0u) {
+            const uint32_t s = wide_lowest_bit(leaves) ^ order;
+            leaves &= leaves - 1u;
+            if (intersect_leaf_any(scene, r, wide_leaf(n, s), t_max, stats)) return true;
+        }
+        if (interior != 0u) {
+            if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
+            g.base = n.child_base;
+            g.imask = n.imask;
+            g.hits = interior;
+        }
+        while (g.hits == 0u) {
+            if (size == 0) return false;
+            g = stack[--size];
+        }
+        node = wide_group_next(g, order);
+    }
+}
+
+/// The scene's closest-hit query: the wide tree when the scene has kSceneWideBvh and one, else
+/// the binary tree (traverse.h).
+KILN_HD KILN_INLINE bool scene_intersect_closest(const SceneView& scene, const Ray& ray, Hit& hit,
+                                                 TraversalStats* stats = nullptr) {
+    if ((scene.flags & kSceneWideBvh) != 0u && scene.wide_node_count != 0u)
+        return intersect_closest_wide(scene, ray, hit, stats);
+    return intersect_closest(scene, ray, hit, stats);
+}
+
+/// The scene's any-hit query, chosen like scene_intersect_closest.
+KILN_HD KILN_INLINE bool scene_intersect_any(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
+    if ((scene.flags & kSceneWideBvh) != 0u && scene.wide_node_count != 0u) return intersect_any_wide(scene, ray, stats);
+    return intersect_any(scene, ray, stats);
+}
+
+} // namespace kiln
