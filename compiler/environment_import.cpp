@@ -1,6 +1,6 @@
 #include "compiler/environment_import.h"
 
-#include <OpenImageIO/imageio.h>
+#include "compiler/image_decode.h"
 
 #include <algorithm>
 #include <cmath>
@@ -43,26 +43,13 @@ std::vector<float> downsample(const std::vector<float>& src, uint32_t sw, uint32
 } // namespace
 
 Status load_environment_image(const std::string& path, EnvironmentIR& out, std::vector<std::string>* warnings) {
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) {
-        const std::string msg = OIIO::geterror();
-        return Status::error(path + ": cannot read environment map" + (msg.empty() ? "" : ": " + msg));
-    }
-    const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.width > 65536 || spec.height > 65536 || spec.depth != 1 ||
-        spec.nchannels <= 0) {
-        return Status::error(path + ": environment map size " + std::to_string(spec.width) + "x" +
-                             std::to_string(spec.height) + " unsupported (expected 2D, [1, 65536] per side)");
-    }
-    const int channels = spec.nchannels;
-    const size_t texels = size_t(spec.width) * size_t(spec.height);
-    std::vector<float> raw(texels * size_t(channels));
-    if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, raw.data())) {
-        return Status::error(path + ": cannot decode environment map: " + in->geterror());
-    }
-    in->close();
-    out.width = uint32_t(spec.width);
-    out.height = uint32_t(spec.height);
+    uint32_t width = 0, height = 0;
+    int channels = 0;
+    std::vector<float> raw;
+    KILN_TRY(decode_float_image(path, "environment map", width, height, channels, raw));
+    const size_t texels = size_t{width} * height;
+    out.width = width;
+    out.height = height;
     out.texels.resize(texels * 3u);
     size_t clamped = 0;
     for (size_t i = 0; i < texels; ++i) {

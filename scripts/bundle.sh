@@ -31,9 +31,14 @@ while [ $# -gt 0 ]; do
 done
 die() { echo "bundle.sh: $*" >&2; exit 1; }
 
-declare -A SRC=([kiln-render]=runtime/app [kiln-compile]=compiler [kiln-dump]=tools)
+# The bundle's kiln-compile is kiln-compile-lite: the same compiler without OpenImageIO, whose
+# runtime closure (~340 MiB) would not fit a device transfer. It compiles every geometry-only scene
+# (the bench scenes); textured scenes and environment maps are compiled where the full one runs.
+declare -A SRC=([kiln-render]=runtime/app/kiln-render [kiln-compile]=compiler/kiln-compile-lite
+                [kiln-dump]=tools/kiln-dump)
+cmake --build "$BUILD" --target kiln-compile-lite >/dev/null || die "cannot build kiln-compile-lite in $BUILD"
 for t in "${!SRC[@]}"; do
-    [ -x "$BUILD/${SRC[$t]}/$t" ] || die "$BUILD/${SRC[$t]}/$t not found (build first: scripts/build.sh)"
+    [ -x "$BUILD/${SRC[$t]}" ] || die "$BUILD/${SRC[$t]} not found (build first: scripts/build.sh)"
 done
 
 # Only ever delete a previous bundle, never an unrelated folder given as --out.
@@ -63,7 +68,7 @@ needed_libs() {
 
 PATCHELF=$(command -v patchelf || true)
 for t in kiln-render kiln-compile kiln-dump; do
-    bin=$BUILD/${SRC[$t]}/$t
+    bin=$BUILD/${SRC[$t]}
     own=0
     while read -r name path; do
         [ -n "$name" ] || continue
@@ -111,17 +116,12 @@ done
 # The benchmark script, the bench scenes and the assets they read.
 cp "$root"/bench/*.sh "$OUT/bench/"
 cp "$root"/scenes/bench/*.json "$OUT/scenes/bench/"
-for d in gltf env; do
-    [ -d "$root/scenes/$d" ] || continue
-    mkdir -p "$OUT/scenes/$d"
-    cp "$root/scenes/$d"/*.json "$OUT/scenes/$d/"
-done
 cp "$root/docs/bench.md" "$OUT/BENCH.md"
 if [ $WITH_ASSETS = 1 ]; then
     [ -d "$ASSETS" ] || die "assets folder '$ASSETS' not found (use --assets or --no-assets)"
     mkdir -p "$OUT/assets"
     # Each mesh's whole folder (a glTF's buffers and every licence/source note travel with it).
-    dirs=$(grep -ho '"\.\./\.\./\.\./shared/assets/[^"]*"' "$root"/scenes/{bench,gltf,env}/*.json 2>/dev/null |
+    dirs=$(grep -ho '"\.\./\.\./\.\./shared/assets/[^"]*"' "$root"/scenes/bench/*.json |
         sed 's|^"\.\./\.\./\.\./shared/assets/||; s|"$||; s|/[^/]*$||' | sort -u)
     for d in $dirs seed-scenes/scenes; do
         (cd "$ASSETS" && cp -r --parents "$d" "$OUT/assets/")

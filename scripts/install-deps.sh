@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs every build and test dependency of Kiln from Debian 12 packages.
 # Idempotent: packages already present are skipped by apt-get. Run as root.
+# Optional groups: --mpi (or KILN_DEPS_MPI=1) adds Open MPI for kiln-render-mpi (docs/multi-gpu.md);
+# the plain build does not need it.
 set -euo pipefail
 
 packages=(
@@ -13,6 +15,10 @@ packages=(
     libembree-dev # bench/bvh only (Kiln vs Embree), optional
     clang libclang-rt-14-dev # the libFuzzer build (docs/fuzzing.md, scripts/fuzz-smoke.sh)
 )
+
+if [ "${1:-}" = "--mpi" ] || [ "${KILN_DEPS_MPI:-0}" = 1 ]; then
+    packages+=(libopenmpi-dev openmpi-bin) # optional: kiln-render-mpi and tests/cli/mpi_render.sh
+fi
 
 missing=()
 for p in "${packages[@]}"; do

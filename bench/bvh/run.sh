@@ -39,9 +39,11 @@ docs = [json.load(open(p)) for p in sorted(glob.glob(parts + "/*.json"))]
 merged = docs[0]
 merged["inputs"] = [i for d in docs for i in d["inputs"]]
 merged["machine"]["load_average_per_input"] = [d["machine"]["load_average_at_end"] for d in docs]
+merged["machine"]["load_average_at_end"] = docs[-1]["machine"]["load_average_at_end"]
 json.dump(merged, open(out + ".json", "w"), indent=2)
 mds = [open(p).read() for p in sorted(glob.glob(parts + "/*.md"))]
 head = mds[0].split("\n## ")[0]
+head = head.replace(docs[0]["machine"]["load_average_at_end"], docs[-1]["machine"]["load_average_at_end"])
 tables = ["## " + m.split("\n## ", 1)[1] for m in mds]
 open(out + ".md", "w").write(head.rstrip() + "\n\n" + "\n".join(t.rstrip() + "\n" for t in tables))
 PY

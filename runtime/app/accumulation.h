@@ -5,10 +5,11 @@
 ///
 /// Summation-order bound (docs/multi-gpu.md): a pixel's n samples x_i are added in float by every
 /// renderer in index order, and the partial sums of the parts are added in double and rounded to
-/// float once. Both this and a single renderer's running float sum are orderings of the same n
-/// values, so each is within gamma(n-1) * sum|x_i| of the exact sum (gamma(k) = k*u / (1 - k*u),
-/// u = 2^-24; "Accuracy and Stability of Numerical Algorithms", N. J. Higham, section 4.2) and the two
-/// differ by at most 2 * gamma(n) * sum|x_i|; dividing by n adds one rounding of the mean to each.
+/// float once. A single renderer's sum is within gamma(n-1) * sum|x_i| of the exact sum
+/// (gamma(k) = k*u / (1 - k*u), u = 2^-24; "Accuracy and Stability of Numerical Algorithms",
+/// N. J. Higham, section 4.2); the combined sum is within gamma(n) * sum|x_i| for any split (each
+/// part's own float sum, then the double additions and one rounding), so the two differ by at most
+/// 2 * gamma(n) * sum|x_i|; dividing by n adds one rounding of the mean to each.
 /// One part holding every sample gives the single renderer's bits exactly.
 
 #include "format/status.h"

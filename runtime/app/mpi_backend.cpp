@@ -21,7 +21,10 @@ RootBackend::~RootBackend() {
     for (int r : idle_) (void)send(r, kTagStop, 0, 0);
     if (std::getenv("KILN_MPI_VERBOSE") != nullptr) {
         std::string line = "kiln-render: batches per rank:";
-        for (uint64_t b : batches_) line += " " + std::to_string(b);
+        for (uint64_t b : batches_) {
+            line += ' ';
+            line += std::to_string(b);
+        }
         std::fprintf(stderr, "%s\n", line.c_str());
     }
 }

@@ -28,3 +28,10 @@ add_test(NAME Cli.CheckpointResumeIsBitIdenticalAndFaultsAreClean
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint_resume.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Cli.CheckpointResumeIsBitIdenticalAndFaultsAreClean PROPERTIES
     TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIP:")
+
+# kiln-render-mpi on 3 CPU ranks equals the single-process image within the summation bound; rank
+# failures end the job (tests/cli/mpi_render.sh; skips when kiln-render-mpi was not built).
+add_test(NAME Cli.MpiRanksGiveTheSingleProcessImage
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_render.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.MpiRanksGiveTheSingleProcessImage PROPERTIES
+    TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIP:")

@@ -1,0 +1,23 @@
+#include "compiler/image_decode.h"
+
+namespace kiln::compiler {
+
+namespace {
+
+const char* const kNoImages = "this kiln-compile-lite was built without OpenImageIO; compile scenes with textures or "
+                              "environment maps with the full kiln-compile";
+
+} // namespace
+
+bool image_decoding_available() { return false; }
+
+Status decode_image(std::span<const uint8_t>, const std::string& name_hint, const std::string& where, DecodedImage&) {
+    return Status::error(where + ": cannot decode image '" + name_hint + "': " + kNoImages);
+}
+
+Status decode_float_image(const std::string& path, const std::string& what, uint32_t&, uint32_t&, int&,
+                          std::vector<float>&) {
+    return Status::error(path + ": cannot read " + what + ": " + kNoImages);
+}
+
+} // namespace kiln::compiler

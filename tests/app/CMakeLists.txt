@@ -1,0 +1,5 @@
+# kiln-render's multi-device driver and the combination of several renderers' sums
+# (runtime/app/multi_device.h, runtime/app/accumulation.h), over CPU backends.
+kiln_add_test(test_multi_device
+    SOURCES test_multi_device.cpp
+    LIBS kiln_render_app)
