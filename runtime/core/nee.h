@@ -20,6 +20,7 @@
 #include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/core/traverse.h"
+#include "runtime/core/traverse_wide.h"
 
 #include <cstdint>
 
@@ -141,7 +142,7 @@ KILN_HD inline Vec3 nee_sample(const SceneView& scene, const LightSelection& sel
     const Vec3 f = bsdf_eval(m, wo_local, wi_local);
     if (is_black(f)) return {};
     if (shadow_rays != nullptr) ++*shadow_rays;
-    if (intersect_any(scene, shadow)) return {};
+    if (scene_intersect_any(scene, shadow)) return {};
     const float w = power_heuristic(pdf, bsdf_pdf(m, wo_local, wi_local));
     return f * radiance * (w / pdf);
 }
