@@ -26,7 +26,7 @@ namespace {
 /// Extensions whose data Kiln reads (or, for KHR_mesh_quantization, needs no special code for).
 bool extension_supported(const std::string& name) {
     return name == "KHR_mesh_quantization" || name == "KHR_materials_emissive_strength" ||
-           name == "KHR_materials_ior" || name == "KHR_materials_transmission";
+           name == "KHR_materials_ior" || name == "KHR_materials_transmission" || name == "KHR_texture_transform";
 }
 
 /// extensionsRequired / extensionsUsed straight from the JSON (the GLB JSON chunk for .glb), checked

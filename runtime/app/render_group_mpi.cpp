@@ -108,6 +108,7 @@ Status RenderGroup::make_backend(const SceneView& scene, const RenderSettings& s
     const int devices = o.kind == "cpu" ? 0 : cuda::device_count(&why);
     if (!gpus.empty() && o.kind == "cpu") return Status::error("--gpus needs the CUDA backend (not --backend cpu)");
     if (o.kind == "cuda" && devices == 0) return Status::error("--backend cuda: no usable CUDA device (" + why + ")");
+    if (!gpus.empty() && devices == 0) return Status::error("--gpus " + gpus + ": no usable CUDA device (" + why + ")");
     if (devices > 0) {
         uint32_t usable = static_cast<uint32_t>(devices);
         if (!gpus.empty()) KILN_TRY(parse_gpu_count(gpus, devices, usable));

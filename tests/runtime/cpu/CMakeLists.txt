@@ -5,7 +5,7 @@ kiln_add_test(test_image_writer
 
 # The CPU backend end to end: compiles seed scenes, renders them, compares with the reference.
 kiln_add_test(test_runtime_cpu
-    SOURCES test_cpu_render.cpp test_reference_image.cpp
+    SOURCES test_cpu_render.cpp test_reference_image.cpp test_gltf_models.cpp
     LIBS kiln_runtime_cpu kiln_runtime_host kiln_image kiln_compiler)
 # Next-event estimation + MIS against BSDF sampling, environment furnace and rotation.
 kiln_add_test(test_nee
