@@ -54,13 +54,17 @@ KILN_HD KILN_INLINE Vec3 offset_ray_origin(Vec3 p, Vec3 n) {
     constexpr float kOrigin = 1.0f / 32.0f;
     constexpr float kFloatScale = 1.0f / 65536.0f;
     constexpr float kIntScale = 256.0f;
-    const int ix = static_cast<int>(kIntScale * n.x);
-    const int iy = static_cast<int>(kIntScale * n.y);
-    const int iz = static_cast<int>(kIntScale * n.z);
+    // Clamped (a NaN becomes -256) so a degenerate normal from a hostile file cannot make the
+    // float-to-int conversion undefined; a unit normal is unchanged.
+    const int ix = static_cast<int>(clampf(kIntScale * n.x, -kIntScale, kIntScale));
+    const int iy = static_cast<int>(clampf(kIntScale * n.y, -kIntScale, kIntScale));
+    const int iz = static_cast<int>(clampf(kIntScale * n.z, -kIntScale, kIntScale));
     auto shift = [](float v, int i) {
-        int bits;
+        // Unsigned arithmetic: the same bits as the signed form where that is defined, and defined
+        // wrap-around near the ends of the range (tiny negative denormals; the result is then unused).
+        uint32_t bits;
         __builtin_memcpy(&bits, &v, sizeof(bits));
-        bits += (v < 0.0f) ? -i : i;
+        bits += static_cast<uint32_t>((v < 0.0f) ? -i : i);
         float out;
         __builtin_memcpy(&out, &bits, sizeof(out));
         return out;
