@@ -23,25 +23,25 @@ step() { # name seconds command...
     timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
 }
-step agreement 110 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
+step agreement 100 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure" "$OUT/agreement.txt" | tail -90
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
 mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/VertexColorTest.kiln $AG/glossy_env.kiln /tmp/san/
 san() { step "san_$1" "$2" env KILN_GPU_SCENES=/tmp/san "$SAN" --tool "$1" --error-exitcode 3 \
         .carry/bin/test_cuda_agreement --gtest_filter='CudaAgreement.*:CudaFurnace.*'
         grep -E "ERROR SUMMARY|RACECHECK SUMMARY|PASSED|FAILED" "$OUT/san_$1.txt" | tail -3; }
-[ -n "$SAN" ] && san memcheck 80
-step wide 140 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
+[ -n "$SAN" ] && san memcheck 70
+step wide 110 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
     --only cornell_reference,bunny_cornell,spheres1m,dragons7m
 cp /tmp/wide/wide_bvh.md /tmp/wide/wide_bvh.json "$OUT/" 2>/dev/null && cat "$OUT/wide_bvh.md"
-step nee 50 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256x256 --depth 8 \
+step nee 40 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256x256 --depth 8 \
     --out "$OUT/nee_efficiency_cuda" $AG/cornell.kiln $AG/sphere.kiln $AG/microfacets.kiln $AG/glossy_env.kiln $AG/emissive_gltf.kiln
 cat "$OUT/nee_efficiency_cuda.md" 2>/dev/null
-[ -n "$SAN" ] && san racecheck 70
+[ -n "$SAN" ] && san racecheck 50
 mkdir -p /tmp/rel && cp $AG/cornell.kiln $AG/microfacets.kiln /tmp/rel/
-step reliability 60 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 bash bench/gpu_reliability.sh
+step reliability 40 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 bash bench/gpu_reliability.sh
 tail -15 "$OUT/reliability.txt"
-[ -n "$SAN" ] && san initcheck 30
-[ -n "$SAN" ] && san synccheck 30
+[ -n "$SAN" ] && san initcheck 25
+[ -n "$SAN" ] && san synccheck 25
 (cd "$OUT" && tar czf all.tgz *.txt *.md *.json 2>/dev/null; cd /tmp/relout 2>/dev/null && tar czf "$OUT/reliability.tgz" . ) || true
 cat "$OUT/steps.txt"
