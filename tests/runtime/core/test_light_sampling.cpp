@@ -75,12 +75,12 @@ TEST(LightSampling, AliasTableFollowsThePowers) {
     scene.light_alias = table.data();
     scene.light_count = uint32_t(table.size());
     double total = 0.0;
-    for (float p : power) total += p;
+    for (float p : power) total += double(p);
     const int n = 200000;
     std::vector<double> observed(power.size(), 0.0), expected(power.size());
     for (size_t i = 0; i < power.size(); ++i) {
-        expected[i] = n * power[i] / total;
-        EXPECT_NEAR(table[i].pmf, power[i] / total, 1e-6);
+        expected[i] = n * double(power[i]) / total;
+        EXPECT_NEAR(double(table[i].pmf), double(power[i]) / total, 1e-6);
     }
     for (int i = 0; i < n; ++i) {
         float pmf;
