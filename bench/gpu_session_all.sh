@@ -23,18 +23,18 @@ step() { # name seconds command...
     timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
 }
-step agreement 100 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
+step agreement 90 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure" "$OUT/agreement.txt" | tail -90
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
 mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/VertexColorTest.kiln $AG/glossy_env.kiln /tmp/san/
 san() { step "san_$1" "$2" env KILN_GPU_SCENES=/tmp/san "$SAN" --tool "$1" --error-exitcode 3 \
         .carry/bin/test_cuda_agreement --gtest_filter='CudaAgreement.*:CudaFurnace.*'
         grep -E "ERROR SUMMARY|RACECHECK SUMMARY|PASSED|FAILED" "$OUT/san_$1.txt" | tail -3; }
-[ -n "$SAN" ] && san memcheck 70
-step wide 110 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
+[ -n "$SAN" ] && san memcheck 60
+step wide 100 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
     --only cornell_reference,bunny_cornell,spheres1m,dragons7m
 cp /tmp/wide/wide_bvh.md /tmp/wide/wide_bvh.json "$OUT/" 2>/dev/null && cat "$OUT/wide_bvh.md"
-step nee 40 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256x256 --depth 8 \
+step nee 35 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256x256 --depth 8 \
     --out "$OUT/nee_efficiency_cuda" $AG/cornell.kiln $AG/sphere.kiln $AG/microfacets.kiln $AG/glossy_env.kiln $AG/emissive_gltf.kiln
 cat "$OUT/nee_efficiency_cuda.md" 2>/dev/null
 [ -n "$SAN" ] && san racecheck 50
