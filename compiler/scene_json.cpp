@@ -10,6 +10,7 @@
 #include "compiler/transform.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -18,6 +19,13 @@
 namespace kiln::compiler {
 
 namespace {
+
+/// True when all `n` floats at `v` are finite.
+bool all_finite(const float* v, int n) {
+    for (int i = 0; i < n; ++i)
+        if (!std::isfinite(v[i])) return false;
+    return true;
+}
 
 using json::child_pointer;
 using json::Context;
@@ -367,6 +375,12 @@ Status Loader::objects(const Json& v, const std::string& ptr) {
         to_affine_3x4(glm::inverse(m), prim.object_from_world);
         if (shape == format::AnalyticType::Box) box_world_bounds(m, prim.bounds_min, prim.bounds_max);
         else sphere_world_bounds(m, prim.bounds_min, prim.bounds_max);
+        // Finite inputs can still overflow (SCALE 1e30 squared, a near-singular inverse): the file
+        // must never hold what the reader refuses.
+        if (!all_finite(prim.world_from_object, 12) || !all_finite(prim.object_from_world, 12) ||
+            !all_finite(prim.bounds_min, 3) || !all_finite(prim.bounds_max, 3))
+            return ctx.error(op, "object '" + name + "': TRANS/ROTAT/SCALE give a transform, inverse or "
+                                             "bounds that overflow float (use smaller magnitudes)");
         prim.type = static_cast<uint32_t>(shape);
         prim.material = it->second;
         prim.object = static_cast<uint32_t>(out.objects.size());
