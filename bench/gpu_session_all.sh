@@ -31,6 +31,7 @@ san() { step "san_$1" "$2" env KILN_GPU_SCENES=/tmp/san "$SAN" --tool "$1" --err
         .carry/bin/test_cuda_agreement --gtest_filter='CudaAgreement.*:CudaFurnace.*'
         grep -E "ERROR SUMMARY|RACECHECK SUMMARY|PASSED|FAILED" "$OUT/san_$1.txt" | tail -3; }
 [ -n "$SAN" ] && san memcheck 60
+if [ "${SHORT:-0}" = 1 ]; then cat "$OUT/steps.txt"; exit 0; fi # little device time left: correctness only
 step wide 100 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
     --only cornell_reference,bunny_cornell,spheres1m,dragons7m
 cp /tmp/wide/wide_bvh.md /tmp/wide/wide_bvh.json "$OUT/" 2>/dev/null && cat "$OUT/wide_bvh.md"
