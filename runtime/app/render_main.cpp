@@ -284,7 +284,7 @@ int main(int argc, char** argv) {
              {"integrator", opt.integrator},
              {"env", opt.env},
              {"aov_mask", std::to_string(aov_mask)},
-             {"backend", cuda ? "cuda/" + opt.pipeline : std::string(renderer.name())}});
+             {"backend", cuda ? "cuda/" + opt.pipeline + "/textures-" + opt.gpu_textures : std::string(renderer.name())}});
     }
     app::install_stop_handlers(); // SIGINT/SIGTERM: finish the pass, save, write the image, exit
     app::install_mapping_fault_handler(opt.scene);
