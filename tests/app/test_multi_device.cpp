@@ -7,6 +7,7 @@
 #include "runtime/app/backend.h"
 #include "runtime/app/multi_device.h"
 #include "runtime/host/scene_loader.h"
+#include "tests/backend_test_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -62,9 +63,7 @@ class MultiDeviceTest : public ::testing::Test {
     app::BackendOptions options_;
 };
 
-bool bit_identical(const std::vector<float>& a, const std::vector<float>& b) {
-    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
-}
+using test::bit_identical;
 
 /// Every value of `b` within the bound of `a`; `magnitude`: a bound on |x_i| where the samples are
 /// not all of one sign (normals: 1), else 0 (sum|x_i| = |sum x_i|).
@@ -85,17 +84,7 @@ TEST_F(MultiDeviceTest, OneDeviceIsBitIdenticalToThePlainRender) {
     auto b = multi(1);
     render_passes(*a, {1, 6, 13});
     render_passes(*b, {1, 6, 13});
-    std::vector<float> x, y;
-    ASSERT_TRUE(a->mean_radiance(x).ok());
-    ASSERT_TRUE(b->mean_radiance(y).ok());
-    EXPECT_TRUE(bit_identical(x, y));
-    for (uint32_t i = 0; i < host::kAovCount; ++i) {
-        ASSERT_TRUE(a->mean_aov(static_cast<host::Aov>(i), x).ok());
-        ASSERT_TRUE(b->mean_aov(static_cast<host::Aov>(i), y).ok());
-        EXPECT_TRUE(bit_identical(x, y)) << host::kAovDescs[i].name;
-    }
-    EXPECT_EQ(a->rays_traced(), b->rays_traced());
-    EXPECT_EQ(a->samples_traced(), b->samples_traced());
+    test::expect_same_outputs(*a, *b);
 }
 
 TEST_F(MultiDeviceTest, ThreeDevicesGiveThePlainRenderWithinTheSummationBound) {

@@ -7,6 +7,7 @@
 #include "runtime/app/backend.h"
 #include "runtime/app/checkpoint.h"
 #include "runtime/host/scene_loader.h"
+#include "tests/backend_test_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -20,9 +21,7 @@ namespace {
 
 using namespace kiln;
 
-bool bit_identical(const std::vector<float>& a, const std::vector<float>& b) {
-    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
-}
+using test::bit_identical;
 
 class CheckpointTest : public ::testing::Test {
   protected:
@@ -86,17 +85,7 @@ TEST_F(CheckpointTest, ResumedCpuRenderIsBitIdentical) {
     ASSERT_TRUE(second->load_state(read.state).ok());
     ASSERT_TRUE(second->render_samples(9).ok());
 
-    std::vector<float> a, b;
-    ASSERT_TRUE(whole->mean_radiance(a).ok());
-    ASSERT_TRUE(second->mean_radiance(b).ok());
-    EXPECT_TRUE(bit_identical(a, b));
-    for (uint32_t i = 0; i < host::kAovCount; ++i) {
-        ASSERT_TRUE(whole->mean_aov(static_cast<host::Aov>(i), a).ok());
-        ASSERT_TRUE(second->mean_aov(static_cast<host::Aov>(i), b).ok());
-        EXPECT_TRUE(bit_identical(a, b)) << host::kAovDescs[i].name;
-    }
-    EXPECT_EQ(whole->rays_traced(), second->rays_traced());
-    EXPECT_EQ(whole->samples_traced(), second->samples_traced());
+    test::expect_same_outputs(*whole, *second);
 }
 
 TEST_F(CheckpointTest, OtherSceneSettingsOrVersionAreRefused) {
