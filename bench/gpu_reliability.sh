@@ -6,9 +6,11 @@
 #  2. a scene + film larger than device memory is refused before upload, naming bytes needed/free;
 #  3. compute-sanitizer memcheck, racecheck, initcheck and synccheck over short renders of both
 #     pipelines (and over test_cuda_agreement when it is carried);
-#  4. a render-only soak (bench/soak.sh, KILN_DIR mode) sampling RSS and nvidia-smi memory.
+#  4. KILN_CUDA_FAULT_INJECT: a kernel fault is reported with the kernel's name, exit 1, no image;
+#  5. a render-only soak (bench/soak.sh, KILN_DIR mode) sampling RSS and nvidia-smi memory.
 # Expects .carry/bin/kiln-render (and optionally .carry/bin/test_cuda_agreement) and compiled
-# scenes in .carry/scenes. Writes everything under $OUT.
+# scenes in .carry/scenes. Writes everything under $OUT. SKIP_SANITIZERS=1 leaves out step 3
+# (bench/gpu_session_all.sh runs the sanitizers itself).
 set -uo pipefail
 BIN=${BIN:-.carry/bin}
 SC=${SC:-.carry/scenes}
@@ -50,11 +52,24 @@ for pipe in megakernel wavefront; do
 done
 echo "--- device memory check (expect a refusal naming bytes needed and free):"
 $R "$scene" --backend cuda --res 65536x65536 --aov all --spp 1 -q -o $T/huge.exr; echo "exit $?"
+echo "--- forced kernel fault (KILN_CUDA_FAULT_INJECT: BVH pointers unmapped; expect exit 1 naming the kernel, no image):"
+for pipe in megakernel wavefront; do
+    rm -f $T/fault.exr
+    KILN_CUDA_FAULT_INJECT=1 timeout 60 $R "$scene" --backend cuda --pipeline $pipe --res 64x64 --spp 4 -q \
+        -o $T/fault.exr > $T/fault.txt 2>&1
+    rc=$?
+    written=no; [ -e $T/fault.exr ] && written=yes
+    verdict=FAIL; [ $rc = 1 ] && [ $written = no ] && grep -q "CUDA error in kernel" $T/fault.txt && verdict=ok
+    echo "fault $pipe: exit $rc, image written: $written, $verdict | $(grep -m1 'CUDA error' $T/fault.txt)"
+done
 } 2>&1 | tee "$OUT/checkpoint_and_limits.txt"
+[ "${SKIP_SANITIZERS:-0}" = 1 ] && SAN_SKIP=1
 
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
 {
-if [ -n "$SAN" ]; then
+if [ -n "${SAN_SKIP:-}" ]; then
+    echo "sanitizers skipped (SKIP_SANITIZERS=1)"
+elif [ -n "$SAN" ]; then
     for tool in memcheck racecheck initcheck synccheck; do
         for pipe in megakernel wavefront; do
             timeout 300 "$SAN" --tool $tool --error-exitcode 3 $R "$scene" --backend cuda --pipeline $pipe \

@@ -40,7 +40,7 @@ step nee 35 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256
 cat "$OUT/nee_efficiency_cuda.md" 2>/dev/null
 [ -n "$SAN" ] && san racecheck 50
 mkdir -p /tmp/rel && cp $AG/cornell.kiln $AG/microfacets.kiln /tmp/rel/
-step reliability 40 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 bash bench/gpu_reliability.sh
+step reliability 70 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 SKIP_SANITIZERS=1 bash bench/gpu_reliability.sh
 tail -15 "$OUT/reliability.txt"
 [ -n "$SAN" ] && san initcheck 25
 [ -n "$SAN" ] && san synccheck 25

@@ -4,6 +4,7 @@
 #include "runtime/cuda/cuda_renderer.h"
 
 #include <cstdio>
+#include <cstdlib>
 
 namespace kiln::app {
 
@@ -75,6 +76,7 @@ class CudaBackend final : public RenderBackend {
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
         co.device = o.device;
+        co.inject_fault = std::getenv("KILN_CUDA_FAULT_INJECT") != nullptr; // test hook, docs/kiln-render.md
         pixels_ = uint64_t{settings.width} * settings.height;
         options_ = o;
         return renderer_.init(scene, settings, co);

@@ -242,6 +242,11 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
                       d.triangle_tangents));
     KILN_TRY(m.upload(up, host.triangle_colors, host.triangle_colors ? host.triangle_count : 0u, d.triangle_colors));
     KILN_TRY(up.finish());
+    if (options.inject_fault) { // the allocations stay in m.allocations and are freed as usual
+        const auto unmapped = uintptr_t{256};
+        d.nodes = reinterpret_cast<const format::BvhNode*>(unmapped);
+        if (d.wide_nodes != nullptr) d.wide_nodes = reinterpret_cast<const format::WideBvhNode*>(unmapped);
+    }
     uint64_t texture_bytes = 0;
     KILN_TRY(m.textures.create(host.textures, options.hardware_textures, d.textures, texture_bytes));
     m.start.upload_bytes += texture_bytes;

@@ -51,6 +51,10 @@ struct CudaRenderOptions {
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).
     uint32_t max_samples_per_wave = 4;
+    /// Test hook (`KILN_CUDA_FAULT_INJECT=1` in kiln-render): the device scene's BVH pointers are
+    /// replaced by an unmapped address after upload, so the first traversal faults inside the real
+    /// kernel. Shows that an illegal address is reported with the kernel's name and ends cleanly.
+    bool inject_fault = false;
     bool albedo = false, normal = false, depth = false, material_id = false, metal_rough = false,
          bvh_heat = false; ///< first-hit channels to accumulate
 };
