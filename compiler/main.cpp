@@ -5,10 +5,37 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cerrno>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <sys/resource.h>
+
+namespace {
+
+/// "512M", "4G", "1500000000": bytes; 0 when the text is not a size.
+uint64_t parse_size(const std::string& text) {
+    size_t used = 0;
+    uint64_t value = 0;
+    try {
+        value = std::stoull(text, &used);
+    } catch (const std::exception&) {
+        return 0;
+    }
+    const std::string unit = text.substr(used);
+    const uint64_t scale = unit.empty() ? 1 : unit == "K" ? uint64_t{1} << 10 : unit == "M" ? uint64_t{1} << 20
+                         : unit == "G" ? uint64_t{1} << 30 : 0;
+    return value > UINT64_MAX / (scale == 0 ? 1 : scale) ? 0 : value * scale;
+}
+
+double peak_rss_mib() {
+    rusage usage{}; // Linux: kilobytes
+    return getrusage(RUSAGE_SELF, &usage) == 0 ? static_cast<double>(usage.ru_maxrss) / 1024.0 : 0.0;
+}
+
+} // namespace
 
 int main(int argc, char** argv) {
     CLI::App app{"kiln-compile: compiles a scene (CIS 565 JSON dialect, glTF/OBJ/PLY meshes) into a .kiln file"};
@@ -32,6 +59,9 @@ int main(int argc, char** argv) {
     app.add_option("--env", options.environments,
                    "extra environment map(s) (.hdr, .exr) stored after the scene's own; kiln-render --env picks one")
         ->check(CLI::ExistingFile);
+    std::string max_memory;
+    app.add_option("--max-memory", max_memory,
+                   "host memory bound, e.g. 4G or 512M (RLIMIT_DATA): past it the compile fails cleanly");
     app.add_flag("-v,--verbose", verbose, "print stage timings and counts");
     app.add_flag("--version", version, "print the version");
     CLI11_PARSE(app, argc, argv);
@@ -50,8 +80,31 @@ int main(int argc, char** argv) {
     // Past RLIMIT_FSIZE, fail the write with EFBIG (clear error, temporary file removed) rather
     // than be killed by SIGXFSZ half-way through the atomic write.
     std::signal(SIGXFSZ, SIG_IGN);
+    uint64_t memory_bound = 0;
+    if (!max_memory.empty()) {
+        memory_bound = parse_size(max_memory);
+        const rlimit limit{memory_bound, memory_bound};
+        if (memory_bound == 0) {
+            std::fprintf(stderr, "kiln-compile: --max-memory %s: not a size (e.g. 4G, 512M, 1000000)\n",
+                         max_memory.c_str());
+            return 2;
+        }
+        if (setrlimit(RLIMIT_DATA, &limit) != 0) {
+            std::fprintf(stderr, "kiln-compile: --max-memory: setrlimit failed: %s\n", std::strerror(errno));
+            return 2;
+        }
+    }
     kiln::compiler::CompileReport report;
-    const kiln::Status status = kiln::compiler::compile_scene(options, report);
+    kiln::Status status = kiln::Status::success();
+    try {
+        status = kiln::compiler::compile_scene(options, report);
+    } catch (const std::exception& e) { // bad_alloc, or a thread that could not get its stack
+        // The output is written through a temporary file, removed on unwind.
+        status = kiln::Status::error(
+            options.input + ": out of host memory while compiling (" + e.what() + ")" +
+            (memory_bound != 0 ? " with --max-memory " + max_memory : std::string()) + "; peak RSS " +
+            std::to_string(static_cast<long long>(peak_rss_mib())) + " MiB; no output written");
+    }
     for (const std::string& w : report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (!status.ok()) {
         std::fprintf(stderr, "error: %s\n", status.message().c_str());
@@ -82,10 +135,7 @@ int main(int argc, char** argv) {
                     builder > 0.0 ? static_cast<double>(report.triangles + report.analytics) / builder * 1e-6 : 0.0,
                     builder);
         std::printf("  wide bvh: %llu nodes\n", static_cast<unsigned long long>(report.wide_bvh_nodes));
-        rusage usage{}; // the compiler's host memory high-water mark (Linux: kilobytes)
-        if (getrusage(RUSAGE_SELF, &usage) == 0) {
-            std::printf("  peak RSS %.1f MiB\n", static_cast<double>(usage.ru_maxrss) / 1024.0);
-        }
+        std::printf("  peak RSS %.1f MiB\n", peak_rss_mib()); // the compiler's host memory high-water mark
     }
     std::printf("wrote %s (%.2f MiB)\n", report.output.c_str(),
                 static_cast<double>(report.file_bytes) / (1024.0 * 1024.0));

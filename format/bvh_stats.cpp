@@ -1,4 +1,5 @@
 #include "format/bvh_stats.h"
+#include "format/parallel.h"
 
 #include <algorithm>
 #include <atomic>
@@ -6,7 +7,6 @@
 #include <cstring>
 #include <numeric>
 #include <string>
-#include <thread>
 
 namespace kiln {
 
@@ -289,10 +289,7 @@ Status compute_bvh_epo(std::span<const format::BvhNode> nodes,
         }
     };
     const uint32_t nthreads = std::max(1u, std::min(threads, chunks));
-    std::vector<std::thread> workers;
-    for (uint32_t i = 1; i < nthreads; ++i) workers.emplace_back(work);
-    work();
-    for (std::thread& w : workers) w.join();
+    format::run_on_threads(nthreads, [&](uint32_t) { work(); });
     for (uint32_t c = 0; c < chunks; ++c) {
         out.scene_area += part_area[c];
         out.interior_term += part_int[c];

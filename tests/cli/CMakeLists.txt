@@ -21,6 +21,10 @@ add_test(NAME Cli.MeshFileGivenAsSceneIsExplained
          COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes/tetra.ply -o ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln && echo EXIT_NONZERO")
 set_tests_properties(Cli.MeshFileGivenAsSceneIsExplained PROPERTIES
     PASS_REGULAR_EXPRESSION "tetra.ply: this is a mesh file.*EXIT_NONZERO")
+# --max-memory: past the bound the compile ends with a message, exit 1 and no output (or temporary).
+add_test(NAME Cli.CompileOverMemoryBoundFailsCleanly
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory_bound.sh $<TARGET_FILE:kiln-compile> ${CMAKE_CURRENT_BINARY_DIR}/memory_bound)
+set_tests_properties(Cli.CompileOverMemoryBoundFailsCleanly PROPERTIES PASS_REGULAR_EXPRESSION "memory bound: .*OK")
 
 # Checkpoint/resume (SIGKILL at random moments, bit-identical result), SIGTERM, refusals, and a full
 # disk during a checkpoint or a compile (tests/cli/checkpoint_resume.sh).
