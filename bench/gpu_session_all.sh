@@ -3,7 +3,8 @@
 # the benchmarks, each step under its own timeout so the call fits the 10-minute limit. Steps:
 # agreement (bench/gpu_session_checks.sh's scene set), memcheck, wide-vs-binary BVH, NEE efficiency,
 # racecheck, checkpoint/resume on CUDA, initcheck, synccheck. Results and logs under $OUT, packed
-# into $OUT/all.tgz as well.
+# into $OUT/all.tgz as well. PART=1 runs agreement + memcheck only, PART=2 the rest (two shorter
+# device calls when machines are taken back mid-run).
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -23,15 +24,17 @@ step() { # name seconds command...
     timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
 }
-step agreement 90 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
-grep -E "relative|OK \]|FAILED|Failure" "$OUT/agreement.txt" | tail -90
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
 mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/VertexColorTest.kiln $AG/glossy_env.kiln /tmp/san/
 san() { step "san_$1" "$2" env KILN_GPU_SCENES=/tmp/san "$SAN" --tool "$1" --error-exitcode 3 \
         .carry/bin/test_cuda_agreement --gtest_filter='CudaAgreement.*:CudaFurnace.*'
         grep -E "ERROR SUMMARY|RACECHECK SUMMARY|PASSED|FAILED" "$OUT/san_$1.txt" | tail -3; }
+if [ "${PART:-all}" != 2 ]; then # PART=1: agreement + memcheck only; PART=2: everything after them
+step agreement 90 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
+grep -E "relative|OK \]|FAILED|Failure" "$OUT/agreement.txt" | tail -90
 [ -n "$SAN" ] && san memcheck 60
-if [ "${SHORT:-0}" = 1 ]; then cat "$OUT/steps.txt"; exit 0; fi # little device time left: correctness only
+fi
+if [ "${PART:-all}" = 1 ]; then cat "$OUT/steps.txt"; exit 0; fi
 step wide 100 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
     --only cornell_reference,bunny_cornell,spheres1m,dragons7m
 cp /tmp/wide/wide_bvh.md /tmp/wide/wide_bvh.json "$OUT/" 2>/dev/null && cat "$OUT/wide_bvh.md"
