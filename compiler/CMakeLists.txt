@@ -32,6 +32,7 @@ set(KILN_COMPILER_SOURCES
     emit.cpp
     environment_import.cpp
     gltf_textures.cpp
+    image_icc.cpp
     light_tables.cpp
     mesh_gltf.cpp
     mesh_import.cpp

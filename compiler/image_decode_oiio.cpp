@@ -1,4 +1,5 @@
 #include "compiler/image_decode.h"
+#include "compiler/image_icc.h"
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -10,6 +11,8 @@ bool image_decoding_available() { return true; }
 Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
                     DecodedImage& out) {
     if (encoded.empty()) return Status::error(where + ": image data is empty");
+    std::vector<uint8_t> without_profile; // OIIO 2.4 overreads malformed ICC profiles (image_icc.h)
+    if (strip_icc_profiles(encoded, without_profile)) encoded = without_profile;
     OIIO::Filesystem::IOMemReader reader(encoded.data(), encoded.size());
     // glTF colours are straight (unassociated) alpha: read the stored values, never premultiplied.
     OIIO::ImageSpec config;

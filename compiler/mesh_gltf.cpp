@@ -320,6 +320,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
             md.clear();
             KILN_TRY(gltf::read_accessor(model, pos_it->second, 3, floats, where + "/attributes/POSITION"));
             const size_t vcount = floats.size() / 3;
+            if (vcount == 0) continue; // an empty primitive has no triangles (fuzz finding 7)
             md.positions.resize(vcount);
             std::memcpy(md.positions.data(), floats.data(), vcount * sizeof(glm::vec3));
             const auto nrm_it = prim.attributes.find("NORMAL");

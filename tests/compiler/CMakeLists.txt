@@ -6,7 +6,7 @@ kiln_add_test(test_bvh
     LIBS kiln_compiler kiln_runtime_core)
 kiln_find_openimageio() # the texture tests write PNG files
 kiln_add_test(test_textures
-    SOURCES test_textures.cpp
+    SOURCES test_textures.cpp test_image_icc.cpp
     LIBS kiln_compiler OpenImageIO::OpenImageIO)
 # Environment maps and light tables baked by the compiler, and their validation.
 kiln_add_test(test_compile_environment

@@ -1,0 +1,79 @@
+#include "compiler/image_icc.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace kiln::compiler {
+namespace {
+
+constexpr uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
+uint32_t be32(const uint8_t* p) {
+    return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
+}
+
+/// Byte ranges [begin, end) of `encoded` to drop, in order.
+using Cuts = std::vector<std::pair<size_t, size_t>>;
+
+/// PNG: signature, then chunks of length (4, big-endian), type (4), data, CRC (4).
+Cuts png_profile_chunks(std::span<const uint8_t> b) {
+    Cuts cuts;
+    size_t pos = sizeof(kPngSignature);
+    while (pos + 12 <= b.size()) {
+        const uint64_t length = be32(&b[pos]);
+        const uint64_t end = pos + 12 + length;
+        if (end > b.size()) break;
+        if (std::memcmp(&b[pos + 4], "iCCP", 4) == 0) cuts.emplace_back(pos, static_cast<size_t>(end));
+        if (std::memcmp(&b[pos + 4], "IEND", 4) == 0) break;
+        pos = static_cast<size_t>(end);
+    }
+    return cuts;
+}
+
+/// JPEG: SOI, then marker segments FF xx with a 2-byte big-endian length (which counts itself) up
+/// to start-of-scan; ICC profiles live in APP2 segments whose payload starts "ICC_PROFILE\0".
+Cuts jpeg_profile_segments(std::span<const uint8_t> b) {
+    static constexpr char kIcc[] = "ICC_PROFILE"; // 12 bytes with the terminating zero
+    Cuts cuts;
+    size_t pos = 2;
+    while (pos + 4 <= b.size() && b[pos] == 0xff) {
+        const uint8_t marker = b[pos + 1];
+        if (marker == 0xd8 || (marker >= 0xd0 && marker <= 0xd7) || marker == 0x01 || marker == 0xff) {
+            pos += marker == 0xff ? 1 : 2; // standalone markers and fill bytes
+            continue;
+        }
+        if (marker == 0xda || marker == 0xd9) break; // start of scan / end of image: no headers follow
+        const size_t length = size_t{b[pos + 2]} << 8 | b[pos + 3];
+        const size_t end = pos + 2 + length;
+        if (length < 2 || end > b.size()) break;
+        if (marker == 0xe2 && length >= 2 + sizeof(kIcc) && std::memcmp(&b[pos + 4], kIcc, sizeof(kIcc)) == 0)
+            cuts.emplace_back(pos, end);
+        pos = end;
+    }
+    return cuts;
+}
+
+} // namespace
+
+bool strip_icc_profiles(std::span<const uint8_t> encoded, std::vector<uint8_t>& out) {
+    Cuts cuts;
+    if (encoded.size() >= sizeof(kPngSignature) &&
+        std::equal(std::begin(kPngSignature), std::end(kPngSignature), encoded.begin())) {
+        cuts = png_profile_chunks(encoded);
+    } else if (encoded.size() >= 2 && encoded[0] == 0xff && encoded[1] == 0xd8) {
+        cuts = jpeg_profile_segments(encoded);
+    }
+    if (cuts.empty()) return false;
+    out.clear();
+    out.reserve(encoded.size());
+    size_t kept_from = 0;
+    for (const auto& [begin, end] : cuts) {
+        out.insert(out.end(), encoded.begin() + static_cast<ptrdiff_t>(kept_from),
+                   encoded.begin() + static_cast<ptrdiff_t>(begin));
+        kept_from = end;
+    }
+    out.insert(out.end(), encoded.begin() + static_cast<ptrdiff_t>(kept_from), encoded.end());
+    return true;
+}
+
+} // namespace kiln::compiler

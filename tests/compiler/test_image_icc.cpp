@@ -1,0 +1,108 @@
+#include "compiler/image_icc.h"
+#include "compiler/texture_import.h"
+#include "tests/test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+namespace kiln::compiler {
+namespace {
+
+using Bytes = std::vector<uint8_t>;
+
+void append(Bytes& b, const std::string& s) { b.insert(b.end(), s.begin(), s.end()); }
+
+/// A PNG chunk: length, type, data, CRC (left zero: the stripper never reads it).
+Bytes png_chunk(const char* type, const std::string& data) {
+    Bytes b = {0, 0, static_cast<uint8_t>(data.size() >> 8), static_cast<uint8_t>(data.size())};
+    append(b, type);
+    append(b, data);
+    b.insert(b.end(), 4, 0);
+    return b;
+}
+
+Bytes png_of(const std::vector<Bytes>& chunks) {
+    Bytes b = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    for (const Bytes& c : chunks) b.insert(b.end(), c.begin(), c.end());
+    return b;
+}
+
+Bytes read_file(const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return Bytes(std::istreambuf_iterator<char>(f), {});
+}
+
+bool contains(const Bytes& b, const char* needle) {
+    return std::search(b.begin(), b.end(), needle, needle + std::strlen(needle)) != b.end();
+}
+
+TEST(IccStrip, PngLosesOnlyItsIccpChunks) {
+    const Bytes ihdr = png_chunk("IHDR", std::string(13, 'h')), idat = png_chunk("IDAT", "pixels"),
+                iend = png_chunk("IEND", "");
+    Bytes out;
+    ASSERT_TRUE(strip_icc_profiles(png_of({ihdr, png_chunk("iCCP", "profile\0junk"), idat, iend}), out));
+    EXPECT_EQ(out, png_of({ihdr, idat, iend}));
+    EXPECT_FALSE(strip_icc_profiles(png_of({ihdr, idat, iend}), out)) << "nothing to remove";
+}
+
+TEST(IccStrip, TruncatedPngChunkKeepsTheRestUnchanged) {
+    const Bytes ihdr = png_chunk("IHDR", std::string(13, 'h'));
+    Bytes broken = png_of({ihdr, png_chunk("iCCP", "p"), png_chunk("IDAT", "pixels")});
+    broken.resize(broken.size() - 3); // the IDAT chunk's CRC is cut short
+    Bytes out;
+    ASSERT_TRUE(strip_icc_profiles(broken, out));
+    Bytes expected = png_of({ihdr, png_chunk("IDAT", "pixels")});
+    expected.resize(expected.size() - 3);
+    EXPECT_EQ(out, expected);
+}
+
+TEST(IccStrip, JpegLosesOnlyIccApp2Segments) {
+    auto segment = [](uint8_t marker, const std::string& payload) {
+        Bytes b = {0xff, marker, static_cast<uint8_t>((payload.size() + 2) >> 8),
+                   static_cast<uint8_t>(payload.size() + 2)};
+        append(b, payload);
+        return b;
+    };
+    const Bytes soi = {0xff, 0xd8}, app0 = segment(0xe0, std::string("JFIF\0", 5) + "xxxxxxxx"),
+                xmp = segment(0xe2, "not a profile"), dqt = segment(0xdb, std::string(65, 'q')),
+                scan = {0xff, 0xda, 0, 2, 'e', 'n', 't', 'r', 'o', 'p', 'y', 0xff, 0xd9};
+    const Bytes icc = segment(0xe2, std::string("ICC_PROFILE\0", 12) + "\x01\x01garbage");
+    auto cat = [](std::initializer_list<Bytes> parts) {
+        Bytes b;
+        for (const Bytes& p : parts) b.insert(b.end(), p.begin(), p.end());
+        return b;
+    };
+    Bytes out;
+    ASSERT_TRUE(strip_icc_profiles(cat({soi, app0, icc, xmp, dqt, scan}), out));
+    EXPECT_EQ(out, cat({soi, app0, xmp, dqt, scan}));
+    EXPECT_FALSE(strip_icc_profiles(cat({soi, app0, xmp, dqt, scan}), out));
+}
+
+TEST(IccStrip, PngWithAGarbledProfileDecodesLikeTheOriginal) {
+    // A real PNG with an ICC profile (from the image fuzz corpus), then the same file with the
+    // profile's bytes garbled (OpenImageIO 2.4 overreads such a profile: fuzz finding 8).
+    Bytes original = read_file(test::source_dir() / "tests/fuzz/corpus/image/png_0_136_0_icc.png");
+    ASSERT_GT(original.size(), 100u);
+    original.erase(original.begin()); // the fuzz target's format-hint byte
+    ASSERT_TRUE(contains(original, "iCCP"));
+    Bytes garbled = original;
+    const auto at = std::search(garbled.begin(), garbled.end(), "iCCP", "iCCP" + 4) - garbled.begin();
+    for (size_t i = static_cast<size_t>(at) + 20; i < std::min<size_t>(at + 60, garbled.size() - 20); ++i)
+        garbled[i] ^= 0x5a;
+    DecodedImage a, b;
+    ASSERT_TRUE(decode_image(original, "a.png", "original", a).ok());
+    const Status s = decode_image(garbled, "b.png", "garbled", b);
+    ASSERT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(a.width, b.width);
+    EXPECT_EQ(a.height, b.height);
+    EXPECT_EQ(a.rgba, b.rgba);
+}
+
+} // namespace
+} // namespace kiln::compiler
