@@ -109,9 +109,16 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         return Status::error("internal error: BVH order does not cover the scene's primitives");
     }
     const size_t triangles = scene.triangle_positions.size();
+    // TriangleUvSet1 is written when a material reads it; a scene whose triangles that read it were
+    // all dropped still gets the (zero) rows the validator asks for.
+    bool uses_uv1 = false;
+    for (const MaterialIR& m : scene.materials) uses_uv1 |= m.material.uv_sets != 0u;
+    if (uses_uv1 && scene.triangle_uv1.empty()) scene.triangle_uv1.resize(triangles, format::TriangleUvSet1{});
+    if (!uses_uv1) scene.triangle_uv1.clear();
     if ((!scene.triangle_tangents.empty() && scene.triangle_tangents.size() != triangles) ||
-        (!scene.triangle_colors.empty() && scene.triangle_colors.size() != triangles)) {
-        return Status::error("internal error: tangents or colours not parallel to the triangles");
+        (!scene.triangle_colors.empty() && scene.triangle_colors.size() != triangles) ||
+        (!scene.triangle_uv1.empty() && scene.triangle_uv1.size() != triangles)) {
+        return Status::error("internal error: tangents, colours or second uvs not parallel to the triangles");
     }
 
     format::StringTableBuilder strings;
@@ -177,11 +184,13 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         gather_copies(scene.triangle_attributes, bvh.triangle_order);
         if (!scene.triangle_tangents.empty()) gather_copies(scene.triangle_tangents, bvh.triangle_order);
         if (!scene.triangle_colors.empty()) gather_copies(scene.triangle_colors, bvh.triangle_order);
+        if (!scene.triangle_uv1.empty()) gather_copies(scene.triangle_uv1, bvh.triangle_order);
     } else {
         reorder_in_place(scene.triangle_positions, bvh.triangle_order);
         reorder_in_place(scene.triangle_attributes, bvh.triangle_order);
         if (!scene.triangle_tangents.empty()) reorder_in_place(scene.triangle_tangents, bvh.triangle_order);
         if (!scene.triangle_colors.empty()) reorder_in_place(scene.triangle_colors, bvh.triangle_order);
+        if (!scene.triangle_uv1.empty()) reorder_in_place(scene.triangle_uv1, bvh.triangle_order);
     }
     reorder_in_place(scene.analytics, bvh.analytic_order);
     const std::vector<format::TrianglePositions>& positions = scene.triangle_positions;
@@ -250,6 +259,10 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     if (!scene.triangle_colors.empty())
         writer.add_view(SectionKind::TriangleColors, std::span<const format::TriangleColors>(scene.triangle_colors), 0,
                         cold);
+    // Required: a 1.2 reader would look the set-1 textures up with the first uv set.
+    if (uses_uv1)
+        writer.add_view(SectionKind::TriangleUvSet1, std::span<const format::TriangleUvSet1>(scene.triangle_uv1),
+                        format::kSectionRequired, cold);
     // A reader without light sampling still renders correctly; one without the scene's own
     // environment would not (a black background).
     if (!light_alias.empty()) writer.add(SectionKind::LightSampling, std::span<const format::LightAlias>(light_alias), 0);

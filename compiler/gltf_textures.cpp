@@ -114,17 +114,19 @@ Status TextureImporter::decoded(int image, const std::string& where, const Decod
 
 Status TextureImporter::resolve(int texture, int tex_coord, const tinygltf::ExtensionMap& extensions,
                                 format::TextureFormat texture_format, const std::string& where, SceneIR& out,
-                                uint32_t& id) {
+                                uint32_t& id, uint32_t& uv_set) {
     id = format::kNone;
+    uv_set = 0;
     if (texture < 0) return Status::success();
     TextureRequest request;
     KILN_TRY(texture_transform(extensions, where, request, tex_coord));
     if (static_cast<size_t>(texture) >= model_.textures.size())
         return Status::error(where + ": texture " + std::to_string(texture) + " does not exist");
-    if (tex_coord != 0) {
+    if (tex_coord == 1) {
+        uv_set = 1;
+    } else if (tex_coord != 0) {
         out.warnings.push_back(where + ": uses TEXCOORD_" + std::to_string(tex_coord) +
-                               "; only TEXCOORD_0 is imported, texture ignored");
-        return Status::success();
+                               "; only TEXCOORD_0 and TEXCOORD_1 are imported, reading TEXCOORD_0 instead");
     }
     const tinygltf::Texture& t = model_.textures[static_cast<size_t>(texture)];
     const std::string at = path_ + ": /textures/" + std::to_string(texture);
@@ -157,18 +159,27 @@ Status TextureImporter::import_material(int index, format::Material& material, S
     const std::string where = path_ + ": /materials/" + std::to_string(index);
     using format::TextureFormat;
     const auto& pbr = m.pbrMetallicRoughness;
+    uint32_t sets[4] = {0, 0, 0, 0};
     KILN_TRY(resolve(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, pbr.baseColorTexture.extensions,
                      TextureFormat::Rgba8Srgb,
-                     where + "/pbrMetallicRoughness/baseColorTexture", out, material.base_color_texture));
+                     where + "/pbrMetallicRoughness/baseColorTexture", out, material.base_color_texture, sets[0]));
     KILN_TRY(resolve(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
                      pbr.metallicRoughnessTexture.extensions, TextureFormat::Rgba8Linear, where + "/pbrMetallicRoughness/metallicRoughnessTexture", out,
-                     material.metal_rough_texture));
+                     material.metal_rough_texture, sets[1]));
     KILN_TRY(resolve(m.normalTexture.index, m.normalTexture.texCoord, m.normalTexture.extensions,
                      TextureFormat::Rgba8Linear,
-                     where + "/normalTexture", out, material.normal_texture));
+                     where + "/normalTexture", out, material.normal_texture, sets[2]));
     KILN_TRY(resolve(m.emissiveTexture.index, m.emissiveTexture.texCoord, m.emissiveTexture.extensions,
                      TextureFormat::Rgba8Srgb,
-                     where + "/emissiveTexture", out, material.emission_texture));
+                     where + "/emissiveTexture", out, material.emission_texture, sets[3]));
+    // A slot whose texture was dropped (no readable source) keeps bit 0: nothing to look up.
+    const uint32_t ids[4] = {material.base_color_texture, material.metal_rough_texture, material.normal_texture,
+                             material.emission_texture};
+    const uint32_t bits[4] = {format::kUvSet1BaseColor, format::kUvSet1MetalRough, format::kUvSet1Normal,
+                              format::kUvSet1Emission};
+    material.uv_sets = 0;
+    for (int k = 0; k < 4; ++k)
+        if (sets[k] == 1 && ids[k] != format::kNone) material.uv_sets |= bits[k];
     if (material.normal_texture != format::kNone) material.normal_scale = static_cast<float>(m.normalTexture.scale);
     return Status::success();
 }

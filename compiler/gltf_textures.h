@@ -37,13 +37,17 @@ class TextureImporter {
   public:
     TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images);
 
-    /// Sets the texture ids (and normal_scale) of `material` from glTF material `index`.
+    /// Sets the texture ids, their uv sets (`uv_sets`) and normal_scale of `material` from glTF
+    /// material `index`.
     Status import_material(int index, format::Material& material, SceneIR& out);
 
   private:
-    /// `texture` (a glTF texture index, -1 for none) as a Kiln texture id, or kNone.
+    /// `texture` (a glTF texture index, -1 for none) as a Kiln texture id, or kNone, and the uv set
+    /// it reads: `tex_coord` (or KHR_texture_transform's texCoord) 0 or 1; a higher set warns and
+    /// reads set 0.
     Status resolve(int texture, int tex_coord, const tinygltf::ExtensionMap& extensions,
-                   format::TextureFormat texture_format, const std::string& where, SceneIR& out, uint32_t& id);
+                   format::TextureFormat texture_format, const std::string& where, SceneIR& out, uint32_t& id,
+                   uint32_t& uv_set);
     Status decoded(int image, const std::string& where, const DecodedImage*& out);
 
     const std::string& path_;

@@ -38,6 +38,12 @@ struct MeshData {
     std::vector<glm::vec4> tangents;
     /// Per-vertex linear RGBA colours (glTF COLOR_0), indexed like positions; empty = white.
     std::vector<glm::vec4> colors;
+    /// Per-vertex second uv set (glTF TEXCOORD_1), indexed like positions. With `want_uv1` the
+    /// triangles get TriangleUvSet1 rows (zeros when this is empty).
+    std::vector<glm::vec2> uvs1;
+    bool want_uv1 = false;
+    /// Generated tangents follow the uv set the normal texture reads (0 = `uvs`, 1 = `uvs1`).
+    uint32_t tangent_uv_set = 0;
     /// The material is normal-mapped: generate tangents (mesh_tangents.h) when none are given and
     /// per-vertex uvs exist.
     bool want_tangents = false;
@@ -52,6 +58,9 @@ struct MeshData {
         materials.clear();
         tangents.clear();
         colors.clear();
+        uvs1.clear();
+        want_uv1 = false;
+        tangent_uv_set = 0;
         want_tangents = false;
     }
 };
@@ -76,9 +85,10 @@ struct AppendResult {
 /// stays outward. Missing normals are computed as angle-weighted vertex normals in world space
 /// (G. Thuermer and C. A. Wuethrich, "Computing Vertex Normals from Polygonal Facets", 1998).
 /// Given normals go through the inverse transpose and are renormalised. Tangents (given, or
-/// generated when `mesh.want_tangents`) and colours go to out.triangle_tangents / triangle_colors,
-/// which are kept either empty or parallel to the triangles (earlier triangles get the defaults:
-/// no tangent frame, white). Indices must already be validated by the caller.
+/// generated when `mesh.want_tangents`), colours and second uvs go to out.triangle_tangents /
+/// triangle_colors / triangle_uv1, which are kept either empty or parallel to the triangles
+/// (earlier triangles get the defaults: no tangent frame, white, zero uvs). Indices must already
+/// be validated by the caller.
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out);
 

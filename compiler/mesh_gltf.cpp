@@ -1,7 +1,8 @@
 /// \file
 /// glTF 2.0 import (.gltf with external or data-URI buffers, .glb) through tinygltf: the default
 /// scene's node hierarchy, TRIANGLES / TRIANGLE_STRIP / TRIANGLE_FAN primitives, metal-roughness
-/// materials with their textures (compiler/gltf_textures.h: images decoded by OpenImageIO, not tinygltf).
+/// materials with their textures (compiler/gltf_textures.h: images decoded by OpenImageIO, not tinygltf),
+/// TEXCOORD_0 and, for materials that read it, TEXCOORD_1.
 
 #include "compiler/gltf_accessor.h"
 #include "compiler/gltf_textures.h"
@@ -164,6 +165,25 @@ Status read_colors(const tinygltf::Model& model, int accessor, size_t vcount, co
         const float* c = floats.data() + i * static_cast<size_t>(comps);
         md.colors[i] = glm::vec4(c[0], c[1], c[2], comps == 4 ? c[3] : 1.0f);
     }
+    return Status::success();
+}
+
+/// TEXCOORD_1 into md.uvs1 for a primitive whose material reads it (Material::uv_sets); without the
+/// attribute the second set reads (0, 0), with a warning.
+Status read_uv1(const tinygltf::Model& model, const tinygltf::Primitive& prim, size_t vcount, const std::string& where,
+                uint32_t uv_sets, std::vector<float>& floats, MeshData& md, SceneIR& out) {
+    md.want_uv1 = true;
+    md.tangent_uv_set = (uv_sets & format::kUvSet1Normal) != 0u ? 1u : 0u;
+    const auto it = prim.attributes.find("TEXCOORD_1");
+    if (it == prim.attributes.end()) {
+        out.warnings.push_back(where + ": the material reads TEXCOORD_1 but the primitive has none; it reads (0, 0)");
+        return Status::success();
+    }
+    KILN_TRY(gltf::read_accessor(model, it->second, 2, floats, where + "/attributes/TEXCOORD_1"));
+    if (floats.size() != vcount * 2)
+        return Status::error(where + "/attributes/TEXCOORD_1: count differs from POSITION");
+    md.uvs1.resize(vcount);
+    std::memcpy(md.uvs1.data(), floats.data(), vcount * sizeof(glm::vec2));
     return Status::success();
 }
 
@@ -388,7 +408,9 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
                     material = default_material;
                 }
             }
-            md.want_tangents = out.materials[material].material.normal_texture != format::kNone;
+            const format::Material& mat = out.materials[material].material;
+            if (mat.uv_sets != 0u) KILN_TRY(read_uv1(model, prim, vcount, where, mat.uv_sets, floats, md, out));
+            md.want_tangents = mat.normal_texture != format::kNone;
             const AppendResult r = append_mesh(md, inst.world, material, scratch, out);
             obj.triangle_count += r.triangles;
             obj.dropped_triangles += r.dropped;

@@ -104,7 +104,7 @@ enum class TangentSource { None, Given, Generated };
 /// (signs kept, flipped by a mirroring transform), or angle-weighted tangent and bitangent sums
 /// when tangents are wanted but missing.
 TangentSource world_tangents(const MeshData& mesh, const std::vector<glm::vec3>& wp, const glm::mat3& linear,
-                             bool flip, bool vertex_uvs, MeshScratch& scratch) {
+                             bool flip, const std::vector<glm::vec2>* vertex_uvs, MeshScratch& scratch) {
     if (!mesh.tangents.empty()) {
         scratch.world_tangents.resize(mesh.tangents.size());
         scratch.tangent_signs.resize(mesh.tangents.size());
@@ -116,9 +116,9 @@ TangentSource world_tangents(const MeshData& mesh, const std::vector<glm::vec3>&
         }
         return TangentSource::Given;
     }
-    if (!mesh.want_tangents || !vertex_uvs) return TangentSource::None;
+    if (!mesh.want_tangents || vertex_uvs == nullptr) return TangentSource::None;
     TangentSums sums;
-    accumulate_tangents(wp, mesh.uvs, mesh.indices, sums);
+    accumulate_tangents(wp, *vertex_uvs, mesh.indices, sums);
     scratch.world_tangents = std::move(sums.tangent);
     scratch.world_bitangents = std::move(sums.bitangent);
     return TangentSource::Generated;
@@ -166,12 +166,19 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
 
     const bool has_uvs = !mesh.uvs.empty();
     const bool vertex_uvs = has_uvs && mesh.uv_indices.empty();
-    const TangentSource tangents = world_tangents(mesh, wp, linear, flip, vertex_uvs, scratch);
+    // Generated tangents need per-vertex uvs of the set the normal texture reads.
+    const bool tangent_set1 = mesh.tangent_uv_set == 1;
+    const bool set1_vertex_uvs = !mesh.uvs1.empty() && mesh.uvs1.size() == mesh.positions.size();
+    const std::vector<glm::vec2>* tangent_uvs =
+        tangent_set1 ? (set1_vertex_uvs ? &mesh.uvs1 : nullptr) : (vertex_uvs ? &mesh.uvs : nullptr);
+    const TangentSource tangents = world_tangents(mesh, wp, linear, flip, tangent_uvs, scratch);
     // Once any triangle has a tangent frame (a colour), every triangle gets a row, earlier ones included.
     const bool keep_tangents = tangents != TangentSource::None || !out.triangle_tangents.empty();
     const bool keep_colors = !mesh.colors.empty() || !out.triangle_colors.empty();
+    const bool keep_uv1 = mesh.want_uv1 || !out.triangle_uv1.empty();
     if (keep_tangents) out.triangle_tangents.resize(out.triangle_positions.size(), format::TriangleTangents{});
     if (keep_colors) out.triangle_colors.resize(out.triangle_positions.size(), white_triangle());
+    if (keep_uv1) out.triangle_uv1.resize(out.triangle_positions.size(), format::TriangleUvSet1{});
 
     // Grow geometrically: an exact reserve per batch would copy everything for every primitive.
     const size_t needed = out.triangle_positions.size() + tris;
@@ -253,6 +260,17 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
                 for (int j = 0; j < 4; ++j) rows[k][j] = std::clamp(mesh.colors[vi[k]][j], 0.0f, 1.0f);
             }
             out.triangle_colors.push_back(tc);
+        }
+        if (keep_uv1) {
+            format::TriangleUvSet1 t1{};
+            float* rows[3] = {t1.uv0, t1.uv1, t1.uv2};
+            for (int k = 0; set1_vertex_uvs && k < 3; ++k) {
+                // The file must stay valid (finite uvs): a non-finite input uv reads as 0.
+                const glm::vec2 uv = mesh.uvs1[vi[k]];
+                rows[k][0] = std::isfinite(uv.x) ? uv.x : 0.0f;
+                rows[k][1] = std::isfinite(uv.y) ? uv.y : 0.0f;
+            }
+            out.triangle_uv1.push_back(t1);
         }
         out.triangle_positions.push_back(tp);
         out.triangle_attributes.push_back(ta);

@@ -67,6 +67,9 @@ struct SceneIR {
     /// Empty, or parallel to triangle_positions (only scenes with normal maps / vertex colours).
     std::vector<format::TriangleTangents> triangle_tangents;
     std::vector<format::TriangleColors> triangle_colors;
+    /// Empty, or parallel to triangle_positions: the second uv set (glTF TEXCOORD_1), kept when a
+    /// material reads it (Material::uv_sets).
+    std::vector<format::TriangleUvSet1> triangle_uv1;
     /// The scene's EnvironmentMap first (if any), then the maps of `kiln-compile --env`.
     std::vector<EnvironmentIR> environments;
 

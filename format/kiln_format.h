@@ -13,7 +13,7 @@ namespace kiln::format {
 /// Major: layout/ABI change; readers reject another major.
 /// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 2;
+inline constexpr uint16_t kVersionMinor = 3;
 
 /// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
 inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
@@ -71,6 +71,7 @@ enum class SectionKind : uint32_t {
     WideBvhNodes = 16,       ///< WideBvhNode[]: 8-wide compressed BVH over the binary tree's leaves (minor 2)
     TriangleTangents = 17,   ///< TriangleTangents[] parallel to TriangleAttributes (minor 2)
     TriangleColors = 18,     ///< TriangleColors[] parallel to TriangleAttributes (minor 2)
+    TriangleUvSet1 = 19,     ///< TriangleUvSet1[] parallel to TriangleAttributes: glTF TEXCOORD_1 (minor 3)
 };
 
 /// Whether this reader knows (validates and uses) sections of kind `kind`. A feature adds its
@@ -91,6 +92,7 @@ constexpr bool is_known_section_kind(uint32_t kind) {
     case SectionKind::TexturePixels:
     case SectionKind::TriangleTangents:
     case SectionKind::TriangleColors:
+    case SectionKind::TriangleUvSet1:
     case SectionKind::Environments:
     case SectionKind::EnvironmentData:
     case SectionKind::LightSampling:
@@ -170,6 +172,16 @@ enum MaterialFlags : uint32_t {
     kMaterialDoubleSided = 1u << 0,
 };
 
+/// Material::uv_sets bits, one per texture slot: set = the slot's texture is looked up with the
+/// second uv set (section TriangleUvSet1, glTF TEXCOORD_1); clear = with TriangleAttributes' uvs.
+enum MaterialUvSetBits : uint32_t {
+    kUvSet1BaseColor = 1u << 0,  ///< base_color_texture (and its alpha)
+    kUvSet1MetalRough = 1u << 1, ///< metal_rough_texture
+    kUvSet1Normal = 1u << 2,     ///< normal_texture
+    kUvSet1Emission = 1u << 3,   ///< emission_texture
+};
+inline constexpr uint32_t kUvSet1AllSlots = 0xfu;
+
 /// Material::alpha_mode values (glTF alphaMode). Coverage alpha = base_alpha x base-colour texture
 /// alpha x COLOR_0 alpha.
 enum class AlphaMode : uint32_t {
@@ -199,7 +211,8 @@ struct Material {
     float alpha_cutoff;       ///< glTF alphaCutoff (alpha_mode Mask)
     uint32_t alpha_mode;      ///< AlphaMode (minor 2; 0 = Opaque in older files)
     float base_alpha;         ///< glTF baseColorFactor alpha (minor 2)
-    uint32_t reserved[6];     ///< 0
+    uint32_t uv_sets;         ///< MaterialUvSetBits (minor 3; 0 = every slot uses the first uv set)
+    uint32_t reserved[5];     ///< 0
 
     /// Field-by-field equality (round-trip tests); floats compare with ==.
     friend bool operator==(const Material&, const Material&) = default;
@@ -468,6 +481,20 @@ struct TriangleColors {
     friend bool operator==(const TriangleColors&, const TriangleColors&) = default;
 };
 static_assert(sizeof(TriangleColors) == 48 && alignof(TriangleColors) == 4);
+
+/// The second texture-coordinate set of one triangle (glTF TEXCOORD_1), parallel to
+/// TriangleAttributes (section TriangleUvSet1, present when some material has a MaterialUvSetBits
+/// bit set; triangles of meshes without a second set hold zeros). Same corner order as
+/// TriangleAttributes::uv0..uv2. Minor 3.
+struct TriangleUvSet1 {
+    float uv0[2];
+    float uv1[2];
+    float uv2[2];
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TriangleUvSet1&, const TriangleUvSet1&) = default;
+};
+static_assert(sizeof(TriangleUvSet1) == 24 && alignof(TriangleUvSet1) == 4);
 
 /// EnvironmentMap::flags bits.
 enum EnvironmentFlags : uint32_t {

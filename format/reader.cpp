@@ -33,6 +33,7 @@ std::string section_kind_name(uint32_t kind) {
     case SectionKind::WideBvhNodes: return "WideBvhNodes";
     case SectionKind::TriangleTangents: return "TriangleTangents";
     case SectionKind::TriangleColors: return "TriangleColors";
+    case SectionKind::TriangleUvSet1: return "TriangleUvSet1";
     }
     return "unknown(" + std::to_string(kind) + ")";
 }

@@ -38,6 +38,7 @@ uint32_t expected_stride(uint32_t kind) {
     case SectionKind::TexturePixels: return 1;
     case SectionKind::TriangleTangents: return sizeof(TriangleTangents);
     case SectionKind::TriangleColors: return sizeof(TriangleColors);
+    case SectionKind::TriangleUvSet1: return sizeof(TriangleUvSet1);
     case SectionKind::Environments: return sizeof(EnvironmentMap);
     case SectionKind::EnvironmentData: return 1;
     case SectionKind::LightSampling: return sizeof(LightAlias);

@@ -14,6 +14,33 @@ bool tangent_ok(const float* t) {
     return std::fabs(len2 - 1.0f) < 1e-3f && (t[3] == 1.0f || t[3] == -1.0f);
 }
 
+/// TriangleUvSet1: one row per triangle, finite; Materials' uv_sets name only known slots, and a
+/// set bit needs the section.
+Status check_uv_set1(const Checker& c, const SectionViews& views, size_t triangle_count) {
+    const auto* section = views.find(SectionKind::TriangleUvSet1);
+    const auto uvs = typed<TriangleUvSet1>(section);
+    if (section != nullptr && uvs.size() != triangle_count) {
+        return c.fail("TriangleUvSet1",
+                      std::to_string(uvs.size()) + " elements for " + std::to_string(triangle_count) + " triangles");
+    }
+    for (size_t i = 0; i < uvs.size(); ++i) {
+        const TriangleUvSet1& v = uvs[i];
+        if (!finite_all(v.uv0, 2) || !finite_all(v.uv1, 2) || !finite_all(v.uv2, 2)) {
+            return c.fail("TriangleUvSet1[" + std::to_string(i) + "]", "non-finite uv");
+        }
+    }
+    const auto materials = typed<Material>(views.find(SectionKind::Materials));
+    for (size_t i = 0; i < materials.size(); ++i) {
+        const uint32_t sets = materials[i].uv_sets;
+        const std::string where = "Materials[" + std::to_string(i) + "]";
+        if ((sets & ~kUvSet1AllSlots) != 0u) return c.fail(where, "unknown uv_sets bits " + std::to_string(sets));
+        if (sets != 0u && section == nullptr) {
+            return c.fail(where, "uv_sets names the second uv set but the file has no TriangleUvSet1 section");
+        }
+    }
+    return Status::success();
+}
+
 } // namespace
 
 Status check_triangle_shading(const Checker& c, const SectionViews& views, size_t triangle_count) {
@@ -46,7 +73,7 @@ Status check_triangle_shading(const Checker& c, const SectionViews& views, size_
             }
         }
     }
-    return Status::success();
+    return check_uv_set1(c, views, triangle_count);
 }
 
 } // namespace kiln::format

@@ -44,8 +44,9 @@ struct Checker {
     }
 };
 
-/// TriangleTangents and TriangleColors (validate_shading.cpp): counts equal to the triangles',
-/// finite values, unit or zero tangents with sign +-1.
+/// TriangleTangents, TriangleColors and TriangleUvSet1 (validate_shading.cpp): counts equal to the
+/// triangles', finite values, unit or zero tangents with sign +-1; Material::uv_sets only names
+/// known slots, and only when TriangleUvSet1 is present.
 Status check_triangle_shading(const Checker& c, const SectionViews& views, size_t triangle_count);
 
 } // namespace kiln::format

@@ -29,7 +29,12 @@ KILN_HD KILN_INLINE bool triangle_covers(const SceneView& scene, uint32_t prim, 
     const auto mode = static_cast<format::AlphaMode>(m.alpha_mode);
     if (mode == format::AlphaMode::Opaque) return true;
     const float b0 = 1.0f - u - v;
-    const Vec2 uv{at.uv0[0] * b0 + at.uv1[0] * u + at.uv2[0] * v, at.uv0[1] * b0 + at.uv1[1] * u + at.uv2[1] * v};
+    // The base-colour slot's uv set (Material::uv_sets); TriangleUvSet1 is validated present when used.
+    const bool set1 = (m.uv_sets & format::kUvSet1BaseColor) != 0u && scene.triangle_uv1 != nullptr;
+    const float* uv0 = set1 ? scene.triangle_uv1[prim].uv0 : at.uv0;
+    const float* uv1 = set1 ? scene.triangle_uv1[prim].uv1 : at.uv1;
+    const float* uv2 = set1 ? scene.triangle_uv1[prim].uv2 : at.uv2;
+    const Vec2 uv{uv0[0] * b0 + uv1[0] * u + uv2[0] * v, uv0[1] * b0 + uv1[1] * u + uv2[1] * v};
     float vertex_alpha = 1.0f;
     if (scene.triangle_colors != nullptr) {
         const format::TriangleColors& c = scene.triangle_colors[prim];

@@ -6,7 +6,8 @@
 ///            Walter, Marschner, Li, Torrance, "Microfacet Models for Refraction through Rough
 ///            Surfaces" (EGSR 2007); G2 height-correlated Smith (Heitz 2014).
 ///   f_diff = (1 - metallic) base_color / pi * (1 - F(cos_o)) (1 - F(cos_i))
-///   F      = Schlick with F0 = mix(0.04, base_color, metallic)
+///   F      = Schlick with F0 = mix(((ior - 1) / (ior + 1))^2, base_color, metallic)
+///            (KHR_materials_ior; the default ior 1.5 gives the glTF core F0 of 0.04)
 ///
 /// The (1 - F) factor on both directions keeps the sum reciprocal and below one: light that the
 /// specular coat would reflect does not also reach the diffuse base. alpha = roughness^2 floored at
@@ -37,7 +38,8 @@ KILN_HD KILN_INLINE PbrParams pbr_params(const format::Material& m) {
     const Vec3 base = make_vec3(m.base_color);
     PbrParams p;
     p.alpha = roughness_to_alpha(saturate(m.roughness));
-    p.f0 = lerp(Vec3{0.04f, 0.04f, 0.04f}, base, metallic);
+    const float f0 = dielectric_f0(m.ior);
+    p.f0 = lerp(Vec3{f0, f0, f0}, base, metallic);
     p.diffuse = base * (1.0f - metallic);
     return p;
 }

@@ -17,6 +17,15 @@ KILN_HD KILN_INLINE Vec3 fresnel_schlick(Vec3 f0, float cos_theta) {
     return f0 + (Vec3{1.0f, 1.0f, 1.0f} - f0) * m5;
 }
 
+/// Normal-incidence reflectance of a dielectric of index `ior` against air, ((ior - 1) / (ior + 1))^2
+/// (the KHR_materials_ior F0). Computed as (ior - 1)^2 / (ior + 1)^2 so that ior 1.5 gives exactly
+/// 0.04f (0.25f / 6.25f, both exact, rounds to the float nearest 0.04).
+KILN_HD KILN_INLINE float dielectric_f0(float ior) {
+    const float a = ior - 1.0f;
+    const float b = ior + 1.0f;
+    return (a * a) / (b * b);
+}
+
 /// Unpolarised Fresnel reflectance of a smooth dielectric interface (pbrt 4th ed., sec. 9.3.1).
 /// `cos_theta_i` is the cosine between the incident direction and the outward normal; a negative
 /// value means the ray arrives from inside. Returns 1 under total internal reflection.

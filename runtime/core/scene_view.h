@@ -51,6 +51,8 @@ struct SceneView {
     /// TriangleTangents / TriangleColors parallel to triangle_attributes, or nullptr when absent.
     const format::TriangleTangents* triangle_tangents = nullptr;
     const format::TriangleColors* triangle_colors = nullptr;
+    /// TriangleUvSet1 (the second uv set, glTF TEXCOORD_1) parallel to triangle_attributes, or nullptr.
+    const format::TriangleUvSet1* triangle_uv1 = nullptr;
     uint32_t flags = 0; ///< SceneViewFlags
     uint64_t environment_data_size = 0;
     /// WideBvhNodes (an 8-wide compressed tree over the same leaves as `nodes`), or nullptr.

@@ -46,7 +46,20 @@ KILN_HD KILN_INLINE float cone_lod(const SurfacePoint& sp, RayCone cone, float d
     return sp.lod_uv + log2f(width) - log2f(cos_theta);
 }
 
+/// The uv a texture slot reads: the second set when `m.uv_sets` has the slot's bit `slot_bit`
+/// (format::MaterialUvSetBits), else the first.
+KILN_HD KILN_INLINE Vec2 slot_uv(const SurfacePoint& sp, const format::Material& m, uint32_t slot_bit) {
+    return (m.uv_sets & slot_bit) != 0u ? sp.uv1 : sp.uv;
+}
+
+/// The level of detail of a texture slot: `lod` is cone_lod (built on the first set's lod_uv); a
+/// slot reading the second set swaps in that set's uv footprint, lod_uv1.
+KILN_HD KILN_INLINE float slot_lod(const SurfacePoint& sp, const format::Material& m, uint32_t slot_bit, float lod) {
+    return (m.uv_sets & slot_bit) != 0u ? lod - sp.lod_uv + sp.lod_uv1 : lod;
+}
+
 /// Coverage alpha of a material at a point: base_alpha x base-colour texture alpha x COLOR_0 alpha.
+/// `uv` is the base-colour slot's uv (slot_uv with format::kUvSet1BaseColor).
 KILN_HD KILN_INLINE float material_alpha(const TextureSet& textures, const format::Material& m, Vec2 uv,
                                          float vertex_alpha, float lod) {
     float a = m.base_alpha * vertex_alpha;
@@ -60,6 +73,7 @@ KILN_HD KILN_INLINE float material_alpha(const TextureSet& textures, const forma
 
 /// The material at `sp` with its textures applied at level of detail `lod` (cone_lod), and the
 /// normal-mapped shading normal (outward, unit) in `shading_normal`. `m` is scene.materials[id].
+/// Each slot reads the uv set `m.uv_sets` names for it (slot_uv, slot_lod).
 KILN_HD KILN_INLINE format::Material textured_material(const SceneView& scene, const format::Material& m,
                                                        const SurfacePoint& sp, float lod, Vec3& shading_normal) {
     format::Material out = m;
@@ -67,29 +81,33 @@ KILN_HD KILN_INLINE format::Material textured_material(const SceneView& scene, c
     const TextureSet& tex = scene.textures;
     for (int k = 0; k < 3; ++k) out.base_color[k] *= sp.color[k];
     if (m.base_color_texture < tex.count) {
-        const Rgba c = sample_texture(tex, m.base_color_texture, sp.uv,
-                                      lod + texture_lod_bias(tex.infos[m.base_color_texture]));
+        const Rgba c = sample_texture(tex, m.base_color_texture, slot_uv(sp, m, format::kUvSet1BaseColor),
+                                      slot_lod(sp, m, format::kUvSet1BaseColor, lod) +
+                                          texture_lod_bias(tex.infos[m.base_color_texture]));
         out.base_color[0] *= c.r;
         out.base_color[1] *= c.g;
         out.base_color[2] *= c.b;
     }
     if (m.metal_rough_texture < tex.count) {
         // glTF: green = roughness, blue = metalness, both linear.
-        const Rgba c = sample_texture(tex, m.metal_rough_texture, sp.uv,
-                                      lod + texture_lod_bias(tex.infos[m.metal_rough_texture]));
+        const Rgba c = sample_texture(tex, m.metal_rough_texture, slot_uv(sp, m, format::kUvSet1MetalRough),
+                                      slot_lod(sp, m, format::kUvSet1MetalRough, lod) +
+                                          texture_lod_bias(tex.infos[m.metal_rough_texture]));
         out.roughness = saturate(out.roughness * c.g);
         out.metallic = saturate(out.metallic * c.b);
     }
     if (m.emission_texture < tex.count) {
-        const Rgba c = sample_texture(tex, m.emission_texture, sp.uv,
-                                      lod + texture_lod_bias(tex.infos[m.emission_texture]));
+        const Rgba c = sample_texture(tex, m.emission_texture, slot_uv(sp, m, format::kUvSet1Emission),
+                                      slot_lod(sp, m, format::kUvSet1Emission, lod) +
+                                          texture_lod_bias(tex.infos[m.emission_texture]));
         out.emission[0] *= c.r;
         out.emission[1] *= c.g;
         out.emission[2] *= c.b;
     }
     if (m.normal_texture < tex.count && sp.tangent_sign != 0.0f) {
-        const Rgba c = sample_texture(tex, m.normal_texture, sp.uv,
-                                      lod + texture_lod_bias(tex.infos[m.normal_texture]));
+        const Rgba c = sample_texture(tex, m.normal_texture, slot_uv(sp, m, format::kUvSet1Normal),
+                                      slot_lod(sp, m, format::kUvSet1Normal, lod) +
+                                          texture_lod_bias(tex.infos[m.normal_texture]));
         const Vec3 n = sp.shading_normal;
         // Gram-Schmidt against the interpolated normal, as MikkTSpace-baked maps expect.
         const Vec3 t_raw = sp.tangent - n * dot(n, sp.tangent);

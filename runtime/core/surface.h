@@ -21,6 +21,8 @@ struct SurfacePoint {
     /// Unit; interpolated vertex normals for triangles, the geometric normal for analytics.
     Vec3 shading_normal;
     Vec2 uv;
+    /// The second uv set (TriangleUvSet1); equals `uv` without that section and for analytic shapes.
+    Vec2 uv1;
     uint32_t material = 0;
     /// Vertex colour (glTF COLOR_0, linear RGBA), 1 without a TriangleColors section.
     float color[4] = {1.0f, 1.0f, 1.0f, 1.0f};
@@ -30,6 +32,8 @@ struct SurfacePoint {
     /// 0.5 log2(uv area / world area) of the triangle: the geometry's part of the ray-cone texture
     /// level of detail (docs/textures.md). 0 for analytic shapes, which carry no textures.
     float lod_uv = 0.0f;
+    /// lod_uv of the second uv set (equals lod_uv without TriangleUvSet1).
+    float lod_uv1 = 0.0f;
     /// The primitive hit (Hit::kind and Hit::primitive): finds the light of an emissive hit.
     uint32_t hit_kind = 0;
     uint32_t primitive = 0;
@@ -42,6 +46,14 @@ KILN_HD KILN_INLINE Vec3 normalize_or(Vec3 n, Vec3 fallback) {
     return n * (1.0f / sqrtf(len2));
 }
 
+/// 0.5 log2(uv area / world area) of a triangle with corner uvs a, b, c and `world_area` = |cross|
+/// (twice the world area, like the uv cross product): see SurfacePoint::lod_uv.
+KILN_HD KILN_INLINE float triangle_lod_uv(const float* a, const float* b, const float* c, float world_area) {
+    const float uv_area = fabsf((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+    // A triangle without a uv extent samples one texel everywhere: the finest level.
+    return uv_area > 0.0f && world_area > 0.0f ? 0.5f * log2f(uv_area / world_area) : -64.0f;
+}
+
 KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, const Hit& hit) {
     const format::TrianglePositions& tri = scene.triangle_positions[hit.primitive];
     const Vec3 p0 = make_vec3(tri.p0), p1 = make_vec3(tri.p1), p2 = make_vec3(tri.p2);
@@ -52,6 +64,7 @@ KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, 
     sp.geometric_normal = normalize_or(cross(p1 - p0, p2 - p0), Vec3{0.0f, 0.0f, 1.0f});
     sp.shading_normal = sp.geometric_normal;
     sp.uv = {hit.u, hit.v};
+    sp.uv1 = sp.uv;
     if (scene.triangle_attributes != nullptr) {
         const format::TriangleAttributes& at = scene.triangle_attributes[hit.primitive];
         const Vec3 n = make_vec3(at.n0) * b0 + make_vec3(at.n1) * hit.u + make_vec3(at.n2) * hit.v;
@@ -59,12 +72,15 @@ KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, 
         sp.uv = {at.uv0[0] * b0 + at.uv1[0] * hit.u + at.uv2[0] * hit.v,
                  at.uv0[1] * b0 + at.uv1[1] * hit.u + at.uv2[1] * hit.v};
         sp.material = at.material;
-        if (scene.textures.count > 0u) {
-            const float uv_area = fabsf((at.uv1[0] - at.uv0[0]) * (at.uv2[1] - at.uv0[1]) -
-                                        (at.uv2[0] - at.uv0[0]) * (at.uv1[1] - at.uv0[1]));
-            const float world_area = length(cross(p1 - p0, p2 - p0));
-            // A triangle without a uv extent samples one texel everywhere: the finest level.
-            sp.lod_uv = uv_area > 0.0f && world_area > 0.0f ? 0.5f * log2f(uv_area / world_area) : -64.0f;
+        sp.uv1 = sp.uv;
+        const float world_area = scene.textures.count > 0u ? length(cross(p1 - p0, p2 - p0)) : 0.0f;
+        if (scene.textures.count > 0u) sp.lod_uv = triangle_lod_uv(at.uv0, at.uv1, at.uv2, world_area);
+        sp.lod_uv1 = sp.lod_uv;
+        if (scene.triangle_uv1 != nullptr) {
+            const format::TriangleUvSet1& t1 = scene.triangle_uv1[hit.primitive];
+            sp.uv1 = {t1.uv0[0] * b0 + t1.uv1[0] * hit.u + t1.uv2[0] * hit.v,
+                      t1.uv0[1] * b0 + t1.uv1[1] * hit.u + t1.uv2[1] * hit.v};
+            if (scene.textures.count > 0u) sp.lod_uv1 = triangle_lod_uv(t1.uv0, t1.uv1, t1.uv2, world_area);
         }
     }
     if (scene.triangle_colors != nullptr) {
@@ -110,6 +126,7 @@ KILN_HD KILN_INLINE SurfacePoint analytic_surface_point(const SceneView& scene, 
     }
     sp.geometric_normal = normalize_or(transform_normal(prim.object_from_world, n_object), n_object);
     sp.shading_normal = sp.geometric_normal;
+    sp.uv1 = sp.uv;
     return sp;
 }
 

@@ -161,7 +161,8 @@ uint64_t device_scene_bytes(const SceneView& s) {
            uint64_t{sizeof(*s.analytics)} * s.analytic_count + uint64_t{sizeof(*s.lights)} * s.light_count +
            uint64_t{sizeof(format::TextureInfo)} * s.textures.count + s.textures.pixel_bytes +
            (s.triangle_tangents ? uint64_t{sizeof(format::TriangleTangents)} * s.triangle_count : 0) +
-           (s.triangle_colors ? uint64_t{sizeof(format::TriangleColors)} * s.triangle_count : 0);
+           (s.triangle_colors ? uint64_t{sizeof(format::TriangleColors)} * s.triangle_count : 0) +
+           (s.triangle_uv1 ? uint64_t{sizeof(format::TriangleUvSet1)} * s.triangle_count : 0);
 }
 
 /// Device bytes of the accumulation buffers init allocates.
@@ -241,6 +242,7 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     KILN_TRY(m.upload(up, host.triangle_tangents, host.triangle_tangents ? host.triangle_count : 0u,
                       d.triangle_tangents));
     KILN_TRY(m.upload(up, host.triangle_colors, host.triangle_colors ? host.triangle_count : 0u, d.triangle_colors));
+    KILN_TRY(m.upload(up, host.triangle_uv1, host.triangle_uv1 ? host.triangle_count : 0u, d.triangle_uv1));
     KILN_TRY(up.finish());
     if (options.inject_fault) { // the allocations stay in m.allocations and are freed as usual
         const auto unmapped = uintptr_t{256};

@@ -71,6 +71,8 @@ Status make_scene_view(const format::KilnFile& file, SceneView& out) {
     uint32_t tangent_count = 0, color_count = 0;
     KILN_TRY(get_section(file, SectionKind::TriangleTangents, false, v.triangle_tangents, tangent_count));
     KILN_TRY(get_section(file, SectionKind::TriangleColors, false, v.triangle_colors, color_count));
+    uint32_t uv1_count = 0;
+    KILN_TRY(get_section(file, SectionKind::TriangleUvSet1, false, v.triangle_uv1, uv1_count));
     v.flags = scene_view_flags(v);
     out = v;
     return Status::success();
@@ -89,7 +91,8 @@ uint64_t scene_view_bytes(const SceneView& v) {
            uint64_t{v.environment_count} * sizeof(format::EnvironmentMap) + v.environment_data_size +
            uint64_t{v.textures.count} * sizeof(format::TextureInfo) + v.textures.pixel_bytes +
            (v.triangle_tangents ? uint64_t{v.triangle_count} * sizeof(format::TriangleTangents) : 0) +
-           (v.triangle_colors ? uint64_t{v.triangle_count} * sizeof(format::TriangleColors) : 0);
+           (v.triangle_colors ? uint64_t{v.triangle_count} * sizeof(format::TriangleColors) : 0) +
+           (v.triangle_uv1 ? uint64_t{v.triangle_count} * sizeof(format::TriangleUvSet1) : 0);
 }
 
 } // namespace kiln::host

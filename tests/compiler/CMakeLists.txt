@@ -8,6 +8,10 @@ kiln_find_openimageio() # the texture tests write PNG files
 kiln_add_test(test_textures
     SOURCES test_textures.cpp test_image_icc.cpp
     LIBS kiln_compiler OpenImageIO::OpenImageIO)
+# glTF TEXCOORD_1 and KHR_materials_ior end to end: compiled files shaded through the scene view.
+kiln_add_test(test_texcoord1
+    SOURCES test_texcoord1.cpp
+    LIBS kiln_compiler kiln_runtime_core kiln_runtime_host OpenImageIO::OpenImageIO)
 # Environment maps and light tables baked by the compiler, and their validation.
 kiln_add_test(test_compile_environment
     SOURCES test_environment.cpp

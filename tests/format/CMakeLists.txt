@@ -1,14 +1,14 @@
 kiln_add_test(test_format
     SOURCES test_format_roundtrip.cpp test_format_validation.cpp test_format_contents.cpp
             test_format_golden.cpp test_format_spec.cpp test_bvh_stats.cpp test_format_writer.cpp
-            test_format_textures.cpp test_parallel.cpp
+            test_format_textures.cpp test_format_uv_set1.cpp test_parallel.cpp
     LIBS kiln_format_io)
 
 # kiln-dump smoke tests on the checked-in golden file and on corrupted copies of it.
 set(KILN_GOLDEN_FILE ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln)
 add_test(NAME kiln_dump.text COMMAND kiln-dump ${KILN_GOLDEN_FILE} --materials --objects)
 set_tests_properties(kiln_dump.text PROPERTIES PASS_REGULAR_EXPRESSION
-    "format version +1\\.2 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
+    "format version +1\\.3 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
 add_test(NAME kiln_dump.json COMMAND kiln-dump ${KILN_GOLDEN_FILE} --json)
 set_tests_properties(kiln_dump.json PROPERTIES PASS_REGULAR_EXPRESSION
     "\"schema\": \"kiln-dump/1\".*\"triangles\": 2,.*\"leaf_nodes\": 3,")

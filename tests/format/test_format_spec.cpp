@@ -85,6 +85,7 @@ const Field kFields[] = {
     KILN_FIELD(Material, alpha_cutoff),
     KILN_FIELD(Material, alpha_mode),
     KILN_FIELD(Material, base_alpha),
+    KILN_FIELD(Material, uv_sets),
     KILN_FIELD(Material, reserved),
     KILN_FIELD(AnalyticPrimitive, world_from_object),
     KILN_FIELD(AnalyticPrimitive, object_from_world),
@@ -183,6 +184,9 @@ const Field kFields[] = {
     KILN_FIELD(TriangleColors, c0),
     KILN_FIELD(TriangleColors, c1),
     KILN_FIELD(TriangleColors, c2),
+    KILN_FIELD(TriangleUvSet1, uv0),
+    KILN_FIELD(TriangleUvSet1, uv1),
+    KILN_FIELD(TriangleUvSet1, uv2),
 };
 
 const std::map<std::string, size_t> kStructSizes = {
@@ -195,6 +199,7 @@ const std::map<std::string, size_t> kStructSizes = {
     {"TextureInfo", sizeof(TextureInfo)},
     {"TriangleTangents", sizeof(TriangleTangents)},
     {"TriangleColors", sizeof(TriangleColors)},
+    {"TriangleUvSet1", sizeof(TriangleUvSet1)},
     {"TriangleAttributes", sizeof(TriangleAttributes)},
     {"BvhNode", sizeof(BvhNode)},
     {"WideBvhNode", sizeof(WideBvhNode)},
