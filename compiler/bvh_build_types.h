@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 
@@ -30,6 +31,27 @@ inline void advise_huge_pages(void* p, size_t bytes) {
 #else
     (void)p;
     (void)bytes;
+#endif
+}
+
+/// Faults in [p, p + bytes) (fresh memory about to be written) on `threads` threads at once, so
+/// that the kernel zeroes its pages in parallel instead of on the one thread that writes first.
+/// A hint only: does nothing where MADV_POPULATE_WRITE is unknown (Linux < 5.14).
+template <class ParallelFor> void prefault_parallel(void* p, size_t bytes, uint32_t threads, const ParallelFor& parallel_for) {
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+    constexpr uintptr_t kStep = uintptr_t{2} << 20;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kStep - 1) & ~(kStep - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kStep - 1);
+    if (threads < 2 || end <= begin) return;
+    const uint32_t steps = static_cast<uint32_t>((end - begin) / kStep);
+    parallel_for(threads, steps, [&](uint32_t i) {
+        madvise(reinterpret_cast<void*>(begin + i * kStep), kStep, MADV_POPULATE_WRITE);
+    });
+#else
+    (void)p;
+    (void)bytes;
+    (void)threads;
+    (void)parallel_for;
 #endif
 }
 

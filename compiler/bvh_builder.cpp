@@ -1,6 +1,6 @@
 #include "compiler/bvh_builder.h"
 
-#include "compiler/bvh_binned_sah.h"
+#include "compiler/bvh_binned_builder.h"
 #include "compiler/bvh_build_types.h"
 #include "compiler/bvh_sbvh.h"
 #include "compiler/bvh_task_queue.h"
@@ -75,6 +75,111 @@ void emit_tree(const BuildNode* build, uint32_t node_count, const PrimRef* refs,
             out.triangle_order[t++] = refs[i].id();
         }
     }
+}
+
+/// Where a leaf's primitives start in their kind's leaf-ordered array: refs are in leaf order, so
+/// a leaf starting at ref r starts at the number of refs of its kind before r. `analytic_at`
+/// lists the positions of the analytic refs in increasing order.
+uint32_t leaf_first(uint32_t r, bool analytic, const std::vector<uint32_t>& analytic_at) {
+    const uint32_t before = analytic_at.empty() ? 0u
+                                                : static_cast<uint32_t>(std::lower_bound(analytic_at.begin(), analytic_at.end(), r) -
+                                                                        analytic_at.begin());
+    return analytic ? before : r - before;
+}
+
+/// emit_tree's depth-first layout for the subtree of build node `from`, written at `to` with its
+/// descendants' pairs from `next` on.
+void emit_subtree(const BuildNode* build, uint32_t from, uint32_t to, uint32_t next,
+                  const std::vector<uint32_t>& analytic_at, BvhNode* out) {
+    struct Item {
+        uint32_t from, to;
+    };
+    Item stack[2 * format::kMaxBvhDepth + 4];
+    uint32_t top = 0;
+    stack[top++] = {from, to};
+    while (top != 0) {
+        const Item it = stack[--top];
+        const BuildNode& b = build[it.from];
+        BvhNode& node = out[it.to];
+        for (int k = 0; k < 3; ++k) {
+            node.bounds_min[k] = b.lo[k];
+            node.bounds_max[k] = b.hi[k];
+        }
+        node.count = b.count;
+        if (b.count != 0) {
+            node.first = leaf_first(b.first, (b.count & kLeafAnalyticBit) != 0, analytic_at);
+            continue;
+        }
+        node.first = next;
+        next += 2;
+        stack[top++] = {b.first + 1, node.first + 1};
+        stack[top++] = {b.first, node.first};
+    }
+}
+
+/// The same layout as emit_tree, from a build whose subtree node counts are known: the top of the
+/// tree is laid out serially until the subtrees are small, which are then written in parallel at
+/// the offsets their sizes give. The leaf orders are written in parallel chunks of refs.
+void emit_tree_parallel(const BuildNode* build, const uint32_t* sizes, const PrimRef* refs, uint32_t ref_count,
+                        uint32_t threads, BvhBuildResult& out) {
+    const uint32_t node_count = sizes[0] + 1; // + the padding node
+    out.nodes.reserve(node_count);
+    bvh::advise_huge_pages(out.nodes.data(), node_count * sizeof(BvhNode));
+    bvh::prefault_parallel(out.nodes.data(), node_count * sizeof(BvhNode), threads,
+                           [](uint32_t t, uint32_t steps, const auto& fn) { parallel_chunks(t, steps, fn); });
+    out.nodes.resize(node_count);
+
+    const uint32_t chunks = std::max(1u, ref_count / bvh::kChunkPrims);
+    auto chunk_begin = [&](uint32_t c) { return static_cast<uint32_t>(uint64_t{ref_count} * c / chunks); };
+    std::vector<uint32_t> analytic_in(chunks + 1, 0);
+    parallel_chunks(threads, chunks, [&](uint32_t c) {
+        uint32_t a = 0;
+        for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) a += refs[i].analytic() ? 1u : 0u;
+        analytic_in[c + 1] = a;
+    });
+    for (uint32_t c = 0; c < chunks; ++c) analytic_in[c + 1] += analytic_in[c];
+    const uint32_t analytics = analytic_in[chunks];
+    out.triangle_order.resize(ref_count - analytics);
+    out.analytic_order.resize(analytics);
+    std::vector<uint32_t> analytic_at(analytics);
+    parallel_chunks(threads, chunks, [&](uint32_t c) {
+        uint32_t a = analytic_in[c], t = chunk_begin(c) - a;
+        for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) {
+            if (refs[i].analytic()) {
+                analytic_at[a] = i;
+                out.analytic_order[a++] = refs[i].id();
+            } else {
+                out.triangle_order[t++] = refs[i].id();
+            }
+        }
+    });
+
+    struct Job {
+        uint32_t from, to, next;
+    };
+    const uint32_t small = std::max(4096u, node_count / (8 * threads));
+    std::vector<Job> jobs, stack{{0, 0, 2}};
+    while (!stack.empty()) {
+        const Job j = stack.back();
+        stack.pop_back();
+        const BuildNode& b = build[j.from];
+        if (b.count != 0 || sizes[j.from] <= small) {
+            jobs.push_back(j);
+            continue;
+        }
+        BvhNode& node = out.nodes[j.to];
+        for (int k = 0; k < 3; ++k) {
+            node.bounds_min[k] = b.lo[k];
+            node.bounds_max[k] = b.hi[k];
+        }
+        node.count = 0;
+        node.first = j.next;
+        stack.push_back({b.first + 1, j.next + 1, j.next + 2 + sizes[b.first] - 1});
+        stack.push_back({b.first, j.next, j.next + 2});
+    }
+    parallel_chunks(threads, static_cast<uint32_t>(jobs.size()), [&](uint32_t c) {
+        emit_subtree(build, jobs[c].from, jobs[c].to, jobs[c].next, analytic_at, out.nodes.data());
+    });
 }
 
 bool finite3(const float* p) { return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]); }
@@ -180,7 +285,7 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
         bvh::BinnedSahBuilder builder(refs.get(), n, arena, bins, leaf_size, config.traversal_cost,
                                       config.intersection_cost, config.builder == BvhBuilder::Sweep);
         builder.build(threads);
-        emit_tree(arena.data(), arena.node_count(), refs.get(), n, out);
+        emit_tree_parallel(arena.data(), builder.subtree_sizes(), refs.get(), n, threads, out);
     }
 
     format::BvhInfo& info = out.info;

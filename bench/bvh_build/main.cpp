@@ -1,16 +1,22 @@
 /// \file
 /// BVH build benchmark: for each mesh of the shared assets and each (bins, max leaf size) pair,
-/// the best-of-N build time and the SAH cost. Prints a Markdown table (docs/bvh.md).
+/// the best-of-N build time and the SAH cost. Prints a Markdown table (docs/bvh.md). Inputs are
+/// mesh files or course-dialect JSON scenes (all their triangles and analytic primitives).
+/// "build ms" is BvhInfo::build_seconds (conversion, build, emission; not the SAH cost after it),
+/// "CPU ms" the process CPU time over the whole build_bvh call, "M tris/s" triangles / wall time,
+/// "tree" an FNV-1a hash of the node array and both leaf orders (equal hashes: the same tree).
 /// Usage: bvh_build_bench [--threads N] [--repeat N] [--bins 8,16,...] [--leaf 1,2,...]
-///        [--builder binned|sweep|sbvh] [mesh...]
+///        [--builder binned|sweep|sbvh] [mesh-or-scene...]
 
 #include "compiler/bvh_builder.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_ir.h"
+#include "compiler/scene_json.h"
 
 #include <glm/glm.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <ctime>
 #include <cstdio>
 #include <cstdlib>
@@ -33,6 +39,19 @@ double cpu_seconds() {
     timespec ts{};
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// FNV-1a over the bytes of the tree and both leaf orders.
+uint64_t tree_hash(const kiln::compiler::BvhBuildResult& r) {
+    uint64_t h = 1469598103934665603ull;
+    auto mix = [&h](const void* p, size_t bytes) {
+        const unsigned char* b = static_cast<const unsigned char*>(p);
+        for (size_t i = 0; i < bytes; ++i) h = (h ^ b[i]) * 1099511628211ull;
+    };
+    mix(r.nodes.data(), r.nodes.size() * sizeof(r.nodes[0]));
+    mix(r.triangle_order.data(), r.triangle_order.size() * sizeof(uint32_t));
+    mix(r.analytic_order.data(), r.analytic_order.size() * sizeof(uint32_t));
+    return h;
 }
 
 } // namespace
@@ -63,12 +82,17 @@ int main(int argc, char** argv) {
             meshes.push_back((assets / rel).string());
         }
     }
-    std::printf("| mesh | triangles | bins | max leaf | SAH cost | nodes | depth | build ms (wall) | CPU ms |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    std::printf("| mesh | triangles | bins | max leaf | SAH cost | nodes | depth | build ms (wall) | CPU ms | M tris/s | tree |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
     for (const std::string& path : meshes) {
         kiln::compiler::SceneIR scene;
-        scene.materials.emplace_back();
-        const kiln::Status s = kiln::compiler::import_mesh(path, glm::mat4(1.0f), 0, "bench", scene);
+        kiln::Status s;
+        if (std::filesystem::path(path).extension() == ".json") {
+            s = kiln::compiler::load_scene_json(path, scene);
+        } else {
+            scene.materials.emplace_back();
+            s = kiln::compiler::import_mesh(path, glm::mat4(1.0f), 0, "bench", scene);
+        }
         if (!s.ok()) {
             std::fprintf(stderr, "%s\n", s.message().c_str());
             return 1;
@@ -94,10 +118,13 @@ int main(int argc, char** argv) {
                     best = std::min(best, out.info.build_seconds);
                     best_cpu = std::min(best_cpu, cpu_seconds() - c0);
                 }
-                std::printf("| %s | %zu | %u | %u | %.2f | %zu | %u | %.1f | %.1f |\n", name.c_str(),
+                const double tris = static_cast<double>(scene.triangle_positions.size());
+                std::printf("| %s | %zu | %u | %u | %.3f | %zu | %u | %.1f | %.1f | %.2f | %016llx |\n", name.c_str(),
                             scene.triangle_positions.size(), b, l, static_cast<double>(out.info.sah_cost),
                             out.nodes.size(), kiln::compiler::bvh_depth(out.nodes),
-                            1000.0 * static_cast<double>(best), 1000.0 * best_cpu);
+                            1000.0 * static_cast<double>(best), 1000.0 * best_cpu,
+                            1e-6 * tris / static_cast<double>(best),
+                            static_cast<unsigned long long>(tree_hash(out)));
                 std::fflush(stdout);
             }
         }

@@ -2,6 +2,7 @@
 /// Structural invariants of the binned-SAH builder's output on real meshes and synthetic inputs.
 
 #include "compiler/bvh_builder.h"
+#include "compiler/bvh_small_subtree.h"
 #include "format/bvh_stats.h"
 #include "tests/compiler/bvh_test_support.h"
 #include "tests/test_support.h"
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -123,6 +125,16 @@ void check_invariants(const TestScene& scene, const BvhBuildResult& bvh, uint32_
     EXPECT_TRUE(std::isfinite(bvh.info.sah_cost));
     EXPECT_EQ(bvh.info.max_leaf_size, max_leaf_size);
 }
+
+/// Half the surface area of a node's box, in doubles.
+struct Box4Area {
+    double of(const BvhNode& n) const {
+        double e[3];
+        for (int k = 0; k < 3; ++k) e[k] = static_cast<double>(n.bounds_max[k]) - static_cast<double>(n.bounds_min[k]);
+        const double x = e[0], y = e[1], z = e[2];
+        return x * y + y * z + z * x;
+    }
+};
 
 BvhBuildResult build(const TestScene& scene, const BvhBuildConfig& config = {}) {
     BvhBuildResult out;
@@ -271,6 +283,113 @@ TEST(BvhBuild, ThreadCountDoesNotChangeTheTree) {
     ASSERT_EQ(a.nodes.size(), b.nodes.size());
     EXPECT_EQ(a.triangle_order, b.triangle_order);
     EXPECT_EQ(0, std::memcmp(a.nodes.data(), b.nodes.data(), a.nodes.size() * sizeof(BvhNode)));
+}
+
+/// Greedy top-down SAH with an exact sweep over every centroid-order split position of every
+/// axis (doubles, written independently of the builder): the SAH cost of the tree it makes, not
+/// yet divided by the root's area. Random inputs have no equal centroids or cost ties.
+double greedy_exact_sah(const std::vector<format::TrianglePositions>& tris, std::vector<uint32_t> ids,
+                        uint32_t leaf_size, double ct, double ci) {
+    struct Box {
+        double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+        void grow(const format::TrianglePositions& t) {
+            for (const float* p : {t.p0, t.p1, t.p2}) {
+                for (int k = 0; k < 3; ++k) {
+                    lo[k] = std::min(lo[k], double{p[k]});
+                    hi[k] = std::max(hi[k], double{p[k]});
+                }
+            }
+        }
+        double area() const {
+            const double x = hi[0] - lo[0], y = hi[1] - lo[1], z = hi[2] - lo[2];
+            return x * y + y * z + z * x;
+        }
+    };
+    auto centroid = [&](uint32_t i, int k) {
+        const format::TrianglePositions& t = tris[i];
+        return static_cast<double>(std::min({t.p0[k], t.p1[k], t.p2[k]})) * 0.5 +
+               static_cast<double>(std::max({t.p0[k], t.p1[k], t.p2[k]})) * 0.5;
+    };
+    Box box;
+    for (uint32_t i : ids) box.grow(tris[i]);
+    const size_t n = ids.size();
+    double best = 1e300;
+    int best_axis = -1;
+    size_t best_pos = 0;
+    for (int k = 0; k < 3; ++k) {
+        std::stable_sort(ids.begin(), ids.end(), [&](uint32_t a, uint32_t b) { return centroid(a, k) < centroid(b, k); });
+        std::vector<double> right(n, 0.0);
+        Box acc;
+        for (size_t i = n - 1; i > 0; --i) {
+            acc.grow(tris[ids[i]]);
+            right[i] = acc.area() * static_cast<double>(n - i);
+        }
+        Box left;
+        for (size_t i = 1; i < n; ++i) {
+            left.grow(tris[ids[i - 1]]);
+            const double c = left.area() * static_cast<double>(i) + right[i];
+            if (c < best) {
+                best = c;
+                best_axis = k;
+                best_pos = i;
+            }
+        }
+    }
+    const double split_cost = ct + ci * best / box.area();
+    if (n <= leaf_size && (best_axis < 0 || split_cost >= ci * static_cast<double>(n))) {
+        return ci * static_cast<double>(n) * box.area();
+    }
+    std::stable_sort(ids.begin(), ids.end(),
+                     [&](uint32_t a, uint32_t b) { return centroid(a, best_axis) < centroid(b, best_axis); });
+    const std::vector<uint32_t> l(ids.begin(), ids.begin() + static_cast<std::ptrdiff_t>(best_pos));
+    const std::vector<uint32_t> r(ids.begin() + static_cast<std::ptrdiff_t>(best_pos), ids.end());
+    return ct * box.area() + greedy_exact_sah(tris, l, leaf_size, ct, ci) + greedy_exact_sah(tris, r, leaf_size, ct, ci);
+}
+
+/// Nodes of at most kSmallMaxPrims primitives are finished by the presorted exact sweep: on inputs
+/// that small the whole tree must be the greedy exact-SAH tree.
+TEST(BvhBuild, SmallNodesGetTheGreedyExactSahTree) {
+    for (uint32_t seed = 1; seed <= 40; ++seed) {
+        TestScene scene;
+        const uint32_t n = 1 + seed % compiler::bvh::kSmallMaxPrims;
+        test::add_random_triangles(scene, n, 0.3f, seed);
+        for (uint32_t leaf : {1u, 2u, 4u}) {
+            BvhBuildConfig config;
+            config.max_leaf_size = leaf;
+            config.traversal_cost = 1.0f + 0.25f * static_cast<float>(seed % 3);
+            const BvhBuildResult bvh = build(scene, config);
+            check_invariants(scene, bvh, leaf);
+            std::vector<uint32_t> ids(n);
+            std::iota(ids.begin(), ids.end(), 0u);
+            Box4Area root;
+            const double root_area = root.of(bvh.nodes[0]);
+            const double expected = greedy_exact_sah(scene.triangles, ids, leaf, config.traversal_cost, 1.0) / root_area;
+            EXPECT_NEAR(bvh.info.sah_cost, expected, 1e-5 * expected) << "seed " << seed << " n " << n << " leaf " << leaf;
+        }
+    }
+}
+
+/// The parallel paths (data-parallel root, subtree tasks, parallel emission with analytic leaves
+/// among the triangle leaves) give the same bytes on any thread count.
+TEST(BvhBuild, ThreadCountDoesNotChangeTheTreeWithAnalytics) {
+    TestScene scene;
+    test::add_random_triangles(scene, 140000, 0.02f, 21);
+    test::add_random_analytics(scene, 3000, 22);
+    BvhBuildResult first;
+    for (uint32_t threads : {1u, 2u, 3u}) {
+        BvhBuildConfig config;
+        config.threads = threads;
+        const BvhBuildResult bvh = build(scene, config);
+        check_invariants(scene, bvh, 4);
+        if (threads == 1) {
+            first = bvh;
+            continue;
+        }
+        ASSERT_EQ(bvh.nodes.size(), first.nodes.size()) << threads << " threads";
+        EXPECT_EQ(bvh.triangle_order, first.triangle_order) << threads << " threads";
+        EXPECT_EQ(bvh.analytic_order, first.analytic_order) << threads << " threads";
+        EXPECT_EQ(0, std::memcmp(bvh.nodes.data(), first.nodes.data(), bvh.nodes.size() * sizeof(BvhNode)));
+    }
 }
 
 TEST(BvhBuild, RejectsEmptyAndNonFiniteInput) {
