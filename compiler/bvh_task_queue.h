@@ -1,26 +1,30 @@
 #pragma once
 /// \file
 /// A minimal work queue for task-parallel tree builds: tasks may push more tasks; run() returns
-/// when every task, including those pushed while running, has finished.
+/// when every task, including those pushed while running, has finished. A task that throws
+/// (std::bad_alloc under kiln-compile --max-memory) cancels the queued tasks, and run() rethrows
+/// it once every thread has stopped: no hang, no std::terminate.
+
+#include "format/parallel.h"
 
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <exception>
 #include <functional>
 #include <mutex>
-#include <thread>
-#include <vector>
 
 namespace kiln::compiler {
 
 class TaskQueue {
   public:
-    /// Queues a task; callable from inside a running task.
+    /// Queues a task; callable from inside a running task. Dropped once a task has failed.
     void push(std::function<void()> task) {
         {
             std::lock_guard<std::mutex> lock(mutex_);
+            if (error_) return;
             tasks_.push_back(std::move(task));
             ++pending_;
         }
@@ -29,10 +33,8 @@ class TaskQueue {
 
     /// Runs the queue on `threads` threads (the caller's included) until it drains.
     void run(uint32_t threads) {
-        std::vector<std::thread> workers;
-        for (uint32_t i = 1; i < threads; ++i) workers.emplace_back([this] { work(); });
-        work();
-        for (std::thread& w : workers) w.join();
+        format::run_on_threads(std::max(threads, 1u), [this](uint32_t) { work(); });
+        if (error_) std::rethrow_exception(error_);
     }
 
   private:
@@ -44,8 +46,18 @@ class TaskQueue {
             std::function<void()> task = std::move(tasks_.front());
             tasks_.pop_front();
             lock.unlock();
-            task();
+            std::exception_ptr failure;
+            try {
+                task();
+            } catch (...) {
+                failure = std::current_exception();
+            }
             lock.lock();
+            if (failure) {
+                if (!error_) error_ = failure;
+                pending_ -= tasks_.size(); // cancelled, never run
+                tasks_.clear();
+            }
             if (--pending_ == 0) wake_.notify_all();
         }
     }
@@ -54,6 +66,7 @@ class TaskQueue {
     std::condition_variable wake_;
     std::deque<std::function<void()>> tasks_;
     uint64_t pending_ = 0; ///< queued + running tasks
+    std::exception_ptr error_; ///< the first task's exception, rethrown by run()
 };
 
 /// Runs fn(c) for every chunk c in [0, chunks) on up to `threads` threads (the caller's included).
@@ -66,13 +79,9 @@ template <class F> void parallel_chunks(uint32_t threads, uint32_t chunks, const
         return;
     }
     std::atomic<uint32_t> next{0};
-    auto work = [&] {
+    format::run_on_threads(n, [&](uint32_t) {
         for (uint32_t c = next.fetch_add(1); c < chunks; c = next.fetch_add(1)) fn(c);
-    };
-    std::vector<std::thread> workers;
-    for (uint32_t i = 1; i < n; ++i) workers.emplace_back(work);
-    work();
-    for (std::thread& w : workers) w.join();
+    });
 }
 
 } // namespace kiln::compiler

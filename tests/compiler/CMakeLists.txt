@@ -2,7 +2,7 @@ kiln_add_test(test_compiler
     SOURCES test_scene_json.cpp test_mesh_import.cpp test_compile.cpp test_gltf_materials.cpp
     LIBS kiln_compiler)
 kiln_add_test(test_bvh
-    SOURCES test_bvh_build.cpp test_traversal.cpp test_bvh_builders.cpp
+    SOURCES test_bvh_build.cpp test_traversal.cpp test_bvh_builders.cpp test_task_queue.cpp
     LIBS kiln_compiler kiln_runtime_core)
 kiln_find_openimageio() # the texture tests write PNG files
 kiln_add_test(test_textures
