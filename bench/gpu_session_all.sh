@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The whole device work of one session in one call (device time is short): correctness first, then
-# the benchmarks, each step under its own timeout so the call fits the 10-minute limit. Steps:
-# agreement (bench/gpu_session_checks.sh's scene set), memcheck, wide-vs-binary BVH, NEE efficiency,
-# racecheck, checkpoint/resume on CUDA, initcheck, synccheck. Results and logs under $OUT, packed
-# into $OUT/all.tgz as well. PART=1 runs agreement + memcheck only, PART=2 the rest (two shorter
-# device calls when machines are taken back mid-run).
+# the benchmarks alone on the card, each step under its own timeout so the call fits the 10-minute
+# limit: agreement (every pipeline, wide BVH, hardware textures), wide-vs-binary BVH, NEE efficiency,
+# then memcheck, racecheck, initcheck, synccheck and checkpoint/resume + forced fault side by side.
+# Results and logs under $OUT, packed into $OUT/all.tgz as well. PART=1 runs agreement + memcheck
+# only, PART=2 the rest (two shorter device calls when machines are taken back mid-run).
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -32,20 +32,22 @@ san() { step "san_$1" "$2" env KILN_GPU_SCENES=/tmp/san "$SAN" --tool "$1" --err
 if [ "${PART:-all}" != 2 ]; then # PART=1: agreement + memcheck only; PART=2: everything after them
 step agreement 90 env KILN_GPU_SCENES=$AG .carry/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure" "$OUT/agreement.txt" | tail -90
-[ -n "$SAN" ] && san memcheck 60
 fi
-if [ "${PART:-all}" = 1 ]; then cat "$OUT/steps.txt"; exit 0; fi
+if [ "${PART:-all}" = 1 ]; then [ -n "$SAN" ] && san memcheck 60; cat "$OUT/steps.txt"; exit 0; fi
+# Benchmarks alone on the card, then the sanitizers and the reliability checks side by side (they
+# time nothing, and the four compute-sanitizer tools in a row would take longer than the call).
 step wide 100 bash dist/kiln/bench/wide_bvh_bench.sh --bin $B --out /tmp/wide --spp 16 \
     --only cornell_reference,bunny_cornell,spheres1m,dragons7m
 cp /tmp/wide/wide_bvh.md /tmp/wide/wide_bvh.json "$OUT/" 2>/dev/null && cat "$OUT/wide_bvh.md"
 step nee 35 .carry/bin/nee_efficiency --backend cuda --spp 32 --runs 3 --res 256x256 --depth 8 \
     --out "$OUT/nee_efficiency_cuda" $AG/cornell.kiln $AG/sphere.kiln $AG/microfacets.kiln $AG/glossy_env.kiln $AG/emissive_gltf.kiln
 cat "$OUT/nee_efficiency_cuda.md" 2>/dev/null
-[ -n "$SAN" ] && san racecheck 50
 mkdir -p /tmp/rel && cp $AG/cornell.kiln $AG/microfacets.kiln /tmp/rel/
-step reliability 70 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 SKIP_SANITIZERS=1 bash bench/gpu_reliability.sh
+if [ -n "$SAN" ]; then
+    for tool in memcheck racecheck initcheck synccheck; do san $tool 150 & done
+fi
+step reliability 120 env BIN=.carry/bin SC=/tmp/rel OUT=/tmp/relout CYCLES=5 SKIP_SANITIZERS=1 bash bench/gpu_reliability.sh &
+wait
 tail -15 "$OUT/reliability.txt"
-[ -n "$SAN" ] && san initcheck 25
-[ -n "$SAN" ] && san synccheck 25
 (cd "$OUT" && tar czf all.tgz *.txt *.md *.json 2>/dev/null; cd /tmp/relout 2>/dev/null && tar czf "$OUT/reliability.tgz" . ) || true
 cat "$OUT/steps.txt"

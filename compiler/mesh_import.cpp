@@ -21,6 +21,9 @@ bool finite3(const glm::vec3& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+/// Attribute values go into the file, which must stay valid: a non-finite input reads as 0.
+float finite_or_zero(float v) { return std::isfinite(v) ? v : 0.0f; }
+
 /// Unit vector of v, or `fallback` when v is zero or not finite.
 glm::vec3 normalize_or(const glm::vec3& v, const glm::vec3& fallback) {
     const float len2 = glm::dot(v, v);
@@ -240,8 +243,8 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
                 const uint32_t ui = mesh.uv_indices[corner];
                 if (ui != format::kNone) uv = mesh.uvs[ui];
             }
-            us[k][0] = uv.x;
-            us[k][1] = uv.y;
+            us[k][0] = finite_or_zero(uv.x);
+            us[k][1] = finite_or_zero(uv.y);
         }
         ta.material = mesh.materials.empty() ? material : mesh.materials[t];
         if (keep_tangents) {
@@ -257,7 +260,7 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
             format::TriangleColors tc = white_triangle();
             float* rows[3] = {tc.c0, tc.c1, tc.c2};
             for (int k = 0; !mesh.colors.empty() && k < 3; ++k) {
-                for (int j = 0; j < 4; ++j) rows[k][j] = std::clamp(mesh.colors[vi[k]][j], 0.0f, 1.0f);
+                for (int j = 0; j < 4; ++j) rows[k][j] = std::clamp(finite_or_zero(mesh.colors[vi[k]][j]), 0.0f, 1.0f);
             }
             out.triangle_colors.push_back(tc);
         }
@@ -265,10 +268,9 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
             format::TriangleUvSet1 t1{};
             float* rows[3] = {t1.uv0, t1.uv1, t1.uv2};
             for (int k = 0; set1_vertex_uvs && k < 3; ++k) {
-                // The file must stay valid (finite uvs): a non-finite input uv reads as 0.
                 const glm::vec2 uv = mesh.uvs1[vi[k]];
-                rows[k][0] = std::isfinite(uv.x) ? uv.x : 0.0f;
-                rows[k][1] = std::isfinite(uv.y) ? uv.y : 0.0f;
+                rows[k][0] = finite_or_zero(uv.x);
+                rows[k][1] = finite_or_zero(uv.y);
             }
             out.triangle_uv1.push_back(t1);
         }

@@ -392,6 +392,26 @@ TEST(MeshImport, PlyAsciiQuadsNormalsUvsAndDegenerates) {
     EXPECT_FLOAT_EQ(ir.triangle_attributes[0].uv1[1], 1.0f); // t = 0 -> v = 1
 }
 
+TEST(MeshImport, NonFiniteUvsBecomeZeroSoTheFileStaysValid) {
+    const fs::path dir = kiln::test::temp_dir("ply-nan-uv");
+    write_file(dir / "t.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                              "property float z\nproperty float s\nproperty float t\nelement face 1\n"
+                              "property list uchar int vertex_indices\nend_header\n"
+                              "0 0 0 nan 0.25\n1 0 0 0.5 inf\n0 1 0 0.75 0.5\n3 0 1 2\n");
+    SceneIR ir;
+    const kiln::Status s = import(dir / "t.ply", ir);
+    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_EQ(ir.triangle_attributes.size(), 1u);
+    const auto& a = ir.triangle_attributes[0];
+    const float* uvs[3] = {a.uv0, a.uv1, a.uv2};
+    for (const float* uv : uvs) EXPECT_TRUE(std::isfinite(uv[0]) && std::isfinite(uv[1]));
+    EXPECT_EQ(a.uv0[0], 0.0f);        // nan
+    EXPECT_FLOAT_EQ(a.uv0[1], 0.75f); // v = 1 - t
+    EXPECT_FLOAT_EQ(a.uv1[0], 0.5f);
+    EXPECT_EQ(a.uv1[1], 0.0f); // 1 - inf
+    EXPECT_FLOAT_EQ(a.uv2[0], 0.75f);
+}
+
 TEST(MeshImport, PlyBinaryBigEndianDoubles) {
     const fs::path dir = kiln::test::temp_dir("ply-be");
     std::string s = "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
