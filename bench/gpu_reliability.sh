@@ -22,7 +22,8 @@ scene=$(ls $SC/*.kiln | head -1)
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/machine.txt"
 T=$(mktemp -d)
 
-# Buffers of a checkpoint (everything after the two strings and the AOV mask, minus the hash).
+# Buffers of a checkpoint (everything after the two strings, minus the hash) and samples_done
+# (offset 40: magic 8, version 4, reserved 4, scene hash 8, scene bytes 8, width 4, height 4).
 cat > $T/payload.py <<'PY'
 import struct, sys
 def payload(p):
@@ -30,7 +31,7 @@ def payload(p):
     o = 8 + 8 + 16 + 16 + 24 + 8
     for _ in range(2):
         n = struct.unpack_from('<I', b, o)[0]; o += 4 + n
-    return struct.unpack_from('<I', b, 64)[0], b[o:-8]
+    return struct.unpack_from('<I', b, 40)[0], b[o:-8]
 (sa, a), (sb, b) = payload(sys.argv[1]), payload(sys.argv[2])
 print('samples', sa, sb, 'identical' if a == b and sa == sb else 'DIFFERENT')
 sys.exit(0 if a == b and sa == sb else 1)
