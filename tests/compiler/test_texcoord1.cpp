@@ -7,6 +7,7 @@
 #include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/host/scene_loader.h"
+#include "tests/compiler/gltf_scene_support.h"
 #include "tests/test_support.h"
 
 #include <OpenImageIO/imageio.h>
@@ -81,18 +82,7 @@ fs::path write_quad_gltf(const fs::path& dir, const nlohmann::json& material, bo
 /// Compiles a course-dialect scene placing the glTF `input` into `dir/out.kiln`.
 void compile(const fs::path& input, const fs::path& dir, kiln::compiler::CompileReport& report,
              const std::string& builder = "binned") {
-    const nlohmann::json scene = {
-        {"Materials", nlohmann::json::object()},
-        {"GLTF", {{{"Path", input.string()}, {"Rot", {0, 0, 0}}, {"Trans", {0, 0, 0}}, {"Scale", {1, 1, 1}}}}},
-        {"Camera",
-         {{"RES", {8, 8}}, {"FOVY", 45.0}, {"ITERATIONS", 1}, {"DEPTH", 2}, {"FILE", "t"}, {"EYE", {0.5, 0.5, 3}},
-          {"LOOKAT", {0.5, 0.5, 0}}, {"UP", {0, 1, 0}}}},
-        {"Objects", nlohmann::json::array()}};
-    std::ofstream(dir / "scene.json") << scene.dump(2);
-    kiln::compiler::CompileOptions options;
-    options.input = (dir / "scene.json").string();
-    options.output = (dir / "out.kiln").string();
-    options.threads = 2;
+    kiln::compiler::CompileOptions options = kiln::test::gltf_scene_options(input, dir, {0.5, 0.5, 3}, {0.5, 0.5, 0});
     options.bvh_builder = builder;
     const kiln::Status s = kiln::compiler::compile_scene(options, report);
     ASSERT_TRUE(s.ok()) << s.message();

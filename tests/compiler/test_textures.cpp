@@ -5,6 +5,7 @@
 #include "compiler/mesh_import.h"
 #include "compiler/texture_mips.h"
 #include "format/reader.h"
+#include "tests/compiler/gltf_scene_support.h"
 #include "tests/test_support.h"
 
 #include <OpenImageIO/imageio.h>
@@ -27,18 +28,7 @@ using kiln::format::TextureInfo;
 
 /// Compiles a course-dialect scene holding the glTF `input` to `dir/out.kiln` and opens it.
 void compile_and_open(const fs::path& input, const fs::path& dir, kiln::format::KilnFile& file, bool compress = false) {
-    const nlohmann::json scene = {
-        {"Materials", nlohmann::json::object()},
-        {"GLTF", {{{"Path", input.string()}, {"Rot", {0, 0, 0}}, {"Trans", {0, 0, 0}}, {"Scale", {1, 1, 1}}}}},
-        {"Camera",
-         {{"RES", {8, 8}}, {"FOVY", 45.0}, {"ITERATIONS", 1}, {"DEPTH", 2}, {"FILE", "t"}, {"EYE", {0, 0, 5}},
-          {"LOOKAT", {0, 0, 0}}, {"UP", {0, 1, 0}}}},
-        {"Objects", nlohmann::json::array()}};
-    std::ofstream(dir / "scene.json") << scene.dump(2);
-    kiln::compiler::CompileOptions options;
-    options.input = (dir / "scene.json").string();
-    options.output = (dir / "out.kiln").string();
-    options.threads = 2;
+    kiln::compiler::CompileOptions options = kiln::test::gltf_scene_options(input, dir, {0, 0, 5}, {0, 0, 0});
     options.compress = compress;
     kiln::compiler::CompileReport report;
     const kiln::Status s = kiln::compiler::compile_scene(options, report);

@@ -3,6 +3,7 @@
 
 #include "runtime/core/bsdf.h"
 #include "runtime/core/fresnel.h"
+#include "tests/runtime/core/material_test_support.h"
 #include "tests/runtime/core/stat_test_support.h"
 
 #include <gtest/gtest.h>
@@ -15,25 +16,12 @@ namespace kiln {
 namespace {
 
 using test::chi_square;
+using test::make_material;
 using test::DirectionHistogram;
 using test::MeanEstimator;
 using test::test_uniform;
 
 constexpr double kSignificance = 1e-4;
-
-format::Material make_material(format::MaterialType type, Vec3 color, float roughness = 0.0f,
-                               float metallic = 0.0f, float ior = 1.5f, float odds = -1.0f) {
-    format::Material m{};
-    m.type = static_cast<uint32_t>(type);
-    m.base_color[0] = color.x;
-    m.base_color[1] = color.y;
-    m.base_color[2] = color.z;
-    m.roughness = roughness;
-    m.metallic = metallic;
-    m.ior = ior;
-    m.reflection_odds = odds;
-    return m;
-}
 
 BsdfRandom random_triple(uint32_t seed, uint32_t i) {
     return {test_uniform(seed, i, 0), test_uniform(seed, i, 1), test_uniform(seed, i, 2)};

@@ -5,6 +5,7 @@
 #include "runtime/core/bsdf_pbr.h"
 #include "runtime/core/fresnel.h"
 #include "runtime/core/microfacet.h"
+#include "tests/runtime/core/material_test_support.h"
 #include "tests/runtime/core/stat_test_support.h"
 
 #include <gtest/gtest.h>
@@ -15,16 +16,7 @@ namespace kiln {
 namespace {
 
 format::Material pbr(Vec3 color, float roughness, float metallic, float ior) {
-    format::Material m{};
-    m.type = static_cast<uint32_t>(format::MaterialType::Pbr);
-    m.base_color[0] = color.x;
-    m.base_color[1] = color.y;
-    m.base_color[2] = color.z;
-    m.roughness = roughness;
-    m.metallic = metallic;
-    m.ior = ior;
-    m.reflection_odds = -1.0f;
-    return m;
+    return test::make_material(format::MaterialType::Pbr, color, roughness, metallic, ior);
 }
 
 /// The Pbr BRDF as it was with the fixed F0 = 0.04 (before KHR_materials_ior was honoured),

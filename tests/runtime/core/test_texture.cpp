@@ -7,6 +7,8 @@
 #include "runtime/core/texture.h"
 #include "runtime/core/traverse.h"
 
+#include "tests/runtime/core/triangle_scene_support.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -135,44 +137,7 @@ TEST(Texture, RayConeLodGrowsWithDistanceAndGrazingAngle) {
     EXPECT_GT(cone_after_bounce(cone, 2.0f, false, 0.5f).spread, 0.01f);
 }
 
-/// One unit triangle at z = 0 facing +z with uv = xy, a material and an optional texture.
-struct OneTriangleScene {
-    format::TrianglePositions tri{{0, 0, 0}, 0, {1, 0, 0}, 0, {0, 1, 0}, 0};
-    format::TriangleAttributes attr{{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0}, {1, 0}, {0, 1}, 0};
-    format::Material material{};
-    format::BvhNode nodes[2]{};
-    SceneView view;
-
-    OneTriangleScene() {
-        material.type = static_cast<uint32_t>(format::MaterialType::Pbr);
-        material.base_color[0] = material.base_color[1] = material.base_color[2] = 1.0f;
-        material.base_alpha = 1.0f;
-        material.base_color_texture = material.metal_rough_texture = format::kNone;
-        material.normal_texture = material.emission_texture = format::kNone;
-        material.normal_scale = 1.0f;
-        nodes[0] = {{0, 0, 0}, 0, {1, 1, 0}, 1};
-        view.materials = &material;
-        view.material_count = 1;
-        view.nodes = nodes;
-        view.node_count = 2;
-        view.triangle_positions = &tri;
-        view.triangle_attributes = &attr;
-        view.triangle_count = 1;
-    }
-    void set_alpha(format::AlphaMode mode, float alpha, float cutoff = 0.5f) {
-        material.alpha_mode = static_cast<uint32_t>(mode);
-        material.base_alpha = alpha;
-        material.alpha_cutoff = cutoff;
-        view.flags = mode == format::AlphaMode::Opaque ? 0u : kSceneAlphaTested;
-    }
-    Ray ray(float x, float y, uint32_t seed = 0) const {
-        Ray r;
-        r.origin = {x, y, 1.0f};
-        r.direction = {0.0f, 0.0f, -1.0f};
-        r.alpha_seed = seed;
-        return r;
-    }
-};
+using test::OneTriangleScene;
 
 TEST(AlphaCoverage, MaskCutsOutBelowTheCutoffInClosestAndAnyHit) {
     OneTriangleScene s;

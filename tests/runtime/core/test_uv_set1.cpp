@@ -7,6 +7,8 @@
 #include "runtime/core/surface.h"
 #include "runtime/core/traverse.h"
 
+#include "tests/runtime/core/triangle_scene_support.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -40,31 +42,11 @@ struct LevelTexture {
 
 /// One triangle (0,0,0), (1,0,0), (0,1,0) facing +z: first-set uvs span [0, 1]^2 / 2, the second
 /// set a quarter of that, shifted.
-struct TwoSetTriangle {
-    format::TrianglePositions tri{{0, 0, 0}, 0, {1, 0, 0}, 0, {0, 1, 0}, 0};
-    format::TriangleAttributes attr{{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0}, {1, 0}, {0, 1}, 0};
+struct TwoSetTriangle : test::OneTriangleScene {
     format::TriangleUvSet1 uv1{{0.5f, 0.5f}, {0.75f, 0.5f}, {0.5f, 0.75f}};
-    format::Material material{};
-    format::BvhNode nodes[2]{};
-    SceneView view;
 
     explicit TwoSetTriangle(const TextureSet& textures) {
-        material.type = static_cast<uint32_t>(format::MaterialType::Pbr);
-        material.base_color[0] = material.base_color[1] = material.base_color[2] = 1.0f;
-        material.base_alpha = 1.0f;
-        material.ior = 1.5f;
-        material.base_color_texture = material.metal_rough_texture = format::kNone;
-        material.normal_texture = material.emission_texture = format::kNone;
-        material.normal_scale = 1.0f;
-        nodes[0] = {{0, 0, 0}, 0, {1, 1, 0}, 1};
-        view.materials = &material;
-        view.material_count = 1;
-        view.nodes = nodes;
-        view.node_count = 2;
-        view.triangle_positions = &tri;
-        view.triangle_attributes = &attr;
         view.triangle_uv1 = &uv1;
-        view.triangle_count = 1;
         view.textures = textures;
     }
     SurfacePoint at(float u, float v) const {
