@@ -194,27 +194,32 @@ inline uint32_t partition_centroids(PrimRef* refs, uint32_t begin, uint32_t end,
 
 class BinnedSahBuilder {
   public:
-    /// Builds over refs[0, n); the arena must hold 2 n + 2 nodes.
+    /// Builds over refs[0, n); the arena must hold arena_nodes(n, threads) nodes.
     /// `full_sweep`: evaluate every split position of the sorted centroids on each axis instead
     /// of bins (the quality reference; O(n log n) per node).
     BinnedSahBuilder(PrimRef* refs, uint32_t n, NodeArena& arena, uint32_t bins, uint32_t leaf_size, float ct,
                      float ci, bool full_sweep = false)
-        : refs_(refs), n_(n), nodes_(arena), sizes_(std::make_unique_for_overwrite<uint32_t[]>(2 * size_t{n} + 2)),
-          bins_(bins), leaf_size_(leaf_size), ct_(ct), ci_(ci), full_sweep_(full_sweep) {
-        advise_huge_pages(sizes_.get(), (2 * size_t{n} + 2) * sizeof(uint32_t));
+        : refs_(refs), n_(n), nodes_(arena), sizes_(big_array<uint32_t>(arena.capacity())),
+          bins_(bins), leaf_size_(leaf_size), ct_(ct), ci_(ci), full_sweep_(full_sweep) {}
+
+    /// Arena nodes a build over n refs on `threads` threads needs: 2 n + 2 for the tree, and one
+    /// PairCursor block per thread that may be left partly unused.
+    static size_t arena_nodes(uint32_t n, uint32_t threads) {
+        return 2 * size_t{n} + 2 + size_t{std::max(threads, 1u)} * PairCursor::kBlockNodes;
     }
 
     /// Builds the whole tree; the arena's node 0 is the root.
     void build(uint32_t threads) {
-        threads_ = threads;
+        threads_ = std::max(threads, 1u);
+        cursors_.assign(threads_, PairCursor(nodes_));
         Box4 box = Box4::empty(), centroids = Box4::empty();
         parallel_bounds(0, n_, box, centroids);
         if (threads > 1 && n_ > kParallelMinPrims) {
             queue_ = &tasks_;
-            tasks_.push([this, box, centroids] { build_node(0, 0, n_, 0, box, centroids); });
-            tasks_.run(threads);
+            tasks_.push([this, box, centroids](uint32_t w) { build_node(0, 0, n_, 0, box, centroids, cursors_[w]); });
+            tasks_.run(threads_);
         } else {
-            build_node(0, 0, n_, 0, box, centroids);
+            build_node(0, 0, n_, 0, box, centroids, cursors_[0]);
         }
         complete_size(0);
     }
@@ -258,13 +263,14 @@ class BinnedSahBuilder {
     }
 
     /// Builds node `index` over refs[begin, end); returns its subtree's node count, or 0 when a
-    /// task builds part of it (complete_size fills those in afterwards).
+    /// task builds part of it (complete_size fills those in afterwards). `pairs`: the running
+    /// worker's allocator.
     uint32_t build_node(uint32_t index, uint32_t begin, uint32_t end, uint32_t depth, const Box4& box,
-                        const Box4& centroids) {
+                        const Box4& centroids, PairCursor& pairs) {
         nodes_[index].set_box(box);
         const uint32_t n = end - begin;
         if (n <= kSmallMaxPrims) {
-            return sizes_[index] = SmallSubtree::build(refs_, begin, end, depth, index, nodes_, leaf_size_, ct_, ci_);
+            return sizes_[index] = SmallSubtree::build(refs_, begin, end, depth, index, nodes_, pairs, leaf_size_, ct_, ci_);
         }
         const bool dp = data_parallel(n, depth);
         const BinMap map(centroids, bins_);
@@ -275,7 +281,7 @@ class BinnedSahBuilder {
                                 : find_split(begin, end, box, map, dp, sb.lbox, sb.rbox);
         }
         if (n <= leaf_size_ && (!split.valid || split.cost >= ci_ * static_cast<float>(n))) {
-            nodes_.make_leaf(index, refs_, begin, end);
+            nodes_.make_leaf(index, refs_, begin, end, pairs);
             return sizes_[index] = nodes_[index].count == 0 ? 3u : 1u;
         }
         uint32_t mid = begin;
@@ -299,17 +305,17 @@ class BinnedSahBuilder {
             ref_bounds(refs_, begin, mid, sb.lbox, sb.lcen);
             ref_bounds(refs_, mid, end, sb.rbox, sb.rcen);
         }
-        const uint32_t pair = nodes_.allocate_pair();
+        const uint32_t pair = pairs.allocate_pair();
         nodes_.set_interior(index, pair);
         if (queue_ != nullptr && end - mid > kParallelMinPrims) {
-            queue_->push([this, pair, mid, end, depth, sb] {
-                build_node(pair + 1, mid, end, depth + 1, sb.rbox, sb.rcen);
+            queue_->push([this, pair, mid, end, depth, sb](uint32_t w) {
+                build_node(pair + 1, mid, end, depth + 1, sb.rbox, sb.rcen, cursors_[w]);
             });
-            build_node(pair, begin, mid, depth + 1, sb.lbox, sb.lcen);
+            build_node(pair, begin, mid, depth + 1, sb.lbox, sb.lcen, pairs);
             return sizes_[index] = 0;
         }
-        const uint32_t left = build_node(pair, begin, mid, depth + 1, sb.lbox, sb.lcen);
-        const uint32_t right = build_node(pair + 1, mid, end, depth + 1, sb.rbox, sb.rcen);
+        const uint32_t left = build_node(pair, begin, mid, depth + 1, sb.lbox, sb.lcen, pairs);
+        const uint32_t right = build_node(pair + 1, mid, end, depth + 1, sb.rbox, sb.rcen, pairs);
         return sizes_[index] = left != 0 && right != 0 ? 1 + left + right : 0;
     }
 
@@ -433,11 +439,12 @@ class BinnedSahBuilder {
     PrimRef* refs_;
     uint32_t n_;
     NodeArena& nodes_;
-    std::unique_ptr<uint32_t[]> sizes_;
+    std::unique_ptr<uint32_t[], BigArrayFree> sizes_;
     uint32_t bins_, leaf_size_;
     float ct_, ci_;
     bool full_sweep_;
     uint32_t threads_ = 1;
+    std::vector<PairCursor> cursors_; ///< one per worker
     TaskQueue tasks_;
     TaskQueue* queue_ = nullptr;
 };

@@ -12,6 +12,8 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <new>
+#include <type_traits>
 
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -35,24 +37,53 @@ inline void advise_huge_pages(void* p, size_t bytes) {
 }
 
 /// Faults in [p, p + bytes) (fresh memory about to be written) on `threads` threads at once, so
-/// that the kernel zeroes its pages in parallel instead of on the one thread that writes first.
-/// A hint only: does nothing where MADV_POPULATE_WRITE is unknown (Linux < 5.14).
+/// that the kernel zeroes its pages in parallel instead of on the one thread that writes first,
+/// and without one page-fault exception per small page (costly on VMs). The whole range, the
+/// partial huge pages at its ends included, in 2 MiB steps. A hint only: does nothing where
+/// MADV_POPULATE_WRITE is unknown (Linux < 5.14).
 template <class ParallelFor> void prefault_parallel(void* p, size_t bytes, uint32_t threads, const ParallelFor& parallel_for) {
 #if defined(__linux__) && defined(MADV_POPULATE_WRITE)
     constexpr uintptr_t kStep = uintptr_t{2} << 20;
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kStep - 1) & ~(kStep - 1);
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kStep - 1);
-    if (threads < 2 || end <= begin) return;
-    const uint32_t steps = static_cast<uint32_t>((end - begin) / kStep);
-    parallel_for(threads, steps, [&](uint32_t i) {
-        madvise(reinterpret_cast<void*>(begin + i * kStep), kStep, MADV_POPULATE_WRITE);
-    });
+    constexpr uintptr_t kPage = 4096;
+    if (bytes == 0) return;
+    const uintptr_t begin = reinterpret_cast<uintptr_t>(p) & ~(kPage - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes + kPage - 1) & ~(kPage - 1);
+    const uintptr_t first_step = begin & ~(kStep - 1);
+    const uint32_t steps = static_cast<uint32_t>((end - first_step + kStep - 1) / kStep);
+    auto populate = [&](uint32_t i) {
+        const uintptr_t lo = std::max(begin, first_step + i * kStep);
+        const uintptr_t hi = std::min(end, first_step + (i + 1) * kStep);
+        if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_POPULATE_WRITE);
+    };
+    if (threads < 2 || steps < 2) {
+        for (uint32_t i = 0; i < steps; ++i) populate(i);
+        return;
+    }
+    parallel_for(threads, steps, populate);
 #else
     (void)p;
     (void)bytes;
     (void)threads;
     (void)parallel_for;
 #endif
+}
+
+/// Deletes a big_array.
+struct BigArrayFree {
+    std::align_val_t align;
+    void operator()(void* p) const { ::operator delete[](p, align); }
+};
+
+/// Uninitialised storage for `count` T (an implicit-lifetime type), 64-byte aligned, and aligned
+/// to 2 MiB when at least that large (so that every page of it can be a huge page, advised as
+/// such, instead of small pages at its ends).
+template <class T> std::unique_ptr<T[], BigArrayFree> big_array(size_t count) {
+    static_assert(std::is_trivially_default_constructible_v<T> && std::is_trivially_destructible_v<T>);
+    const size_t bytes = std::max<size_t>(count, 1) * sizeof(T);
+    const std::align_val_t align{bytes >= (size_t{2} << 20) ? size_t{2} << 20 : size_t{64}};
+    std::unique_ptr<T[], BigArrayFree> a(static_cast<T*>(::operator new[](bytes, align)), BigArrayFree{align});
+    advise_huge_pages(a.get(), bytes);
+    return a;
 }
 
 /// Four floats in one SSE/NEON register (GCC/Clang vector extension); lane 3 is unused by boxes.
@@ -137,19 +168,20 @@ inline void ref_bounds(const PrimRef* refs, uint32_t begin, uint32_t end, Box4& 
 
 /// The build nodes of one tree: node 0 the root, slot 1 unused, sibling pairs from an atomic
 /// counter (any allocation order; the emitter writes the depth-first layout). Allocated once,
-/// uninitialised, for at most `capacity` nodes.
+/// uninitialised, as a big_array (a sibling pair fills one cache line), for at most `capacity`
+/// nodes.
 class NodeArena {
   public:
-    explicit NodeArena(size_t capacity)
-        : nodes_(std::make_unique_for_overwrite<BuildNode[]>(capacity)), next_(1) {
-        advise_huge_pages(nodes_.get(), capacity * sizeof(BuildNode));
-    }
+    explicit NodeArena(size_t capacity) : nodes_(big_array<BuildNode>(capacity)), capacity_(capacity), next_(1) {}
     BuildNode& operator[](uint32_t i) { return nodes_[i]; }
     const BuildNode* data() const { return nodes_.get(); }
+    size_t capacity() const { return capacity_; }
     /// Nodes in the tree including the unused slot 1 (the emitted layout has the same count).
     uint32_t node_count() const { return next_.load() + 1; }
     /// Allocates a sibling pair; returns the even index of its first node.
-    uint32_t allocate_pair() { return next_.fetch_add(2, std::memory_order_relaxed) + 1; }
+    uint32_t allocate_pair() { return allocate_pairs(1); }
+    /// Allocates `count` consecutive sibling pairs; returns the even index of the first node.
+    uint32_t allocate_pairs(uint32_t count) { return next_.fetch_add(2 * count, std::memory_order_relaxed) + 1; }
 
     void set_interior(uint32_t index, uint32_t pair) {
         nodes_[index].first = pair;
@@ -158,8 +190,8 @@ class NodeArena {
 
     /// Makes refs[begin, end) (boxed by nodes_[index]'s box, already set) a leaf, or two leaves
     /// under `index` when the range mixes triangles and analytic primitives (triangles first; the
-    /// order within each kind is kept).
-    void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end) {
+    /// order within each kind is kept; the pair from pairs.allocate_pair()).
+    template <class Pairs> void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end, Pairs& pairs) {
         uint32_t analytic = 0;
         for (uint32_t i = begin; i < end; ++i) analytic += refs[i].analytic() ? 1u : 0u;
         const uint32_t n = end - begin;
@@ -170,11 +202,12 @@ class NodeArena {
         }
         std::stable_partition(refs + begin, refs + end, [](const PrimRef& r) { return !r.analytic(); });
         const uint32_t mid = end - analytic;
-        const uint32_t pair = allocate_pair();
+        const uint32_t pair = pairs.allocate_pair();
         set_interior(index, pair);
         typed_leaf(pair, refs, begin, mid, 0);
         typed_leaf(pair + 1, refs, mid, end, format::kLeafAnalyticBit);
     }
+    void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end) { make_leaf(index, refs, begin, end, *this); }
 
   private:
     void typed_leaf(uint32_t index, const PrimRef* refs, uint32_t begin, uint32_t end, uint32_t bit) {
@@ -185,8 +218,34 @@ class NodeArena {
         nodes_[index].count = (end - begin) | bit;
     }
 
-    std::unique_ptr<BuildNode[]> nodes_;
+    std::unique_ptr<BuildNode[], BigArrayFree> nodes_;
+    size_t capacity_;
     std::atomic<uint32_t> next_;
+};
+
+/// One thread's sibling-pair allocator over a NodeArena: pairs come from blocks of kBlockPairs
+/// taken from the arena's counter, so that threads building at once neither contend on the
+/// counter nor write nodes on each other's cache lines. Each cursor leaves at most one block
+/// partly unused: an arena shared by T cursors needs T * kBlockNodes nodes beyond the tree's.
+class alignas(64) PairCursor {
+  public:
+    static constexpr uint32_t kBlockPairs = 64;
+    static constexpr uint32_t kBlockNodes = 2 * kBlockPairs;
+
+    explicit PairCursor(NodeArena& arena) : arena_(&arena) {}
+    uint32_t allocate_pair() {
+        if (next_ == end_) {
+            next_ = arena_->allocate_pairs(kBlockPairs);
+            end_ = next_ + kBlockNodes;
+        }
+        const uint32_t pair = next_;
+        next_ += 2;
+        return pair;
+    }
+
+  private:
+    NodeArena* arena_;
+    uint32_t next_ = 0, end_ = 0;
 };
 
 /// Edges a balanced split of n primitives needs below a node until every leaf holds <= leaf_size.

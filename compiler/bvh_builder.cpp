@@ -87,10 +87,27 @@ uint32_t leaf_first(uint32_t r, bool analytic, const std::vector<uint32_t>& anal
     return analytic ? before : r - before;
 }
 
+/// v.resize(count) of an empty vector, with its memory first advised for huge pages and faulted in
+/// on every thread (the resize then only writes).
+template <class T> void prefaulted_resize(std::vector<T>& v, size_t count, uint32_t threads) {
+    v.reserve(count);
+    bvh::advise_huge_pages(v.data(), count * sizeof(T));
+    bvh::prefault_parallel(v.data(), count * sizeof(T), threads,
+                           [](uint32_t t, uint32_t steps, const auto& fn) { parallel_chunks(t, steps, fn); });
+    v.resize(count);
+}
+
+/// Where emit_subtree writes: the node array and both leaf orders.
+struct EmitTarget {
+    BvhNode* nodes;
+    uint32_t* triangle_order;
+    uint32_t* analytic_order;
+};
+
 /// emit_tree's depth-first layout for the subtree of build node `from`, written at `to` with its
-/// descendants' pairs from `next` on.
-void emit_subtree(const BuildNode* build, uint32_t from, uint32_t to, uint32_t next,
-                  const std::vector<uint32_t>& analytic_at, BvhNode* out) {
+/// descendants' pairs from `next` on; each leaf also writes its refs' ids into its kind's order.
+void emit_subtree(const BuildNode* build, const PrimRef* refs, uint32_t from, uint32_t to, uint32_t next,
+                  const std::vector<uint32_t>& analytic_at, const EmitTarget& out) {
     struct Item {
         uint32_t from, to;
     };
@@ -100,14 +117,19 @@ void emit_subtree(const BuildNode* build, uint32_t from, uint32_t to, uint32_t n
     while (top != 0) {
         const Item it = stack[--top];
         const BuildNode& b = build[it.from];
-        BvhNode& node = out[it.to];
+        BvhNode& node = out.nodes[it.to];
         for (int k = 0; k < 3; ++k) {
             node.bounds_min[k] = b.lo[k];
             node.bounds_max[k] = b.hi[k];
         }
         node.count = b.count;
         if (b.count != 0) {
-            node.first = leaf_first(b.first, (b.count & kLeafAnalyticBit) != 0, analytic_at);
+            const bool analytic = (b.count & kLeafAnalyticBit) != 0;
+            node.first = leaf_first(b.first, analytic, analytic_at);
+            uint32_t* order = (analytic ? out.analytic_order : out.triangle_order) + node.first;
+            const PrimRef* r = refs + b.first;
+            const uint32_t n = b.count & format::kLeafCountMask;
+            for (uint32_t i = 0; i < n; ++i) order[i] = r[i].id();
             continue;
         }
         node.first = next;
@@ -119,40 +141,35 @@ void emit_subtree(const BuildNode* build, uint32_t from, uint32_t to, uint32_t n
 
 /// The same layout as emit_tree, from a build whose subtree node counts are known: the top of the
 /// tree is laid out serially until the subtrees are small, which are then written in parallel at
-/// the offsets their sizes give. The leaf orders are written in parallel chunks of refs.
+/// the offsets their sizes give, each with its leaves' entries of the leaf orders. `analytics`:
+/// how many of the refs are analytic (when none, no pass over the refs is needed to place them).
 void emit_tree_parallel(const BuildNode* build, const uint32_t* sizes, const PrimRef* refs, uint32_t ref_count,
-                        uint32_t threads, BvhBuildResult& out) {
+                        uint32_t analytics, uint32_t threads, BvhBuildResult& out) {
     const uint32_t node_count = sizes[0] + 1; // + the padding node
-    out.nodes.reserve(node_count);
-    bvh::advise_huge_pages(out.nodes.data(), node_count * sizeof(BvhNode));
-    bvh::prefault_parallel(out.nodes.data(), node_count * sizeof(BvhNode), threads,
-                           [](uint32_t t, uint32_t steps, const auto& fn) { parallel_chunks(t, steps, fn); });
-    out.nodes.resize(node_count);
+    prefaulted_resize(out.nodes, node_count, threads);
+    prefaulted_resize(out.triangle_order, ref_count - analytics, threads);
+    prefaulted_resize(out.analytic_order, analytics, threads);
 
-    const uint32_t chunks = std::max(1u, ref_count / bvh::kChunkPrims);
-    auto chunk_begin = [&](uint32_t c) { return static_cast<uint32_t>(uint64_t{ref_count} * c / chunks); };
-    std::vector<uint32_t> analytic_in(chunks + 1, 0);
-    parallel_chunks(threads, chunks, [&](uint32_t c) {
-        uint32_t a = 0;
-        for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) a += refs[i].analytic() ? 1u : 0u;
-        analytic_in[c + 1] = a;
-    });
-    for (uint32_t c = 0; c < chunks; ++c) analytic_in[c + 1] += analytic_in[c];
-    const uint32_t analytics = analytic_in[chunks];
-    out.triangle_order.resize(ref_count - analytics);
-    out.analytic_order.resize(analytics);
+    // Positions of the analytic refs, in increasing order (leaf_first's lookup).
     std::vector<uint32_t> analytic_at(analytics);
-    parallel_chunks(threads, chunks, [&](uint32_t c) {
-        uint32_t a = analytic_in[c], t = chunk_begin(c) - a;
-        for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) {
-            if (refs[i].analytic()) {
-                analytic_at[a] = i;
-                out.analytic_order[a++] = refs[i].id();
-            } else {
-                out.triangle_order[t++] = refs[i].id();
+    if (analytics != 0) {
+        const uint32_t chunks = std::max(1u, ref_count / bvh::kChunkPrims);
+        auto chunk_begin = [&](uint32_t c) { return static_cast<uint32_t>(uint64_t{ref_count} * c / chunks); };
+        std::vector<uint32_t> analytic_in(chunks + 1, 0);
+        parallel_chunks(threads, chunks, [&](uint32_t c) {
+            uint32_t a = 0;
+            for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) a += refs[i].analytic() ? 1u : 0u;
+            analytic_in[c + 1] = a;
+        });
+        for (uint32_t c = 0; c < chunks; ++c) analytic_in[c + 1] += analytic_in[c];
+        parallel_chunks(threads, chunks, [&](uint32_t c) {
+            uint32_t a = analytic_in[c];
+            if (a == analytic_in[c + 1]) return; // none here (analytics are usually few)
+            for (uint32_t i = chunk_begin(c); i < chunk_begin(c + 1); ++i) {
+                if (refs[i].analytic()) analytic_at[a++] = i;
             }
-        }
-    });
+        });
+    }
 
     struct Job {
         uint32_t from, to, next;
@@ -177,8 +194,9 @@ void emit_tree_parallel(const BuildNode* build, const uint32_t* sizes, const Pri
         stack.push_back({b.first + 1, j.next + 1, j.next + 2 + sizes[b.first] - 1});
         stack.push_back({b.first, j.next, j.next + 2});
     }
+    const EmitTarget target{out.nodes.data(), out.triangle_order.data(), out.analytic_order.data()};
     parallel_chunks(threads, static_cast<uint32_t>(jobs.size()), [&](uint32_t c) {
-        emit_subtree(build, jobs[c].from, jobs[c].to, jobs[c].next, analytic_at, out.nodes.data());
+        emit_subtree(build, refs, jobs[c].from, jobs[c].to, jobs[c].next, analytic_at, target);
     });
 }
 
@@ -262,8 +280,7 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
     threads = std::max(threads, 1u);
 
     const uint32_t n = static_cast<uint32_t>(triangles.size() + analytics.size());
-    auto refs = std::make_unique_for_overwrite<PrimRef[]>(n);
-    bvh::advise_huge_pages(refs.get(), size_t{n} * sizeof(PrimRef));
+    auto refs = bvh::big_array<PrimRef>(n);
     std::string bad;
     if (!make_refs(triangles, analytics, threads, refs.get(), bad)) return Status::error("BVH build: " + bad);
 
@@ -281,11 +298,12 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
         refs.reset();
         emit_tree(arena->data(), arena->node_count(), leaf_refs.data(), static_cast<uint32_t>(leaf_refs.size()), out);
     } else {
-        NodeArena arena(2 * size_t{n} + 2);
+        NodeArena arena(bvh::BinnedSahBuilder::arena_nodes(n, threads));
         bvh::BinnedSahBuilder builder(refs.get(), n, arena, bins, leaf_size, config.traversal_cost,
                                       config.intersection_cost, config.builder == BvhBuilder::Sweep);
         builder.build(threads);
-        emit_tree_parallel(arena.data(), builder.subtree_sizes(), refs.get(), n, threads, out);
+        emit_tree_parallel(arena.data(), builder.subtree_sizes(), refs.get(), n,
+                           static_cast<uint32_t>(analytics.size()), threads, out);
     }
 
     format::BvhInfo& info = out.info;

@@ -21,10 +21,10 @@ class SmallSubtree {
   public:
     /// Builds the subtree of node `index` (its box already set) over refs[begin, end) at `depth`,
     /// 1 <= end - begin <= kSmallMaxPrims: writes the refs back in leaf order and returns the
-    /// number of nodes in the subtree, `index` included.
+    /// number of nodes in the subtree, `index` included. Sibling pairs come from `pairs`.
     static uint32_t build(PrimRef* refs, uint32_t begin, uint32_t end, uint32_t depth, uint32_t index,
-                          NodeArena& nodes, uint32_t leaf_size, float ct, float ci) {
-        SmallSubtree t(refs, begin, end, nodes, leaf_size, ct, ci);
+                          NodeArena& nodes, PairCursor& pairs, uint32_t leaf_size, float ct, float ci) {
+        SmallSubtree t(refs, begin, end, nodes, pairs, leaf_size, ct, ci);
         Set root;
         root.m = end - begin;
         for (uint32_t i = 0; i < root.m; ++i) root.o[3][i] = static_cast<uint8_t>(i);
@@ -46,9 +46,9 @@ class SmallSubtree {
         uint32_t m;
     };
 
-    SmallSubtree(PrimRef* refs, uint32_t begin, uint32_t end, NodeArena& nodes, uint32_t leaf_size, float ct,
-                 float ci)
-        : refs_(refs), cursor_(begin), nodes_(nodes), leaf_size_(leaf_size), ct_(ct), ci_(ci) {
+    SmallSubtree(PrimRef* refs, uint32_t begin, uint32_t end, NodeArena& nodes, PairCursor& pairs,
+                 uint32_t leaf_size, float ct, float ci)
+        : refs_(refs), cursor_(begin), nodes_(nodes), pairs_(pairs), leaf_size_(leaf_size), ct_(ct), ci_(ci) {
         for (uint32_t i = 0; i < end - begin; ++i) {
             loc_[i] = refs[begin + i];
             lo_[i] = loc_[i].lo_xyz();
@@ -128,7 +128,7 @@ class SmallSubtree {
         }
         if (m <= leaf_size_ && (!valid || cost >= ci_ * static_cast<float>(m))) {
             for (uint32_t i = 0; i < m; ++i) refs_[cursor_ + i] = loc_[s.o[3][i]];
-            nodes_.make_leaf(index, refs_, cursor_, cursor_ + m);
+            nodes_.make_leaf(index, refs_, cursor_, cursor_ + m, pairs_);
             cursor_ += m;
             return nodes_[index].count == 0 ? 3u : 1u;
         }
@@ -164,7 +164,7 @@ class SmallSubtree {
         Box4 lbox = Box4::empty(), rbox = Box4::empty();
         for (uint32_t i = 0; i < l.m; ++i) lbox.grow(lo_[l.o[3][i]], hi_[l.o[3][i]]);
         for (uint32_t i = 0; i < r.m; ++i) rbox.grow(lo_[r.o[3][i]], hi_[r.o[3][i]]);
-        const uint32_t pair = nodes_.allocate_pair();
+        const uint32_t pair = pairs_.allocate_pair();
         nodes_.set_interior(index, pair);
         nodes_[pair].set_box(lbox);
         nodes_[pair + 1].set_box(rbox);
@@ -175,6 +175,7 @@ class SmallSubtree {
     PrimRef* refs_;
     uint32_t cursor_; ///< where the next leaf's refs go
     NodeArena& nodes_;
+    PairCursor& pairs_;
     uint32_t leaf_size_;
     float ct_, ci_;
     PrimRef loc_[kSmallMaxPrims];

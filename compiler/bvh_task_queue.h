@@ -1,7 +1,9 @@
 #pragma once
 /// \file
 /// A minimal work queue for task-parallel tree builds: tasks may push more tasks; run() returns
-/// when every task, including those pushed while running, has finished. A task that throws
+/// when every task, including those pushed while running, has finished. A task may take the index
+/// of the worker thread that runs it (0 .. threads - 1; one task at a time per worker), for
+/// per-thread state. A task that throws
 /// (std::bad_alloc under kiln-compile --max-memory) cancels the queued tasks, and run() rethrows
 /// it once every thread has stopped: no hang, no std::terminate.
 
@@ -22,6 +24,10 @@ class TaskQueue {
   public:
     /// Queues a task; callable from inside a running task. Dropped once a task has failed.
     void push(std::function<void()> task) {
+        push([t = std::move(task)](uint32_t) { t(); });
+    }
+    /// Queues a task that is told which worker runs it.
+    void push(std::function<void(uint32_t worker)> task) {
         {
             std::lock_guard<std::mutex> lock(mutex_);
             if (error_) return;
@@ -33,22 +39,22 @@ class TaskQueue {
 
     /// Runs the queue on `threads` threads (the caller's included) until it drains.
     void run(uint32_t threads) {
-        format::run_on_threads(std::max(threads, 1u), [this](uint32_t) { work(); });
+        format::run_on_threads(std::max(threads, 1u), [this](uint32_t worker) { work(worker); });
         if (error_) std::rethrow_exception(error_);
     }
 
   private:
-    void work() {
+    void work(uint32_t worker) {
         std::unique_lock<std::mutex> lock(mutex_);
         for (;;) {
             wake_.wait(lock, [this] { return !tasks_.empty() || pending_ == 0; });
             if (tasks_.empty()) return; // pending_ == 0: everything finished
-            std::function<void()> task = std::move(tasks_.front());
+            std::function<void(uint32_t)> task = std::move(tasks_.front());
             tasks_.pop_front();
             lock.unlock();
             std::exception_ptr failure;
             try {
-                task();
+                task(worker);
             } catch (...) {
                 failure = std::current_exception();
             }
@@ -64,7 +70,7 @@ class TaskQueue {
 
     std::mutex mutex_;
     std::condition_variable wake_;
-    std::deque<std::function<void()>> tasks_;
+    std::deque<std::function<void(uint32_t)>> tasks_;
     uint64_t pending_ = 0; ///< queued + running tasks
     std::exception_ptr error_; ///< the first task's exception, rethrown by run()
 };

@@ -2,13 +2,17 @@
 /// Structural invariants of the binned-SAH builder's output on real meshes and synthetic inputs.
 
 #include "compiler/bvh_builder.h"
+#include "compiler/bvh_binned_builder.h"
 #include "compiler/bvh_small_subtree.h"
+#include "compiler/bvh_task_queue.h"
 #include "format/bvh_stats.h"
 #include "tests/compiler/bvh_test_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -389,6 +393,71 @@ TEST(BvhBuild, ThreadCountDoesNotChangeTheTreeWithAnalytics) {
         EXPECT_EQ(bvh.triangle_order, first.triangle_order) << threads << " threads";
         EXPECT_EQ(bvh.analytic_order, first.analytic_order) << threads << " threads";
         EXPECT_EQ(0, std::memcmp(bvh.nodes.data(), first.nodes.data(), bvh.nodes.size() * sizeof(BvhNode)));
+    }
+}
+
+TEST(BvhBuild, MoreThreadsThanTopNodesGiveTheSameTree) {
+    // Each worker allocates node pairs from its own block of the arena: with many workers on a
+    // small input most blocks stay partly unused, which must neither overflow the arena nor show
+    // in the emitted tree.
+    TestScene scene;
+    test::add_random_triangles(scene, 40000, 0.03f, 31);
+    test::add_random_analytics(scene, 500, 32);
+    BvhBuildConfig one;
+    one.threads = 1;
+    const BvhBuildResult first = build(scene, one);
+    for (uint32_t threads : {7u, 16u}) {
+        BvhBuildConfig config;
+        config.threads = threads;
+        const BvhBuildResult bvh = build(scene, config);
+        check_invariants(scene, bvh, 4);
+        ASSERT_EQ(bvh.nodes.size(), first.nodes.size()) << threads << " threads";
+        EXPECT_EQ(bvh.triangle_order, first.triangle_order) << threads << " threads";
+        EXPECT_EQ(bvh.analytic_order, first.analytic_order) << threads << " threads";
+        EXPECT_EQ(0, std::memcmp(bvh.nodes.data(), first.nodes.data(), bvh.nodes.size() * sizeof(BvhNode)));
+    }
+}
+
+TEST(BvhBuild, PairCursorsHandOutDisjointPairsWithinTheArena) {
+    constexpr uint32_t kCursors = 3, kPairs = 1000; // 1000 pairs: several blocks per cursor
+    compiler::bvh::NodeArena arena(compiler::bvh::BinnedSahBuilder::arena_nodes(kCursors * kPairs, kCursors));
+    std::vector<compiler::bvh::PairCursor> cursors(kCursors, compiler::bvh::PairCursor(arena));
+    std::vector<uint32_t> pairs;
+    for (uint32_t i = 0; i < kPairs; ++i) {
+        for (compiler::bvh::PairCursor& c : cursors) pairs.push_back(c.allocate_pair());
+    }
+    std::sort(pairs.begin(), pairs.end());
+    EXPECT_TRUE(std::adjacent_find(pairs.begin(), pairs.end()) == pairs.end()) << "a pair handed out twice";
+    for (uint32_t p : pairs) {
+        EXPECT_EQ(p % 2, 0u);
+        EXPECT_GE(p, 2u); // 0 is the root, 1 unused
+        EXPECT_LE(size_t{p} + 2, arena.capacity());
+    }
+}
+
+TEST(BvhTaskQueue, EachWorkerRunsOneTaskAtATime) {
+    // Tasks that take their worker index use it for per-thread state (the builder's PairCursor):
+    // the index must be below the thread count and never be given to two running tasks.
+    for (uint32_t threads : {1u, 2u, 4u}) {
+        compiler::TaskQueue q;
+        std::vector<std::atomic<int>> running(threads);
+        std::atomic<int> bad{0}, ran{0};
+        for (int t = 0; t < 2000; ++t) {
+            q.push([&, threads](uint32_t w) {
+                if (w >= threads) {
+                    bad.fetch_add(1);
+                    return;
+                }
+                if (running[w].fetch_add(1) != 0) bad.fetch_add(1);
+                volatile uint32_t spin = 0;
+                for (uint32_t i = 0; i < 2000; ++i) spin = spin + i;
+                running[w].fetch_sub(1);
+                ran.fetch_add(1);
+            });
+        }
+        q.run(threads);
+        EXPECT_EQ(bad.load(), 0) << threads << " threads";
+        EXPECT_EQ(ran.load(), 2000) << threads << " threads";
     }
 }
 
