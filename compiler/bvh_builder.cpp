@@ -25,6 +25,15 @@ using bvh::BuildNode;
 using bvh::NodeArena;
 using bvh::PrimRef;
 
+/// The part of a traversal node that is the build node's as it is: its box and its leaf count.
+void copy_box_and_count(const BuildNode& b, BvhNode& node) {
+    for (int k = 0; k < 3; ++k) {
+        node.bounds_min[k] = b.lo[k];
+        node.bounds_max[k] = b.hi[k];
+    }
+    node.count = b.count;
+}
+
 /// Writes the traversal layout depth-first: at an interior node a pair is allocated at the end,
 /// then the left subtree is written, then the right. Leaves are met in PrimRef order (every
 /// builder leaves refs in leaf order), so a leaf's first primitive is the running count of its
@@ -47,11 +56,7 @@ void emit_tree(const BuildNode* build, uint32_t node_count, const PrimRef* refs,
         stack.pop_back();
         const BuildNode& b = build[it.from];
         BvhNode& node = out.nodes[it.to];
-        for (int k = 0; k < 3; ++k) {
-            node.bounds_min[k] = b.lo[k];
-            node.bounds_max[k] = b.hi[k];
-        }
-        node.count = b.count;
+        copy_box_and_count(b, node);
         if (b.count != 0) {
             const uint32_t n = b.count & format::kLeafCountMask;
             uint32_t& cursor = (b.count & kLeafAnalyticBit) != 0 ? next_ana : next_tri;
@@ -118,11 +123,7 @@ void emit_subtree(const BuildNode* build, const PrimRef* refs, uint32_t from, ui
         const Item it = stack[--top];
         const BuildNode& b = build[it.from];
         BvhNode& node = out.nodes[it.to];
-        for (int k = 0; k < 3; ++k) {
-            node.bounds_min[k] = b.lo[k];
-            node.bounds_max[k] = b.hi[k];
-        }
-        node.count = b.count;
+        copy_box_and_count(b, node);
         if (b.count != 0) {
             const bool analytic = (b.count & kLeafAnalyticBit) != 0;
             node.first = leaf_first(b.first, analytic, analytic_at);

@@ -3,6 +3,7 @@
 #include <embree3/rtcore_config.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <sstream>
@@ -92,12 +93,18 @@ Json make_document(const BenchSetup& s, Json inputs) {
 std::string render_markdown(const BenchSetup& s, const Json& doc,
                             const std::vector<std::pair<std::string, std::vector<BenchRow>>>& inputs) {
     std::ostringstream o;
+    // The bench's own threads make up most of the load; more than one runnable job beyond them
+    // means something else competed for the cores.
+    const std::string load = doc["machine"]["load_average_at_end"].get<std::string>();
+    const bool loaded = std::strtod(load.c_str(), nullptr) > static_cast<double>(s.threads) + 1.0;
     o << "# BVH builders: Kiln against Embree " << doc["embree_version"].get<std::string>() << "\n\n";
     o << "- date: " << doc["date"].get<std::string>() << ", commit: `" << s.commit << "`\n";
     o << "- machine: " << doc["machine"]["cpu"].get<std::string>() << ", "
       << doc["machine"]["hardware_threads"].get<unsigned>() << " hardware threads, " << s.threads
-      << " used; load average at the end: " << doc["machine"]["load_average_at_end"].get<std::string>()
-      << ". **The machine is shared and was loaded by other jobs: timings are noisy.**\n";
+      << " used; load average at the end: " << load << ". "
+      << (loaded ? "**The machine was loaded by other jobs (1-minute load above the threads used + 1): timings are "
+                   "noisy.**\n"
+                 : "No other load (1-minute load at most the threads used + 1).\n");
     o << "- SAH/EPO from format/bvh_stats with C_t = " << fmt(static_cast<double>(s.traversal_cost), 1)
       << ", C_i = " << fmt(static_cast<double>(s.intersection_cost), 1) << ", max leaf " << s.max_leaf_size
       << " for every builder. Embree's own BVH4 scenes (embree-scene-*) cannot be walked: they give build time "
