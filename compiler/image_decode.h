@@ -8,18 +8,26 @@
 #include "compiler/texture_import.h"
 #include "format/status.h"
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 namespace kiln::compiler {
 
+/// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).
+inline constexpr size_t kMaxTextureTexels = size_t{1} << 28;
+/// Largest float image decode_float_image accepts (16384 x 8192 texels, an environment map of
+/// 1.5 GiB as RGB floats).
+inline constexpr size_t kMaxFloatImageTexels = size_t{1} << 27;
+
 /// Whether this build decodes images (false in kiln-compile-lite).
 bool image_decoding_available();
 
 /// Reads the image file at `path` as floats (any format OpenImageIO reads; HDR and EXR keep their
 /// range): `channels` values per texel, row-major from the top-left. `what` names the use in
-/// messages ("environment map"). Sizes outside [1, 65536] per side are refused.
+/// messages ("environment map"); at most 4 channels are read (`channels` <= 4). Sizes outside
+/// [1, 65536] per side or above kMaxFloatImageTexels are refused.
 Status decode_float_image(const std::string& path, const std::string& what, uint32_t& width, uint32_t& height,
                           int& channels, std::vector<float>& texels);
 

@@ -4,9 +4,30 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
+
 namespace kiln::compiler {
 
 bool image_decoding_available() { return true; }
+
+namespace {
+
+/// Whether `spec` is a 2D image Kiln decodes: [1, 65536] per side and at most `max_texels`
+/// texels, so that a few bytes of hostile header cannot make the compiler allocate gigabytes
+/// (it allocates width x height x min(channels, 4) values before OpenImageIO reads the data).
+Status check_size(const OIIO::ImageSpec& spec, size_t max_texels, const std::string& what) {
+    const bool sides = spec.width > 0 && spec.height > 0 && spec.width <= 65536 && spec.height <= 65536;
+    if (!sides || spec.depth != 1 || spec.nchannels <= 0)
+        return Status::error(what + " size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                             " unsupported (expected 2D, [1, 65536] per side)");
+    const size_t texels = static_cast<size_t>(spec.width) * static_cast<size_t>(spec.height);
+    if (texels > max_texels)
+        return Status::error(what + " size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                             " has more than " + std::to_string(max_texels) + " texels, Kiln's limit");
+    return Status::success();
+}
+
+} // namespace
 
 Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
                     DecodedImage& out) {
@@ -26,11 +47,8 @@ Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hi
         return Status::error(where + ": cannot decode image '" + name_hint + "'" + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.width > 65536 || spec.height > 65536 || spec.depth != 1 ||
-        spec.nchannels <= 0)
-        return Status::error(where + ": image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
-                             " unsupported (expected 2D, [1, 65536] per side)");
-    const int channels = spec.nchannels;
+    KILN_TRY(check_size(spec, kMaxTextureTexels, where + ": image"));
+    const int channels = std::min(spec.nchannels, 4); // RGBA at most: further channels are not read
     const size_t texels = static_cast<size_t>(spec.width) * static_cast<size_t>(spec.height);
     std::vector<uint8_t> raw(texels * static_cast<size_t>(channels));
     if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, raw.data())) {
@@ -65,12 +83,8 @@ Status decode_float_image(const std::string& path, const std::string& what, uint
         return Status::error(path + ": cannot read " + what + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.width > 65536 || spec.height > 65536 || spec.depth != 1 ||
-        spec.nchannels <= 0) {
-        return Status::error(path + ": " + what + " size " + std::to_string(spec.width) + "x" +
-                             std::to_string(spec.height) + " unsupported (expected 2D, [1, 65536] per side)");
-    }
-    channels = spec.nchannels;
+    KILN_TRY(check_size(spec, kMaxFloatImageTexels, path + ": " + what));
+    channels = std::min(spec.nchannels, 4);
     texels.assign(size_t(spec.width) * size_t(spec.height) * size_t(channels), 0.0f);
     if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, texels.data())) {
         return Status::error(path + ": cannot decode " + what + ": " + in->geterror());

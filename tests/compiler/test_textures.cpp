@@ -2,6 +2,7 @@
 // decoding, mip chains, deduplication, and the Textures / TexturePixels sections of compiled files.
 
 #include "compiler/compile.h"
+#include "compiler/image_decode.h"
 #include "compiler/mesh_import.h"
 #include "compiler/texture_mips.h"
 #include "format/reader.h"
@@ -263,6 +264,54 @@ TEST(Textures, UndecodableImageIsAnError) {
     const kiln::Status s = kiln::compiler::import_mesh(p.string(), glm::mat4(1.0f), kNone, "", ir);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message().find("/images/0"), std::string::npos) << s.message();
+}
+
+/// A 24-bit BMP header (no pixel data) declaring width x height: BMP has no checksum, so a
+/// hostile header is a few bytes.
+std::vector<uint8_t> bmp_header(int32_t width, int32_t height) {
+    std::vector<uint8_t> b(54, 0);
+    auto put32 = [&](size_t at, uint32_t v) {
+        for (int i = 0; i < 4; ++i) b[at + i] = static_cast<uint8_t>(v >> (8 * i));
+    };
+    b[0] = 'B';
+    b[1] = 'M';
+    put32(2, 54 + 3 * 4);       // file size as declared (the pixels are missing)
+    put32(10, 54);              // pixel data offset
+    put32(14, 40);              // BITMAPINFOHEADER
+    put32(18, static_cast<uint32_t>(width));
+    put32(22, static_cast<uint32_t>(height));
+    b[26] = 1;                  // planes
+    b[28] = 24;                 // bits per pixel
+    return b;
+}
+
+TEST(Textures, HugeDeclaredImageIsRefusedBeforeItsPixelsAreAllocated) {
+    // 20000 x 20000 is within 65536 per side but above kMaxTextureTexels: refused by size, not
+    // by a failed read after allocating 1.2 GB.
+    kiln::compiler::DecodedImage image;
+    const kiln::Status s = kiln::compiler::decode_image(bmp_header(20000, 20000), "big.bmp", "big.bmp", image);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("20000x20000"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("Kiln's limit"), std::string::npos) << s.message();
+    // The same header at a size within the limit gets as far as reading the (missing) pixels.
+    const kiln::Status small = kiln::compiler::decode_image(bmp_header(3, 4), "small.bmp", "small.bmp", image);
+    if (!small.ok()) {
+        EXPECT_EQ(small.message().find("Kiln's limit"), std::string::npos) << small.message();
+    }
+}
+
+TEST(Textures, HugeDeclaredEnvironmentMapIsRefusedBySize) {
+    const fs::path dir = kiln::test::temp_dir("env-huge");
+    std::ofstream(dir / "huge.hdr", std::ios::binary) << "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 20000 +X 20000\n";
+    uint32_t w = 0, h = 0;
+    int channels = 0;
+    std::vector<float> texels;
+    const kiln::Status s =
+        kiln::compiler::decode_float_image((dir / "huge.hdr").string(), "environment map", w, h, channels, texels);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("huge.hdr"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("Kiln's limit"), std::string::npos) << s.message();
+    EXPECT_TRUE(texels.empty());
 }
 
 } // namespace
