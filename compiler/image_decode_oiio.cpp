@@ -5,6 +5,8 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <exception>
+#include <new>
 
 namespace kiln::compiler {
 
@@ -27,10 +29,21 @@ Status check_size(const OIIO::ImageSpec& spec, size_t max_texels, const std::str
     return Status::success();
 }
 
-} // namespace
+/// Runs `decode`, turning an exception from OpenImageIO into an error naming `where`: OIIO 2.4's
+/// readers throw on some malformed files (std::length_error from the BMP RLE reader: fuzz finding
+/// 9), and an allocation that fails for a declared size is an error of that image too.
+template <class Decode> Status guarded(const std::string& where, const Decode& decode) {
+    try {
+        return decode();
+    } catch (const std::bad_alloc&) {
+        return Status::error(where + ": out of memory while decoding the image (its declared size is too large?)");
+    } catch (const std::exception& e) {
+        return Status::error(where + ": OpenImageIO failed on the image: " + e.what());
+    }
+}
 
-Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
-                    DecodedImage& out) {
+Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::string& name_hint,
+                              const std::string& where, DecodedImage& out) {
     if (encoded.empty()) return Status::error(where + ": image data is empty");
     std::vector<uint8_t> without_profile; // OIIO 2.4 overreads malformed ICC profiles (image_icc.h)
     if (strip_icc_profiles(encoded, without_profile)) encoded = without_profile;
@@ -75,8 +88,8 @@ Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hi
     return Status::success();
 }
 
-Status decode_float_image(const std::string& path, const std::string& what, uint32_t& width, uint32_t& height,
-                          int& channels, std::vector<float>& texels) {
+Status decode_float_image_unguarded(const std::string& path, const std::string& what, uint32_t& width,
+                                    uint32_t& height, int& channels, std::vector<float>& texels) {
     auto in = OIIO::ImageInput::open(path);
     if (!in) {
         const std::string msg = OIIO::geterror();
@@ -93,6 +106,20 @@ Status decode_float_image(const std::string& path, const std::string& what, uint
     width = uint32_t(spec.width);
     height = uint32_t(spec.height);
     return Status::success();
+}
+
+} // namespace
+
+Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
+                    DecodedImage& out) {
+    return guarded(where, [&] { return decode_image_unguarded(encoded, name_hint, where, out); });
+}
+
+Status decode_float_image(const std::string& path, const std::string& what, uint32_t& width, uint32_t& height,
+                          int& channels, std::vector<float>& texels) {
+    return guarded(path + ": " + what, [&] {
+        return decode_float_image_unguarded(path, what, width, height, channels, texels);
+    });
 }
 
 } // namespace kiln::compiler

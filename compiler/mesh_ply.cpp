@@ -92,6 +92,10 @@ class AsciiSource {
         pos_ = static_cast<size_t>(ptr - data_.data());
         return true;
     }
+    /// Bytes not read yet.
+    size_t remaining() const { return data_.size() - pos_; }
+    /// The fewest bytes one value takes (a digit; separators not counted).
+    static size_t min_bytes(PlyType) { return 1; }
     std::string where() const {
         std::string s(1, ':');
         s += std::to_string(line_);
@@ -129,6 +133,8 @@ class BinarySource {
         }
         return true;
     }
+    size_t remaining() const { return data_.size() - pos_; }
+    static size_t min_bytes(PlyType t) { return type_size(t); }
     std::string where() const { return " (byte offset " + std::to_string(pos_) + ")"; }
 
   private:
@@ -162,6 +168,15 @@ Role vertex_role(const std::string& n) {
 template <class Source>
 Status read_body(const std::string& path, Source& src, const std::vector<PlyElement>& elements, PlyMesh& mesh) {
     for (const PlyElement& el : elements) {
+        // Each entry takes at least this many bytes (a list at least its count): a header may not
+        // declare more entries than the rest of the file can hold, so that its counts cannot make
+        // the importer allocate far more than the file (fuzz finding 10).
+        size_t entry_bytes = 0;
+        for (const PlyProperty& p : el.properties) entry_bytes += Source::min_bytes(p.is_list ? p.count_type : p.type);
+        if (entry_bytes != 0 && el.count > src.remaining() / entry_bytes)
+            return Status::error(path + src.where() + ": element '" + el.name + "' declares " +
+                                 std::to_string(el.count) + " entries, more than the " +
+                                 std::to_string(src.remaining()) + " bytes left in the file can hold");
         if (el.kind == ElementKind::Vertex) {
             mesh.positions.resize(el.count);
             if (mesh.has_normals) mesh.normals.resize(el.count);
@@ -170,6 +185,7 @@ Status read_body(const std::string& path, Source& src, const std::vector<PlyElem
         std::vector<int64_t>* list_out = el.kind == ElementKind::Face        ? &mesh.face_indices
                                          : el.kind == ElementKind::Tristrips ? &mesh.strip_indices
                                                                              : nullptr;
+        if (el.properties.empty()) continue; // nothing stored, however many entries it declares
         for (uint64_t i = 0; i < el.count; ++i) {
             for (const PlyProperty& p : el.properties) {
                 auto fail = [&](const char* what) {

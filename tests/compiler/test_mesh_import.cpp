@@ -412,6 +412,26 @@ TEST(MeshImport, NonFiniteUvsBecomeZeroSoTheFileStaysValid) {
     EXPECT_FLOAT_EQ(a.uv2[0], 0.75f);
 }
 
+TEST(MeshImport, PlyCountsLargerThanTheFileAreRefusedBeforeAllocating) {
+    // Fuzz finding 10: a header declaring 4.5 billion vertices made the importer allocate 54 GB.
+    const fs::path dir = kiln::test::temp_dir("ply-huge");
+    const std::string header_a = "ply\nformat ascii 1.0\nelement vertex 4530000000\nproperty float x\n"
+                                 "property float y\nproperty float z\nelement face 1\n"
+                                 "property list uchar int vertex_indices\nend_header\n0 0 0\n";
+    write_file(dir / "a.ply", header_a);
+    const std::string header_b = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\nelement face 1\n"
+                                 "property list uchar int vertex_indices\nend_header\n" + std::string(35, '\0');
+    write_file(dir / "b.ply", header_b); // 36 bytes of vertices needed, 35 there
+    for (const char* name : {"a.ply", "b.ply"}) {
+        SceneIR ir;
+        const kiln::Status s = import(dir / name, ir);
+        ASSERT_FALSE(s.ok()) << name;
+        EXPECT_NE(s.message().find(name), std::string::npos) << s.message();
+        EXPECT_NE(s.message().find("element 'vertex' declares"), std::string::npos) << s.message();
+    }
+}
+
 TEST(MeshImport, PlyBinaryBigEndianDoubles) {
     const fs::path dir = kiln::test::temp_dir("ply-be");
     std::string s = "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
