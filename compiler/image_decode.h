@@ -21,6 +21,11 @@ inline constexpr size_t kMaxTextureTexels = size_t{1} << 28;
 /// 1.5 GiB as RGB floats).
 inline constexpr size_t kMaxFloatImageTexels = size_t{1} << 27;
 
+/// The most texels an image may declare per byte of its file. Lossless codecs top out far below
+/// it (deflate about 1032:1 on the raw bytes, so a 1-bit PNG ~8000 texels per byte; RLE and LZW
+/// formats less; JPEG a few hundred); a header past it is corrupt or hostile.
+inline constexpr size_t kMaxTexelsPerEncodedByte = 16384;
+
 /// Whether this build decodes images (false in kiln-compile-lite).
 bool image_decoding_available();
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <exception>
+#include <filesystem>
 #include <new>
 
 namespace kiln::compiler {
@@ -14,18 +15,23 @@ bool image_decoding_available() { return true; }
 
 namespace {
 
-/// Whether `spec` is a 2D image Kiln decodes: [1, 65536] per side and at most `max_texels`
-/// texels, so that a few bytes of hostile header cannot make the compiler allocate gigabytes
-/// (it allocates width x height x min(channels, 4) values before OpenImageIO reads the data).
-Status check_size(const OIIO::ImageSpec& spec, size_t max_texels, const std::string& what) {
+/// Whether `spec` is a 2D image Kiln decodes: [1, 65536] per side, at most `max_texels` texels,
+/// and at most kMaxTexelsPerEncodedByte texels per byte of the `encoded_bytes` it came from
+/// (0: unknown, not checked), so that a few bytes of hostile header cannot make the compiler
+/// allocate gigabytes (it allocates the whole image before OpenImageIO reads the data, and some
+/// decoders make up the missing rows of a truncated file: fuzz finding 11).
+Status check_size(const OIIO::ImageSpec& spec, size_t max_texels, size_t encoded_bytes, const std::string& what) {
     const bool sides = spec.width > 0 && spec.height > 0 && spec.width <= 65536 && spec.height <= 65536;
+    const std::string size = std::to_string(spec.width) + "x" + std::to_string(spec.height);
     if (!sides || spec.depth != 1 || spec.nchannels <= 0)
-        return Status::error(what + " size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
-                             " unsupported (expected 2D, [1, 65536] per side)");
+        return Status::error(what + " size " + size + " unsupported (expected 2D, [1, 65536] per side)");
     const size_t texels = static_cast<size_t>(spec.width) * static_cast<size_t>(spec.height);
     if (texels > max_texels)
-        return Status::error(what + " size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
-                             " has more than " + std::to_string(max_texels) + " texels, Kiln's limit");
+        return Status::error(what + " size " + size + " has more than " + std::to_string(max_texels) +
+                             " texels, Kiln's limit");
+    if (encoded_bytes != 0 && texels / kMaxTexelsPerEncodedByte > encoded_bytes)
+        return Status::error(what + " declares " + size + " texels in a file of " + std::to_string(encoded_bytes) +
+                             " bytes, more than any encoding Kiln reads can hold (a corrupt or truncated file)");
     return Status::success();
 }
 
@@ -45,6 +51,8 @@ template <class Decode> Status guarded(const std::string& where, const Decode& d
 Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::string& name_hint,
                               const std::string& where, DecodedImage& out) {
     if (encoded.empty()) return Status::error(where + ": image data is empty");
+    std::string problem;
+    if (png_chunk_past_end(encoded, problem)) return Status::error(where + ": " + problem);
     std::vector<uint8_t> without_profile; // OIIO 2.4 overreads malformed ICC profiles (image_icc.h)
     if (strip_icc_profiles(encoded, without_profile)) encoded = without_profile;
     OIIO::Filesystem::IOMemReader reader(encoded.data(), encoded.size());
@@ -60,31 +68,27 @@ Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::strin
         return Status::error(where + ": cannot decode image '" + name_hint + "'" + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();
-    KILN_TRY(check_size(spec, kMaxTextureTexels, where + ": image"));
+    KILN_TRY(check_size(spec, kMaxTextureTexels, encoded.size(), where + ": image"));
     const int channels = std::min(spec.nchannels, 4); // RGBA at most: further channels are not read
     const size_t texels = static_cast<size_t>(spec.width) * static_cast<size_t>(spec.height);
-    std::vector<uint8_t> raw(texels * static_cast<size_t>(channels));
-    if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, raw.data())) {
+    // Straight into the RGBA buffer, `channels` bytes at a 4-byte stride (one buffer, not two),
+    // then widened in place.
+    std::vector<uint8_t> rgba(texels * 4u);
+    if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, rgba.data(), 4)) {
         const std::string msg = in->geterror();
         return Status::error(where + ": cannot decode image '" + name_hint + "': " + msg);
     }
     in->close();
-    out.width = static_cast<uint32_t>(spec.width);
-    out.height = static_cast<uint32_t>(spec.height);
-    out.rgba.resize(texels * 4u);
-    for (size_t i = 0; i < texels; ++i) {
-        const uint8_t* s = raw.data() + i * static_cast<size_t>(channels);
-        uint8_t* d = out.rgba.data() + i * 4u;
-        if (channels <= 2) {
-            d[0] = d[1] = d[2] = s[0];
-            d[3] = channels == 2 ? s[1] : 255;
-        } else {
-            d[0] = s[0];
-            d[1] = s[1];
-            d[2] = s[2];
-            d[3] = channels >= 4 ? s[3] : 255;
+    if (channels < 4) {
+        for (size_t i = 0; i < texels; ++i) {
+            uint8_t* d = rgba.data() + i * 4u;
+            d[3] = channels == 2 ? d[1] : 255;
+            if (channels <= 2) d[1] = d[2] = d[0];
         }
     }
+    out.width = static_cast<uint32_t>(spec.width);
+    out.height = static_cast<uint32_t>(spec.height);
+    out.rgba = std::move(rgba);
     return Status::success();
 }
 
@@ -96,7 +100,9 @@ Status decode_float_image_unguarded(const std::string& path, const std::string& 
         return Status::error(path + ": cannot read " + what + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();
-    KILN_TRY(check_size(spec, kMaxFloatImageTexels, path + ": " + what));
+    std::error_code ec;
+    const uintmax_t file_bytes = std::filesystem::file_size(path, ec);
+    KILN_TRY(check_size(spec, kMaxFloatImageTexels, ec ? 0 : static_cast<size_t>(file_bytes), path + ": " + what));
     channels = std::min(spec.nchannels, 4);
     texels.assign(size_t(spec.width) * size_t(spec.height) * size_t(channels), 0.0f);
     if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, texels.data())) {

@@ -1,7 +1,9 @@
 #include "compiler/image_icc.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
+#include <string>
 
 namespace kiln::compiler {
 namespace {
@@ -74,6 +76,27 @@ bool strip_icc_profiles(std::span<const uint8_t> encoded, std::vector<uint8_t>& 
     }
     out.insert(out.end(), encoded.begin() + static_cast<ptrdiff_t>(kept_from), encoded.end());
     return true;
+}
+
+bool png_chunk_past_end(std::span<const uint8_t> b, std::string& problem) {
+    if (b.size() < sizeof(kPngSignature) || std::memcmp(b.data(), kPngSignature, sizeof(kPngSignature)) != 0)
+        return false;
+    size_t pos = sizeof(kPngSignature);
+    while (pos + 8 <= b.size()) {
+        const uint64_t length = be32(&b[pos]);
+        const std::string type(reinterpret_cast<const char*>(&b[pos + 4]), 4);
+        if (pos + 12 + length > b.size()) {
+            std::string printable;
+            for (char c : type) printable += std::isalpha(static_cast<unsigned char>(c)) ? c : '?';
+            problem = "PNG chunk '" + printable + "' at byte " + std::to_string(pos) + " declares " +
+                      std::to_string(length) + " bytes, past the end of the " + std::to_string(b.size()) +
+                      "-byte file (truncated or corrupt)";
+            return true;
+        }
+        if (type == "IEND") return false;
+        pos += static_cast<size_t>(12 + length);
+    }
+    return false;
 }
 
 } // namespace kiln::compiler

@@ -84,6 +84,24 @@ TEST(IccStrip, JpegLosesOnlyIccApp2Segments) {
     EXPECT_FALSE(strip_icc_profiles(cat({soi, app0, xmp, dqt, scan}), out));
 }
 
+TEST(PngChunks, ChunkLongerThanTheFileIsFoundBeforeTheDecoder) {
+    // Fuzz finding 12: a tEXt chunk declaring ~1.7 GB in a 310-byte file made libpng allocate and
+    // zero it inside OpenImageIO.
+    const Bytes ihdr = png_chunk("IHDR", std::string(13, 'h')), iend = png_chunk("IEND", "");
+    Bytes text = png_chunk("tEXt", "Software\0x");
+    text[0] = 0x67; // length 0x67000008
+    std::string problem;
+    EXPECT_TRUE(png_chunk_past_end(png_of({ihdr, text, iend}), problem));
+    EXPECT_NE(problem.find("PNG chunk 'tEXt' at byte 33 declares 1728053256 bytes"), std::string::npos) << problem;
+    EXPECT_FALSE(png_chunk_past_end(png_of({ihdr, png_chunk("tEXt", "Software\0x"), iend}), problem));
+    EXPECT_FALSE(png_chunk_past_end(Bytes{'B', 'M', 0, 0}, problem)); // not a PNG
+    // Through decode_image: refused with the chunk named, before OpenImageIO.
+    DecodedImage image;
+    const Status s = decode_image(png_of({ihdr, text, iend}), "t.png", "t.png", image);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("t.png: PNG chunk 'tEXt'"), std::string::npos) << s.message();
+}
+
 TEST(IccStrip, PngWithAGarbledProfileDecodesLikeTheOriginal) {
     // A real PNG with an ICC profile (from the image fuzz corpus), then the same file with the
     // profile's bytes garbled (OpenImageIO 2.4 overreads such a profile: fuzz finding 8).

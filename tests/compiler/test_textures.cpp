@@ -15,6 +15,7 @@
 
 #include <array>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 
@@ -298,6 +299,36 @@ TEST(Textures, HugeDeclaredImageIsRefusedBeforeItsPixelsAreAllocated) {
     if (!small.ok()) {
         EXPECT_EQ(small.message().find("Kiln's limit"), std::string::npos) << small.message();
     }
+}
+
+TEST(Textures, HeaderDeclaringFarMoreTexelsThanTheFileHoldsIsRefused) {
+    // Fuzz finding 11: a 746-byte JPEG declaring ~16000 x 15000 decoded (libjpeg makes up the
+    // missing rows) into gigabytes. 8000 x 8000 is within kMaxTextureTexels, but not from 54 bytes.
+    kiln::compiler::DecodedImage image;
+    const kiln::Status s = kiln::compiler::decode_image(bmp_header(8000, 8000), "big.bmp", "big.bmp", image);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("8000x8000 texels in a file of 54 bytes"), std::string::npos) << s.message();
+    // A real, highly compressed image passes: a constant 2048 x 2048 grey PNG (a few KB).
+    const fs::path dir = kiln::test::temp_dir("tex-flat");
+    const std::string png = (dir / "flat.png").string();
+    {
+        auto out = OIIO::ImageOutput::create(png);
+        ASSERT_TRUE(out);
+        const OIIO::ImageSpec spec(2048, 2048, 1, OIIO::TypeDesc::UINT8);
+        ASSERT_TRUE(out->open(png, spec));
+        const std::vector<uint8_t> pixels(2048 * 2048, 77);
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixels.data()));
+        out->close();
+    }
+    std::ifstream f(png, std::ios::binary);
+    const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    ASSERT_LT(bytes.size(), 2048u * 2048u / 100u); // compressed over 100:1
+    const kiln::Status ok = kiln::compiler::decode_image(bytes, "flat.png", "flat.png", image);
+    ASSERT_TRUE(ok.ok()) << ok.message();
+    EXPECT_EQ(image.width, 2048u);
+    EXPECT_EQ(image.rgba[0], 77);
+    EXPECT_EQ(image.rgba[2], 77);
+    EXPECT_EQ(image.rgba[3], 255);
 }
 
 TEST(Textures, HugeDeclaredEnvironmentMapIsRefusedBySize) {
