@@ -15,8 +15,6 @@
 
 namespace kiln::compiler {
 
-/// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).
-inline constexpr size_t kMaxTextureTexels = size_t{1} << 28;
 /// Largest float image decode_float_image accepts (16384 x 8192 texels, an environment map of
 /// 1.5 GiB as RGB floats).
 inline constexpr size_t kMaxFloatImageTexels = size_t{1} << 27;

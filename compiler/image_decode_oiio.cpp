@@ -49,7 +49,7 @@ template <class Decode> Status guarded(const std::string& where, const Decode& d
 }
 
 Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::string& name_hint,
-                              const std::string& where, DecodedImage& out) {
+                              const std::string& where, DecodedImage& out, size_t max_texels) {
     if (encoded.empty()) return Status::error(where + ": image data is empty");
     std::string problem;
     if (png_chunk_past_end(encoded, problem)) return Status::error(where + ": " + problem);
@@ -68,7 +68,7 @@ Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::strin
         return Status::error(where + ": cannot decode image '" + name_hint + "'" + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();
-    KILN_TRY(check_size(spec, kMaxTextureTexels, encoded.size(), where + ": image"));
+    KILN_TRY(check_size(spec, std::min(max_texels, kMaxTextureTexels), encoded.size(), where + ": image"));
     const int channels = std::min(spec.nchannels, 4); // RGBA at most: further channels are not read
     const size_t texels = static_cast<size_t>(spec.width) * static_cast<size_t>(spec.height);
     // Straight into the RGBA buffer, `channels` bytes at a 4-byte stride (one buffer, not two),
@@ -117,8 +117,8 @@ Status decode_float_image_unguarded(const std::string& path, const std::string& 
 } // namespace
 
 Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
-                    DecodedImage& out) {
-    return guarded(where, [&] { return decode_image_unguarded(encoded, name_hint, where, out); });
+                    DecodedImage& out, size_t max_texels) {
+    return guarded(where, [&] { return decode_image_unguarded(encoded, name_hint, where, out, max_texels); });
 }
 
 Status decode_float_image(const std::string& path, const std::string& what, uint32_t& width, uint32_t& height,

@@ -6,6 +6,7 @@
 #include "compiler/scene_ir.h"
 #include "format/status.h"
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -24,8 +25,13 @@ struct DecodedImage {
 /// file name whose extension picks the decoder (".png", ".jpg"); `where` prefixes error messages.
 /// Grey images are replicated to RGB, missing alpha is 255, extra channels are dropped, other
 /// bit depths are converted to 8 bits.
+/// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).
+inline constexpr size_t kMaxTextureTexels = size_t{1} << 28;
+
+/// Images of more than min(max_texels, kMaxTextureTexels) texels are refused on their header (the
+/// image fuzz target passes less, to stay within its memory budget).
 Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
-                    DecodedImage& out);
+                    DecodedImage& out, size_t max_texels = kMaxTextureTexels);
 
 /// How a texture is sampled and stored.
 struct TextureRequest {

@@ -22,7 +22,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static const char* const kHints[] = {"image.png", "image.jpg", "image.hdr", "image.bmp"};
     const char* hint = kHints[data[0] % 4];
     compiler::DecodedImage image;
-    if (!compiler::decode_image({data + 1, size - 1}, hint, "fuzz", image).ok()) return 0;
+    // 2048 x 2048 at most: decoding, two mip chains and ASan's shadow of a 2^28-texel image would
+    // not fit libFuzzer's 2 GB; the size checks themselves are the same code at any limit.
+    constexpr size_t kFuzzMaxTexels = size_t{1} << 22;
+    if (!compiler::decode_image({data + 1, size - 1}, hint, "fuzz", image, kFuzzMaxTexels).ok()) return 0;
     if (image.rgba.size() != size_t{image.width} * image.height * 4) fuzz::finding("decoded size mismatch");
     compiler::SceneIR scene;
     compiler::TextureRequest request;
