@@ -32,7 +32,7 @@ set(KILN_COMPILER_SOURCES
     emit.cpp
     environment_import.cpp
     gltf_textures.cpp
-    image_icc.cpp
+    image_bytes.cpp
     light_tables.cpp
     mesh_gltf.cpp
     mesh_import.cpp

@@ -1,5 +1,5 @@
 #include "compiler/image_decode.h"
-#include "compiler/image_icc.h"
+#include "compiler/image_bytes.h"
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -52,8 +52,9 @@ Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::strin
                               const std::string& where, DecodedImage& out, size_t max_texels) {
     if (encoded.empty()) return Status::error(where + ": image data is empty");
     std::string problem;
-    if (png_chunk_past_end(encoded, problem)) return Status::error(where + ": " + problem);
-    std::vector<uint8_t> without_profile; // OIIO 2.4 overreads malformed ICC profiles (image_icc.h)
+    ImageFormat format{};
+    if (!check_encoded_image(encoded, format, problem)) return Status::error(where + ": " + problem);
+    std::vector<uint8_t> without_profile; // OIIO 2.4 overreads malformed ICC profiles (image_bytes.h)
     if (strip_icc_profiles(encoded, without_profile)) encoded = without_profile;
     OIIO::Filesystem::IOMemReader reader(encoded.data(), encoded.size());
     // glTF colours are straight (unassociated) alpha: read the stored values, never premultiplied.
@@ -62,9 +63,13 @@ Status decode_image_unguarded(std::span<const uint8_t> encoded, const std::strin
     // With a config, OIIO 2.4 only sees the memory reader through this attribute.
     void* proxy = &reader;
     config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    auto in = OIIO::ImageInput::open(name_hint, &config, &reader);
-    if (!in) {
-        const std::string msg = OIIO::geterror();
+    // The reader check_encoded_image chose, created without opening: ImageInput::open would hand
+    // bytes that reader refuses to every other reader OpenImageIO has (image_bytes.h).
+    const char* file_name = reader_file_name(format);
+    auto in = OIIO::ImageInput::create(file_name, false, &config, &reader);
+    OIIO::ImageSpec opened;
+    if (!in || !in->open(file_name, opened, config)) {
+        const std::string msg = in ? in->geterror() : OIIO::geterror();
         return Status::error(where + ": cannot decode image '" + name_hint + "'" + (msg.empty() ? "" : ": " + msg));
     }
     const OIIO::ImageSpec& spec = in->spec();

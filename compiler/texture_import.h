@@ -21,15 +21,16 @@ struct DecodedImage {
     std::vector<uint8_t> rgba; ///< width * height * 4 bytes
 };
 
-/// Decodes `encoded` (the bytes of an image file) with OpenImageIO, from memory. `name_hint` is a
-/// file name whose extension picks the decoder (".png", ".jpg"); `where` prefixes error messages.
-/// Grey images are replicated to RGB, missing alpha is 255, extra channels are dropped, other
-/// bit depths are converted to 8 bits.
 /// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).
 inline constexpr size_t kMaxTextureTexels = size_t{1} << 28;
 
-/// Images of more than min(max_texels, kMaxTextureTexels) texels are refused on their header (the
-/// image fuzz target passes less, to stay within its memory budget).
+/// Decodes `encoded` (the bytes of an image file) with OpenImageIO, from memory. The decoder is
+/// chosen from the bytes' signature (PNG, JPEG, BMP, Radiance HDR, WebP: image_bytes.h), never
+/// from a name; `name_hint` (the file name or MIME-derived name) and `where` go into error
+/// messages. Grey images are replicated to RGB, missing alpha is 255, extra channels are dropped,
+/// other bit depths are converted to 8 bits. Images of more than min(max_texels,
+/// kMaxTextureTexels) texels are refused on their header (the image fuzz target passes less, to
+/// stay within its memory budget).
 Status decode_image(std::span<const uint8_t> encoded, const std::string& name_hint, const std::string& where,
                     DecodedImage& out, size_t max_texels = kMaxTextureTexels);
 

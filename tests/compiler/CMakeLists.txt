@@ -6,7 +6,7 @@ kiln_add_test(test_bvh
     LIBS kiln_compiler kiln_runtime_core)
 kiln_find_openimageio() # the texture tests write PNG files
 kiln_add_test(test_textures
-    SOURCES test_textures.cpp test_image_icc.cpp
+    SOURCES test_textures.cpp test_image_bytes.cpp
     LIBS kiln_compiler OpenImageIO::OpenImageIO)
 # glTF TEXCOORD_1 and KHR_materials_ior end to end: compiled files shaded through the scene view.
 kiln_add_test(test_texcoord1

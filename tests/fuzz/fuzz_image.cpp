@@ -1,18 +1,17 @@
 /// \file
 /// Fuzz target: Kiln's image decoding wrapper (decode_image over OpenImageIO, from memory) and the
-/// texture path after it (add_texture: mip chain, dedupe). The first byte picks the decoder hint,
-/// the rest is the encoded image.
+/// texture path after it (add_texture: mip chain, dedupe). The first byte picks the name hint
+/// decode_image is given (it only appears in messages: the decoder is chosen from the bytes), the
+/// rest is the encoded image.
 
 #include "compiler/texture_import.h"
 #include "tests/fuzz/fuzz_support.h"
 
 #include <OpenImageIO/imageio.h>
 
-/// One OIIO worker thread, and no fallback to every other reader when the hinted one refuses the
-/// bytes (OIIO tries all ~40 readers on each failure: that made the target run at ~15 inputs/s).
+/// One OIIO worker thread.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     OIIO::attribute("threads", 1);
-    OIIO::attribute("try_all_readers", 0);
     return 0;
 }
 

@@ -1,4 +1,4 @@
-#include "compiler/image_icc.h"
+#include "compiler/image_bytes.h"
 #include "compiler/texture_import.h"
 #include "tests/test_support.h"
 
@@ -100,6 +100,87 @@ TEST(PngChunks, ChunkLongerThanTheFileIsFoundBeforeTheDecoder) {
     const Status s = decode_image(png_of({ihdr, text, iend}), "t.png", "t.png", image);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message().find("t.png: PNG chunk 'tEXt'"), std::string::npos) << s.message();
+}
+
+/// A BMP file header and BITMAPINFOHEADER (3 x 2, 8 bits) with `compression`, and no pixels.
+Bytes bmp_start(uint32_t compression) {
+    Bytes b(54, 0);
+    b[0] = 'B';
+    b[1] = 'M';
+    b[14] = 40; // BITMAPINFOHEADER
+    b[18] = 3;  // 3 x 2 texels
+    b[22] = 2;
+    b[26] = 1;
+    b[28] = 8;
+    b[30] = static_cast<uint8_t>(compression);
+    return b;
+}
+
+TEST(EncodedImage, FormatComesFromTheSignature) {
+    ImageFormat format{};
+    std::string problem;
+    const Bytes png = png_of({png_chunk("IHDR", std::string(13, 'h')), png_chunk("IEND", "")});
+    ASSERT_TRUE(check_encoded_image(png, format, problem)) << problem;
+    EXPECT_EQ(format, ImageFormat::png);
+    ASSERT_TRUE(check_encoded_image(Bytes{0xff, 0xd8, 0xff, 0xe0, 0, 16}, format, problem)) << problem;
+    EXPECT_EQ(format, ImageFormat::jpeg);
+    ASSERT_TRUE(check_encoded_image(bmp_start(0), format, problem)) << problem;
+    EXPECT_EQ(format, ImageFormat::bmp);
+    Bytes hdr;
+    append(hdr, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n");
+    ASSERT_TRUE(check_encoded_image(hdr, format, problem)) << problem;
+    EXPECT_EQ(format, ImageFormat::hdr);
+    Bytes webp;
+    append(webp, std::string("RIFF\x10\0\0\0WEBPVP8 ", 16));
+    ASSERT_TRUE(check_encoded_image(webp, format, problem)) << problem;
+    EXPECT_EQ(format, ImageFormat::webp);
+    EXPECT_STREQ(reader_file_name(ImageFormat::jpeg), "image.jpg");
+    // OpenImageIO reads GIF, RLA, DICOM, ... too; Kiln does not hand them to it.
+    Bytes gif;
+    append(gif, "GIF89a");
+    EXPECT_FALSE(check_encoded_image(gif, format, problem));
+    EXPECT_NE(problem.find("not an image format Kiln decodes"), std::string::npos) << problem;
+    EXPECT_NE(problem.find("starts with bytes 47 49 46 38"), std::string::npos) << problem;
+    EXPECT_FALSE(check_encoded_image(Bytes{}, format, problem));
+    EXPECT_NE(problem.find("(none)"), std::string::npos) << problem;
+}
+
+TEST(EncodedImage, RleCompressedOrTruncatedBmpIsRefused) {
+    // Fuzz finding 13: OpenImageIO 2.4 decodes an RLE BMP whole inside open(), allocating what
+    // the header declares (1.9 GB from 55 bytes), and writes past its buffers on bad runs.
+    ImageFormat format{};
+    std::string problem;
+    EXPECT_FALSE(check_encoded_image(bmp_start(1), format, problem));
+    EXPECT_NE(problem.find("BMP compression RLE8 is not supported"), std::string::npos) << problem;
+    EXPECT_FALSE(check_encoded_image(bmp_start(2), format, problem));
+    EXPECT_NE(problem.find("RLE4"), std::string::npos) << problem;
+    EXPECT_FALSE(check_encoded_image(bmp_start(4), format, problem)); // BI_JPEG
+    EXPECT_NE(problem.find("BMP compression 4"), std::string::npos) << problem;
+    EXPECT_TRUE(check_encoded_image(bmp_start(3), format, problem)) << problem; // BI_BITFIELDS
+    Bytes cut = bmp_start(0);
+    cut.resize(20);
+    EXPECT_FALSE(check_encoded_image(cut, format, problem));
+    EXPECT_NE(problem.find("BMP of 20 bytes is shorter than its headers"), std::string::npos) << problem;
+    // The kept fuzz input, through decode_image: refused by the check, not by an allocation.
+    Bytes finding = read_file(test::source_dir() / "tests/fuzz/regressions/image/bmp_rle8_declares_1_9_gb");
+    ASSERT_GT(finding.size(), 30u);
+    finding.erase(finding.begin()); // the fuzz target's name-hint byte
+    DecodedImage image;
+    const Status s = decode_image(finding, "t.bmp", "t.bmp", image);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("t.bmp: BMP compression RLE8"), std::string::npos) << s.message();
+}
+
+TEST(EncodedImage, TheBytesPickTheDecoderNotTheName) {
+    // A PNG named as a JPEG (a glTF with a wrong mimeType) decodes as the PNG it is.
+    Bytes png = read_file(test::source_dir() / "tests/fuzz/corpus/image/png_0_136_255.png");
+    ASSERT_GT(png.size(), 20u);
+    png.erase(png.begin());
+    DecodedImage as_png, as_jpg;
+    ASSERT_TRUE(decode_image(png, "a.png", "a.png", as_png).ok());
+    const Status s = decode_image(png, "a.jpg", "a.jpg", as_jpg);
+    ASSERT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(as_png.rgba, as_jpg.rgba);
 }
 
 TEST(IccStrip, PngWithAGarbledProfileDecodesLikeTheOriginal) {

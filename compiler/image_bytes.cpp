@@ -1,4 +1,4 @@
-#include "compiler/image_icc.h"
+#include "compiler/image_bytes.h"
 
 #include <algorithm>
 #include <cctype>
@@ -12,6 +12,38 @@ constexpr uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n
 
 uint32_t be32(const uint8_t* p) {
     return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
+}
+
+uint32_t le32(const uint8_t* p) {
+    return uint32_t{p[3]} << 24 | uint32_t{p[2]} << 16 | uint32_t{p[1]} << 8 | uint32_t{p[0]};
+}
+
+bool starts_with(std::span<const uint8_t> b, size_t at, const char* text) {
+    const size_t n = std::strlen(text);
+    return b.size() >= at + n && std::memcmp(b.data() + at, text, n) == 0;
+}
+
+/// BMP: a 14-byte file header, then an info header whose first word is its own size; from the
+/// 40-byte BITMAPINFOHEADER on, the compression word is at byte 30 of the file.
+bool bmp_refused(std::span<const uint8_t> b, std::string& problem) {
+    constexpr size_t kCompressionAt = 30;
+    if (b.size() < 18) {
+        problem = "BMP of " + std::to_string(b.size()) + " bytes is shorter than its headers (truncated)";
+        return true;
+    }
+    const uint32_t info_size = le32(&b[14]);
+    if (info_size < 40) return false; // the 12-byte OS/2 header has no compression
+    if (b.size() < kCompressionAt + 4) {
+        problem = "BMP of " + std::to_string(b.size()) + " bytes is shorter than its headers (truncated)";
+        return true;
+    }
+    const uint32_t compression = le32(&b[kCompressionAt]);
+    if (compression == 0 || compression == 3) return false; // BI_RGB, BI_BITFIELDS
+    const char* name = compression == 1 ? "RLE8" : compression == 2 ? "RLE4" : nullptr;
+    problem = std::string("BMP compression ") + (name ? name : std::to_string(compression).c_str()) +
+              " is not supported (OpenImageIO's RLE reader is unsafe on malformed files); save the image "
+              "uncompressed or as PNG";
+    return true;
 }
 
 /// Byte ranges [begin, end) of `encoded` to drop, in order.
@@ -56,6 +88,48 @@ Cuts jpeg_profile_segments(std::span<const uint8_t> b) {
 }
 
 } // namespace
+
+const char* reader_file_name(ImageFormat format) {
+    switch (format) {
+    case ImageFormat::png: return "image.png";
+    case ImageFormat::jpeg: return "image.jpg";
+    case ImageFormat::bmp: return "image.bmp";
+    case ImageFormat::hdr: return "image.hdr";
+    case ImageFormat::webp: return "image.webp";
+    }
+    return "image.png";
+}
+
+bool check_encoded_image(std::span<const uint8_t> b, ImageFormat& format, std::string& problem) {
+    if (b.size() >= sizeof(kPngSignature) && std::memcmp(b.data(), kPngSignature, sizeof(kPngSignature)) == 0) {
+        format = ImageFormat::png;
+        return !png_chunk_past_end(b, problem);
+    }
+    if (b.size() >= 3 && b[0] == 0xff && b[1] == 0xd8 && b[2] == 0xff) {
+        format = ImageFormat::jpeg;
+        return true;
+    }
+    if (starts_with(b, 0, "BM")) {
+        format = ImageFormat::bmp;
+        return !bmp_refused(b, problem);
+    }
+    if (starts_with(b, 0, "#?")) {
+        format = ImageFormat::hdr;
+        return true;
+    }
+    if (starts_with(b, 0, "RIFF") && starts_with(b, 8, "WEBP")) {
+        format = ImageFormat::webp;
+        return true;
+    }
+    std::string head;
+    for (size_t i = 0; i < std::min<size_t>(b.size(), 4); ++i) {
+        static constexpr char kHex[] = "0123456789abcdef";
+        head += std::string(i ? " " : "") + kHex[b[i] >> 4] + kHex[b[i] & 15];
+    }
+    problem = "not an image format Kiln decodes (PNG, JPEG, BMP, Radiance HDR, WebP): it starts with bytes " +
+              (head.empty() ? std::string("(none)") : head);
+    return false;
+}
 
 bool strip_icc_profiles(std::span<const uint8_t> encoded, std::vector<uint8_t>& out) {
     Cuts cuts;
