@@ -7,7 +7,9 @@
 /// rows. A benchmark, not a test: run it by hand (bench/bvh/run.sh).
 ///
 /// Usage: bvh_embree_bench [--threads N] [--width W] [--height H] [--sbvh-max-tris N]
-///                         [--commit SHA] [--json FILE] [--md FILE] input...
+///                         [--only BUILDER,...] [--commit SHA] [--json FILE] [--md FILE] input...
+///        (--only: the kiln-* / embree-tree-* rows to measure, e.g. kiln-binned,embree-tree-medium;
+///        Embree's own scenes always run, they give the reference hits)
 ///        bvh_embree_bench --chart results.json chart.png
 
 #include "bench/bvh/chart.h"
@@ -25,6 +27,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -48,6 +51,11 @@ struct Options {
     std::string commit = "unknown";
     std::string json_path, md_path;
     std::vector<std::string> inputs;
+    std::vector<std::string> only; ///< empty: every builder
+
+    bool wanted(const std::string& builder) const {
+        return only.empty() || std::find(only.begin(), only.end(), builder) != only.end();
+    }
 };
 
 /// A camera framing the triangles' bounds from +z, slightly above (for plain mesh files).
@@ -183,6 +191,7 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
         {"kiln-sbvh", kiln::compiler::BvhBuilder::Sbvh},
     };
     for (const auto& kb : kiln_builders) {
+        if (!opt.wanted(kb.name)) continue;
         if (kb.builder == kiln::compiler::BvhBuilder::Sbvh && tris.size() > opt.sbvh_max_tris) {
             std::fprintf(stderr, "  %s skipped (> %llu triangles)\n", kb.name,
                          static_cast<unsigned long long>(opt.sbvh_max_tris));
@@ -206,10 +215,11 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     }
     // Embree's builder API: binary trees converted into Kiln's layout.
     for (const RTCBuildQuality q : {RTC_BUILD_QUALITY_HIGH, RTC_BUILD_QUALITY_MEDIUM}) {
+        const char* tname = q == RTC_BUILD_QUALITY_HIGH ? "embree-tree-high" : "embree-tree-medium";
+        if (!opt.wanted(tname)) continue;
         kiln::bench::EmbreeTree tree;
         const kiln::Status es = kiln::bench::build_embree_tree(device, tris, q, kMaxLeafSize, kTraversalCost,
                                                                kIntersectionCost, 0.5f, tree);
-        const char* tname = q == RTC_BUILD_QUALITY_HIGH ? "embree-tree-high" : "embree-tree-medium";
         if (!es.ok()) {
             std::fprintf(stderr, "  %s: %s\n", tname, es.message().c_str());
             continue;
@@ -251,6 +261,10 @@ int main(int argc, char** argv) {
         else if (a == "--height") opt.height = static_cast<uint32_t>(std::stoul(next()));
         else if (a == "--sbvh-max-tris") opt.sbvh_max_tris = std::stoull(next());
         else if (a == "--commit") opt.commit = next();
+        else if (a == "--only") {
+            std::stringstream list(next());
+            for (std::string item; std::getline(list, item, ',');) opt.only.push_back(item);
+        }
         else if (a == "--json") opt.json_path = next();
         else if (a == "--md") opt.md_path = next();
         else opt.inputs.push_back(a);
