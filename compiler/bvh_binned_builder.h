@@ -194,6 +194,17 @@ inline uint32_t partition_centroids(PrimRef* refs, uint32_t begin, uint32_t end,
 
 class BinnedSahBuilder {
   public:
+    /// Extra effort where the SAH weight is. A node's weight is its surface area over the root's
+    /// (the chance that a ray entering the root enters it too). A node of at least kFineShare
+    /// gets one bin per kPrimsPerBin refs (from the configured count up to kMaxBinScale times it)
+    /// and, up to kSmallMaxPrims refs, the exact sweep; every other node gets the configured bins
+    /// and the exact sweep up to kSmallExactPrims. On the 12 bench/bvh inputs this keeps the SAH
+    /// cost at or below Embree's binned builder (a single heavy 54-triangle node of the drone
+    /// model is worth 3 %) at the build speed of plain 16 bins (docs/bvh.md).
+    static constexpr float kFineShare = 0.01f;
+    static constexpr uint32_t kPrimsPerBin = 8;
+    static constexpr uint32_t kMaxBinScale = 4;
+
     /// Builds over refs[0, n); the arena must hold arena_nodes(n, threads) nodes.
     /// `full_sweep`: evaluate every split position of the sorted centroids on each axis instead
     /// of bins (the quality reference; O(n log n) per node).
@@ -214,6 +225,9 @@ class BinnedSahBuilder {
         cursors_.assign(threads_, PairCursor(nodes_));
         Box4 box = Box4::empty(), centroids = Box4::empty();
         parallel_bounds(0, n_, box, centroids);
+        root_scale_ = 1.0f / box.max_half_extent();
+        root_area_ = box.scaled_area(root_scale_);
+        if (!std::isfinite(root_scale_) || !(root_area_ > 0.0f)) root_area_ = __builtin_huge_valf();
         if (threads > 1 && n_ > kParallelMinPrims) {
             queue_ = &tasks_;
             tasks_.push([this, box, centroids](uint32_t w) { build_node(0, 0, n_, 0, box, centroids, cursors_[w]); });
@@ -230,6 +244,19 @@ class BinnedSahBuilder {
     const uint32_t* subtree_sizes() const { return sizes_.get(); }
 
   private:
+    /// Whether a node with `box` carries enough SAH weight for the finer split search (kFineShare).
+    /// Areas are taken in the root's scale (Box4::scaled_area), so that the same mesh at 2^100 or
+    /// 2^-100 gets the same tree; false for every node when the root has no finite area.
+    bool fine(const Box4& box) const { return box.scaled_area(root_scale_) >= kFineShare * root_area_; }
+
+    /// Bins per axis for a node of n refs: the configured count, or for a fine() node one per
+    /// kPrimsPerBin refs within [configured, kMaxBinScale x configured] (binning is linear in n,
+    /// clearing and sweeping linear in the bins: more bins cost little on large nodes).
+    uint32_t node_bins(uint32_t n, bool fine_node) const {
+        if (!fine_node) return bins_;
+        return std::clamp(n / kPrimsPerBin, bins_, std::min(bins_ * kMaxBinScale, kMaxBins));
+    }
+
     bool data_parallel(uint32_t n, uint32_t depth) const {
         // Only the top levels, where there are fewer subtrees than threads.
         return threads_ > 1 && n >= kDataParallelMinPrims && (1u << std::min(depth, 31u)) < threads_;
@@ -269,16 +296,18 @@ class BinnedSahBuilder {
                         const Box4& centroids, PairCursor& pairs) {
         nodes_[index].set_box(box);
         const uint32_t n = end - begin;
-        if (n <= kSmallMaxPrims) {
+        const bool fine_node = fine(box);
+        if (n <= kSmallExactPrims || (n <= kSmallMaxPrims && fine_node)) {
             return sizes_[index] = SmallSubtree::build(refs_, begin, end, depth, index, nodes_, pairs, leaf_size_, ct_, ci_);
         }
         const bool dp = data_parallel(n, depth);
-        const BinMap map(centroids, bins_);
+        const uint32_t bins = node_bins(n, fine_node);
+        const BinMap map(centroids, bins);
         Split split;
         SideBounds sb;
         if (sah_allowed(depth, n, leaf_size_)) {
             split = full_sweep_ ? sweep_split_full(begin, end, box, centroids)
-                                : find_split(begin, end, box, map, dp, sb.lbox, sb.rbox);
+                                : find_split(begin, end, box, map, bins, dp, sb.lbox, sb.rbox);
         }
         if (n <= leaf_size_ && (!split.valid || split.cost >= ci_ * static_cast<float>(n))) {
             nodes_.make_leaf(index, refs_, begin, end, pairs);
@@ -362,14 +391,14 @@ class BinnedSahBuilder {
         return best;
     }
 
-    Split find_split(uint32_t begin, uint32_t end, const Box4& box, const BinMap& map, bool dp, Box4& lbox,
-                     Box4& rbox) const {
+    Split find_split(uint32_t begin, uint32_t end, const Box4& box, const BinMap& map, uint32_t bins, bool dp,
+                     Box4& lbox, Box4& rbox) const {
         if (!map.usable[0] && !map.usable[1] && !map.usable[2]) return Split{};
         const uint32_t n = end - begin;
         if (!dp) {
-            DenseBins bins, scratch;
-            bins.fill(map, refs_, begin, end, bins_, scratch);
-            return best_dense_split(bins, map, bins_, n, box, ct_, ci_, lbox, rbox);
+            DenseBins dense, scratch;
+            dense.fill(map, refs_, begin, end, bins, scratch);
+            return best_dense_split(dense, map, bins, n, box, ct_, ci_, lbox, rbox);
         }
         // One pair of bin sets per thread: counts and min/max merge exactly in any order, so which
         // thread bins which chunk does not change the bins.
@@ -380,18 +409,18 @@ class BinnedSahBuilder {
         auto work = [&](uint32_t w) {
             DenseBins& mine = part[2 * w];
             DenseBins& scratch = part[2 * w + 1];
-            mine.clear(bins_);
-            scratch.clear(bins_);
+            mine.clear(bins);
+            scratch.clear(bins);
             for (uint32_t c = next.fetch_add(1); c < chunks; c = next.fetch_add(1)) {
                 const uint32_t b = begin + static_cast<uint32_t>(uint64_t{n} * c / chunks);
                 const uint32_t e = begin + static_cast<uint32_t>(uint64_t{n} * (c + 1) / chunks);
-                mine.accumulate(map, refs_, b, e, bins_, scratch);
+                mine.accumulate(map, refs_, b, e, bins, scratch);
             }
-            mine.merge(scratch, bins_);
+            mine.merge(scratch, bins);
         };
         format::run_on_threads(workers, work);
-        for (uint32_t w = 1; w < workers; ++w) part[0].merge(part[2 * w], bins_);
-        return best_dense_split(part[0], map, bins_, n, box, ct_, ci_, lbox, rbox);
+        for (uint32_t w = 1; w < workers; ++w) part[0].merge(part[2 * w], bins);
+        return best_dense_split(part[0], map, bins, n, box, ct_, ci_, lbox, rbox);
     }
 
     /// Data-parallel partition with a result that depends only on the chunking: each chunk is
@@ -441,6 +470,7 @@ class BinnedSahBuilder {
     NodeArena& nodes_;
     std::unique_ptr<uint32_t[], BigArrayFree> sizes_;
     uint32_t bins_, leaf_size_;
+    float root_scale_ = 1.0f, root_area_ = 0.0f; ///< the root's scale and scaled area (fine())
     float ct_, ci_;
     bool full_sweep_;
     uint32_t threads_ = 1;

@@ -14,8 +14,11 @@
 
 namespace kiln::compiler::bvh {
 
-/// Nodes with at most this many primitives are finished by SmallSubtree.
-inline constexpr uint32_t kSmallMaxPrims = 32;
+/// The most primitives SmallSubtree takes. The binned builder hands it every node of at most
+/// kSmallExactPrims, and nodes up to kSmallMaxPrims where their SAH weight is high
+/// (BinnedSahBuilder::kFineShare): the exact sweep is quadratic in the node's size at its root.
+inline constexpr uint32_t kSmallMaxPrims = 64;
+inline constexpr uint32_t kSmallExactPrims = 32;
 
 class SmallSubtree {
   public:
