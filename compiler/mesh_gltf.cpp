@@ -140,14 +140,11 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     if (!(f.ior > 0.0f) || !std::isfinite(f.ior)) return Status::error(where + "KHR_materials_ior ior must be > 0");
     if (!(f.transmission >= 0.0f && f.transmission <= 1.0f))
         return Status::error(where + "transmissionFactor must be in [0, 1]");
-    // KHR_materials_transmission: a (smooth) dielectric tinted by the base colour, picked when
-    // transmission dominates a non-metal (metals do not transmit; Kiln has no mixed lobe).
-    if (f.transmission >= 0.5f && f.metallic < 0.5f) {
-        f.type = static_cast<uint32_t>(format::MaterialType::Dielectric);
-        if (f.roughness > 0.0f)
-            out.warnings.push_back(where + "KHR_materials_transmission with roughness " + std::to_string(f.roughness) +
-                                   " is rendered as a smooth dielectric");
-    }
+    // KHR_materials_transmission: a dielectric tinted by the base colour, picked when transmission
+    // dominates a non-metal (metals do not transmit; Kiln has no mixed lobe; the decision is per
+    // material, by metallicFactor). Its roughness (factor x texture G) makes it the rough
+    // microfacet interface (runtime/core/bsdf_dielectric.h).
+    if (f.transmission >= 0.5f && f.metallic < 0.5f) f.type = static_cast<uint32_t>(format::MaterialType::Dielectric);
     return textures.import_material(index, f, out);
 }
 

@@ -11,6 +11,7 @@
 #include "runtime/core/bsdf_pbr.h"
 #include "runtime/core/bsdf_specular.h"
 #include "runtime/core/math.h"
+#include "runtime/core/microfacet.h"
 
 namespace kiln {
 
@@ -41,7 +42,17 @@ KILN_HD KILN_INLINE bool material_is_two_sided_dielectric(const format::Material
 KILN_HD KILN_INLINE bool material_is_delta(const format::Material& m) {
     const format::MaterialType t = material_type(m);
     return t == format::MaterialType::Specular || t == format::MaterialType::Transmissive ||
-           t == format::MaterialType::Dielectric;
+           (t == format::MaterialType::Dielectric && !dielectric_is_rough(m));
+}
+
+/// GGX alpha of the material's glossy lobe (Pbr, rough Dielectric), 1 for the others: how much a
+/// bounce widens the ray cone (shading.h cone_after_bounce).
+template <int kType = kAnyMaterialType>
+KILN_HD KILN_INLINE float material_lobe_alpha(const format::Material& m) {
+    const format::MaterialType t = material_type<kType>(m);
+    return t == format::MaterialType::Pbr || t == format::MaterialType::Dielectric
+               ? roughness_to_alpha(saturate(m.roughness))
+               : 1.0f;
 }
 
 /// f(wo, wi) |cos theta_i| of the non-delta lobes.
@@ -49,10 +60,10 @@ KILN_HD KILN_INLINE Vec3 bsdf_eval(const format::Material& m, Vec3 wo, Vec3 wi) 
     switch (material_type(m)) {
     case format::MaterialType::Diffuse: return diffuse_eval(m, wo, wi);
     case format::MaterialType::Pbr: return pbr_eval(m, wo, wi);
+    case format::MaterialType::Dielectric: return dielectric_is_rough(m) ? rough_dielectric_eval(m, wo, wi) : Vec3{};
     case format::MaterialType::Emitting:
     case format::MaterialType::Specular:
-    case format::MaterialType::Transmissive:
-    case format::MaterialType::Dielectric: return {};
+    case format::MaterialType::Transmissive: return {};
     }
     return {};
 }
@@ -62,10 +73,10 @@ KILN_HD KILN_INLINE float bsdf_pdf(const format::Material& m, Vec3 wo, Vec3 wi) 
     switch (material_type(m)) {
     case format::MaterialType::Diffuse: return diffuse_pdf(m, wo, wi);
     case format::MaterialType::Pbr: return pbr_pdf(m, wo, wi);
+    case format::MaterialType::Dielectric: return dielectric_is_rough(m) ? rough_dielectric_pdf(m, wo, wi) : 0.0f;
     case format::MaterialType::Emitting:
     case format::MaterialType::Specular:
-    case format::MaterialType::Transmissive:
-    case format::MaterialType::Dielectric: return 0.0f;
+    case format::MaterialType::Transmissive: return 0.0f;
     }
     return 0.0f;
 }
@@ -78,7 +89,8 @@ KILN_HD KILN_INLINE BsdfSample bsdf_sample(const format::Material& m, Vec3 wo, B
     case format::MaterialType::Pbr: return pbr_sample(m, wo, u);
     case format::MaterialType::Specular: return specular_sample(m, wo, u);
     case format::MaterialType::Transmissive: return transmissive_sample(m, wo, u);
-    case format::MaterialType::Dielectric: return dielectric_sample(m, wo, u);
+    case format::MaterialType::Dielectric:
+        return dielectric_is_rough(m) ? rough_dielectric_sample(m, wo, u) : dielectric_sample(m, wo, u);
     case format::MaterialType::Emitting: return {};
     }
     return {};

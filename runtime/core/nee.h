@@ -89,18 +89,31 @@ struct NeeRandom {
     float u1 = 0.0f;
 };
 
+/// Where a light is sampled from: the surface point, its geometric normal on wo's side, and whether
+/// the material also transmits (lights behind the surface count; an opaque BSDF reflects only to
+/// the side of `ng`).
+struct NeeVertex {
+    Vec3 position;
+    Vec3 ng;
+    bool transmits = false;
+};
+
 /// The MIS-weighted contribution of one light sample at a non-delta vertex (not yet multiplied by
-/// the path throughput). `origin` is the offset ray origin on the side of `ng` (the geometric
-/// normal on wo's side, the only side an opaque BSDF reflects to), `frame` the shading frame and
-/// `wo_local` the outgoing direction in it. `cone` is the ray cone a non-delta BSDF sample would
+/// the path throughput). The shadow ray starts at the vertex offset to the side the light is on
+/// (offset_ray_origin), `frame` is the shading frame and `wo_local` the outgoing direction in it.
+/// A direction whose side by the shading frame differs from its side by the geometric normal
+/// contributes nothing (the BSDF sample is refused there too, path.h). `cone` is the ray cone a non-delta BSDF sample would
 /// leave the vertex with (emission textures are read at its level of detail, light_emission).
 /// `alpha_seed` decides stochastic alpha coverage of the light point and along the shadow ray
 /// (alpha.h). Counts one shadow ray in `shadow_rays`.
 KILN_HD inline Vec3 nee_sample(const SceneView& scene, const LightSelection& sel, const format::Material& m,
-                               const Frame& frame, Vec3 wo_local, Vec3 origin, Vec3 ng, RayCone cone, NeeRandom u,
+                               const Frame& frame, Vec3 wo_local, const NeeVertex& vertex, RayCone cone, NeeRandom u,
                                uint32_t alpha_seed, uint32_t* shadow_rays = nullptr) {
     if (sel.env == nullptr && !sel.lights) return {};
-    Vec3 wi, radiance;
+    const Vec3 ng = vertex.ng;
+    const Vec3 origin = offset_ray_origin(vertex.position, ng);
+    Vec3 wi, radiance, light_end;
+    bool to_point = false; // a light point (else the environment, at infinity)
     float pdf = 0.0f;
     Ray shadow;
     shadow.origin = origin;
@@ -134,13 +147,24 @@ KILN_HD inline Vec3 nee_sample(const SceneView& scene, const LightSelection& sel
         radiance = light_emission(scene, light, lp, origin, cone);
         // Stop just short of the light: offset its end towards the vertex, then t < 1.
         const Vec3 n_towards = dot(lp.normal, to_light) < 0.0f ? lp.normal : -lp.normal;
-        shadow.direction = offset_ray_origin(lp.position, n_towards) - origin;
+        light_end = offset_ray_origin(lp.position, n_towards);
+        to_point = true;
+        shadow.direction = light_end - origin;
         shadow.t_max = 1.0f;
     }
-    if (dot(wi, ng) <= 0.0f || is_black(radiance) || !(pdf > 0.0f) || !isfinite(pdf)) return {};
+    const float cos_g = dot(wi, ng);
+    if (cos_g == 0.0f || (cos_g < 0.0f && !vertex.transmits)) return {};
+    if (is_black(radiance) || !(pdf > 0.0f) || !isfinite(pdf)) return {};
     const Vec3 wi_local = frame.to_local(wi);
+    const bool crosses_shading = (wi_local.z > 0.0f) != (wo_local.z > 0.0f);
+    if (crosses_shading != (cos_g < 0.0f)) return {};
     const Vec3 f = bsdf_eval(m, wo_local, wi_local);
     if (is_black(f)) return {};
+    if (cos_g < 0.0f) {
+        // Behind the surface: the shadow ray leaves from the other side.
+        shadow.origin = offset_ray_origin(vertex.position, -ng);
+        if (to_point) shadow.direction = light_end - shadow.origin;
+    }
     if (shadow_rays != nullptr) ++*shadow_rays;
     if (scene_intersect_any(scene, shadow)) return {};
     const float w = power_heuristic(pdf, bsdf_pdf(m, wo_local, wi_local));

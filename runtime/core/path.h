@@ -240,17 +240,15 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
     const Frame frame = Frame::from_normal(ns);
     const Vec3 wo_local = frame.to_local(wo);
     const bool mis = settings.integrator == static_cast<uint32_t>(IntegratorMode::Path) && !material_is_delta(m);
-    const float alpha = material_type<kType>(m) == format::MaterialType::Pbr
-                            ? roughness_to_alpha(saturate(m.roughness))
-                            : 1.0f;
+    const float alpha = material_lobe_alpha<kType>(m);
     if (mis) {
         const NeeRandom un{rng_uniform(key, dim + 4u), rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
-        const Vec3 origin = offset_ray_origin(sp.position, ng);
         // The cone of a non-delta BSDF ray from here: the light sample reads emission textures as
         // that ray would (light_emission).
         const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
+        const NeeVertex vertex{sp.position, wo_above_ng ? ng : -ng, dielectric};
         const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
-                                       origin, ng, cone, un, hash4(key.pixel, key.sample_index, key.seed, dim + 4u));
+                                       vertex, cone, un, hash4(key.pixel, key.sample_index, key.seed, dim + 4u));
         state.radiance += state.throughput * direct;
     }
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),

@@ -4,6 +4,7 @@
 
 #include "compiler/compile.h"
 #include "format/reader.h"
+#include "runtime/core/bsdf.h"
 #include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/host/scene_loader.h"
@@ -278,6 +279,26 @@ TEST(GltfPbrIor, KhrMaterialsIorIsKeptOnPbrMaterials) {
     const kiln::format::Material& m = file.section<kiln::format::Material>(SectionKind::Materials)[0];
     EXPECT_EQ(m.type, static_cast<uint32_t>(kiln::format::MaterialType::Pbr));
     EXPECT_EQ(m.ior, 2.0f);
+}
+
+TEST(GltfTransmission, RoughTransmissionIsARoughDielectric) {
+    // KHR_materials_transmission on a non-metal with roughness 0.4: a Dielectric that keeps its
+    // roughness and ior, so the runtime shades it as rough glass (not a delta lobe), no warning.
+    const fs::path dir = kiln::test::temp_dir("rough-transmission");
+    kiln::compiler::CompileReport report;
+    compile(write_quad_gltf(dir, {{"pbrMetallicRoughness", {{"metallicFactor", 0.0}, {"roughnessFactor", 0.4}}},
+                                  {"extensions",
+                                   {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}},
+                                    {"KHR_materials_ior", {{"ior", 1.33}}}}}}),
+            dir, report);
+    EXPECT_FALSE(has_warning(report, "transmission"));
+    kiln::format::KilnFile file;
+    ASSERT_TRUE(kiln::format::KilnFile::open((dir / "out.kiln").string(), file).ok());
+    const kiln::format::Material& m = file.section<kiln::format::Material>(SectionKind::Materials)[0];
+    EXPECT_EQ(m.type, static_cast<uint32_t>(kiln::format::MaterialType::Dielectric));
+    EXPECT_FLOAT_EQ(m.roughness, 0.4f);
+    EXPECT_FLOAT_EQ(m.ior, 1.33f);
+    EXPECT_FALSE(kiln::material_is_delta(m));
 }
 
 } // namespace

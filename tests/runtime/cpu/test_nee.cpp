@@ -121,6 +121,28 @@ std::vector<NeeCase> nee_cases() {
          cornell(R"({"TYPE": "sphere", "MATERIAL": "tiny", "TRANS": [0, 8, 0], "ROTAT": [0, 0, 0], "SCALE": [0.5, 0.5, 0.5]})",
                  R"(, "tiny": {"TYPE": "Emitting", "RGB": [1, 1, 1], "EMITTANCE": 400.0})"),
          64, 2048, false},
+        // Rough glass (GGX microfacet dielectric): light samples on both sides of the interface,
+        // shadow rays leaving from the side of the light, a frosted panel between camera and light.
+        {"CornellRoughGlass",
+         cornell(R"({"TYPE": "cube", "MATERIAL": "light", "TRANS": [0, 9.9, 0], "ROTAT": [0, 0, 0], "SCALE": [3, 0.3, 3]})",
+                 R"(, "frosted": {"TYPE": "Dielectric", "RGB": [1, 1, 1], "IOR": 1.5, "ROUGHNESS": 0.3},
+                    "rough_tinted": {"TYPE": "Dielectric", "RGB": [0.9, 0.8, 1.0], "IOR": 1.33, "ROUGHNESS": 0.6})",
+                 R"(, {"TYPE": "cube", "MATERIAL": "frosted", "TRANS": [0, 6, 2], "ROTAT": [20, 0, 0], "SCALE": [4, 4, 0.3]},
+                    {"TYPE": "sphere", "MATERIAL": "rough_tinted", "TRANS": [2, 7, -2], "ROTAT": [0, 0, 0], "SCALE": [2, 2, 2]})"),
+         96, 256, false},
+        // A light seen only through a frosted slab: at the slab's far face the light is behind the
+        // surface from wo's side, so its sample must go through the transmission lobe.
+        {"LightBehindFrostedSlab", R"({"Materials": {
+  "light": {"TYPE": "Emitting", "RGB": [1, 1, 1], "EMITTANCE": 40.0},
+  "frosted": {"TYPE": "Dielectric", "RGB": [1, 1, 1], "IOR": 1.5, "ROUGHNESS": 0.35},
+  "grey": {"TYPE": "Diffuse", "RGB": [0.5, 0.5, 0.5]}},
+ "Camera": {"RES": [16, 16], "FOVY": 30.0, "ITERATIONS": 16, "DEPTH": 5, "FILE": "f",
+            "EYE": [0, 0, 10], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]},
+ "Objects": [
+  {"TYPE": "cube", "MATERIAL": "frosted", "TRANS": [0, 0, 0], "ROTAT": [0, 15, 0], "SCALE": [6, 6, 0.4]},
+  {"TYPE": "cube", "MATERIAL": "light", "TRANS": [1, 0.5, -3], "ROTAT": [0, 0, 0], "SCALE": [0.6, 0.6, 0.1]},
+  {"TYPE": "cube", "MATERIAL": "grey", "TRANS": [0, -4, 0], "ROTAT": [0, 0, 0], "SCALE": [20, 0.1, 20]}]})",
+         512, 8192, false},
         // BSDF sampling of the small, bright studio lights is heavy-tailed: it needs many samples
         // before its sample variance is a fair error bar.
         {"GlossyEnvironment", "@scenes/env/glossy_env.json", 64, 1024, true},
