@@ -2,6 +2,7 @@
 
 #include "compiler/mesh_builder.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -152,6 +153,19 @@ Status TextureImporter::resolve(int texture, int tex_coord, const tinygltf::Exte
     const DecodedImage* image = nullptr;
     KILN_TRY(decoded(t.source, where, image));
     return add_texture(*image, request, out, id);
+}
+
+Status TextureImporter::max_texel(int texture, int channel, const std::string& where, float& out) {
+    out = 1.0f;
+    if (texture < 0 || static_cast<size_t>(texture) >= model_.textures.size()) return Status::success();
+    const int source = model_.textures[static_cast<size_t>(texture)].source;
+    if (source < 0 || static_cast<size_t>(source) >= model_.images.size()) return Status::success();
+    const DecodedImage* image = nullptr;
+    KILN_TRY(decoded(source, where, image));
+    uint8_t largest = 0;
+    for (size_t i = static_cast<size_t>(channel); i < image->rgba.size(); i += 4) largest = std::max(largest, image->rgba[i]);
+    out = static_cast<float>(largest) / 255.0f;
+    return Status::success();
 }
 
 Status TextureImporter::import_material(int index, format::Material& material, SceneIR& out) {

@@ -41,6 +41,11 @@ class TextureImporter {
     /// material `index`.
     Status import_material(int index, format::Material& material, SceneIR& out);
 
+    /// The largest value of `channel` (0-3) over the texels of glTF texture `texture`, in [0, 1]
+    /// (decodes the image once; import_material reuses it). 1 when the texture has no source
+    /// Kiln can read. For per-material decisions that depend on a texture (metalness).
+    Status max_texel(int texture, int channel, const std::string& where, float& out);
+
   private:
     /// `texture` (a glTF texture index, -1 for none) as a Kiln texture id, or kNone, and the uv set
     /// it reads: `tex_coord` (or KHR_texture_transform's texCoord) 0 or 1; a higher set warns and

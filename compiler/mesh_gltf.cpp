@@ -141,10 +141,21 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     if (!(f.transmission >= 0.0f && f.transmission <= 1.0f))
         return Status::error(where + "transmissionFactor must be in [0, 1]");
     // KHR_materials_transmission: a dielectric tinted by the base colour, picked when transmission
-    // dominates a non-metal (metals do not transmit; Kiln has no mixed lobe; the decision is per
-    // material, by metallicFactor). Its roughness (factor x texture G) makes it the rough
-    // microfacet interface (runtime/core/bsdf_dielectric.h).
-    if (f.transmission >= 0.5f && f.metallic < 0.5f) f.type = static_cast<uint32_t>(format::MaterialType::Dielectric);
+    // dominates a non-metal (metals do not transmit; Kiln has no mixed lobe, so the decision is per
+    // material). The metalness is metallicFactor times the texture's blue channel at its most
+    // metallic texel: a factor left at glTF's default 1 over an all-dielectric texture
+    // (TransmissionRoughnessTest) transmits, a texture with metal texels does not. Roughness
+    // (factor x texture G) makes it the rough microfacet interface (runtime/core/bsdf_dielectric.h).
+    if (f.transmission >= 0.5f) {
+        float metalness = f.metallic;
+        const auto& mr = m.pbrMetallicRoughness.metallicRoughnessTexture;
+        if (metalness >= 0.5f && mr.index >= 0) {
+            float most_metal = 1.0f;
+            KILN_TRY(textures.max_texel(mr.index, 2, where + "pbrMetallicRoughness/metallicRoughnessTexture", most_metal));
+            metalness *= most_metal;
+        }
+        if (metalness < 0.5f) f.type = static_cast<uint32_t>(format::MaterialType::Dielectric);
+    }
     return textures.import_material(index, f, out);
 }
 

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 RES=${GALLERY_RES:-360x270}
 SPP=${GALLERY_SPP:-128}
 mkdir -p out/gallery/gltf docs/gallery/gltf
-models=${*:-DamagedHelmet NormalTangentTest AlphaBlendModeTest TransmissionTest TextureCoordinateTest OrientationTest VertexColorTest TextureTransformTest}
+models=${*:-DamagedHelmet NormalTangentTest AlphaBlendModeTest TransmissionTest TextureCoordinateTest OrientationTest VertexColorTest TextureTransformTest TransmissionRoughnessTest}
 for m in $models; do
     ./build/compiler/kiln-compile "scenes/gltf/$m.json" -o "out/gallery/gltf/$m.kiln" 2> >(grep -v '^warning' >&2) > /dev/null
     ./build/runtime/app/kiln-render "out/gallery/gltf/$m.kiln" --backend cpu --res "$RES" --spp "$SPP" --quiet \

@@ -71,9 +71,14 @@ KILN_HD KILN_INLINE BsdfSample dielectric_sample(const format::Material& m, Vec3
 /// Roughness above which a Dielectric is the rough (microfacet) interface; roughness^2 = kMinAlpha.
 inline constexpr float kMinRoughDielectric = 0.01f;
 
+/// Relative IOR within this of 1 keeps the smooth interface whatever the roughness: at eta = 1 the
+/// refraction half vector wo + eta wi vanishes for the straight-through direction (Walter's model
+/// degenerates to a delta), and an index-matched interface does not bend light anyway.
+inline constexpr float kMinRoughDielectricIorGap = 1.0e-2f;
+
 /// True for a Dielectric rough enough for the microfacet interface (false for NaN).
 KILN_HD KILN_INLINE bool dielectric_is_rough(const format::Material& m) {
-    return m.roughness > kMinRoughDielectric;
+    return m.roughness > kMinRoughDielectric && fabsf(material_eta(m) - 1.0f) > kMinRoughDielectricIorGap;
 }
 
 /// wo and wi of a rough interface mirrored (z only) so that wo is above the surface, and the
@@ -125,7 +130,7 @@ KILN_HD KILN_INLINE Vec3 rough_dielectric_eval(const format::Material& m, Vec3 w
     if (denom == 0.0f) return {};
     const float f = (1.0f - fresnel) * ggx_d(h, r.alpha) * ggx_g2(r.wo, r.wi, r.alpha) * cos_oh * -cos_ih /
                     (r.wo.z * denom * denom);
-    return tint * f;
+    return isfinite(f) ? tint * f : Vec3{};
 }
 
 /// Solid-angle density of rough_dielectric_sample.
@@ -148,7 +153,8 @@ KILN_HD KILN_INLINE float rough_dielectric_pdf(const format::Material& m, Vec3 w
     if (denom == 0.0f) return 0.0f;
     // dh/dwi of refraction (Walter eq. 17).
     const float jacobian = r.eta * r.eta * -cos_ih / (denom * denom);
-    return (1.0f - odds) * ggx_vndf_pdf(r.wo, h, r.alpha) * jacobian;
+    const float pdf = (1.0f - odds) * ggx_vndf_pdf(r.wo, h, r.alpha) * jacobian;
+    return isfinite(pdf) ? pdf : 0.0f;
 }
 
 /// Picks a visible microfacet normal of wo, then reflection (odds rough_reflect_odds) or refraction

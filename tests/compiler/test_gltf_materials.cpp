@@ -6,13 +6,16 @@
 #include "compiler/mesh_tangents.h"
 #include "tests/test_support.h"
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -24,6 +27,32 @@ namespace fs = std::filesystem;
 nlohmann::json read_json(const fs::path& p) {
     std::ifstream f(p);
     return nlohmann::json::parse(f);
+}
+
+/// The largest blue (metalness) value of an image file, in [0, 1], read with OpenImageIO.
+float max_blue(const fs::path& p) {
+    auto in = OIIO::ImageInput::open(p.string());
+    if (!in) return -1.0f;
+    const OIIO::ImageSpec& spec = in->spec();
+    std::vector<uint8_t> px(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, px.data())) return -1.0f;
+    uint8_t most = 0;
+    if (spec.nchannels >= 3)
+        for (size_t i = 2; i < px.size(); i += static_cast<size_t>(spec.nchannels)) most = std::max(most, px[i]);
+    return most / 255.0f;
+}
+
+/// glTF material `m`'s metalness as Kiln decides transmission by it: metallicFactor times the
+/// metallicRoughnessTexture's most metallic texel.
+float effective_metalness(const nlohmann::json& j, const nlohmann::json& m, const fs::path& dir) {
+    const auto pbr = m.value("pbrMetallicRoughness", nlohmann::json::object());
+    float metal = pbr.value("metallicFactor", 1.0f);
+    if (pbr.contains("metallicRoughnessTexture")) {
+        const int tex = pbr["metallicRoughnessTexture"]["index"];
+        const int img = j["textures"][tex]["source"];
+        metal *= max_blue(dir / j["images"][img]["uri"].get<std::string>());
+    }
+    return metal;
 }
 
 kiln::Status import(const fs::path& p, SceneIR& ir) { return kiln::compiler::import_mesh(p.string(), glm::mat4(1.0f), kNone, "", ir); }
@@ -120,12 +149,39 @@ TEST(GltfMaterials, TransmissionMakesNonMetalsDielectric) {
         const float t = m.contains("extensions") && m["extensions"].contains("KHR_materials_transmission")
                             ? m["extensions"]["KHR_materials_transmission"].value("transmissionFactor", 0.0f)
                             : 0.0f;
-        const float metal = m.value("pbrMetallicRoughness", nlohmann::json::object()).value("metallicFactor", 1.0f);
+        const float metal = effective_metalness(j, m, p.parent_path());
+        ASSERT_GE(metal, 0.0f) << m["name"];
         const auto type = static_cast<kiln::format::MaterialType>(mats.at(m["name"]).type);
         const bool dielectric = t >= 0.5f && metal < 0.5f;
         EXPECT_EQ(type == kiln::format::MaterialType::Dielectric, dielectric) << m["name"];
     }
     EXPECT_GE(checked, 10);
+}
+
+TEST(GltfMaterials, TransmissionRoughnessTestIsRoughGlass) {
+    // Its spheres leave metallicFactor at glTF's default 1 with an all-dielectric texture (blue 0)
+    // and take roughness 1 x the texture's green grid: Dielectrics that keep that roughness and
+    // their KHR_materials_ior.
+    KILN_REQUIRE_ASSETS(assets);
+    const fs::path p = assets / "gltf/TransmissionRoughnessTest/TransmissionRoughnessTest.gltf";
+    SceneIR ir;
+    ASSERT_TRUE(import(p, ir).ok());
+    const auto mats = by_name(ir);
+    const nlohmann::json j = read_json(p);
+    int glass = 0;
+    for (const auto& m : j["materials"]) {
+        const auto ext = m.value("extensions", nlohmann::json::object());
+        if (!ext.contains("KHR_materials_transmission")) continue;
+        const kiln::format::Material& k = mats.at(m["name"]);
+        EXPECT_EQ(static_cast<kiln::format::MaterialType>(k.type), kiln::format::MaterialType::Dielectric) << m["name"];
+        const auto pbr = m.value("pbrMetallicRoughness", nlohmann::json::object());
+        EXPECT_FLOAT_EQ(k.roughness, pbr.value("roughnessFactor", 1.0f)) << m["name"];
+        EXPECT_NE(k.metal_rough_texture, kNone) << m["name"];
+        const float ior = ext.contains("KHR_materials_ior") ? ext["KHR_materials_ior"].value("ior", 1.5f) : 1.5f;
+        EXPECT_FLOAT_EQ(k.ior, ior) << m["name"];
+        ++glass;
+    }
+    EXPECT_EQ(glass, 5);
 }
 
 TEST(GltfMaterials, VertexColoursAreImported) {

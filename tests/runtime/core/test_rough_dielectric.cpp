@@ -58,6 +58,13 @@ TEST(RoughDielectric, IsNotDeltaAboveTheRoughnessFloor) {
     EXPECT_TRUE(material_is_delta(rough_glass(0.0f)));
     EXPECT_TRUE(material_is_delta(rough_glass(kMinRoughDielectric)));
     EXPECT_FALSE(material_is_delta(rough_glass(0.02f)));
+    // An index-matched interface (ior 1, TransmissionRoughnessTest's "Air" row) stays smooth: the
+    // refraction half vector is degenerate there, and light passes straight through.
+    auto air = make_material(format::MaterialType::Dielectric, {1.0f, 1.0f, 1.0f}, 0.8f, 0.0f, 1.0f);
+    EXPECT_TRUE(material_is_delta(air));
+    const BsdfSample through = bsdf_sample(air, wo_at(0.7f, 1.0f), random_triple(2, 0));
+    ASSERT_TRUE(through.valid && through.is_delta);
+    EXPECT_NEAR(dot(through.wi, -wo_at(0.7f, 1.0f)), 1.0f, 1e-6f);
     EXPECT_TRUE(material_is_two_sided_dielectric(rough_glass(0.5f)));
     EXPECT_FLOAT_EQ(material_lobe_alpha(rough_glass(0.5f)), 0.25f);
     const BsdfSample s = bsdf_sample(rough_glass(0.5f), wo_at(0.5f, 1.0f), random_triple(1, 0));
