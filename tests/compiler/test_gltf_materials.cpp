@@ -29,6 +29,24 @@ nlohmann::json read_json(const fs::path& p) {
     return nlohmann::json::parse(f);
 }
 
+/// A glTF model imported by Kiln next to its JSON read independently.
+struct ImportedModel {
+    fs::path path;
+    SceneIR ir;
+    std::map<std::string, kiln::format::Material> materials; ///< by glTF material name
+    nlohmann::json json;
+};
+
+/// Imports `rel` (under the shared assets) into `out`; the assertion fails with the import error.
+::testing::AssertionResult import_model(const fs::path& assets, const std::string& rel, ImportedModel& out) {
+    out.path = assets / rel;
+    const kiln::Status s = kiln::compiler::import_mesh(out.path.string(), glm::mat4(1.0f), kNone, "", out.ir);
+    if (!s.ok()) return ::testing::AssertionFailure() << s.message();
+    for (const auto& m : out.ir.materials) out.materials[m.name.substr(m.name.find('#') + 1)] = m.material;
+    out.json = read_json(out.path);
+    return ::testing::AssertionSuccess();
+}
+
 /// The largest blue (metalness) value of an image file, in [0, 1], read with OpenImageIO.
 float max_blue(const fs::path& p) {
     auto in = OIIO::ImageInput::open(p.string());
@@ -57,20 +75,13 @@ float effective_metalness(const nlohmann::json& j, const nlohmann::json& m, cons
 
 kiln::Status import(const fs::path& p, SceneIR& ir) { return kiln::compiler::import_mesh(p.string(), glm::mat4(1.0f), kNone, "", ir); }
 
-/// Imported materials by glTF material name (the importer names them "<file>#<name>").
-std::map<std::string, kiln::format::Material> by_name(const SceneIR& ir) {
-    std::map<std::string, kiln::format::Material> out;
-    for (const auto& m : ir.materials) out[m.name.substr(m.name.find('#') + 1)] = m.material;
-    return out;
-}
-
 TEST(GltfMaterials, AlphaModesAndCutoffsMatchTheFile) {
     KILN_REQUIRE_ASSETS(assets);
-    const fs::path p = assets / "gltf/AlphaBlendModeTest/AlphaBlendModeTest.gltf";
-    SceneIR ir;
-    ASSERT_TRUE(import(p, ir).ok());
-    const auto mats = by_name(ir);
-    const nlohmann::json j = read_json(p);
+    ImportedModel model;
+    ASSERT_TRUE(import_model(assets, "gltf/AlphaBlendModeTest/AlphaBlendModeTest.gltf", model));
+    const auto& mats = model.materials;
+    const nlohmann::json& j = model.json;
+    const SceneIR& ir = model.ir;
     int masked = 0, blended = 0;
     for (const auto& m : j["materials"]) {
         const std::string name = m["name"];
@@ -102,11 +113,11 @@ TEST(GltfMaterials, AlphaModesAndCutoffsMatchTheFile) {
 
 TEST(GltfMaterials, TextureTransformBecomesTheTexturesUvMatrix) {
     KILN_REQUIRE_ASSETS(assets);
-    const fs::path p = assets / "gltf/TextureTransformTest/TextureTransformTest.gltf";
-    SceneIR ir;
-    ASSERT_TRUE(import(p, ir).ok());
-    const auto mats = by_name(ir);
-    const nlohmann::json j = read_json(p);
+    ImportedModel model;
+    ASSERT_TRUE(import_model(assets, "gltf/TextureTransformTest/TextureTransformTest.gltf", model));
+    const auto& mats = model.materials;
+    const nlohmann::json& j = model.json;
+    const SceneIR& ir = model.ir;
     int checked = 0;
     for (const auto& m : j["materials"]) {
         const auto& ref = m["pbrMetallicRoughness"]["baseColorTexture"];
@@ -135,11 +146,10 @@ TEST(GltfMaterials, TextureTransformBecomesTheTexturesUvMatrix) {
 
 TEST(GltfMaterials, TransmissionMakesNonMetalsDielectric) {
     KILN_REQUIRE_ASSETS(assets);
-    const fs::path p = assets / "gltf/TransmissionTest/TransmissionTest.gltf";
-    SceneIR ir;
-    ASSERT_TRUE(import(p, ir).ok());
-    const auto mats = by_name(ir);
-    const nlohmann::json j = read_json(p);
+    ImportedModel model;
+    ASSERT_TRUE(import_model(assets, "gltf/TransmissionTest/TransmissionTest.gltf", model));
+    const auto& mats = model.materials;
+    const nlohmann::json& j = model.json;
     std::map<std::string, int> uses; // the file reuses one name for a metal and a non-metal: skip those
     for (const auto& m : j["materials"]) ++uses[m["name"].get<std::string>()];
     int checked = 0;
@@ -149,7 +159,7 @@ TEST(GltfMaterials, TransmissionMakesNonMetalsDielectric) {
         const float t = m.contains("extensions") && m["extensions"].contains("KHR_materials_transmission")
                             ? m["extensions"]["KHR_materials_transmission"].value("transmissionFactor", 0.0f)
                             : 0.0f;
-        const float metal = effective_metalness(j, m, p.parent_path());
+        const float metal = effective_metalness(j, m, model.path.parent_path());
         ASSERT_GE(metal, 0.0f) << m["name"];
         const auto type = static_cast<kiln::format::MaterialType>(mats.at(m["name"]).type);
         const bool dielectric = t >= 0.5f && metal < 0.5f;
@@ -163,11 +173,10 @@ TEST(GltfMaterials, TransmissionRoughnessTestIsRoughGlass) {
     // and take roughness 1 x the texture's green grid: Dielectrics that keep that roughness and
     // their KHR_materials_ior.
     KILN_REQUIRE_ASSETS(assets);
-    const fs::path p = assets / "gltf/TransmissionRoughnessTest/TransmissionRoughnessTest.gltf";
-    SceneIR ir;
-    ASSERT_TRUE(import(p, ir).ok());
-    const auto mats = by_name(ir);
-    const nlohmann::json j = read_json(p);
+    ImportedModel model;
+    ASSERT_TRUE(import_model(assets, "gltf/TransmissionRoughnessTest/TransmissionRoughnessTest.gltf", model));
+    const auto& mats = model.materials;
+    const nlohmann::json& j = model.json;
     int glass = 0;
     for (const auto& m : j["materials"]) {
         const auto ext = m.value("extensions", nlohmann::json::object());

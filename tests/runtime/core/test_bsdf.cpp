@@ -3,6 +3,7 @@
 
 #include "runtime/core/bsdf.h"
 #include "runtime/core/fresnel.h"
+#include "tests/runtime/core/bsdf_test_support.h"
 #include "tests/runtime/core/material_test_support.h"
 #include "tests/runtime/core/stat_test_support.h"
 
@@ -15,17 +16,13 @@
 namespace kiln {
 namespace {
 
-using test::chi_square;
 using test::make_material;
+using test::random_triple;
 using test::DirectionHistogram;
 using test::MeanEstimator;
 using test::test_uniform;
 
 constexpr double kSignificance = 1e-4;
-
-BsdfRandom random_triple(uint32_t seed, uint32_t i) {
-    return {test_uniform(seed, i, 0), test_uniform(seed, i, 1), test_uniform(seed, i, 2)};
-}
 
 std::string describe(const format::Material& m, float theta) {
     return "type " + std::to_string(m.type) + " roughness " + std::to_string(m.roughness) +
@@ -45,31 +42,13 @@ std::vector<format::Material> glossy_materials() {
 }
 
 TEST(Bsdf, SampledDirectionsFollowPdf) {
-    const int n = 200000;
+    // The fraction of valid samples (GGX loses some below the horizon) is binomial with the pdf's
+    // mass as its mean; 1e-3 allows for the quadrature error of the mass.
     uint32_t seed = 10;
     for (const format::Material& m : glossy_materials()) {
         for (float theta : {0.2f, 0.9f, 1.4f}) {
-            const Vec3 wo = test::direction_at(theta);
-            DirectionHistogram h(48, 64, -1.0);
-            ++seed;
-            int valid = 0;
-            for (int i = 0; i < n; ++i) {
-                const BsdfSample s = bsdf_sample(m, wo, random_triple(seed, i));
-                if (!s.valid) continue;
-                h.add(s.wi);
-                ++valid;
-            }
-            const auto e = h.expected([&](Vec3 wi) { return double(bsdf_pdf(m, wo, wi)); }, n, 12);
-            // The fraction of valid samples (GGX loses some below the horizon) is binomial with
-            // the pdf's mass as its mean; 1e-3 allows for the quadrature error of the mass.
-            double mass = 0.0;
-            for (double v : e) mass += v / n;
-            const double p_valid = double(valid) / n;
-            EXPECT_NEAR(p_valid, mass, 5.0 * std::sqrt(mass * (1.0 - mass) / n) + 1e-3)
-                << describe(m, theta);
-            const auto r = chi_square(h.counts(), e);
-            EXPECT_GT(r.p_value, kSignificance)
-                << describe(m, theta) << " statistic " << r.statistic << " dof " << r.dof;
+            test::expect_samples_follow_pdf(m, test::direction_at(theta), 200000, ++seed, 12, 1e-3, kSignificance,
+                                            describe(m, theta));
         }
     }
 }

@@ -5,6 +5,7 @@
 
 #include "runtime/core/bsdf.h"
 #include "runtime/core/fresnel.h"
+#include "tests/runtime/core/bsdf_test_support.h"
 #include "tests/runtime/core/material_test_support.h"
 #include "tests/runtime/core/stat_test_support.h"
 
@@ -17,18 +18,14 @@
 namespace kiln {
 namespace {
 
-using test::chi_square;
 using test::make_material;
+using test::random_triple;
 using test::DirectionHistogram;
 using test::MeanEstimator;
 using test::test_uniform;
 
 constexpr double kSignificance = 1e-4;
 constexpr float kEta = 1.5f;
-
-BsdfRandom random_triple(uint32_t seed, uint32_t i) {
-    return {test_uniform(seed, i, 0), test_uniform(seed, i, 1), test_uniform(seed, i, 2)};
-}
 
 format::Material rough_glass(float roughness, Vec3 tint = {1.0f, 1.0f, 1.0f}, float odds = -1.0f) {
     return make_material(format::MaterialType::Dielectric, tint, roughness, 0.0f, kEta, odds);
@@ -76,30 +73,12 @@ TEST(RoughDielectric, SampledDirectionsFollowPdf) {
     // Polar angles away from the pole: cells uniform in cos theta are ~17 degrees wide there, too
     // coarse for the quadrature of the expected counts of a lobe of alpha 0.09 (the pointwise and
     // albedo tests below cover normal incidence). 24x24 quadrature points per cell.
-    const int n = 200000;
     uint32_t seed = 200;
     for (const format::Material& m : rough_materials()) {
         for (float theta : {0.5f, 0.9f, 1.4f}) {
             for (float side : {1.0f, -1.0f}) {
-                const Vec3 wo = wo_at(theta, side);
-                DirectionHistogram h(48, 64, -1.0);
-                ++seed;
-                int valid = 0;
-                for (int i = 0; i < n; ++i) {
-                    const BsdfSample s = bsdf_sample(m, wo, random_triple(seed, i));
-                    if (!s.valid) continue;
-                    h.add(s.wi);
-                    ++valid;
-                }
-                const auto e = h.expected([&](Vec3 wi) { return double(bsdf_pdf(m, wo, wi)); }, n, 24);
-                double mass = 0.0;
-                for (double v : e) mass += v / n;
-                const double p_valid = double(valid) / n;
-                EXPECT_NEAR(p_valid, mass, 5.0 * std::sqrt(mass * (1.0 - mass) / n) + 2e-3)
-                    << describe(m, theta, side);
-                const auto r = chi_square(h.counts(), e);
-                EXPECT_GT(r.p_value, kSignificance)
-                    << describe(m, theta, side) << " statistic " << r.statistic << " dof " << r.dof;
+                test::expect_samples_follow_pdf(m, wo_at(theta, side), 200000, ++seed, 24, 2e-3, kSignificance,
+                                                describe(m, theta, side));
             }
         }
     }
