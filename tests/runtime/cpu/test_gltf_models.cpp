@@ -103,6 +103,8 @@ TEST(GltfModels, EveryModelCompilesAndRendersFinite) {
             co.threads = 1;
             ASSERT_TRUE(test::render(loaded.view, rs, co, 2, r).ok());
             for (float v : r->mean_radiance()) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << "integrator " << nee;
+            // The film drops non-finite samples (so the mean stays finite); none may occur.
+            EXPECT_EQ(r->totals().nonfinite_samples, 0u) << model << " integrator " << nee;
         }
         ++rendered;
     }
