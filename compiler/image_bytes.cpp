@@ -23,27 +23,51 @@ bool starts_with(std::span<const uint8_t> b, size_t at, const char* text) {
     return b.size() >= at + n && std::memcmp(b.data() + at, text, n) == 0;
 }
 
-/// BMP: a 14-byte file header, then an info header whose first word is its own size; from the
-/// 40-byte BITMAPINFOHEADER on, the compression word is at byte 30 of the file.
+uint16_t le16(const uint8_t* p) { return static_cast<uint16_t>(p[1] << 8 | p[0]); }
+
+/// BMP: a 14-byte file header (pixel data offset at byte 10), then an info header whose first word
+/// is its own size: the 12-byte OS/2 header (16-bit width and height at 18 and 20, bits per pixel
+/// at 24) or BITMAPINFOHEADER and its successors (32-bit signed width and height at 18 and 22,
+/// bits per pixel at 28, compression at 30). The uncompressed pixel rows (padded to 4 bytes) must
+/// lie inside the file: OpenImageIO 2.4 reads them at the header's offset without checking it
+/// (a negative one read before the buffer, fuzz finding 14).
 bool bmp_refused(std::span<const uint8_t> b, std::string& problem) {
-    constexpr size_t kCompressionAt = 30;
-    if (b.size() < 18) {
+    const auto truncated = [&] {
         problem = "BMP of " + std::to_string(b.size()) + " bytes is shorter than its headers (truncated)";
         return true;
-    }
+    };
+    if (b.size() < 18) return truncated();
     const uint32_t info_size = le32(&b[14]);
-    if (info_size < 40) return false; // the 12-byte OS/2 header has no compression
-    if (b.size() < kCompressionAt + 4) {
-        problem = "BMP of " + std::to_string(b.size()) + " bytes is shorter than its headers (truncated)";
+    const bool os2 = info_size < 40;
+    if (b.size() < (os2 ? 26u : 34u)) return truncated();
+    if (!os2) {
+        const uint32_t compression = le32(&b[30]);
+        if (compression != 0 && compression != 3) { // BI_RGB, BI_BITFIELDS
+            const char* name = compression == 1 ? "RLE8" : compression == 2 ? "RLE4" : nullptr;
+            problem = std::string("BMP compression ") + (name ? name : std::to_string(compression).c_str()) +
+                      " is not supported (OpenImageIO's RLE reader is unsafe on malformed files); save the image "
+                      "uncompressed or as PNG";
+            return true;
+        }
+    }
+    const int64_t width = os2 ? int64_t{le16(&b[18])} : int64_t{static_cast<int32_t>(le32(&b[18]))};
+    const int64_t height = os2 ? int64_t{le16(&b[20])} : int64_t{static_cast<int32_t>(le32(&b[22]))};
+    const uint64_t bits = os2 ? le16(&b[24]) : le16(&b[28]);
+    if (width <= 0 || height == 0 || bits == 0) {
+        problem = "BMP header gives a " + std::to_string(width) + " x " + std::to_string(height) + " image of " +
+                  std::to_string(bits) + " bits per pixel";
         return true;
     }
-    const uint32_t compression = le32(&b[kCompressionAt]);
-    if (compression == 0 || compression == 3) return false; // BI_RGB, BI_BITFIELDS
-    const char* name = compression == 1 ? "RLE8" : compression == 2 ? "RLE4" : nullptr;
-    problem = std::string("BMP compression ") + (name ? name : std::to_string(compression).c_str()) +
-              " is not supported (OpenImageIO's RLE reader is unsafe on malformed files); save the image "
-              "uncompressed or as PNG";
-    return true;
+    const uint64_t rows = static_cast<uint64_t>(height < 0 ? -height : height);
+    const uint64_t stride = (static_cast<uint64_t>(width) * bits + 31) / 32 * 4;
+    const uint64_t offset = le32(&b[10]);
+    if (offset < 14 + uint64_t{info_size} || offset > b.size() || stride * rows > b.size() - offset) {
+        problem = "BMP pixel data (" + std::to_string(stride * rows) + " bytes at offset " + std::to_string(offset) +
+                  ") does not lie between its headers (" + std::to_string(14 + uint64_t{info_size}) +
+                  " bytes) and the end of the file (" + std::to_string(b.size()) + " bytes)";
+        return true;
+    }
+    return false;
 }
 
 /// Byte ranges [begin, end) of `encoded` to drop, in order.

@@ -102,16 +102,18 @@ TEST(PngChunks, ChunkLongerThanTheFileIsFoundBeforeTheDecoder) {
     EXPECT_NE(s.message().find("t.png: PNG chunk 'tEXt'"), std::string::npos) << s.message();
 }
 
-/// A BMP file header and BITMAPINFOHEADER (3 x 2, 8 bits) with `compression`, and no pixels.
+/// A BMP file header and BITMAPINFOHEADER (3 x 2, 24 bits) with `compression`, and its two
+/// 12-byte rows of black pixels right after the headers.
 Bytes bmp_start(uint32_t compression) {
-    Bytes b(54, 0);
+    Bytes b(54 + 24, 0);
     b[0] = 'B';
     b[1] = 'M';
+    b[10] = 54; // pixel data offset
     b[14] = 40; // BITMAPINFOHEADER
     b[18] = 3;  // 3 x 2 texels
     b[22] = 2;
     b[26] = 1;
-    b[28] = 8;
+    b[28] = 24;
     b[30] = static_cast<uint8_t>(compression);
     return b;
 }
@@ -169,6 +171,46 @@ TEST(EncodedImage, RleCompressedOrTruncatedBmpIsRefused) {
     const Status s = decode_image(finding, "t.bmp", "t.bmp", image);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message().find("t.bmp: BMP compression RLE8"), std::string::npos) << s.message();
+}
+
+TEST(EncodedImage, BmpPixelDataMustLieInTheFile) {
+    // Fuzz finding 14: OpenImageIO 2.4 reads the rows at the header's pixel offset unchecked; an
+    // offset of 0xffffff99 (-103) read before the buffer. The offset must lie past the headers and
+    // the rows (padded to 4 bytes) before the end.
+    ImageFormat format{};
+    std::string problem;
+    ASSERT_TRUE(check_encoded_image(bmp_start(0), format, problem)) << problem;
+    DecodedImage image;
+    ASSERT_TRUE(decode_image(bmp_start(0), "t.bmp", "t.bmp", image).ok());
+    EXPECT_EQ(image.width, 3u);
+    EXPECT_EQ(image.height, 2u);
+    for (const uint32_t offset : {0u, 53u, 0xffffff99u, 55u, 79u}) {
+        Bytes b = bmp_start(0);
+        b[10] = static_cast<uint8_t>(offset);
+        b[11] = static_cast<uint8_t>(offset >> 8);
+        b[12] = static_cast<uint8_t>(offset >> 16);
+        b[13] = static_cast<uint8_t>(offset >> 24);
+        EXPECT_FALSE(check_encoded_image(b, format, problem)) << offset;
+        EXPECT_NE(problem.find("BMP pixel data (24 bytes at offset " + std::to_string(offset) + ")"), std::string::npos)
+            << problem;
+    }
+    Bytes short_rows = bmp_start(0);
+    short_rows.pop_back();
+    EXPECT_FALSE(check_encoded_image(short_rows, format, problem));
+    Bytes no_width = bmp_start(0);
+    no_width[18] = 0;
+    EXPECT_FALSE(check_encoded_image(no_width, format, problem));
+    EXPECT_NE(problem.find("BMP header gives a 0 x 2 image"), std::string::npos) << problem;
+    // The kept fuzz input, through decode_image.
+    Bytes finding = read_file(test::source_dir() / "tests/fuzz/regressions/image/bmp_pixel_offset_before_the_file");
+    ASSERT_GT(finding.size(), 30u);
+    finding.erase(finding.begin()); // the fuzz target's name-hint byte
+    const Status s = decode_image(finding, "t.bmp", "t.bmp", image);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("t.bmp: BMP pixel data (120 bytes at offset 4294967193) does not lie between its "
+                               "headers (54 bytes) and the end of the file (175 bytes)"),
+              std::string::npos)
+        << s.message();
 }
 
 TEST(EncodedImage, TheBytesPickTheDecoderNotTheName) {

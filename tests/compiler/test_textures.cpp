@@ -267,35 +267,25 @@ TEST(Textures, UndecodableImageIsAnError) {
     EXPECT_NE(s.message().find("/images/0"), std::string::npos) << s.message();
 }
 
-/// A 24-bit BMP header (no pixel data) declaring width x height: BMP has no checksum, so a
-/// hostile header is a few bytes.
-std::vector<uint8_t> bmp_header(int32_t width, int32_t height) {
-    std::vector<uint8_t> b(54, 0);
-    auto put32 = [&](size_t at, uint32_t v) {
-        for (int i = 0; i < 4; ++i) b[at + i] = static_cast<uint8_t>(v >> (8 * i));
-    };
-    b[0] = 'B';
-    b[1] = 'M';
-    put32(2, 54 + 3 * 4);       // file size as declared (the pixels are missing)
-    put32(10, 54);              // pixel data offset
-    put32(14, 40);              // BITMAPINFOHEADER
-    put32(18, static_cast<uint32_t>(width));
-    put32(22, static_cast<uint32_t>(height));
-    b[26] = 1;                  // planes
-    b[28] = 24;                 // bits per pixel
-    return b;
+/// A Radiance HDR header (no pixel data) declaring width x height: the format has no checksum,
+/// so a hostile header is a few bytes. (BMP headers are checked against the file size before
+/// OpenImageIO sees them, image_bytes.cpp, so they no longer reach these limits.)
+std::vector<uint8_t> hdr_header(int32_t width, int32_t height) {
+    const std::string text = "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y " + std::to_string(height) + " +X " +
+                             std::to_string(width) + "\n";
+    return std::vector<uint8_t>(text.begin(), text.end());
 }
 
 TEST(Textures, HugeDeclaredImageIsRefusedBeforeItsPixelsAreAllocated) {
     // 20000 x 20000 is within 65536 per side but above kMaxTextureTexels: refused by size, not
     // by a failed read after allocating 1.2 GB.
     kiln::compiler::DecodedImage image;
-    const kiln::Status s = kiln::compiler::decode_image(bmp_header(20000, 20000), "big.bmp", "big.bmp", image);
+    const kiln::Status s = kiln::compiler::decode_image(hdr_header(20000, 20000), "big.hdr", "big.hdr", image);
     ASSERT_FALSE(s.ok());
     EXPECT_NE(s.message().find("20000x20000"), std::string::npos) << s.message();
     EXPECT_NE(s.message().find("Kiln's limit"), std::string::npos) << s.message();
     // The same header at a size within the limit gets as far as reading the (missing) pixels.
-    const kiln::Status small = kiln::compiler::decode_image(bmp_header(3, 4), "small.bmp", "small.bmp", image);
+    const kiln::Status small = kiln::compiler::decode_image(hdr_header(3, 4), "small.hdr", "small.hdr", image);
     if (!small.ok()) {
         EXPECT_EQ(small.message().find("Kiln's limit"), std::string::npos) << small.message();
     }
@@ -303,11 +293,11 @@ TEST(Textures, HugeDeclaredImageIsRefusedBeforeItsPixelsAreAllocated) {
 
 TEST(Textures, HeaderDeclaringFarMoreTexelsThanTheFileHoldsIsRefused) {
     // Fuzz finding 11: a 746-byte JPEG declaring ~16000 x 15000 decoded (libjpeg makes up the
-    // missing rows) into gigabytes. 8000 x 8000 is within kMaxTextureTexels, but not from 54 bytes.
+    // missing rows) into gigabytes. 8000 x 8000 is within kMaxTextureTexels, but not from 51 bytes.
     kiln::compiler::DecodedImage image;
-    const kiln::Status s = kiln::compiler::decode_image(bmp_header(8000, 8000), "big.bmp", "big.bmp", image);
+    const kiln::Status s = kiln::compiler::decode_image(hdr_header(8000, 8000), "big.hdr", "big.hdr", image);
     ASSERT_FALSE(s.ok());
-    EXPECT_NE(s.message().find("8000x8000 texels in a file of 54 bytes"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("8000x8000 texels in a file of 51 bytes"), std::string::npos) << s.message();
     // A real, highly compressed image passes: a constant 2048 x 2048 grey PNG (a few KB).
     const fs::path dir = kiln::test::temp_dir("tex-flat");
     const std::string png = (dir / "flat.png").string();
