@@ -8,7 +8,10 @@
 #   KEEP_DIR (keep the grown corpora and crash artifacts there instead of a temp dir),
 #   SKIP_BUILD=1 (run the executables already built), UNIT_TIMEOUT (seconds one input may take before
 #   it counts as a hang, default 25; raise it for long campaigns on a loaded machine; libFuzzer's
-#   slow-unit report uses the same bound, so an input is slow only when it nearly hangs)
+#   slow-unit report uses the same bound, so an input is slow only when it nearly hangs),
+#   FUZZ_SEED (libFuzzer's -seed; unset or 0: a random seed per run. scripts/test.sh sets 1, so the
+#   test command's smoke is reproducible: the same seed replays the same mutations, up to coverage
+#   differences from address layout, only further on a faster machine; a failure names the seed)
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 SECONDS_PER_TARGET=${1:-60}
@@ -45,6 +48,7 @@ for t in "${TARGETS[@]}"; do
     TMPDIR="$WORK/$t/tmp" LSAN_OPTIONS="suppressions=$ROOT/tests/fuzz/lsan.supp" \
         UBSAN_OPTIONS=print_stacktrace=1 "$BUILD/tests/fuzz/kiln_fuzz_$t" "${dict[@]}" -max_total_time="$SECONDS_PER_TARGET" \
         -timeout="${UNIT_TIMEOUT:-25}" -report_slow_units="${UNIT_TIMEOUT:-25}" -rss_limit_mb=2048 -malloc_limit_mb=2048 -print_final_stats=1 "${parallel[@]}" \
+        -seed="${FUZZ_SEED:-0}" \
         -artifact_prefix="$WORK/$t/" "$corpus" \
         "$ROOT/tests/fuzz/regressions/$t" > "$log" 2>&1
     rc=$?

@@ -9,5 +9,5 @@ cd "$(dirname "$0")/.."
 ctest --test-dir "${KILN_BUILD_DIR:-build}" --output-on-failure -j"$(nproc)"
 fuzz_seconds=${KILN_FUZZ_SECONDS:-60}
 if [ "$fuzz_seconds" -gt 0 ]; then
-    ./scripts/fuzz-smoke.sh "$fuzz_seconds"
+    FUZZ_SEED=${FUZZ_SEED:-1} ./scripts/fuzz-smoke.sh "$fuzz_seconds"
 fi
