@@ -197,21 +197,32 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     const std::vector<format::TriangleAttributes>& attributes = scene.triangle_attributes;
     const std::vector<format::AnalyticPrimitive>& analytics = scene.analytics;
 
-    // Every emissive primitive, in leaf order, with its power for later importance sampling.
+    // Every emissive primitive, in leaf order, with its power for later importance sampling. An
+    // emitter too large for float (fuzz finding 15: a cube of SCALE 1.1e37) has no finite area or
+    // power, and the light table could not sample it: refused, naming its material.
     std::vector<format::Light> lights;
+    const auto add_light = [&](format::LightKind kind, uint32_t index, uint32_t material, float power, float area) {
+        if (!std::isfinite(power) || !std::isfinite(area)) {
+            return Status::error("an emitter with material '" + scene.materials[material].name + "' has surface area " +
+                                 std::to_string(area) + " and power " + std::to_string(power) +
+                                 ", beyond float range: scale the object down");
+        }
+        lights.push_back({static_cast<uint32_t>(kind), index, power, area});
+        return Status::success();
+    };
     for (uint32_t i = 0; i < positions.size(); ++i) {
         const format::Material& m = materials[attributes[i].material];
         if (!emissive(m) || (duplicated && first_copy[i] == 0)) continue;
         const float area = triangle_area(positions[i]);
-        lights.push_back({static_cast<uint32_t>(format::LightKind::Triangle), i,
-                          luminance(m.emission) * emission_texture_scale(scene, m) * area * 3.14159265f, area});
+        KILN_TRY(add_light(format::LightKind::Triangle, i, attributes[i].material,
+                           luminance(m.emission) * emission_texture_scale(scene, m) * area * 3.14159265f, area));
     }
     for (uint32_t i = 0; i < analytics.size(); ++i) {
         const format::Material& m = materials[analytics[i].material];
         if (!emissive(m)) continue;
         const float area = analytic_area(analytics[i]);
-        lights.push_back({static_cast<uint32_t>(format::LightKind::Analytic), i,
-                          luminance(m.emission) * area * 3.14159265f, area});
+        KILN_TRY(add_light(format::LightKind::Analytic, i, analytics[i].material, luminance(m.emission) * area * 3.14159265f,
+                           area));
     }
     summary.lights = lights.size();
     // Lights are in (kind, index) order by construction, as LightSampling requires.
