@@ -27,6 +27,7 @@ kiln_find_openimageio() # textures: decoding and mip filtering (compiler only, n
 set(KILN_COMPILER_SOURCES
     bvh_builder.cpp
     bvh_sbvh.cpp
+    bvh_trace_layout.cpp
     bvh_wide.cpp
     compile.cpp
     emit.cpp

@@ -311,6 +311,7 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
     info.builder = kind;
     info.bin_count = config.builder == BvhBuilder::Sweep ? 0 : bins;
     info.max_leaf_size = leaf_size;
+    info.depth = bvh_depth(out.nodes);
     info.traversal_cost = config.traversal_cost;
     info.intersection_cost = config.intersection_cost;
     info.triangle_refs = static_cast<uint32_t>(out.triangle_order.size());

@@ -1,5 +1,6 @@
 #include "compiler/emit.h"
 
+#include "compiler/bvh_trace_layout.h"
 #include "compiler/bvh_wide.h"
 #include "compiler/environment_import.h"
 #include "compiler/light_tables.h"
@@ -287,7 +288,9 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     }
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&bvh.info, 1), 0);
-    // Optional (flag 0): a reader without it traverses BvhNodes, over the same leaves.
+    // Optional (flag 0), like the wide tree: a reader without them traverses BvhNodes, over the same leaves.
+    const std::vector<format::TraceNode> trace_nodes = build_trace_nodes(bvh.nodes);
+    writer.add(SectionKind::TraceBvhNodes, std::span<const format::TraceNode>(trace_nodes), 0);
     if (options.wide_bvh) {
         WideBvhConfig wide_config;
         wide_config.traversal_cost = bvh.info.traversal_cost;

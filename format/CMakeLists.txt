@@ -10,6 +10,7 @@ add_library(kiln_format_io STATIC
     validate.cpp
     validate_environment.cpp
     validate_shading.cpp
+    validate_trace_bvh.cpp
     validate_wide_bvh.cpp
     writer.cpp
 )

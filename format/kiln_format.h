@@ -13,7 +13,7 @@ namespace kiln::format {
 /// Major: layout/ABI change; readers reject another major.
 /// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 3;
+inline constexpr uint16_t kVersionMinor = 4;
 
 /// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
 inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
@@ -72,6 +72,7 @@ enum class SectionKind : uint32_t {
     TriangleTangents = 17,   ///< TriangleTangents[] parallel to TriangleAttributes (minor 2)
     TriangleColors = 18,     ///< TriangleColors[] parallel to TriangleAttributes (minor 2)
     TriangleUvSet1 = 19,     ///< TriangleUvSet1[] parallel to TriangleAttributes: glTF TEXCOORD_1 (minor 3)
+    TraceBvhNodes = 20,      ///< TraceNode[]: the binary tree in the GPU trace layout, both child boxes per node (minor 4)
 };
 
 /// Whether this reader knows (validates and uses) sections of kind `kind`. A feature adds its
@@ -96,7 +97,8 @@ constexpr bool is_known_section_kind(uint32_t kind) {
     case SectionKind::Environments:
     case SectionKind::EnvironmentData:
     case SectionKind::LightSampling:
-    case SectionKind::WideBvhNodes: return true;
+    case SectionKind::WideBvhNodes:
+    case SectionKind::TraceBvhNodes: return true;
     default: return false;
     }
 }
@@ -300,7 +302,9 @@ struct BvhInfo {
     uint32_t builder;          ///< 0 = binned SAH, 1 = full-sweep SAH, 2 = SBVH (spatial splits)
     uint32_t bin_count;
     uint32_t max_leaf_size;
-    uint32_t reserved0;
+    /// Levels below the root of the deepest leaf of BvhNodes (0: a single leaf); traversal stacks
+    /// are sized by it. Minor 4 (reserved, 0, before: readers then assume kMaxBvhDepth).
+    uint32_t depth;
     float traversal_cost;      ///< SAH constant C_t per interior node visited
     float intersection_cost;   ///< SAH constant C_i per primitive tested
     float sah_cost;            ///< SAH cost of the tree with those constants, relative to the root area
@@ -322,6 +326,32 @@ static_assert(sizeof(BvhInfo) == 64 && alignof(BvhInfo) == 4);
 enum BvhInfoFlags : uint32_t {
     kBvhInfoHasEpo = 1u << 0, ///< epo_cost was computed
 };
+
+/// TraceNode::child bit: the child is a leaf; the low 31 bits are its first primitive.
+inline constexpr uint32_t kTraceLeafBit = 0x80000000u;
+inline constexpr uint32_t kTraceIndexMask = 0x7fffffffu;
+
+/// A 64-byte binary BVH node in the GPU trace layout (section TraceBvhNodes), after Aila and Laine,
+/// "Understanding the Efficiency of Ray Traversal on GPUs", HPG 2009: a node holds the boxes of
+/// both its children, so one node fetch (four 16-byte loads) decides which children a ray enters.
+/// The compiler emits it from BvhNodes: one TraceNode per interior BvhNode, in the same depth-first
+/// order (node 0 the root, every child index above its parent's). Child i is interior when
+/// `child[i]` lacks kTraceLeafBit (then it indexes TraceBvhNodes and count[i] is 0), else a leaf of
+/// primitives [child[i] & kTraceIndexMask, + (count[i] & kLeafCountMask)) of TrianglePositions, or of
+/// AnalyticPrimitives when count[i] has kLeafAnalyticBit: exactly the BvhNodes leaves. When the
+/// whole tree is one leaf, node 0 holds it in child 0 and child 1 is empty: a leaf of no primitives
+/// whose box is (+inf, -inf), which no ray enters.
+struct TraceNode {
+    float child_min[2][3];
+    float child_max[2][3];
+    uint32_t child[2]; ///< interior child node index, or kTraceLeafBit | first primitive
+    uint32_t count[2]; ///< 0 for interior children, else primitive count | kLeafAnalyticBit
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const TraceNode&, const TraceNode&) = default;
+};
+static_assert(sizeof(TraceNode) == 64 && alignof(TraceNode) == 4);
+static_assert(offsetof(TraceNode, child) == 48);
 
 /// Children per WideBvhNode.
 inline constexpr uint32_t kWideBvhWidth = 8;

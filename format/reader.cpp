@@ -34,6 +34,7 @@ std::string section_kind_name(uint32_t kind) {
     case SectionKind::TriangleTangents: return "TriangleTangents";
     case SectionKind::TriangleColors: return "TriangleColors";
     case SectionKind::TriangleUvSet1: return "TriangleUvSet1";
+    case SectionKind::TraceBvhNodes: return "TraceBvhNodes";
     }
     return "unknown(" + std::to_string(kind) + ")";
 }

@@ -43,6 +43,7 @@ uint32_t expected_stride(uint32_t kind) {
     case SectionKind::EnvironmentData: return 1;
     case SectionKind::LightSampling: return sizeof(LightAlias);
     case SectionKind::WideBvhNodes: return sizeof(WideBvhNode);
+    case SectionKind::TraceBvhNodes: return sizeof(TraceNode);
     default: break; // reserved kinds: not known yet (is_known_section_kind)
     }
     return 0;
@@ -370,6 +371,7 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     }
     KILN_TRY(validate_environment_sections(views, name));
     KILN_TRY(validate_wide_bvh(views, name));
+    KILN_TRY(validate_trace_bvh(views, name));
     if (const auto* info = views.find(SectionKind::BvhInfo); info != nullptr && info->size() != sizeof(BvhInfo)) {
         return c.fail("BvhInfo", "expected exactly 1 element");
     }

@@ -39,4 +39,14 @@ Status validate_environment_sections(const SectionViews& views, const std::strin
 /// levels, and every primitive in exactly one leaf.
 Status validate_wide_bvh(const SectionViews& views, const std::string& name);
 
+/// The TraceBvhNodes section when present (validate_trace_bvh.cpp): every child index and leaf
+/// range in bounds, children after their parent, a tree reaching every node exactly once from node
+/// 0 with fewer levels than trace_depth_limit, finite boxes (empty children only with the empty
+/// box), and every primitive in exactly one leaf.
+Status validate_trace_bvh(const SectionViews& views, const std::string& name);
+
+/// The depth a traversal stack of the trace tree must hold: BvhInfo::depth when the file records
+/// one (1..kMaxBvhDepth), else kMaxBvhDepth. validate_trace_bvh checks the tree against it.
+uint32_t trace_depth_limit(const SectionViews& views);
+
 } // namespace kiln::format

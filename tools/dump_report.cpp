@@ -165,6 +165,10 @@ void add_bvh_details(const format::KilnFile& file, const BvhStats& st, const Jso
     layouts["wide"] = wide_bytes == 0 ? Json(nullptr)
                                       : layout_json(wide_bytes, wide_bytes / sizeof(format::WideBvhNode),
                                                     triangle_bytes, triangles);
+    const uint64_t trace_bytes = file.section_bytes(SectionKind::TraceBvhNodes).size();
+    layouts["trace"] = trace_bytes == 0 ? Json(nullptr)
+                                        : layout_json(trace_bytes, trace_bytes / sizeof(format::TraceNode),
+                                                      triangle_bytes, triangles);
     b["layouts"] = std::move(layouts);
 }
 

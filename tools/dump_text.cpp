@@ -76,7 +76,7 @@ void render_bvh_details(std::ostringstream& o, const Json& b) {
     std::string epo = num(e["recomputed"]) + " recomputed, " + num(e["stored"]) + " stored in BvhInfo";
     if (e["recomputed"].is_null()) epo = num(e["stored"]) + " stored in BvhInfo" + (e["stored"].is_null() ? " (none; --epo recomputes)" : "");
     line(o, "EPO", epo + " (C_t " + num(e["traversal_cost"]) + ", C_i " + num(e["intersection_cost"]) + ")");
-    for (const char* name : {"binary", "wide"}) {
+    for (const char* name : {"binary", "trace", "wide"}) {
         const Json& l = b["layouts"][name];
         const std::string label = std::string("layout ") + name;
         if (l.is_null()) {

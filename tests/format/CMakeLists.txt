@@ -1,14 +1,14 @@
 kiln_add_test(test_format
     SOURCES test_format_roundtrip.cpp test_format_validation.cpp test_format_contents.cpp
             test_format_golden.cpp test_format_spec.cpp test_bvh_stats.cpp test_format_writer.cpp
-            test_format_textures.cpp test_format_uv_set1.cpp test_parallel.cpp
+            test_format_textures.cpp test_format_uv_set1.cpp test_format_trace_bvh.cpp test_parallel.cpp
     LIBS kiln_format_io)
 
 # kiln-dump smoke tests on the checked-in golden file and on corrupted copies of it.
 set(KILN_GOLDEN_FILE ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln)
 add_test(NAME kiln_dump.text COMMAND kiln-dump ${KILN_GOLDEN_FILE} --materials --objects)
 set_tests_properties(kiln_dump.text PROPERTIES PASS_REGULAR_EXPRESSION
-    "format version +1\\.3 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
+    "format version +1\\.4 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
 add_test(NAME kiln_dump.json COMMAND kiln-dump ${KILN_GOLDEN_FILE} --json)
 set_tests_properties(kiln_dump.json PROPERTIES PASS_REGULAR_EXPRESSION
     "\"schema\": \"kiln-dump/1\".*\"triangles\": 2,.*\"leaf_nodes\": 3,")
@@ -48,4 +48,15 @@ if(Python3_Interpreter_FOUND)
                     ${PROJECT_SOURCE_DIR}/tools/kiln_dump.schema.json)
         set_tests_properties(kiln_dump.json_schema PROPERTIES PASS_REGULAR_EXPRESSION "valid kiln-dump/1 report")
     endif()
+endif()
+
+# kiln-dump --export-triangles: the golden file's 2 triangles as a uint32 count and 3 float4 each
+# (100 bytes), the first vertex (-2, 0, -2, 0), in the file's order.
+if(Python3_EXECUTABLE)
+    set(KILN_SOUP ${CMAKE_CURRENT_BINARY_DIR}/golden_triangles.bin)
+    add_test(NAME kiln_dump.export_triangles
+        COMMAND sh -c "\"$0\" \"$1\" --export-triangles \"$2\" && \"$3\" -c \"import struct,sys; b=open(sys.argv[1],'rb').read(); n=struct.unpack('<I',b[:4])[0]; v=struct.unpack('<24f',b[4:]); print('soup', n, len(b), v[:4])\" \"$2\""
+                $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_FILE} ${KILN_SOUP} ${Python3_EXECUTABLE})
+    set_tests_properties(kiln_dump.export_triangles PROPERTIES
+        PASS_REGULAR_EXPRESSION "soup 2 100 \\(-2\\.0, 0\\.0, -2\\.0, 0\\.0\\)")
 endif()

@@ -32,6 +32,8 @@ struct TinyScene {
     /// Empty in the tiny scene (the golden file has no texture sections); written when non-empty.
     std::vector<format::TextureInfo> textures;
     std::vector<uint8_t> texture_pixels;
+    /// Empty in the tiny scene (the golden file predates the trace layout); written when non-empty.
+    std::vector<format::TraceNode> trace_nodes;
 };
 
 inline void set3(float* d, float x, float y, float z) {
@@ -190,6 +192,7 @@ inline format::KilnWriter make_writer(const TinyScene& s,
         w.add(SectionKind::Textures, std::span<const format::TextureInfo>(s.textures), req, c);
         w.add(SectionKind::TexturePixels, std::span<const uint8_t>(s.texture_pixels), req, c);
     }
+    if (!s.trace_nodes.empty()) w.add(SectionKind::TraceBvhNodes, std::span<const format::TraceNode>(s.trace_nodes), 0, c);
     return w;
 }
 
