@@ -98,6 +98,7 @@ add_subdirectory(tools)
 add_subdirectory(bench/bvh_build)
 add_subdirectory(bench/bvh) # optional Embree peer benchmark, not in the default build
 add_subdirectory(bench/nee_efficiency)
+add_subdirectory(bench/trace)
 
 if(KILN_BUILD_TESTS)
     enable_testing()

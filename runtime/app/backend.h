@@ -68,6 +68,7 @@ struct BackendOptions {
     uint32_t samples_per_wave = 4; ///< CUDA wavefront: most samples of every pixel per wave
     bool hardware_textures = true; ///< CUDA: texture objects (else the CPU's sampler on device)
     bool wide_bvh = false;     ///< CUDA: closest-hit rays traverse WideBvhNodes when the file has them (--gpu-bvh)
+    bool trace_bvh = true;     ///< CUDA: rays traverse TraceBvhNodes when the file has them (--gpu-bvh trace)
     bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
     int device = 0;            ///< CUDA device index (--gpus, MPI local rank)
 };

@@ -59,7 +59,7 @@ struct Options {
     std::string sort = "off";
     std::string shade_kernels = "unified";
     std::string gpu_textures = "hardware";
-    std::string gpu_bvh = "binary";
+    std::string gpu_bvh = "trace";
     std::string gpu_bvh_order = "octant";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;
@@ -150,8 +150,9 @@ int main(int argc, char** argv) {
                    "CUDA: hardware (texture objects, default) or software (the CPU's sampler, bit-exact with --backend cpu)")
         ->check(CLI::IsMember({"hardware", "software"}));
     cli.add_option("--gpu-bvh", opt.gpu_bvh,
-                   "CUDA: binary (default until measured faster) or wide (the file's 8-wide compressed BVH; binary when absent)")
-        ->check(CLI::IsMember({"binary", "wide"}));
+                   "CUDA: trace (default: the binary tree in the GPU trace layout, TraceBvhNodes; binary when absent), "
+                   "binary (the reference traversal of BvhNodes) or wide (the 8-wide compressed BVH; binary when absent)")
+        ->check(CLI::IsMember({"trace", "binary", "wide"}));
     cli.add_option("--gpu-bvh-order", opt.gpu_bvh_order,
                    "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off (stored order)")
         ->check(CLI::IsMember({"octant", "off"}));
@@ -258,6 +259,7 @@ int main(int argc, char** argv) {
     bo.compact = opt.compact == "on";
     bo.hardware_textures = opt.gpu_textures == "hardware";
     bo.wide_bvh = opt.gpu_bvh == "wide";
+    bo.trace_bvh = opt.gpu_bvh == "trace";
     bo.wide_ordered = opt.gpu_bvh_order == "octant";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;

@@ -20,7 +20,7 @@
 #include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/core/traverse.h"
-#include "runtime/core/traverse_wide.h"
+#include "runtime/core/scene_query.h"
 
 #include <cstdint>
 

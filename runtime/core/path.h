@@ -25,7 +25,7 @@
 #include "runtime/core/shading.h"
 #include "runtime/core/surface.h"
 #include "runtime/core/traverse.h"
-#include "runtime/core/traverse_wide.h"
+#include "runtime/core/scene_query.h"
 
 #include <cstdint>
 
@@ -117,7 +117,7 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
 KILN_HD KILN_INLINE bool path_intersect(const SceneView& scene, const PathState& state, Hit& hit,
                                         TraversalStats* stats = nullptr) {
     hit = Hit{};
-    return scene_intersect_closest(scene, state.ray, hit, stats); // wide tree with kSceneWideBvh
+    return scene_intersect_closest(scene, state.ray, hit, stats); // the tree the scene flags pick (scene_query.h)
 }
 
 /// Stage 2 for a miss: adds the environment's radiance (MIS-weighted against its light sample

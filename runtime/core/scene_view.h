@@ -26,6 +26,7 @@ enum SceneViewFlags : uint32_t {
     kSceneAlphaTested = 1u << 0, ///< some material has alpha_mode Mask or Blend: traversal tests coverage
     kSceneWideBvh = 1u << 1,     ///< path_intersect traverses wide_nodes (set by a backend, e.g. --gpu-bvh wide)
     kSceneWideUnordered = 1u << 2, ///< wide traversal visits slots in stored order, not by ray octant (measurement)
+    kSceneTraceBvh = 1u << 3,      ///< path_intersect traverses trace_nodes (set by a backend: the CUDA default)
 };
 
 struct SceneView {
@@ -58,6 +59,12 @@ struct SceneView {
     /// WideBvhNodes (an 8-wide compressed tree over the same leaves as `nodes`), or nullptr.
     const format::WideBvhNode* wide_nodes = nullptr;
     uint32_t wide_node_count = 0;
+    /// TraceBvhNodes (the binary tree in the GPU trace layout, same leaves as `nodes`), or nullptr.
+    const format::TraceNode* trace_nodes = nullptr;
+    uint32_t trace_node_count = 0;
+    /// Levels of the tree its traversal stack must hold (format::trace_depth_limit: BvhInfo::depth,
+    /// or kMaxBvhDepth when the file does not record it).
+    uint32_t trace_depth = format::kMaxBvhDepth;
 };
 
 } // namespace kiln

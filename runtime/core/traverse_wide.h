@@ -198,19 +198,4 @@ KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, T
     }
 }
 
-/// The scene's closest-hit query: the wide tree when the scene has kSceneWideBvh and one, else
-/// the binary tree (traverse.h).
-KILN_HD KILN_INLINE bool scene_intersect_closest(const SceneView& scene, const Ray& ray, Hit& hit,
-                                                 TraversalStats* stats = nullptr) {
-    if ((scene.flags & kSceneWideBvh) != 0u && scene.wide_node_count != 0u)
-        return intersect_closest_wide(scene, ray, hit, stats);
-    return intersect_closest(scene, ray, hit, stats);
-}
-
-/// The scene's any-hit query, chosen like scene_intersect_closest.
-KILN_HD KILN_INLINE bool scene_intersect_any(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
-    if ((scene.flags & kSceneWideBvh) != 0u && scene.wide_node_count != 0u) return intersect_any_wide(scene, ray, stats);
-    return intersect_any(scene, ray, stats);
-}
-
 } // namespace kiln

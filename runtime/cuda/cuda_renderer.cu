@@ -156,6 +156,7 @@ uint64_t device_scene_bytes(const SceneView& s) {
     return sizeof(format::SceneSettings) + uint64_t{sizeof(format::Material)} * s.material_count +
            uint64_t{sizeof(format::BvhNode)} * s.node_count +
            uint64_t{sizeof(format::WideBvhNode)} * s.wide_node_count +
+           uint64_t{sizeof(format::TraceNode)} * s.trace_node_count +
            uint64_t{sizeof(*s.triangle_positions)} * s.triangle_count +
            uint64_t{sizeof(*s.triangle_attributes)} * s.triangle_count +
            uint64_t{sizeof(*s.analytics)} * s.analytic_count + uint64_t{sizeof(*s.lights)} * s.light_count +
@@ -229,8 +230,12 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     KILN_TRY(m.upload(up, host.nodes, host.node_count, d.nodes));
     KILN_TRY(m.upload(up, host.wide_nodes, options.wide_bvh ? host.wide_node_count : 0u, d.wide_nodes));
     if (!options.wide_bvh) d.wide_node_count = 0;
-    d.flags &= ~(kSceneWideBvh | kSceneWideUnordered);
+    const bool trace = options.trace_bvh && !options.wide_bvh;
+    KILN_TRY(m.upload(up, host.trace_nodes, trace ? host.trace_node_count : 0u, d.trace_nodes));
+    if (!trace) d.trace_node_count = 0;
+    d.flags &= ~(kSceneWideBvh | kSceneWideUnordered | kSceneTraceBvh);
     if (options.wide_bvh && d.wide_node_count != 0) d.flags |= kSceneWideBvh | (options.wide_ordered ? 0u : kSceneWideUnordered);
+    if (d.trace_node_count != 0) d.flags |= kSceneTraceBvh;
     KILN_TRY(m.upload(up, host.triangle_positions, host.triangle_count, d.triangle_positions));
     KILN_TRY(m.upload(up, host.triangle_attributes, host.triangle_count, d.triangle_attributes));
     KILN_TRY(m.upload(up, host.analytics, host.analytic_count, d.analytics));
@@ -248,6 +253,7 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
         const auto unmapped = uintptr_t{256};
         d.nodes = reinterpret_cast<const format::BvhNode*>(unmapped);
         if (d.wide_nodes != nullptr) d.wide_nodes = reinterpret_cast<const format::WideBvhNode*>(unmapped);
+        if (d.trace_nodes != nullptr) d.trace_nodes = reinterpret_cast<const format::TraceNode*>(unmapped);
     }
     uint64_t texture_bytes = 0;
     KILN_TRY(m.textures.create(host.textures, options.hardware_textures, d.textures, texture_bytes));

@@ -48,6 +48,9 @@ struct CudaRenderOptions {
     /// binary tree (`kiln-render --gpu-bvh wide`); `wide_ordered`: children by ray octant.
     bool wide_bvh = false;
     bool wide_ordered = true;
+    /// Traverse the file's TraceBvhNodes (the GPU trace layout of the binary tree, runtime/core/
+    /// trace_bvh.h) when it has them and wide_bvh is off (`--gpu-bvh trace`, the default).
+    bool trace_bvh = true;
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).
     uint32_t max_samples_per_wave = 4;

@@ -2,6 +2,7 @@
 
 #include "runtime/core/surface.h"
 #include "runtime/cuda/cuda_check.h"
+#include "runtime/cuda/trace_device.cuh"
 
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/device/device_select.cuh>
@@ -74,6 +75,60 @@ __global__ void intersect_kernel(SceneView scene, const PathState* states, const
         if (keys != nullptr) keys[i] = key;
     }
     count_rays(active, rays);
+}
+
+/// Closest hit of every queued path with the dedicated traversal of the scene's layout (no
+/// statistics, no AOVs: intersect_kernel does the instrumented camera bounce).
+template <TraceLayout kLayout, uint32_t kStack>
+__global__ void __launch_bounds__(kTraceBlock, kTraceMinBlocks)
+    trace_queue_kernel(SceneView scene, const PathState* states, const uint32_t* queue, uint32_t n, Hit* hits,
+                       unsigned long long* rays) {
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    bool active = false;
+    if (i < n) {
+        const uint32_t idx = queue[i];
+        active = states[idx].active();
+        if (active) {
+            Hit hit;
+            trace_closest_query<kLayout, kStack>(scene, states[idx].ray, hit);
+            hits[idx] = hit;
+        }
+    }
+    count_rays(active, rays);
+}
+
+void launch_trace_queue(const SceneView& scene, const PathState* states, const uint32_t* queue, uint32_t n,
+                        Hit* hits, unsigned long long* rays) {
+    const uint32_t blocks = blocks_for(n);
+    switch (scene_layout(scene)) {
+    case TraceLayout::Trace:
+        if (short_trace_stack(scene)) {
+            trace_queue_kernel<TraceLayout::Trace, kTraceShortStack><<<blocks, kBlock>>>(scene, states, queue, n, hits, rays);
+        } else {
+            trace_queue_kernel<TraceLayout::Trace, kTraceLongStack><<<blocks, kBlock>>>(scene, states, queue, n, hits, rays);
+        }
+        break;
+    case TraceLayout::Wide:
+        trace_queue_kernel<TraceLayout::Wide, kTraceShortStack><<<blocks, kBlock>>>(scene, states, queue, n, hits, rays);
+        break;
+    case TraceLayout::Reference:
+        trace_queue_kernel<TraceLayout::Reference, kTraceShortStack><<<blocks, kBlock>>>(scene, states, queue, n, hits, rays);
+        break;
+    }
+}
+
+/// Sort keys of the queue after trace_queue_kernel (what intersect_kernel writes with its hits).
+__global__ void hit_keys_kernel(SceneView scene, const PathState* states, const uint32_t* queue, uint32_t n,
+                                const Hit* hits, uint32_t* keys, bool class_keys, uint32_t material_bits) {
+    const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n) return;
+    const uint32_t idx = queue[i];
+    uint32_t key = kMissKey;
+    if (states[idx].active() && hits[idx].valid()) {
+        const uint32_t material = hit_material(scene, hits[idx]);
+        key = class_keys ? (scene.materials[material].type << material_bits) | material : material;
+    }
+    keys[i] = key;
 }
 
 /// Shading of every queued path: emission, depth limit, roulette, BSDF sample, next ray. kType is
@@ -257,10 +312,20 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
     for (uint32_t bounce = 0; n > 0 && bounce < settings_.max_depth; ++bounce) {
         t = timer(times_.intersect_ms, "intersect_kernel");
         KILN_TRY(t.start());
-        intersect_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, firsts_, bounce == 0,
-                                                    sort_ ? keys_[0] : nullptr, per_class_, material_bits_,
-                                                    ray_counter_);
-        KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "intersect_kernel");
+        if (firsts_ != nullptr && bounce == 0) { // the camera bounce with first-hit channels: instrumented
+            intersect_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, firsts_, true,
+                                                        sort_ ? keys_[0] : nullptr, per_class_, material_bits_,
+                                                        ray_counter_);
+            KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "intersect_kernel");
+        } else {
+            launch_trace_queue(scene_, states_, queue_[cur], n, hits_, ray_counter_);
+            KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "trace_queue_kernel");
+            if (sort_) {
+                hit_keys_kernel<<<blocks_for(n), kBlock>>>(scene_, states_, queue_[cur], n, hits_, keys_[0], per_class_,
+                                                           material_bits_);
+                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "hit_keys_kernel");
+            }
+        }
         KILN_TRY(t.stop());
 
         if (sort_) {

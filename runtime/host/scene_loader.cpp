@@ -1,5 +1,7 @@
 #include "runtime/host/scene_loader.h"
 
+#include <cstring>
+
 #include <limits>
 #include <span>
 #include <string>
@@ -49,6 +51,14 @@ Status make_scene_view(const format::KilnFile& file, SceneView& out) {
     KILN_TRY(get_section(file, SectionKind::Materials, true, v.materials, v.material_count));
     KILN_TRY(get_section(file, SectionKind::BvhNodes, true, v.nodes, v.node_count));
     KILN_TRY(get_section(file, SectionKind::WideBvhNodes, false, v.wide_nodes, v.wide_node_count));
+    KILN_TRY(get_section(file, SectionKind::TraceBvhNodes, false, v.trace_nodes, v.trace_node_count));
+    // The stack depth validate_trace_bvh checked the trace tree against (format::trace_depth_limit).
+    const std::span<const uint8_t> info = file.section_bytes(SectionKind::BvhInfo);
+    if (info.size() == sizeof(format::BvhInfo)) {
+        format::BvhInfo bvh_info;
+        std::memcpy(&bvh_info, info.data(), sizeof(bvh_info));
+        if (bvh_info.depth != 0 && bvh_info.depth <= format::kMaxBvhDepth) v.trace_depth = bvh_info.depth;
+    }
     KILN_TRY(get_section(file, SectionKind::TrianglePositions, false, v.triangle_positions, v.triangle_count));
     KILN_TRY(get_section(file, SectionKind::TriangleAttributes, false, v.triangle_attributes, attribute_count));
     KILN_TRY(get_section(file, SectionKind::AnalyticPrimitives, false, v.analytics, v.analytic_count));
@@ -83,6 +93,7 @@ uint64_t scene_view_bytes(const SceneView& v) {
            uint64_t{v.material_count} * sizeof(format::Material) +
            uint64_t{v.node_count} * sizeof(format::BvhNode) +
            uint64_t{v.wide_node_count} * sizeof(format::WideBvhNode) +
+           uint64_t{v.trace_node_count} * sizeof(format::TraceNode) +
            uint64_t{v.triangle_count} *
                (sizeof(format::TrianglePositions) + sizeof(format::TriangleAttributes)) +
            uint64_t{v.analytic_count} * sizeof(format::AnalyticPrimitive) +

@@ -8,5 +8,5 @@ kiln_add_test(test_environment
     LIBS kiln_runtime_core kiln_compiler)
 # The wide compressed BVH: collapse (compiler) and traversal (runtime/core) against the binary tree.
 kiln_add_test(test_traverse_wide
-    SOURCES test_traverse_wide.cpp
+    SOURCES test_traverse_wide.cpp test_trace_bvh.cpp
     LIBS kiln_runtime_core kiln_runtime_host kiln_compiler)

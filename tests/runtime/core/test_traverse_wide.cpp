@@ -12,6 +12,7 @@
 #include "runtime/core/traverse_wide.h"
 #include "runtime/host/scene_loader.h"
 #include "tests/compiler/bvh_test_support.h"
+#include "tests/runtime/core/traversal_test_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -63,36 +64,6 @@ TestScene analytic_heavy() {
     return s;
 }
 
-/// Random rays through the scene's box and rays leaving random points of its triangles.
-std::vector<Ray> make_rays(const SceneView& view, uint32_t count, uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> u01(0.0f, 1.0f);
-    Vec3 lo, hi;
-    test::root_bounds(view, lo, hi);
-    const Vec3 extent = hi - lo;
-    std::vector<Ray> rays;
-    rays.reserve(count);
-    for (uint32_t i = 0; i < count; ++i) {
-        Ray ray;
-        if (i % 2 == 0 || view.triangle_count == 0) {
-            ray.origin = lo - extent * 0.25f + Vec3{u01(rng) * 1.5f * extent.x, u01(rng) * 1.5f * extent.y,
-                                                    u01(rng) * 1.5f * extent.z};
-        } else {
-            const format::TrianglePositions& t = view.triangle_positions[rng() % view.triangle_count];
-            float a = u01(rng), b = u01(rng);
-            if (a + b > 1.0f) {
-                a = 1.0f - a;
-                b = 1.0f - b;
-            }
-            ray.origin = make_vec3(t.p0) + (make_vec3(t.p1) - make_vec3(t.p0)) * a + (make_vec3(t.p2) - make_vec3(t.p0)) * b;
-        }
-        ray.direction = test::random_direction(rng);
-        ray.alpha_seed = static_cast<uint32_t>(rng());
-        rays.push_back(ray);
-    }
-    return rays;
-}
-
 /// Wide closest-hit and any-hit agree with the binary tree's on every ray: same t; same primitive
 /// and barycentrics, or another primitive hit at exactly that t (a tie).
 void expect_same_hits(const SceneView& binary_view, const std::vector<Ray>& rays, uint32_t& hits) {
@@ -108,19 +79,7 @@ void expect_same_hits(const SceneView& binary_view, const std::vector<Ray>& rays
             if (!e) continue;
             ++hits;
             ASSERT_EQ(expected.t, got.t) << "ray " << i;
-            if (expected.kind == got.kind && expected.primitive == got.primitive) {
-                EXPECT_EQ(expected.u, got.u);
-                EXPECT_EQ(expected.v, got.v);
-            } else {
-                Ray probe = ray;
-                probe.t_max = kInfinity;
-                const PreparedRay r = prepare_ray(probe);
-                float t = 0.0f, u, v;
-                const bool ok = got.kind == static_cast<uint32_t>(HitKind::Triangle)
-                                    ? intersect_triangle(r, view.triangle_positions[got.primitive], kInfinity, t, u, v)
-                                    : intersect_analytic(r, view.analytics[got.primitive], kInfinity, t);
-                EXPECT_TRUE(ok && t == expected.t) << "ray " << i;
-            }
+            test::expect_same_hit_or_tie(view, ray, expected, got, i);
             Ray shadow = ray;
             shadow.t_max = (i % 3 == 0) ? kInfinity : expected.t * (static_cast<float>(i % 7) / 6.0f);
             ASSERT_EQ(intersect_any(view, shadow), intersect_any_wide(view, shadow)) << "ray " << i;
@@ -210,14 +169,14 @@ TEST(WideBvh, QuantizedBoxesHoldTheirChildren) {
 TEST(WideTraversal, RandomTrianglesMatchBinary) {
     const auto w = build(random_triangles());
     uint32_t hits = 0;
-    expect_same_hits(w->ordered->view, make_rays(w->ordered->view, 100000, 1u), hits);
+    expect_same_hits(w->ordered->view, test::make_rays(w->ordered->view, 100000, 1u), hits);
     EXPECT_GT(hits, 1000u);
 }
 
 TEST(WideTraversal, AnalyticHeavyMatchesBinary) {
     const auto w = build(analytic_heavy());
     uint32_t hits = 0;
-    expect_same_hits(w->ordered->view, make_rays(w->ordered->view, 100000, 2u), hits);
+    expect_same_hits(w->ordered->view, test::make_rays(w->ordered->view, 100000, 2u), hits);
     EXPECT_GT(hits, 1000u);
 }
 
@@ -229,7 +188,7 @@ TEST(WideTraversal, GltfMeshMatchesBinary) {
     ASSERT_TRUE(test::load_mesh(path, scene, error)) << error;
     const auto w = build(scene);
     uint32_t hits = 0;
-    expect_same_hits(w->ordered->view, make_rays(w->ordered->view, 100000, 3u), hits);
+    expect_same_hits(w->ordered->view, test::make_rays(w->ordered->view, 100000, 3u), hits);
     EXPECT_GT(hits, 1000u);
 }
 
@@ -251,7 +210,7 @@ TEST(WideTraversal, CompiledCourseSceneMatchesBinary) {
     ASSERT_TRUE(host::make_scene_view(file, view).ok());
     ASSERT_GT(view.wide_node_count, 0u);
     uint32_t hits = 0;
-    expect_same_hits(view, make_rays(view, 100000, 4u), hits);
+    expect_same_hits(view, test::make_rays(view, 100000, 4u), hits);
     EXPECT_GT(hits, 1000u);
 }
 

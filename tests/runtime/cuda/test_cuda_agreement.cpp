@@ -45,6 +45,7 @@ struct Variant {
     bool per_class = false;
     bool wide_bvh = false;          ///< traverse the compressed wide BVH (same hits as the binary one)
     bool hardware_textures = false; ///< texture units instead of the CPU's sampler
+    bool trace_bvh = true;          ///< the GPU trace layout (default); false: the reference traversal of BvhNodes
 };
 
 constexpr Variant kVariants[] = {
@@ -56,6 +57,8 @@ constexpr Variant kVariants[] = {
     {"megakernel+wide", cuda::Pipeline::Megakernel, false, false, 1, false, true},
     {"wavefront+wide", cuda::Pipeline::Wavefront, false, true, 4, false, true},
     {"megakernel+hwtex", cuda::Pipeline::Megakernel, false, false, 1, false, false, true},
+    {"megakernel+reference", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, false},
+    {"wavefront+reference", cuda::Pipeline::Wavefront, false, true, 4, false, false, false, false},
 };
 
 /// Bound on the relative image difference of a variant. Software texturing runs the CPU's code:
@@ -76,6 +79,7 @@ cuda::CudaRenderOptions options_for(const Variant& v) {
     o.max_samples_per_wave = v.samples_per_wave;
     o.per_class_kernels = v.per_class;
     o.wide_bvh = v.wide_bvh;
+    o.trace_bvh = v.trace_bvh;
     o.hardware_textures = v.hardware_textures;
     return o;
 }

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# One device call for the GPU trace work (issue 14), everything on one card, each step under its
+# own timeout so the call fits the 10-minute limit:
+#  1. compile the seed and bench scenes on the box (the bundle's kiln-compile-lite, this commit);
+#  2. correctness: test_cuda_agreement (every pipeline and tree vs the CPU, the trace kernels vs the
+#     CPU reference traversal) on the seed scenes and the carried textured / env-lit / rough-glass
+#     scenes; compute-sanitizer memcheck of the trace kernels;
+#  3. kiln-trace-bench: trace-only rays/s of every traversal on camera, diffuse and shadow rays of
+#     the bench scenes (1024x1024 x 4 spp = 4.2M rays per set) and on tinybvh's speed-test layout
+#     (480x320 x a 4x4 grid); triangle soups for a peer;
+#  4. render_bench before (the previous commit's kiln-render, .carry/base) and after, megakernel and
+#     wavefront, on the same compiled files.
+# Expects dist/kiln (scripts/bundle.sh), .carry/bin/{kiln-render,kiln-trace-bench,test_cuda_agreement},
+# .carry/base/kiln-render, .carry/scenes/*.kiln, .carry/COMMIT. Writes $OUT (all.tgz too).
+set -uo pipefail
+OUT=${OUT:-out/gpu}
+mkdir -p "$OUT"
+B=dist/kiln/bin
+C=.carry
+{ date -u +%FT%TZ; nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv,noheader;
+  nproc; echo "commit: $(cat $C/COMMIT | tr '\n' ' ') base: $(cat $C/base/COMMIT 2>/dev/null)"; } > "$OUT/machine.txt" 2>&1
+cat "$OUT/machine.txt"
+step() { # name seconds command...
+    local name=$1 secs=$2; shift 2
+    local t0=$SECONDS
+    timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
+    echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
+}
+NEW=/tmp/newbin BASE=/tmp/basebin K=/tmp/k AG=/tmp/agree
+mkdir -p $NEW $BASE $K $AG
+for d in $NEW $BASE; do ln -sf "$PWD/$B/kiln-compile" $d/kiln-compile; ln -sf "$PWD/$B/kiln-dump" $d/kiln-dump; done
+cp $C/bin/kiln-render $NEW/kiln-render
+cp $C/base/kiln-render $BASE/kiln-render
+
+# 1. Scenes. Seed scenes straight from the bundle's assets; bench scenes through render_bench's
+# path rewriting (one tiny render each, files kept).
+t0=$SECONDS
+for s in cornell microfacets mats sphere DoFtest; do
+    $B/kiln-compile dist/kiln/assets/seed-scenes/scenes/$s.json -o $AG/$s.kiln > /dev/null 2>> "$OUT/compile.txt"
+done
+$B/kiln-compile dist/kiln/assets/seed-scenes/reference/cornell_reference.json -o $AG/cornell_reference.kiln > /dev/null 2>> "$OUT/compile.txt"
+cp $C/scenes/*.kiln $AG/ 2>/dev/null
+step compile_bench 150 bash dist/kiln/bench/render_bench.sh --bin $NEW --out /tmp/compile --keep-kiln --quick \
+    --only bunny_cornell,spheres1m,dragons7m,dragons_box7m
+cp /tmp/compile/kiln/*.kiln $K/ 2>/dev/null
+cp $AG/cornell_reference.kiln $K/
+grep -h "compile\|==" "$OUT/compile_bench.txt" | tail -6
+echo "scenes compiled in $((SECONDS - t0)) s"; ls -la $K | tee -a "$OUT/steps.txt"
+
+# 2. Correctness.
+step agreement 170 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
+grep -E "relative|OK \]|FAILED|Failure|SKIPPED" "$OUT/agreement.txt" | tail -80
+SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
+if [ -n "$SAN" ]; then
+    mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/mats.kiln /tmp/san/
+    step san_memcheck_trace 90 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
+        $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*:CudaAgreement.*'
+    grep -E "ERROR SUMMARY|PASSED|FAILED" "$OUT/san_memcheck_trace.txt" | tail -3
+fi
+
+# 3. Trace-only benchmark.
+step trace_bench 200 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
+    --out "$OUT/trace_bench" $K/cornell_reference.kiln $K/bunny_cornell.kiln $K/spheres1m.kiln $K/dragons7m.kiln $K/dragons_box7m.kiln
+cat "$OUT/trace_bench.md" 2>/dev/null || tail -20 "$OUT/trace_bench.txt"
+step trace_bench_grid 60 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --repeats 9 \
+    --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
+cat "$OUT/trace_bench_grid.md" 2>/dev/null || tail -20 "$OUT/trace_bench_grid.txt"
+
+# 4. Full renders, before and after, same files, same card.
+for pipe in megakernel wavefront; do
+    for which in base new; do
+        bin=$NEW; [ $which = base ] && bin=$BASE
+        step render_${which}_$pipe 90 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$pipe \
+            --pipeline $pipe --only cornell_reference,spheres1m,dragons7m,dragons_box7m
+        cp /tmp/rb_${which}_$pipe/results.md "$OUT/render_${which}_$pipe.md" 2>/dev/null
+        cp /tmp/rb_${which}_$pipe/results.json "$OUT/render_${which}_$pipe.json" 2>/dev/null
+        grep "^==" "$OUT/render_${which}_$pipe.txt"
+    done
+done
+(cd "$OUT" && tar czf all.tgz *.txt *.md *.json 2>/dev/null) || true
+cat "$OUT/steps.txt"
