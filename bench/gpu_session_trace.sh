@@ -10,7 +10,8 @@
 #     (480x320 x a 4x4 grid); triangle soups for a peer;
 #  4. render_bench before (the previous commit's kiln-render, .carry/base) and after, megakernel and
 #     wavefront, on the same compiled files.
-# Expects dist/kiln (scripts/bundle.sh), .carry/bin/{kiln-render,kiln-trace-bench,test_cuda_agreement},
+# Expects dist/kiln (scripts/bundle.sh), optionally .carry/peer/{run_peer.sh,peer.tar.gz} (a tinybvh
+# speed-test build, docs/bench.md), .carry/bin/{kiln-render,kiln-trace-bench,test_cuda_agreement},
 # .carry/base/kiln-render, .carry/scenes/*.kiln, .carry/COMMIT. Writes $OUT (all.tgz too).
 set -uo pipefail
 OUT=${OUT:-out/gpu}
@@ -48,34 +49,44 @@ grep -h "compile\|==" "$OUT/compile_bench.txt" | tail -6
 echo "scenes compiled in $((SECONDS - t0)) s"; ls -la $K | tee -a "$OUT/steps.txt"
 
 # 2. Correctness.
-step agreement 170 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
+step agreement 120 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure|SKIPPED" "$OUT/agreement.txt" | tail -80
-SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
-if [ -n "$SAN" ]; then
-    mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/mats.kiln /tmp/san/
-    step san_memcheck_trace 90 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
-        $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*:CudaAgreement.*'
-    grep -E "ERROR SUMMARY|PASSED|FAILED" "$OUT/san_memcheck_trace.txt" | tail -3
-fi
-
 # 3. Trace-only benchmark.
-step trace_bench 200 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
+step trace_bench 150 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
     --out "$OUT/trace_bench" $K/cornell_reference.kiln $K/bunny_cornell.kiln $K/spheres1m.kiln $K/dragons7m.kiln $K/dragons_box7m.kiln
 cat "$OUT/trace_bench.md" 2>/dev/null || tail -20 "$OUT/trace_bench.txt"
-step trace_bench_grid 60 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --repeats 9 \
-    --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
+step trace_bench_grid 45 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --peer-camera \
+    --repeats 9 --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
 cat "$OUT/trace_bench_grid.md" 2>/dev/null || tail -20 "$OUT/trace_bench_grid.txt"
-
 # 4. Full renders, before and after, same files, same card.
 for pipe in megakernel wavefront; do
     for which in base new; do
         bin=$NEW; [ $which = base ] && bin=$BASE
-        step render_${which}_$pipe 90 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$pipe \
+        step render_${which}_$pipe 60 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$pipe \
             --pipeline $pipe --only cornell_reference,spheres1m,dragons7m,dragons_box7m
         cp /tmp/rb_${which}_$pipe/results.md "$OUT/render_${which}_$pipe.md" 2>/dev/null
         cp /tmp/rb_${which}_$pipe/results.json "$OUT/render_${which}_$pipe.json" 2>/dev/null
         grep "^==" "$OUT/render_${which}_$pipe.txt"
     done
 done
+# The peer on the same triangles and rays: tinybvh's own speed test (its OpenCL kernels), the
+# camera kiln-trace-bench printed for spheres1m (docs/bench.md, "A public peer").
+if [ -f $C/peer/run_peer.sh ]; then
+    $B/kiln-dump $K/spheres1m.kiln --export-triangles /tmp/spheres1m.soup 2>> "$OUT/steps.txt"
+    cam=$(grep -m1 "peer camera" "$OUT/trace_bench_grid.txt" | sed 's/^peer camera: //')
+    echo "peer camera: $cam" >> "$OUT/steps.txt"
+    step peer_tinybvh 100 env $cam PEER_TIMEOUT=90 bash $C/peer/run_peer.sh /tmp/spheres1m.soup
+    grep -E "RESULT|camera|hit|device|FALLBACK|rror" "$OUT/peer_tinybvh.txt" | head -20
+fi
+
+# 5. Memory checking of the trace kernels and the pipelines last (it times nothing).
+SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
+if [ -n "$SAN" ]; then
+    mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/mats.kiln /tmp/san/
+    step san_memcheck_trace 60 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
+        $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*:CudaAgreement.*'
+    grep -E "ERROR SUMMARY|PASSED|FAILED" "$OUT/san_memcheck_trace.txt" | tail -3
+fi
+
 (cd "$OUT" && tar czf all.tgz *.txt *.md *.json 2>/dev/null) || true
 cat "$OUT/steps.txt"
