@@ -59,14 +59,17 @@ step trace_bench_grid 45 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --
     --repeats 9 --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
 cat "$OUT/trace_bench_grid.md" 2>/dev/null || tail -20 "$OUT/trace_bench_grid.txt"
 # 4. Full renders, before and after, same files, same card.
-for pipe in megakernel wavefront; do
+for v in "megakernel|--pipeline megakernel" "wavefront|--pipeline wavefront" "noregen|--pipeline megakernel --extra --path-regen=off"; do
+    name=${v%%|*} args=${v#*|}
     for which in base new; do
         bin=$NEW; [ $which = base ] && bin=$BASE
-        step render_${which}_$pipe 60 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$pipe \
-            --pipeline $pipe --only cornell_reference,spheres1m,dragons7m,dragons_box7m
-        cp /tmp/rb_${which}_$pipe/results.md "$OUT/render_${which}_$pipe.md" 2>/dev/null
-        cp /tmp/rb_${which}_$pipe/results.json "$OUT/render_${which}_$pipe.json" 2>/dev/null
-        grep "^==" "$OUT/render_${which}_$pipe.txt"
+        [ $which = base ] && [ $name = noregen ] && continue # the previous commit has no regeneration
+        # shellcheck disable=SC2086
+        step render_${which}_$name 60 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$name \
+            $args --only cornell_reference,spheres1m,dragons7m,dragons_box7m
+        cp /tmp/rb_${which}_$name/results.md "$OUT/render_${which}_$name.md" 2>/dev/null
+        cp /tmp/rb_${which}_$name/results.json "$OUT/render_${which}_$name.json" 2>/dev/null
+        grep "^==" "$OUT/render_${which}_$name.txt"
     done
 done
 # The peer on the same triangles and rays: tinybvh's own speed test (its OpenCL kernels), the

@@ -74,6 +74,7 @@ class CudaBackend final : public RenderBackend {
         co.wide_bvh = o.wide_bvh;
         co.wide_ordered = o.wide_ordered;
         co.trace_bvh = o.trace_bvh;
+        co.regenerate = o.path_regen;
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
         co.device = o.device;

@@ -69,6 +69,7 @@ struct BackendOptions {
     bool hardware_textures = true; ///< CUDA: texture objects (else the CPU's sampler on device)
     bool wide_bvh = false;     ///< CUDA: closest-hit rays traverse WideBvhNodes when the file has them (--gpu-bvh)
     bool trace_bvh = true;     ///< CUDA: rays traverse TraceBvhNodes when the file has them (--gpu-bvh trace)
+    bool path_regen = true;    ///< CUDA megakernel: path regeneration (--path-regen)
     bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
     int device = 0;            ///< CUDA device index (--gpus, MPI local rank)
 };

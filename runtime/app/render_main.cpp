@@ -60,6 +60,7 @@ struct Options {
     std::string shade_kernels = "unified";
     std::string gpu_textures = "hardware";
     std::string gpu_bvh = "trace";
+    std::string path_regen = "on";
     std::string gpu_bvh_order = "octant";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;
@@ -156,6 +157,10 @@ int main(int argc, char** argv) {
     cli.add_option("--gpu-bvh-order", opt.gpu_bvh_order,
                    "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off (stored order)")
         ->check(CLI::IsMember({"octant", "off"}));
+    cli.add_option("--path-regen", opt.path_regen,
+                   "CUDA megakernel: on (a lane starts its pixel's next sample as soon as its path ends, default) or off "
+                   "(each sample waits for the warp's longest path); the same image either way")
+        ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--samples-per-wave", opt.samples_per_wave,
@@ -260,6 +265,7 @@ int main(int argc, char** argv) {
     bo.hardware_textures = opt.gpu_textures == "hardware";
     bo.wide_bvh = opt.gpu_bvh == "wide";
     bo.trace_bvh = opt.gpu_bvh == "trace";
+    bo.path_regen = opt.path_regen == "on";
     bo.wide_ordered = opt.gpu_bvh_order == "octant";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;

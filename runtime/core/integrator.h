@@ -49,6 +49,37 @@ KILN_HD KILN_INLINE void write_first_hit_aovs(const Ray& ray, float t,
     out.roughness = m.roughness;
 }
 
+/// One intersection of an active path and the shading event at it (or its miss), counted in
+/// `out.ray_count`; at the camera bounce (`first_hit`) also the first-hit channels and the BVH
+/// nodes the camera ray visited (counted in `stats` when not null). The body of both render loops.
+KILN_HD KILN_INLINE void path_advance(const SceneView& scene, const RenderSettings& settings, PathState& state,
+                                      bool first_hit, TraversalStats* stats, PixelSample& out) {
+    Hit hit;
+    if (stats != nullptr) *stats = TraversalStats{};
+    const bool found = path_intersect(scene, state, hit, stats);
+    out.ray_count += 1;
+    if (first_hit && stats != nullptr) out.bvh_nodes = static_cast<float>(stats->nodes_visited);
+    if (!found) {
+        path_miss(scene, settings, state);
+        return;
+    }
+    const SurfacePoint sp = surface_point(scene, state.ray, hit);
+    if (sp.material >= scene.material_count) { // never, in a validated file
+        path_end(state, kPathAbsorbed);
+        return;
+    }
+    const ShadingPoint shading = shading_point(scene, state, sp);
+    if (first_hit) write_first_hit_aovs(state.ray, hit.t, sp, shading, out);
+    path_shade_at(scene, settings, state, sp, shading);
+}
+
+/// The per-path fields of `out` once the path ended.
+KILN_HD KILN_INLINE void path_finish(const PathState& state, PixelSample& out) {
+    out.radiance = state.radiance;
+    out.path_flags = state.flags;
+    out.path_depth = state.depth;
+}
+
 /// Traces one path for pixel (x, y) (row 0 = top of the saved image) and sample `sample_index`.
 /// The result depends only on (scene, camera, settings, x, y, sample_index).
 KILN_HD inline PixelSample render_pixel_sample(const SceneView& scene, const Camera& camera,
@@ -56,34 +87,41 @@ KILN_HD inline PixelSample render_pixel_sample(const SceneView& scene, const Cam
                                                uint32_t y, uint32_t sample_index) {
     PixelSample out;
     PathState state = path_begin(camera, settings, x, y, sample_index);
-    if (state.active()) {
-        // The camera ray, traced here rather than in path_step to keep its first-hit channels.
-        TraversalStats stats;
-        Hit hit;
-        const bool found = path_intersect(scene, state, hit, &stats);
-        out.ray_count = 1;
-        out.bvh_nodes = static_cast<float>(stats.nodes_visited);
-        if (found) {
-            const SurfacePoint sp = surface_point(scene, state.ray, hit);
-            if (sp.material < scene.material_count) { // always, in a validated file
-                const ShadingPoint shading = shading_point(scene, state, sp);
-                write_first_hit_aovs(state.ray, hit.t, sp, shading, out);
-                path_shade_at(scene, settings, state, sp, shading);
-            } else {
-                path_end(state, kPathAbsorbed);
-            }
-        } else {
-            path_miss(scene, settings, state);
-        }
-        while (state.active()) {
-            path_step(scene, settings, state);
-            out.ray_count += 1;
+    TraversalStats stats;
+    while (state.active()) {
+        const bool first_hit = out.ray_count == 0;
+        path_advance(scene, settings, state, first_hit, first_hit ? &stats : nullptr, out);
+    }
+    path_finish(state, out);
+    return out;
+}
+
+/// Samples [first, end) of pixel (x, y) with path regeneration: one intersection per loop
+/// iteration, and when a path ends its sample goes to `sink(sample_index, result)` and the next
+/// sample's camera ray starts at the next iteration. SIMT lanes of a warp then run the same loop
+/// body side by side instead of waiting, sample after sample, for the longest path of the warp.
+/// Every sample, and the order in which one pixel's samples reach the sink, are those of
+/// render_pixel_sample. `count_nodes`: count the camera rays' BVH nodes (the bvh_heat AOV); one
+/// choice for the whole loop, so one traversal is inlined.
+template <class Sink>
+KILN_HD inline void render_pixel_samples_regenerated(const SceneView& scene, const Camera& camera,
+                                                     const RenderSettings& settings, uint32_t x, uint32_t y,
+                                                     uint32_t first, uint32_t end, bool count_nodes, Sink&& sink) {
+    if (first >= end) return;
+    uint32_t s = first;
+    PathState state = path_begin(camera, settings, x, y, s);
+    PixelSample out;
+    TraversalStats stats;
+    for (;;) {
+        if (state.active()) path_advance(scene, settings, state, out.ray_count == 0, count_nodes ? &stats : nullptr, out);
+        if (!state.active()) {
+            path_finish(state, out);
+            sink(s, out);
+            if (++s >= end) return;
+            state = path_begin(camera, settings, x, y, s);
+            out = PixelSample{};
         }
     }
-    out.radiance = state.radiance;
-    out.path_flags = state.flags;
-    out.path_depth = state.depth;
-    return out;
 }
 
 } // namespace kiln

@@ -34,6 +34,24 @@ __global__ void render_kernel(SceneView scene, Camera camera, RenderSettings set
     atomicAdd(rays, static_cast<unsigned long long>(local_rays));
 }
 
+/// render_kernel with path regeneration (runtime/core/integrator.h): a lane whose path ended starts
+/// its pixel's next sample at once instead of waiting for the warp's longest path. Same samples,
+/// same order per pixel, so the same image.
+__global__ void render_regenerated_kernel(SceneView scene, Camera camera, RenderSettings settings, FilmView film,
+                                          uint32_t first, uint32_t end, unsigned long long* rays) {
+    const uint32_t x = blockIdx.x * blockDim.x + threadIdx.x;
+    const uint32_t y = blockIdx.y * blockDim.y + threadIdx.y;
+    if (x >= settings.width || y >= settings.height) return;
+    const size_t p = size_t{y} * settings.width + x;
+    uint32_t local_rays = 0;
+    render_pixel_samples_regenerated(scene, camera, settings, x, y, first, end, film.bvh_heat != nullptr,
+                                     [&](uint32_t s, const PixelSample& r) {
+                                         film_add(film, p, r, s);
+                                         local_rays += r.ray_count;
+                                     });
+    atomicAdd(rays, static_cast<unsigned long long>(local_rays));
+}
+
 /// Copies host memory (possibly a file mapping) to the device through two pinned staging buffers, so
 /// the host copy of one chunk overlaps the DMA of the previous one.
 class Uploader {
@@ -317,7 +335,11 @@ Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
     KILN_CUDA_TRY(cudaEventRecord(begin));
     const dim3 block(16, 8);
     const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
-    render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+    if (m.options.regenerate) {
+        render_regenerated_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+    } else {
+        render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+    }
     KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_kernel");
     KILN_CUDA_TRY(cudaEventRecord(stop));
     KILN_CUDA_KERNEL_TRY(cudaDeviceSynchronize(), "render_kernel");

@@ -51,6 +51,9 @@ struct CudaRenderOptions {
     /// Traverse the file's TraceBvhNodes (the GPU trace layout of the binary tree, runtime/core/
     /// trace_bvh.h) when it has them and wide_bvh is off (`--gpu-bvh trace`, the default).
     bool trace_bvh = true;
+    /// Megakernel: path regeneration (a lane starts its pixel's next sample when its path ends;
+    /// `--path-regen on|off`). Same image either way.
+    bool regenerate = true;
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).
     uint32_t max_samples_per_wave = 4;

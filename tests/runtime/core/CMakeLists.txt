@@ -6,7 +6,8 @@ kiln_add_test(test_runtime_core
 kiln_add_test(test_environment
     SOURCES test_environment.cpp test_light_sampling.cpp
     LIBS kiln_runtime_core kiln_compiler)
-# The wide compressed BVH: collapse (compiler) and traversal (runtime/core) against the binary tree.
+# The wide compressed BVH and the GPU trace layout: built by the compiler, traversed by runtime/core,
+# against the binary tree and brute force; and the megakernel's path-regeneration loop.
 kiln_add_test(test_traverse_wide
-    SOURCES test_traverse_wide.cpp test_trace_bvh.cpp
+    SOURCES test_traverse_wide.cpp test_trace_bvh.cpp test_path_regeneration.cpp
     LIBS kiln_runtime_core kiln_runtime_host kiln_compiler)

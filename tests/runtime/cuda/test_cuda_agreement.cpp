@@ -46,6 +46,7 @@ struct Variant {
     bool wide_bvh = false;          ///< traverse the compressed wide BVH (same hits as the binary one)
     bool hardware_textures = false; ///< texture units instead of the CPU's sampler
     bool trace_bvh = true;          ///< the GPU trace layout (default); false: the reference traversal of BvhNodes
+    bool regenerate = true;         ///< megakernel path regeneration (default)
 };
 
 constexpr Variant kVariants[] = {
@@ -59,6 +60,7 @@ constexpr Variant kVariants[] = {
     {"megakernel+hwtex", cuda::Pipeline::Megakernel, false, false, 1, false, false, true},
     {"megakernel+reference", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, false},
     {"wavefront+reference", cuda::Pipeline::Wavefront, false, true, 4, false, false, false, false},
+    {"megakernel-regen", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, true, false},
 };
 
 /// Bound on the relative image difference of a variant. Software texturing runs the CPU's code:
@@ -80,6 +82,7 @@ cuda::CudaRenderOptions options_for(const Variant& v) {
     o.per_class_kernels = v.per_class;
     o.wide_bvh = v.wide_bvh;
     o.trace_bvh = v.trace_bvh;
+    o.regenerate = v.regenerate;
     o.hardware_textures = v.hardware_textures;
     return o;
 }
