@@ -1,10 +1,15 @@
 #include "format/validate.h"
 
 #include "format/checksum.h"
+#include "format/parallel.h"
 #include "format/reader.h"
 #include "format/validate_support.h"
 
 #include <algorithm>
+#include <atomic>
+#include <functional>
+#include <thread>
+#include <vector>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -146,13 +151,13 @@ Status check_primitives(const Checker& c, std::span<const AnalyticPrimitive> a,
                         uint32_t material_count, size_t object_count) {
     for (size_t i = 0; i < a.size(); ++i) {
         const AnalyticPrimitive& v = a[i];
-        const std::string where = "AnalyticPrimitives[" + std::to_string(i) + "]";
-        if (v.type > static_cast<uint32_t>(AnalyticType::Box)) return c.fail(where, "unknown shape type");
-        if (v.material >= material_count) return c.fail(where, "material index " + std::to_string(v.material) + " out of range");
-        if (v.object != kNone && v.object >= object_count) return c.fail(where, "object index out of range");
+        const auto where = [&] { return std::string("AnalyticPrimitives[" + std::to_string(i) + "]"); };
+        if (v.type > static_cast<uint32_t>(AnalyticType::Box)) return c.fail(where(), "unknown shape type");
+        if (v.material >= material_count) return c.fail(where(), "material index " + std::to_string(v.material) + " out of range");
+        if (v.object != kNone && v.object >= object_count) return c.fail(where(), "object index out of range");
         if (!finite_all(v.world_from_object, 12) || !finite_all(v.object_from_world, 12) ||
             !finite_all(v.bounds_min, 3) || !finite_all(v.bounds_max, 3)) {
-            return c.fail(where, "non-finite transform or bounds");
+            return c.fail(where(), "non-finite transform or bounds");
         }
     }
     if (tp.size() != ta.size()) {
@@ -198,19 +203,19 @@ Status check_bvh(const Checker& c, std::span<const BvhNode> nodes, size_t triang
         const Item it = stack.back();
         stack.pop_back();
         const BvhNode& n = nodes[it.node];
-        const std::string where = "BvhNodes[" + std::to_string(it.node) + "]";
-        if (!finite_all(n.bounds_min, 3) || !finite_all(n.bounds_max, 3)) return c.fail(where, "non-finite bounds");
+        const auto where = [&] { return std::string("BvhNodes[" + std::to_string(it.node) + "]"); };
+        if (!finite_all(n.bounds_min, 3) || !finite_all(n.bounds_max, 3)) return c.fail(where(), "non-finite bounds");
         for (int k = 0; k < 3; ++k) {
-            if (n.bounds_min[k] > n.bounds_max[k]) return c.fail(where, "inverted bounds");
+            if (n.bounds_min[k] > n.bounds_max[k]) return c.fail(where(), "inverted bounds");
         }
         if (n.count == 0) {
             const uint64_t first = n.first;
             if (first < 2 || first % 2 != 0 || first + 1 >= nodes.size()) {
-                return c.fail(where, "child index " + std::to_string(first) + " out of range or odd");
+                return c.fail(where(), "child index " + std::to_string(first) + " out of range or odd");
             }
-            if (it.depth + 1 > kMaxBvhDepth) return c.fail(where, "tree deeper than " + std::to_string(kMaxBvhDepth));
+            if (it.depth + 1 > kMaxBvhDepth) return c.fail(where(), "tree deeper than " + std::to_string(kMaxBvhDepth));
             for (uint64_t child = first; child <= first + 1; ++child) {
-                if (node_seen[child]) return c.fail(where, "node " + std::to_string(child) + " reached twice (cycle or shared child)");
+                if (node_seen[child]) return c.fail(where(), "node " + std::to_string(child) + " reached twice (cycle or shared child)");
                 node_seen[child] = 1;
                 ++reached;
                 stack.push_back({static_cast<uint32_t>(child), it.depth + 1});
@@ -220,13 +225,13 @@ Status check_bvh(const Checker& c, std::span<const BvhNode> nodes, size_t triang
             const uint64_t count = n.count & kLeafCountMask;
             const uint64_t limit = analytic ? analytic_count : triangle_count;
             if (count == 0 || n.first + count > limit) {
-                return c.fail(where, std::string("leaf range [") + std::to_string(n.first) + ", " +
+                return c.fail(where(), std::string("leaf range [") + std::to_string(n.first) + ", " +
                                          std::to_string(n.first + count) + ") outside the " +
                                          std::to_string(limit) + (analytic ? " analytic primitives" : " triangles"));
             }
             std::vector<uint8_t>& seen = analytic ? ana_seen : tri_seen;
             for (uint64_t p = n.first; p < n.first + count; ++p) {
-                if (seen[p]) return c.fail(where, "primitive " + std::to_string(p) + " in more than one leaf");
+                if (seen[p]) return c.fail(where(), "primitive " + std::to_string(p) + " in more than one leaf");
                 seen[p] = 1;
             }
         }
@@ -285,6 +290,7 @@ Status validate_layout(std::span<const uint8_t> file, const std::string& name) {
     const auto* table = reinterpret_cast<const SectionEntry*>(file.data() + h.section_table_offset);
     std::vector<std::pair<uint64_t, uint64_t>> ranges;
     std::vector<uint32_t> kinds_seen;
+    std::vector<uint32_t> to_hash; ///< rows whose placement checked out, hashed after the loop
     for (uint32_t i = 0; i < h.section_count; ++i) {
         const SectionEntry& e = table[i];
         const std::string label = section_label(e, i);
@@ -314,10 +320,33 @@ Status validate_layout(std::span<const uint8_t> file, const std::string& name) {
         } else if (e.compression != static_cast<uint32_t>(Compression::Zstd)) {
             return fail(label + ": unknown compression " + std::to_string(e.compression));
         }
-        if (xxhash64(file.data() + e.offset, e.stored_size) != e.checksum) {
-            return fail(label + ": checksum mismatch (corrupted data)");
-        }
+        to_hash.push_back(i);
         ranges.emplace_back(e.offset, e.offset + e.stored_size);
+    }
+    // Checksums of the sections side by side on large files, reported in table order.
+    std::vector<uint8_t> hash_ok(to_hash.size(), 0);
+    auto hash_one = [&](size_t k) {
+        const SectionEntry& e = table[to_hash[k]];
+        hash_ok[k] = xxhash64(file.data() + e.offset, e.stored_size) == e.checksum ? 1 : 0;
+    };
+    if (file.size() >= (uint64_t{64} << 20) && to_hash.size() > 1) {
+        // Largest first, so the longest hash starts at once.
+        std::vector<size_t> order(to_hash.size());
+        for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+        std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+            return table[to_hash[a]].stored_size > table[to_hash[b]].stored_size;
+        });
+        std::atomic<size_t> next{0};
+        const uint32_t threads = std::min<uint32_t>(static_cast<uint32_t>(order.size()),
+                                                    std::max(1u, std::thread::hardware_concurrency()));
+        run_on_threads(threads, [&](uint32_t) {
+            for (size_t k = next++; k < order.size(); k = next++) hash_one(order[k]);
+        });
+    } else {
+        for (size_t k = 0; k < to_hash.size(); ++k) hash_one(k);
+    }
+    for (size_t k = 0; k < to_hash.size(); ++k) {
+        if (hash_ok[k] == 0) return fail(section_label(table[to_hash[k]], to_hash[k]) + ": checksum mismatch (corrupted data)");
     }
     std::sort(ranges.begin(), ranges.end());
     for (size_t i = 1; i < ranges.size(); ++i) {
@@ -352,9 +381,6 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     if (analytics.size() > 0x7fffffffu || tri_pos.size() > 0x7fffffffu) {
         return c.fail("primitives", "more than 2^31 primitives");
     }
-    KILN_TRY(check_primitives(c, analytics, tri_pos, tri_attr, static_cast<uint32_t>(materials.size()),
-                              objects.size()));
-    KILN_TRY(check_triangle_shading(c, views, tri_pos.size()));
     for (size_t i = 0; i < objects.size(); ++i) {
         const ObjectInfo& o = objects[i];
         const std::string where = "Objects[" + std::to_string(i) + "]";
@@ -364,18 +390,40 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     }
     for (size_t i = 0; i < lights.size(); ++i) {
         const Light& l = lights[i];
-        const std::string where = "Lights[" + std::to_string(i) + "]";
+        const auto where = [&] { return std::string("Lights[" + std::to_string(i) + "]"); };
         const size_t limit = l.kind == static_cast<uint32_t>(LightKind::Triangle) ? tri_pos.size() : analytics.size();
-        if (l.kind > static_cast<uint32_t>(LightKind::Analytic) || l.index >= limit) return c.fail(where, "primitive index out of range");
-        if (!std::isfinite(l.power) || l.power < 0.0f || !std::isfinite(l.area) || l.area < 0.0f) return c.fail(where, "bad power or area");
+        if (l.kind > static_cast<uint32_t>(LightKind::Analytic) || l.index >= limit) return c.fail(where(), "primitive index out of range");
+        if (!std::isfinite(l.power) || l.power < 0.0f || !std::isfinite(l.area) || l.area < 0.0f) return c.fail(where(), "bad power or area");
     }
-    KILN_TRY(validate_environment_sections(views, name));
-    KILN_TRY(validate_wide_bvh(views, name));
-    KILN_TRY(validate_trace_bvh(views, name));
     if (const auto* info = views.find(SectionKind::BvhInfo); info != nullptr && info->size() != sizeof(BvhInfo)) {
         return c.fail("BvhInfo", "expected exactly 1 element");
     }
-    return check_bvh(c, typed<BvhNode>(views.find(SectionKind::BvhNodes)), tri_pos.size(), analytics.size());
+    // The checks over the big arrays read disjoint sections and only their own memory: run them side
+    // by side (time to first sample on multi-million-triangle files), and report the first failure
+    // in this fixed order, so a file's message does not depend on the machine.
+    const std::function<Status()> checks[] = {
+        [&] { return check_primitives(c, analytics, tri_pos, tri_attr, static_cast<uint32_t>(materials.size()), objects.size()); },
+        [&] { return check_triangle_shading(c, views, tri_pos.size()); },
+        [&] { return validate_environment_sections(views, name); },
+        [&] { return validate_wide_bvh(views, name); },
+        [&] { return validate_trace_bvh(views, name); },
+        [&] { return check_bvh(c, typed<BvhNode>(views.find(SectionKind::BvhNodes)), tri_pos.size(), analytics.size()); },
+    };
+    constexpr uint32_t kChecks = sizeof(checks) / sizeof(checks[0]);
+    std::vector<Status> results(kChecks, Status::success());
+    // Small files: one thread (starting threads would cost more than the checks).
+    const bool parallel = tri_pos.size() + analytics.size() > 65536;
+    if (parallel) {
+        std::atomic<uint32_t> next{0};
+        run_on_threads(std::min(kChecks, std::max(1u, std::thread::hardware_concurrency())), [&](uint32_t) {
+            for (uint32_t i = next++; i < kChecks; i = next++) results[i] = checks[i]();
+        });
+    }
+    for (uint32_t i = 0; i < kChecks; ++i) {
+        if (!parallel) results[i] = checks[i]();
+        KILN_TRY(results[i]);
+    }
+    return Status::success();
 }
 
 } // namespace kiln::format

@@ -53,27 +53,27 @@ Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
     for (size_t q = 0; q < queue.size(); ++q) {
         const uint32_t i = queue[q];
         const TraceNode& n = nodes[i];
-        const std::string where = "TraceBvhNodes[" + std::to_string(i) + "]";
+        const auto where = [&] { return std::string("TraceBvhNodes[" + std::to_string(i) + "]"); };
         for (int s = 0; s < 2; ++s) {
-            const std::string slot = where + ".child[" + std::to_string(s) + "]";
+            const auto slot = [&] { return std::string(where() + ".child[" + std::to_string(s) + "]"); };
             const bool leaf = (n.child[s] & kTraceLeafBit) != 0;
             const uint32_t index = n.child[s] & kTraceIndexMask;
             if (leaf && n.count[s] == 0) { // an empty child: no ray may enter it
-                if (!empty_box(n.child_min[s], n.child_max[s])) return c.fail(slot, "empty child without the empty box");
+                if (!empty_box(n.child_min[s], n.child_max[s])) return c.fail(slot(), "empty child without the empty box");
                 continue;
             }
-            if (!finite_all(n.child_min[s], 3) || !finite_all(n.child_max[s], 3)) return c.fail(slot, "non-finite box");
+            if (!finite_all(n.child_min[s], 3) || !finite_all(n.child_max[s], 3)) return c.fail(slot(), "non-finite box");
             for (int k = 0; k < 3; ++k) {
-                if (n.child_min[s][k] > n.child_max[s][k]) return c.fail(slot, "inverted box");
+                if (n.child_min[s][k] > n.child_max[s][k]) return c.fail(slot(), "inverted box");
             }
             if (!leaf) {
-                if (n.count[s] != 0) return c.fail(slot, "interior child with a primitive count");
+                if (n.count[s] != 0) return c.fail(slot(), "interior child with a primitive count");
                 if (index <= i || index >= nodes.size()) {
-                    return c.fail(slot, "child index " + std::to_string(index) + " not after the node or out of range");
+                    return c.fail(slot(), "child index " + std::to_string(index) + " not after the node or out of range");
                 }
-                if (seen[index] != 0) return c.fail(slot, "node " + std::to_string(index) + " reached twice");
+                if (seen[index] != 0) return c.fail(slot(), "node " + std::to_string(index) + " reached twice");
                 if (level[i] + 1u >= max_level) {
-                    return c.fail(slot, "deeper than the tree depth " + std::to_string(max_level) + " (BvhInfo)");
+                    return c.fail(slot(), "deeper than the tree depth " + std::to_string(max_level) + " (BvhInfo)");
                 }
                 seen[index] = 1;
                 level[index] = static_cast<uint8_t>(level[i] + 1u);
@@ -84,13 +84,13 @@ Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
             const uint64_t count = n.count[s] & kLeafCountMask;
             const size_t limit = analytic ? analytics : triangles;
             if (uint64_t{index} + count > limit) {
-                return c.fail(slot, "leaf range [" + std::to_string(index) + ", " + std::to_string(index + count) +
+                return c.fail(slot(), "leaf range [" + std::to_string(index) + ", " + std::to_string(index + count) +
                                         ") outside the " + std::to_string(limit) +
                                         (analytic ? " analytic primitives" : " triangles"));
             }
             std::vector<uint8_t>& covered = analytic ? covered_an : covered_tri;
             for (uint64_t p = index; p < index + count; ++p) {
-                if (covered[p] != 0) return c.fail(slot, "primitive " + std::to_string(p) + " in two leaves");
+                if (covered[p] != 0) return c.fail(slot(), "primitive " + std::to_string(p) + " in two leaves");
                 covered[p] = 1;
             }
         }

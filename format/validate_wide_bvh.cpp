@@ -13,14 +13,14 @@ namespace {
 
 Status check_wide_node(const Checker& c, const WideBvhNode& n, size_t index, size_t node_count, size_t triangles,
                        size_t analytics) {
-    const std::string where = "WideBvhNodes[" + std::to_string(index) + "]";
-    if (!finite_all(n.origin, 3)) return c.fail(where, "non-finite origin");
+    const auto where = [&] { return std::string("WideBvhNodes[" + std::to_string(index) + "]"); };
+    if (!finite_all(n.origin, 3)) return c.fail(where(), "non-finite origin");
     for (int k = 0; k < 3; ++k) {
-        if (n.exponent[k] < -126) return c.fail(where, "exponent below -126");
+        if (n.exponent[k] < -126) return c.fail(where(), "exponent below -126");
     }
     const size_t interior = static_cast<size_t>(std::popcount(static_cast<unsigned>(n.imask)));
     if (interior > 0 && (n.child_base == 0 || n.child_base >= node_count || node_count - n.child_base < interior)) {
-        return c.fail(where, "child index " + std::to_string(n.child_base) + " out of range");
+        return c.fail(where(), "child index " + std::to_string(n.child_base) + " out of range");
     }
     const bool analytic = (n.primitive_base & kWideLeafAnalyticBit) != 0;
     const uint64_t base = n.primitive_base & kWidePrimitiveBaseMask;
@@ -28,21 +28,21 @@ Status check_wide_node(const Checker& c, const WideBvhNode& n, size_t index, siz
     const uint8_t* lo[3] = {n.q_lo_x, n.q_lo_y, n.q_lo_z};
     const uint8_t* hi[3] = {n.q_hi_x, n.q_hi_y, n.q_hi_z};
     for (uint32_t i = 0; i < kWideBvhWidth; ++i) {
-        const std::string slot = where + ": slot " + std::to_string(i);
+        const auto slot = [&] { return std::string(where() + ": slot " + std::to_string(i)); };
         const bool is_interior = (n.imask >> i & 1u) != 0;
         if (n.meta[i] == 0) {
-            if (is_interior) return c.fail(slot, "interior slot with meta 0");
+            if (is_interior) return c.fail(slot(), "interior slot() with meta 0");
             continue;
         }
         for (int k = 0; k < 3; ++k) {
-            if (lo[k][i] > hi[k][i]) return c.fail(slot, "inverted box");
+            if (lo[k][i] > hi[k][i]) return c.fail(slot(), "inverted box");
         }
         if (is_interior) continue;
         const uint32_t count = n.meta[i] >> 5;
         const uint32_t offset = n.meta[i] & 31u;
-        if (count == 0 || offset + count > kWidePrimitiveWindow) return c.fail(slot, "bad leaf meta");
+        if (count == 0 || offset + count > kWidePrimitiveWindow) return c.fail(slot(), "bad leaf meta");
         if (base + offset + count > limit) {
-            return c.fail(slot, "primitive range [" + std::to_string(base + offset) + ", " +
+            return c.fail(slot(), "primitive range [" + std::to_string(base + offset) + ", " +
                                     std::to_string(base + offset + count) + ") out of range");
         }
     }
@@ -76,7 +76,7 @@ Status validate_wide_bvh(const SectionViews& views, const std::string& name) {
     for (size_t q = 0; q < queue.size(); ++q) {
         const uint32_t i = queue[q];
         const WideBvhNode& n = nodes[i];
-        const std::string where = "WideBvhNodes[" + std::to_string(i) + "]";
+        const auto where = [&] { return std::string("WideBvhNodes[" + std::to_string(i) + "]"); };
         const bool analytic = (n.primitive_base & kWideLeafAnalyticBit) != 0;
         const uint32_t base = n.primitive_base & kWidePrimitiveBaseMask;
         uint32_t rank = 0;
@@ -84,8 +84,8 @@ Status validate_wide_bvh(const SectionViews& views, const std::string& name) {
             if (n.meta[s] == 0) continue;
             if ((n.imask >> s & 1u) != 0) {
                 const uint32_t child = n.child_base + rank++;
-                if (seen[child] != 0) return c.fail(where, "node " + std::to_string(child) + " reached twice");
-                if (depth[i] + 1u > kMaxBvhDepth) return c.fail(where, "deeper than kMaxBvhDepth");
+                if (seen[child] != 0) return c.fail(where(), "node " + std::to_string(child) + " reached twice");
+                if (depth[i] + 1u > kMaxBvhDepth) return c.fail(where(), "deeper than kMaxBvhDepth");
                 seen[child] = 1;
                 depth[child] = static_cast<uint8_t>(depth[i] + 1u);
                 queue.push_back(child);
@@ -94,7 +94,7 @@ Status validate_wide_bvh(const SectionViews& views, const std::string& name) {
             std::vector<uint8_t>& covered = analytic ? covered_an : covered_tri;
             const uint32_t first = base + (n.meta[s] & 31u);
             for (uint32_t p = first; p < first + (n.meta[s] >> 5); ++p) {
-                if (covered[p] != 0) return c.fail(where, "primitive " + std::to_string(p) + " in two leaves");
+                if (covered[p] != 0) return c.fail(where(), "primitive " + std::to_string(p) + " in two leaves");
                 covered[p] = 1;
             }
         }
