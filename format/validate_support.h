@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace kiln::format {
 
@@ -43,6 +44,19 @@ struct Checker {
         return id < strings.size() && (id == 0 || strings[id - 1] == 0);
     }
 };
+
+/// Every triangle and analytic primitive covered by a leaf of the tree in `section` (the flags a
+/// tree walk set), else an error naming the first one left out.
+inline Status check_all_covered(const Checker& c, const char* section, const std::vector<uint8_t>& triangles,
+                                const std::vector<uint8_t>& analytics) {
+    for (size_t p = 0; p < triangles.size(); ++p) {
+        if (triangles[p] == 0) return c.fail(section, "triangle " + std::to_string(p) + " in no leaf");
+    }
+    for (size_t p = 0; p < analytics.size(); ++p) {
+        if (analytics[p] == 0) return c.fail(section, "analytic primitive " + std::to_string(p) + " in no leaf");
+    }
+    return Status::success();
+}
 
 /// TriangleTangents, TriangleColors and TriangleUvSet1 (validate_shading.cpp): counts equal to the
 /// triangles', finite values, unit or zero tangents with sign +-1; Material::uv_sets only names

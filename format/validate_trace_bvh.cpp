@@ -98,13 +98,7 @@ Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
     if (queue.size() != nodes.size()) {
         return c.fail("TraceBvhNodes", std::to_string(nodes.size() - queue.size()) + " nodes unreachable from the root");
     }
-    for (size_t p = 0; p < triangles; ++p) {
-        if (covered_tri[p] == 0) return c.fail("TraceBvhNodes", "triangle " + std::to_string(p) + " in no leaf");
-    }
-    for (size_t p = 0; p < analytics; ++p) {
-        if (covered_an[p] == 0) return c.fail("TraceBvhNodes", "analytic primitive " + std::to_string(p) + " in no leaf");
-    }
-    return Status::success();
+    return check_all_covered(c, "TraceBvhNodes", covered_tri, covered_an);
 }
 
 } // namespace kiln::format

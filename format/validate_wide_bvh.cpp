@@ -100,13 +100,7 @@ Status validate_wide_bvh(const SectionViews& views, const std::string& name) {
         }
     }
     if (queue.size() != nodes.size()) return c.fail("WideBvhNodes", "unreachable nodes");
-    for (size_t p = 0; p < triangles; ++p) {
-        if (covered_tri[p] == 0) return c.fail("WideBvhNodes", "triangle " + std::to_string(p) + " in no leaf");
-    }
-    for (size_t p = 0; p < analytics; ++p) {
-        if (covered_an[p] == 0) return c.fail("WideBvhNodes", "analytic primitive " + std::to_string(p) + " in no leaf");
-    }
-    return Status::success();
+    return check_all_covered(c, "WideBvhNodes", covered_tri, covered_an);
 }
 
 } // namespace kiln::format

@@ -9,6 +9,7 @@
 #include "runtime/core/camera.h"
 #include "runtime/core/integrator.h"
 #include "runtime/host/scene_loader.h"
+#include "tests/runtime/core/traversal_test_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -35,15 +36,10 @@ TEST(PathRegeneration, SameSamplesInTheSameOrderAsOnePathAtATime) {
     const auto dir = test::temp_dir("path-regen");
     for (const char* name : {"cornell", "microfacets"}) {
         SCOPED_TRACE(name);
-        compiler::CompileOptions options;
-        options.input = (assets / "seed-scenes" / "scenes" / (std::string(name) + ".json")).string();
-        options.output = (dir / (std::string(name) + ".kiln")).string();
-        compiler::CompileReport report;
-        ASSERT_TRUE(compiler::compile_scene(options, report).ok());
         format::KilnFile file;
-        ASSERT_TRUE(format::KilnFile::open(options.output, file).ok());
         SceneView scene;
-        ASSERT_TRUE(host::make_scene_view(file, scene).ok());
+        const std::string error = test::compile_seed_scene(assets, name, dir, file, scene);
+        ASSERT_TRUE(error.empty()) << error;
         RenderSettings settings;
         settings.width = 24;
         settings.height = 18;

@@ -275,19 +275,10 @@ TEST(TraceTraversal, GltfMeshMatchesReference) {
 /// scene query picks the trace tree with kSceneTraceBvh and returns the reference's hits.
 TEST(TraceTraversal, CompiledCourseSceneMatchesReference) {
     KILN_REQUIRE_ASSETS(assets);
-    const std::string scene = (assets / "seed-scenes" / "scenes" / "cornell.json").string();
-    const auto dir = test::temp_dir("trace-bvh");
-    compiler::CompileOptions options;
-    options.input = scene;
-    options.output = (dir / "cornell.kiln").string();
-    compiler::CompileReport report;
-    const Status s = compiler::compile_scene(options, report);
-    ASSERT_TRUE(s.ok()) << s.message();
     format::KilnFile file;
-    const Status o = format::KilnFile::open(options.output, file); // validates TraceBvhNodes too
-    ASSERT_TRUE(o.ok()) << o.message();
     SceneView view;
-    ASSERT_TRUE(host::make_scene_view(file, view).ok());
+    const std::string error = test::compile_seed_scene(assets, "cornell", test::temp_dir("trace-bvh"), file, view);
+    ASSERT_TRUE(error.empty()) << error;
     ASSERT_GT(view.trace_node_count, 0u);
     EXPECT_EQ(view.trace_depth, compiler::bvh_depth(std::vector<format::BvhNode>(view.nodes, view.nodes + view.node_count)));
     const std::vector<Ray> rays = test::make_rays(view, 50000, 8u);

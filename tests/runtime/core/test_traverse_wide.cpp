@@ -194,20 +194,10 @@ TEST(WideTraversal, GltfMeshMatchesBinary) {
 
 TEST(WideTraversal, CompiledCourseSceneMatchesBinary) {
     KILN_REQUIRE_ASSETS(assets);
-    const std::string scene = (assets / "seed-scenes" / "scenes" / "cornell.json").string();
-    const auto dir = test::temp_dir("wide-bvh");
-    compiler::CompileOptions options;
-    options.input = scene;
-    options.output = (dir / "cornell.kiln").string();
-    compiler::CompileReport report;
-    const Status s = compiler::compile_scene(options, report);
-    ASSERT_TRUE(s.ok()) << s.message();
-    EXPECT_GT(report.wide_bvh_nodes, 0u);
     format::KilnFile file;
-    const Status o = format::KilnFile::open(options.output, file); // validates, WideBvhNodes included
-    ASSERT_TRUE(o.ok()) << o.message();
     SceneView view;
-    ASSERT_TRUE(host::make_scene_view(file, view).ok());
+    const std::string error = test::compile_seed_scene(assets, "cornell", test::temp_dir("wide-bvh"), file, view);
+    ASSERT_TRUE(error.empty()) << error;
     ASSERT_GT(view.wide_node_count, 0u);
     uint32_t hits = 0;
     expect_same_hits(view, test::make_rays(view, 100000, 4u), hits);

@@ -3,10 +3,16 @@
 /// Rays and hit comparisons shared by the traversal tests (wide and trace layouts against the
 /// reference traversal of BvhNodes and brute force).
 
+#include "compiler/compile.h"
+#include "format/reader.h"
 #include "runtime/core/intersect.h"
 #include "runtime/core/ray.h"
 #include "runtime/core/scene_view.h"
+#include "runtime/host/scene_loader.h"
 #include "tests/compiler/bvh_test_support.h"
+
+#include <filesystem>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -61,6 +67,20 @@ inline void expect_same_hit_or_tie(const SceneView& view, const Ray& ray, const 
                         ? intersect_triangle(r, view.triangle_positions[got.primitive], kInfinity, t, u, v)
                         : intersect_analytic(r, view.analytics[got.primitive], kInfinity, t);
     EXPECT_TRUE(ok && t == expected.t) << "ray " << i << ": a different primitive at a different t";
+}
+
+/// Compiles the seed scene `name` (../shared/assets/seed-scenes/scenes/NAME.json) into `dir`, opens
+/// it (the reader validates every section) and points `view` at it. Empty on success, else why not.
+inline std::string compile_seed_scene(const std::filesystem::path& assets, const std::string& name,
+                                      const std::filesystem::path& dir, format::KilnFile& file, SceneView& view) {
+    compiler::CompileOptions options;
+    options.input = (assets / "seed-scenes" / "scenes" / (name + ".json")).string();
+    options.output = (dir / (name + ".kiln")).string();
+    compiler::CompileReport report;
+    if (Status s = compiler::compile_scene(options, report); !s.ok()) return s.message();
+    if (Status s = format::KilnFile::open(options.output, file); !s.ok()) return s.message();
+    if (Status s = host::make_scene_view(file, view); !s.ok()) return s.message();
+    return {};
 }
 
 } // namespace kiln::test
