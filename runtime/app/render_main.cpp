@@ -24,6 +24,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -217,10 +218,15 @@ int main(int argc, char** argv) {
     // Open: map + validate. No parsing.
     app::RenderStats stats;
     stats.scene = opt.scene;
+    // The CUDA context (~0.25 s) is created on a thread of its own while the file is mapped and
+    // validated (one device, one process; several devices and MPI ranks create theirs in the backend).
+    std::optional<cuda::ContextPrewarm> prewarm;
+    if (opt.backend != "cpu" && opt.gpus.empty() && group.size() == 1 && cuda::built()) prewarm.emplace(0);
     Clock::time_point t = Clock::now();
     format::KilnFile file;
     if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) return fail(s.message());
     stats.map_validate_s = seconds_since(t);
+    if (prewarm) stats.context_prewarm_s = prewarm->join();
     stats.file_bytes = file.file_bytes().size();
 
     t = Clock::now();

@@ -86,6 +86,7 @@ std::string format_stats(const RenderStats& s) {
             s.stage_ms.generate_ms, s.stage_ms.intersect_ms, s.stage_ms.sort_ms, s.stage_ms.shade_ms, s.stage_ms.compact_ms, s.stage_ms.accumulate_ms);
     }
     add("map+validate     %.3f s\n", s.map_validate_s);
+    if (s.context_prewarm_s > 0.0) add("cuda context     %.3f s beside map+validate (prewarmed)\n", s.context_prewarm_s);
     add("scene view       %.3f s\n", s.scene_view_s);
     add("render           %.3f s\n", s.render_s);
     add("write            %.3f s\n", s.write_s);
@@ -127,6 +128,7 @@ std::string stats_json(const RenderStats& s) {
                                ", \"write\": " + num(s.write_s) + ", \"total\": " +
                                num(s.total_s) + "}");
     field("time_to_first_sample_seconds", num(s.time_to_first_sample_s));
+    field("context_prewarm_seconds", num(s.context_prewarm_s));
     if (!s.cuda.device_name.empty()) {
         field("cuda", "{\"device\": " + json_string(s.cuda.device_name) + ", \"context_seconds\": " +
                           num(s.cuda.context_seconds) + ", \"upload_seconds\": " + num(s.cuda.upload_seconds) +

@@ -29,6 +29,8 @@ struct RenderStats {
     uint64_t rays = 0;
     uint64_t nonfinite_samples = 0;
     double map_validate_s = 0.0; ///< open: map + validate
+    /// CUDA context creation run beside map + validate (cuda::ContextPrewarm), 0 when not run.
+    double context_prewarm_s = 0.0;
     double scene_view_s = 0.0;
     double render_s = 0.0;
     double write_s = 0.0;

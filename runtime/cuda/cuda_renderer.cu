@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <cstring>
+#include <system_error>
+#include <thread>
 
 namespace kiln::cuda {
 
@@ -194,6 +196,30 @@ uint64_t film_bytes(const RenderSettings& settings, const CudaRenderOptions& o) 
 } // namespace
 
 bool built() { return true; }
+
+struct ContextPrewarm::Impl {
+    std::thread thread;
+    double seconds = 0.0;
+};
+
+ContextPrewarm::ContextPrewarm(int device) : impl_(std::make_unique<Impl>()) {
+    Impl* m = impl_.get();
+    try {
+        m->thread = std::thread([m, device] {
+            const Clock::time_point t = Clock::now();
+            if (cudaSetDevice(device) == cudaSuccess && cudaFree(nullptr) == cudaSuccess) m->seconds = seconds_since(t);
+            cudaGetLastError(); // no device: the renderer reports it when it is asked for
+        });
+    } catch (const std::system_error&) { // no thread: init creates the context as before
+    }
+}
+
+ContextPrewarm::~ContextPrewarm() { join(); }
+
+double ContextPrewarm::join() {
+    if (impl_->thread.joinable()) impl_->thread.join();
+    return impl_->seconds;
+}
 
 int device_count(std::string* why) {
     int n = 0;

@@ -21,6 +21,23 @@ bool built();
 /// Number of usable CUDA devices (0 without a driver or a GPU); `why` says why when 0.
 int device_count(std::string* why = nullptr);
 
+/// Creates device `device`'s CUDA context on a thread of its own, so it overlaps what the caller
+/// does meanwhile (mapping and validating the file); join() waits for it and returns its seconds.
+/// CudaRenderer::init then finds the context made. Does nothing without the CUDA backend or when
+/// no device answers.
+class ContextPrewarm {
+  public:
+    explicit ContextPrewarm(int device);
+    ~ContextPrewarm();
+    ContextPrewarm(const ContextPrewarm&) = delete;
+    ContextPrewarm& operator=(const ContextPrewarm&) = delete;
+    double join();
+
+  private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
 /// Milliseconds spent in each wavefront stage (CUDA events), summed over the render.
 struct StageTimes {
     double generate_ms = 0.0;

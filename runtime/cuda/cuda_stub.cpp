@@ -9,6 +9,11 @@ struct CudaRenderer::Impl {
 
 bool built() { return false; }
 
+struct ContextPrewarm::Impl {};
+ContextPrewarm::ContextPrewarm(int) {}
+ContextPrewarm::~ContextPrewarm() = default;
+double ContextPrewarm::join() { return 0.0; }
+
 int device_count(std::string* why) {
     if (why != nullptr) *why = "this kiln-render was built without the CUDA backend";
     return 0;
