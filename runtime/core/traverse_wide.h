@@ -36,18 +36,47 @@ KILN_HD KILN_INLINE float wide_decode(float origin, float scale, uint8_t q) {
     return origin + static_cast<float>(q) * scale;
 }
 
+/// A wide node as traversal holds it: its 80 bytes as 20 words, the byte fields taken out with
+/// shifts. Every field is then a register on the device (a node copied into the struct with its
+/// byte arrays, indexed at run time, lived in local memory). Words: 0-2 origin, 3 exponent x, y, z
+/// and imask (bytes 0-3), 4 child_base, 5 primitive_base, 6-7 meta, 8-9 q_lo_x, 10-11 q_lo_y,
+/// 12-13 q_lo_z, 14-15 q_hi_x, 16-17 q_hi_y, 18-19 q_hi_z (format::WideBvhNode, little-endian).
+struct WideNodeWords {
+    uint32_t w[20];
+};
+static_assert(sizeof(WideNodeWords) == sizeof(format::WideBvhNode));
+
+/// Byte `k` (0-3) of `word`.
+KILN_HD KILN_INLINE uint32_t wide_byte(uint32_t word, uint32_t k) { return (word >> (8u * k)) & 0xffu; }
+
+/// Byte `s` (0-7) of the 8-byte array at words `first`, `first + 1` (s may be a run-time value).
+KILN_HD KILN_INLINE uint32_t wide_slot_byte(const WideNodeWords& n, uint32_t first, uint32_t s) {
+    return wide_byte(s < 4u ? n.w[first] : n.w[first + 1u], s & 3u);
+}
+
 /// Reads wide node `i`: five 16-byte read-only loads on the device, a plain copy on the host.
-KILN_HD KILN_INLINE format::WideBvhNode load_wide_node(const format::WideBvhNode* nodes, uint32_t i) {
+KILN_HD KILN_INLINE WideNodeWords load_wide_node(const format::WideBvhNode* nodes, uint32_t i) {
+    WideNodeWords n;
 #if defined(__CUDA_ARCH__)
     const float4* p = reinterpret_cast<const float4*>(nodes + i);
-    float4 v[5];
-    for (int k = 0; k < 5; ++k) v[k] = __ldg(p + k);
-    format::WideBvhNode n;
-    __builtin_memcpy(&n, v, sizeof(n));
-    return n;
+#pragma unroll
+    for (int k = 0; k < 5; ++k) {
+        const float4 v = __ldg(p + k);
+        n.w[4 * k] = __float_as_uint(v.x);
+        n.w[4 * k + 1] = __float_as_uint(v.y);
+        n.w[4 * k + 2] = __float_as_uint(v.z);
+        n.w[4 * k + 3] = __float_as_uint(v.w);
+    }
 #else
-    return nodes[i];
+    __builtin_memcpy(&n, nodes + i, sizeof(n));
 #endif
+    return n;
+}
+
+KILN_HD KILN_INLINE float wide_word_float(uint32_t u) {
+    float f;
+    __builtin_memcpy(&f, &u, sizeof(f));
+    return f;
 }
 
 KILN_HD KILN_INLINE uint32_t wide_popcount(uint32_t x) {
@@ -85,22 +114,42 @@ KILN_HD KILN_INLINE void wide_child_box(const format::WideBvhNode& n, uint32_t s
 
 /// Box-tests every child of `n` against (0, t_max). Hit bits are in visit order: slot s sets
 /// bit s ^ order of `interior` or `leaves`.
-KILN_HD KILN_INLINE void wide_test_children(const PreparedRay& r, const format::WideBvhNode& n, float t_max,
+KILN_HD KILN_INLINE void wide_test_children(const PreparedRay& r, const WideNodeWords& n, float t_max,
                                             uint32_t order, uint32_t& interior, uint32_t& leaves) {
     interior = 0;
     leaves = 0;
+    const float origin[3] = {wide_word_float(n.w[0]), wide_word_float(n.w[1]), wide_word_float(n.w[2])};
+    const float scale[3] = {wide_scale(static_cast<int8_t>(wide_byte(n.w[3], 0))),
+                            wide_scale(static_cast<int8_t>(wide_byte(n.w[3], 1))),
+                            wide_scale(static_cast<int8_t>(wide_byte(n.w[3], 2)))};
+    const uint32_t imask = wide_byte(n.w[3], 3);
+#if defined(__CUDA_ARCH__)
+#pragma unroll
+#endif
     for (uint32_t s = 0; s < format::kWideBvhWidth; ++s) {
-        if (n.meta[s] == 0) continue;
+        if (wide_slot_byte(n, 6, s) == 0u) continue;
         float lo[3], hi[3], t_entry;
-        wide_child_box(n, s, lo, hi);
+        for (uint32_t k = 0; k < 3; ++k) {
+            lo[k] = wide_decode(origin[k], scale[k], static_cast<uint8_t>(wide_slot_byte(n, 8 + 2 * k, s)));
+            hi[k] = wide_decode(origin[k], scale[k], static_cast<uint8_t>(wide_slot_byte(n, 14 + 2 * k, s)));
+        }
         if (!intersect_aabb(r, lo, hi, t_max, t_entry)) continue;
         const uint32_t bit = 1u << (s ^ order);
-        if ((n.imask >> s & 1u) != 0) {
+        if ((imask >> s & 1u) != 0) {
             interior |= bit;
         } else {
             leaves |= bit;
         }
     }
+}
+
+/// Slot `s` of node `n` (a leaf slot) as a binary leaf for traverse.h's leaf tests.
+KILN_HD KILN_INLINE format::BvhNode wide_leaf(const WideNodeWords& n, uint32_t s) {
+    const uint32_t meta = wide_slot_byte(n, 6, s);
+    format::BvhNode leaf{};
+    leaf.first = (n.w[5] & format::kWidePrimitiveBaseMask) + (meta & 31u);
+    leaf.count = (meta >> 5) | ((n.w[5] & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u);
+    return leaf;
 }
 
 /// Slot `s` of `n` as a binary leaf (first, count | kLeafAnalyticBit) for traverse.h's leaf tests.
@@ -142,7 +191,7 @@ KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ra
     uint32_t node = 0;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
-        const format::WideBvhNode n = load_wide_node(scene.wide_nodes, node);
+        const WideNodeWords n = load_wide_node(scene.wide_nodes, node);
         uint32_t interior, leaves;
         wide_test_children(r, n, closest, order, interior, leaves);
         while (leaves != 0u) {
@@ -152,8 +201,8 @@ KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ra
         }
         if (interior != 0u) {
             if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
-            g.base = n.child_base;
-            g.imask = n.imask;
+            g.base = n.w[4];
+            g.imask = wide_byte(n.w[3], 3);
             g.hits = interior;
         }
         while (g.hits == 0u) {
@@ -176,7 +225,7 @@ KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, T
     uint32_t node = 0;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
-        const format::WideBvhNode n = load_wide_node(scene.wide_nodes, node);
+        const WideNodeWords n = load_wide_node(scene.wide_nodes, node);
         uint32_t interior, leaves;
         wide_test_children(r, n, t_max, order, interior, leaves);
         while (leaves != 0u) {
@@ -186,8 +235,8 @@ KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, T
         }
         if (interior != 0u) {
             if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
-            g.base = n.child_base;
-            g.imask = n.imask;
+            g.base = n.w[4];
+            g.imask = wide_byte(n.w[3], 3);
             g.hits = interior;
         }
         while (g.hits == 0u) {
