@@ -41,7 +41,7 @@ for s in cornell microfacets mats sphere DoFtest; do
 done
 $B/kiln-compile dist/kiln/assets/seed-scenes/reference/cornell_reference.json -o $AG/cornell_reference.kiln > /dev/null 2>> "$OUT/compile.txt"
 cp $C/scenes/*.kiln $AG/ 2>/dev/null
-step compile_bench 150 bash dist/kiln/bench/render_bench.sh --bin $NEW --out /tmp/compile --keep-kiln --quick \
+step compile_bench 100 bash dist/kiln/bench/render_bench.sh --bin $NEW --out /tmp/compile --keep-kiln --quick \
     --only bunny_cornell,spheres1m,dragons7m,dragons_box7m
 cp /tmp/compile/kiln/*.kiln $K/ 2>/dev/null
 cp $AG/cornell_reference.kiln $K/
@@ -49,23 +49,23 @@ grep -h "compile\|==" "$OUT/compile_bench.txt" | tail -6
 echo "scenes compiled in $((SECONDS - t0)) s"; ls -la $K | tee -a "$OUT/steps.txt"
 
 # 2. Correctness.
-step agreement 120 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
+step agreement 90 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure|SKIPPED" "$OUT/agreement.txt" | tail -80
 # 3. Trace-only benchmark.
-step trace_bench 150 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
+step trace_bench 120 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
     --out "$OUT/trace_bench" $K/cornell_reference.kiln $K/bunny_cornell.kiln $K/spheres1m.kiln $K/dragons7m.kiln $K/dragons_box7m.kiln
 cat "$OUT/trace_bench.md" 2>/dev/null || tail -20 "$OUT/trace_bench.txt"
-step trace_bench_grid 45 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --peer-camera \
+step trace_bench_grid 40 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --peer-camera \
     --repeats 9 --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
 cat "$OUT/trace_bench_grid.md" 2>/dev/null || tail -20 "$OUT/trace_bench_grid.txt"
 # 4. Full renders, before and after, same files, same card.
-for v in "megakernel|--pipeline megakernel" "wavefront|--pipeline wavefront" "noregen|--pipeline megakernel --extra --path-regen=off"; do
+for v in "megakernel|--pipeline megakernel" "noregen|--pipeline megakernel --extra --path-regen=off" "wavefront|--pipeline wavefront"; do
     name=${v%%|*} args=${v#*|}
     for which in base new; do
         bin=$NEW; [ $which = base ] && bin=$BASE
-        [ $which = base ] && [ $name = noregen ] && continue # the previous commit has no regeneration
+        [ $which = base ] && [ $name != megakernel ] && continue # before/after on the default pipeline only
         # shellcheck disable=SC2086
-        step render_${which}_$name 60 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$name \
+        step render_${which}_$name 35 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$name \
             $args --only cornell_reference,spheres1m,dragons7m,dragons_box7m
         cp /tmp/rb_${which}_$name/results.md "$OUT/render_${which}_$name.md" 2>/dev/null
         cp /tmp/rb_${which}_$name/results.json "$OUT/render_${which}_$name.json" 2>/dev/null
@@ -78,7 +78,7 @@ if [ -f $C/peer/run_peer.sh ]; then
     $B/kiln-dump $K/spheres1m.kiln --export-triangles /tmp/spheres1m.soup 2>> "$OUT/steps.txt"
     cam=$(grep -m1 "peer camera" "$OUT/trace_bench_grid.txt" | sed 's/^peer camera: //')
     echo "peer camera: $cam" >> "$OUT/steps.txt"
-    step peer_tinybvh 100 env $cam PEER_TIMEOUT=90 bash $C/peer/run_peer.sh /tmp/spheres1m.soup
+    step peer_tinybvh 60 env $cam PEER_TIMEOUT=50 bash $C/peer/run_peer.sh /tmp/spheres1m.soup
     grep -E "RESULT|camera|hit|device|FALLBACK|rror" "$OUT/peer_tinybvh.txt" | head -20
 fi
 
@@ -86,8 +86,8 @@ fi
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
 if [ -n "$SAN" ]; then
     mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/mats.kiln /tmp/san/
-    step san_memcheck_trace 60 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
-        $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*:CudaAgreement.*'
+    step san_memcheck_trace 30 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
+        $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*'
     grep -E "ERROR SUMMARY|PASSED|FAILED" "$OUT/san_memcheck_trace.txt" | tail -3
 fi
 

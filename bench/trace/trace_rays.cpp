@@ -258,8 +258,9 @@ HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const T
             ++g.mismatches;
             continue;
         }
-        const double rel = std::fabs(static_cast<double>(oracle[i].t) - got[i].t) / std::max(oracle[i].t, got[i].t);
-        if (rel > relative_t) {
+        const double a = oracle[i].t, b = got[i].t;
+        const double rel = std::fabs(a - b) / std::max(a, b);
+        if (rel > static_cast<double>(relative_t)) {
             ++g.mismatches;
             continue;
         }
