@@ -28,6 +28,9 @@ step() { # name seconds command...
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
 }
 NEW=/tmp/newbin BASE=/tmp/basebin K=/tmp/k AG=/tmp/agree
+# LEAN=1 (little device time left): the 1M and one 7M scene only, no wavefront render.
+BENCH_SCENES=bunny_cornell,spheres1m,dragons7m,dragons_box7m
+[ "${LEAN:-0}" = 1 ] && BENCH_SCENES=spheres1m,dragons7m
 mkdir -p $NEW $BASE $K $AG
 for d in $NEW $BASE; do ln -sf "$PWD/$B/kiln-compile" $d/kiln-compile; ln -sf "$PWD/$B/kiln-dump" $d/kiln-dump; done
 cp $C/bin/kiln-render $NEW/kiln-render
@@ -42,7 +45,7 @@ done
 $B/kiln-compile dist/kiln/assets/seed-scenes/reference/cornell_reference.json -o $AG/cornell_reference.kiln > /dev/null 2>> "$OUT/compile.txt"
 cp $C/scenes/*.kiln $AG/ 2>/dev/null
 step compile_bench 100 bash dist/kiln/bench/render_bench.sh --bin $NEW --out /tmp/compile --keep-kiln --quick \
-    --only bunny_cornell,spheres1m,dragons7m,dragons_box7m
+    --only $BENCH_SCENES
 cp /tmp/compile/kiln/*.kiln $K/ 2>/dev/null
 cp $AG/cornell_reference.kiln $K/
 grep -h "compile\|==" "$OUT/compile_bench.txt" | tail -6
@@ -52,8 +55,11 @@ echo "scenes compiled in $((SECONDS - t0)) s"; ls -la $K | tee -a "$OUT/steps.tx
 step agreement 90 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure|SKIPPED" "$OUT/agreement.txt" | tail -80
 # 3. Trace-only benchmark.
+TB_FILES="$K/cornell_reference.kiln"
+for n in ${BENCH_SCENES//,/ }; do TB_FILES="$TB_FILES $K/$n.kiln"; done
+# shellcheck disable=SC2086
 step trace_bench 120 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 7 \
-    --out "$OUT/trace_bench" $K/cornell_reference.kiln $K/bunny_cornell.kiln $K/spheres1m.kiln $K/dragons7m.kiln $K/dragons_box7m.kiln
+    --out "$OUT/trace_bench" $TB_FILES
 cat "$OUT/trace_bench.md" 2>/dev/null || tail -20 "$OUT/trace_bench.txt"
 step trace_bench_grid 40 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --peer-camera \
     --repeats 9 --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
@@ -64,9 +70,10 @@ for v in "megakernel|--pipeline megakernel" "noregen|--pipeline megakernel --ext
     for which in base new; do
         bin=$NEW; [ $which = base ] && bin=$BASE
         [ $which = base ] && [ $name != megakernel ] && continue # before/after on the default pipeline only
+        [ "${LEAN:-0}" = 1 ] && [ $name = wavefront ] && continue
         # shellcheck disable=SC2086
         step render_${which}_$name 35 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$name \
-            $args --only cornell_reference,spheres1m,dragons7m,dragons_box7m
+            $args --only cornell_reference,$BENCH_SCENES
         cp /tmp/rb_${which}_$name/results.md "$OUT/render_${which}_$name.md" 2>/dev/null
         cp /tmp/rb_${which}_$name/results.json "$OUT/render_${which}_$name.json" 2>/dev/null
         grep "^==" "$OUT/render_${which}_$name.txt"
