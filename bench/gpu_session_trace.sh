@@ -31,6 +31,7 @@ NEW=/tmp/newbin BASE=/tmp/basebin K=/tmp/k AG=/tmp/agree
 # LEAN=1 (little device time left): the 1M and one 7M scene only, no wavefront render.
 BENCH_SCENES=bunny_cornell,spheres1m,dragons7m,dragons_box7m
 [ "${LEAN:-0}" = 1 ] && BENCH_SCENES=spheres1m,dragons7m
+[ "${LEAN:-0}" = 2 ] && BENCH_SCENES=spheres1m # LEAN=2: also no peer, no memcheck
 mkdir -p $NEW $BASE $K $AG
 for d in $NEW $BASE; do ln -sf "$PWD/$B/kiln-compile" $d/kiln-compile; ln -sf "$PWD/$B/kiln-dump" $d/kiln-dump; done
 cp $C/bin/kiln-render $NEW/kiln-render
@@ -70,7 +71,7 @@ for v in "megakernel|--pipeline megakernel" "noregen|--pipeline megakernel --ext
     for which in base new; do
         bin=$NEW; [ $which = base ] && bin=$BASE
         [ $which = base ] && [ $name != megakernel ] && continue # before/after on the default pipeline only
-        [ "${LEAN:-0}" = 1 ] && [ $name = wavefront ] && continue
+        [ "${LEAN:-0}" != 0 ] && [ $name = wavefront ] && continue
         # shellcheck disable=SC2086
         step render_${which}_$name 35 bash dist/kiln/bench/render_bench.sh --bin $bin --kiln-dir $K --out /tmp/rb_${which}_$name \
             $args --only cornell_reference,$BENCH_SCENES
@@ -81,7 +82,7 @@ for v in "megakernel|--pipeline megakernel" "noregen|--pipeline megakernel --ext
 done
 # The peer on the same triangles and rays: tinybvh's own speed test (its OpenCL kernels), the
 # camera kiln-trace-bench printed for spheres1m (docs/bench.md, "A public peer").
-if [ -f $C/peer/run_peer.sh ]; then
+if [ -f $C/peer/run_peer.sh ] && [ "${LEAN:-0}" != 2 ]; then
     $B/kiln-dump $K/spheres1m.kiln --export-triangles /tmp/spheres1m.soup 2>> "$OUT/steps.txt"
     cam=$(grep -m1 "peer camera" "$OUT/trace_bench_grid.txt" | sed 's/^peer camera: //')
     echo "peer camera: $cam" >> "$OUT/steps.txt"
@@ -91,7 +92,7 @@ fi
 
 # 5. Memory checking of the trace kernels and the pipelines last (it times nothing).
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
-if [ -n "$SAN" ]; then
+if [ -n "$SAN" ] && [ "${LEAN:-0}" != 2 ]; then
     mkdir -p /tmp/san && cp $AG/cornell.kiln $AG/mats.kiln /tmp/san/
     step san_memcheck_trace 30 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
         $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*'
