@@ -63,7 +63,7 @@ step trace_bench 120 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --sp
     --out "$OUT/trace_bench" $TB_FILES
 cat "$OUT/trace_bench.md" 2>/dev/null || tail -20 "$OUT/trace_bench.txt"
 step trace_bench_grid 40 $C/bin/kiln-trace-bench --backend cuda --res 480x320 --grid 4 --rays primary --peer-camera \
-    --repeats 9 --out "$OUT/trace_bench_grid" $K/spheres1m.kiln $K/dragons7m.kiln
+    --repeats 9 --out "$OUT/trace_bench_grid" $(ls $K/spheres1m.kiln $K/dragons7m.kiln 2>/dev/null)
 cat "$OUT/trace_bench_grid.md" 2>/dev/null || tail -20 "$OUT/trace_bench_grid.txt"
 # 4. Full renders, before and after, same files, same card.
 for v in "megakernel|--pipeline megakernel" "noregen|--pipeline megakernel --extra --path-regen=off" "wavefront|--pipeline wavefront"; do
