@@ -21,8 +21,9 @@ C=.carry
 { date -u +%FT%TZ; nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.max.sm --format=csv,noheader;
   nproc; echo "commit: $(cat $C/COMMIT | tr '\n' ' ') base: $(cat $C/base/COMMIT 2>/dev/null)"; } > "$OUT/machine.txt" 2>&1
 cat "$OUT/machine.txt"
-step() { # name seconds command...
+step() { # name seconds command... (LEAN=2 halves every limit)
     local name=$1 secs=$2; shift 2
+    [ "${LEAN:-0}" = 2 ] && secs=$((secs / 2))
     local t0=$SECONDS
     timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
