@@ -6,6 +6,9 @@
 
 #include "format/reader.h"
 #include "format/status.h"
+#include "runtime/core/camera.h"
+#include "runtime/core/trace_bvh.h"
+#include "runtime/core/traverse_wide.h"
 #include "runtime/cpu/cpu_renderer.h"
 #include "runtime/host/scene_loader.h"
 
@@ -47,9 +50,31 @@ inline std::string write_scratch(const std::string& name, const uint8_t* data, s
 
 /// Builds the SceneView of a validated file and renders 8x8 pixels, 1 sample, depth 4, on one CPU
 /// thread with every AOV on. A file that validated must never fail to render.
+/// The GPU traversals' host builds over the same validated file: camera rays through the trace
+/// layout and the wide tree when the file has them (the CPU render above uses the reference
+/// traversal only). Validated trees may be hostile; traversal must stay inside them.
+inline void trace_tiny(const SceneView& scene) {
+    const Camera camera = make_camera(*scene.settings, 4, 4);
+    for (uint32_t i = 0; i < 16; ++i) {
+        Ray ray = camera_ray(camera, i % 4, i / 4, 0.5f, 0.5f, 0.5f, 0.5f);
+        ray.alpha_seed = i;
+        Hit hit;
+        TraversalStats stats;
+        if (scene.trace_node_count != 0) {
+            (void)scene_trace_closest(scene, ray, hit, i % 2 ? &stats : nullptr);
+            (void)scene_trace_any(scene, ray, nullptr);
+        }
+        if (scene.wide_node_count != 0) {
+            (void)intersect_closest_wide(scene, ray, hit, &stats);
+            (void)intersect_any_wide(scene, ray, nullptr);
+        }
+    }
+}
+
 inline void render_tiny(const format::KilnFile& file) {
     SceneView scene;
     if (!host::make_scene_view(file, scene).ok()) return; // a consistent refusal, not a finding
+    trace_tiny(scene);
     RenderSettings settings;
     settings.width = 8;
     settings.height = 8;
