@@ -6,6 +6,8 @@ target_link_libraries(kiln_format INTERFACE kiln_options)
 add_library(kiln_format_io STATIC
     bvh_stats.cpp
     checksum.cpp
+    file_kind.cpp
+    output_file.cpp
     reader.cpp
     validate.cpp
     validate_environment.cpp

@@ -5,13 +5,7 @@
 
 #include <zstd.h>
 
-#include <cerrno>
-#include <cstdio>
 #include <cstring>
-#include <fcntl.h>
-#include <filesystem>
-#include <sys/stat.h>
-#include <unistd.h>
 
 namespace kiln::format {
 
@@ -148,99 +142,6 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
     KILN_TRY(f.commit());
     if (file_bytes != nullptr) *file_bytes = l.header.file_size;
     return Status::success();
-}
-
-AtomicFile::~AtomicFile() {
-    if (fd_ >= 0) {
-        ::close(fd_);
-        ::unlink(temp_.c_str());
-    }
-}
-
-Status AtomicFile::fail(const char* what) {
-    const int err = errno;
-    if (fd_ >= 0) {
-        ::close(fd_);
-        ::unlink(temp_.c_str());
-        fd_ = -1;
-    }
-    return Status::error(path_ + ": " + what + ": " + std::strerror(err));
-}
-
-Status AtomicFile::open(const std::string& path) {
-    namespace fs = std::filesystem;
-    path_ = path;
-    const fs::path target(path);
-    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    std::string name = ".";
-    name += target.filename().string();
-    name += ".tmp-XXXXXX";
-    temp_ = (dir / name).string();
-    fd_ = ::mkstemp(temp_.data());
-    if (fd_ < 0) {
-        return Status::error(path + ": cannot create a temporary file in " + dir.string() + ": " +
-                             std::strerror(errno));
-    }
-    return Status::success();
-}
-
-Status AtomicFile::write(std::span<const uint8_t> bytes) {
-    const uint8_t* data = bytes.data();
-    size_t size = bytes.size();
-    while (size > 0) {
-        const ssize_t n = ::write(fd_, data, size);
-        if (n < 0) {
-            if (errno == EINTR) continue;
-            return fail("write failed");
-        }
-        data += n;
-        size -= static_cast<size_t>(n);
-    }
-    return Status::success();
-}
-
-Status AtomicFile::write_zeros(uint64_t count) {
-    static const uint8_t kZeros[4096] = {};
-    while (count > 0) {
-        const uint64_t n = count < sizeof(kZeros) ? count : sizeof(kZeros);
-        KILN_TRY(write({kZeros, n}));
-        count -= n;
-    }
-    return Status::success();
-}
-
-Status AtomicFile::commit() {
-    if (::fsync(fd_) != 0) return fail("fsync failed");
-    if (::fchmod(fd_, 0644) != 0) return fail("chmod failed");
-    const int fd = fd_;
-    fd_ = -1;
-    if (::close(fd) != 0) {
-        const int err = errno;
-        ::unlink(temp_.c_str());
-        return Status::error(path_ + ": close failed: " + std::strerror(err));
-    }
-    if (::rename(temp_.c_str(), path_.c_str()) != 0) {
-        const int err = errno;
-        ::unlink(temp_.c_str());
-        return Status::error(path_ + ": rename failed: " + std::strerror(err));
-    }
-    // Make the rename durable.
-    const std::filesystem::path dir = std::filesystem::path(path_).has_parent_path()
-                                          ? std::filesystem::path(path_).parent_path()
-                                          : std::filesystem::path(".");
-    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-    if (dfd >= 0) {
-        ::fsync(dfd);
-        ::close(dfd);
-    }
-    return Status::success();
-}
-
-Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes) {
-    AtomicFile f;
-    KILN_TRY(f.open(path));
-    KILN_TRY(f.write(bytes));
-    return f.commit();
 }
 
 } // namespace kiln::format

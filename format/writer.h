@@ -1,9 +1,10 @@
 #pragma once
 /// \file
-/// Lays out and writes `.kiln` files. Writing is atomic: a temporary file beside the target,
-/// fsync, rename. A failed write leaves no file behind.
+/// Lays out and writes `.kiln` files. Writing goes through AtomicFile (format/output_file.h): a
+/// temporary file beside the target, fsync, rename; a failed write leaves no file behind.
 
 #include "format/kiln_format.h"
+#include "format/output_file.h"
 #include "format/status.h"
 
 #include <cstdint>
@@ -81,32 +82,5 @@ class KilnWriter {
 
     std::vector<Pending> sections_;
 };
-
-/// A file written atomically: bytes go to a temporary file beside `path`; commit() fsyncs and
-/// renames it over `path`. Destroyed uncommitted, it removes the temporary file, so a failed
-/// write leaves nothing behind.
-class AtomicFile {
-  public:
-    AtomicFile() = default;
-    ~AtomicFile();
-    AtomicFile(const AtomicFile&) = delete;
-    AtomicFile& operator=(const AtomicFile&) = delete;
-
-    Status open(const std::string& path);
-    Status write(std::span<const uint8_t> bytes);
-    /// Writes `count` zero bytes.
-    Status write_zeros(uint64_t count);
-    Status commit();
-
-  private:
-    Status fail(const char* what);
-    std::string path_;
-    std::string temp_;
-    int fd_ = -1;
-};
-
-/// Writes `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
-/// Used for every output Kiln writes.
-Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes);
 
 } // namespace kiln::format

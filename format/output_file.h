@@ -1,0 +1,75 @@
+#pragma once
+/// \file
+/// How every Kiln tool writes an output file (a .kiln, an image, a checkpoint, a stats report).
+///
+/// A regular file is replaced atomically: the bytes go to a temporary file beside it, which is
+/// fsynced and renamed onto it, so a reader sees the old file or the new one and a failed write
+/// leaves nothing behind. The path is resolved first: symbolic links are followed to their final
+/// target (a link stays a link; a dangling link creates the file it names), and what cannot be
+/// replaced by a rename -- a pipe, a character device such as /dev/null or a terminal, this
+/// process's own descriptors (/dev/stdout, /dev/fd/N) -- is written directly instead, with no
+/// temporary file.
+
+#include "format/status.h"
+
+#include <cstdint>
+#include <span>
+#include <string>
+
+namespace kiln::format {
+
+/// Where a write to an output path lands.
+struct OutputTarget {
+    enum class Kind {
+        File,       ///< a regular file, new or existing: temporary file + rename
+        Stream,     ///< a FIFO, character device or /proc file: opened and written directly
+        Descriptor, ///< one of this process's descriptors (/dev/stdout, /dev/fd/N): written directly
+    };
+    Kind kind = Kind::File;
+    std::string path;    ///< the final target, symbolic links followed (File, Stream)
+    int descriptor = -1; ///< Descriptor only
+};
+
+/// Resolves `path` to the place a write lands. Fails, naming `path`, for a directory, a block
+/// device, a socket, a symbolic-link loop, or a new file whose folder does not exist.
+Status resolve_output(const std::string& path, OutputTarget& out);
+
+/// The checks a tool makes on its output before doing any work: `output` resolves (see
+/// resolve_output) and is not the same file as `input` (same inode, through any link or hard
+/// link), so a mistyped `-o` can neither land in a folder nor overwrite what is being read.
+Status check_output_path(const std::string& output, const std::string& input);
+
+/// An output file written as resolve_output says: for a regular file, bytes go to a temporary
+/// file beside the final target and commit() fsyncs and renames it onto the target (keeping an
+/// existing target's permissions); destroyed uncommitted, it removes the temporary file, so a
+/// failed write leaves nothing behind. For a stream or descriptor the bytes go straight out and
+/// what was written before a failure cannot be taken back.
+class AtomicFile {
+  public:
+    AtomicFile() = default;
+    ~AtomicFile();
+    AtomicFile(const AtomicFile&) = delete;
+    AtomicFile& operator=(const AtomicFile&) = delete;
+
+    Status open(const std::string& path);
+    Status write(std::span<const uint8_t> bytes);
+    /// Writes `count` zero bytes.
+    Status write_zeros(uint64_t count);
+    Status commit();
+
+  private:
+    Status open_temporary();
+    Status fail(const char* what);
+    void discard();
+    std::string path_;   ///< as given, for messages
+    std::string target_; ///< the final target (File)
+    std::string temp_;   ///< the temporary file beside target_ (File)
+    bool direct_ = false;
+    unsigned mode_ = 0644; ///< permissions of the committed file
+    int fd_ = -1;
+};
+
+/// Writes `bytes` to `path` as AtomicFile does. Used for every output Kiln writes.
+Status write_file_atomically(const std::string& path, std::span<const uint8_t> bytes);
+
+} // namespace kiln::format
