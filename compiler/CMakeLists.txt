@@ -51,12 +51,12 @@ add_library(kiln_compiler STATIC ${KILN_COMPILER_SOURCES} image_decode_oiio.cpp)
 target_link_libraries(kiln_compiler PUBLIC kiln_format_io kiln_format
     PRIVATE ${KILN_COMPILER_DEPS} OpenImageIO::OpenImageIO)
 
-add_executable(kiln-compile main.cpp)
-target_link_libraries(kiln-compile PRIVATE kiln_compiler CLI11::CLI11)
+add_executable(kiln-compile main.cpp compile_summary.cpp)
+target_link_libraries(kiln-compile PRIVATE kiln_compiler CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # kiln-compile-lite: the same compiler without OpenImageIO (geometry-only scenes), small enough to
 # bundle for a bare GPU machine (scripts/bundle.sh). Built on request only.
 add_library(kiln_compiler_lite STATIC EXCLUDE_FROM_ALL ${KILN_COMPILER_SOURCES} image_decode_none.cpp)
 target_link_libraries(kiln_compiler_lite PUBLIC kiln_format_io kiln_format PRIVATE ${KILN_COMPILER_DEPS})
-add_executable(kiln-compile-lite EXCLUDE_FROM_ALL main.cpp)
-target_link_libraries(kiln-compile-lite PRIVATE kiln_compiler_lite CLI11::CLI11)
+add_executable(kiln-compile-lite EXCLUDE_FROM_ALL main.cpp compile_summary.cpp)
+target_link_libraries(kiln-compile-lite PRIVATE kiln_compiler_lite CLI11::CLI11 nlohmann_json::nlohmann_json)

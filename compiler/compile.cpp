@@ -123,6 +123,9 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.wide_bvh_nodes = summary.wide_bvh_nodes;
     report.sah_cost = bvh.info.sah_cost;
     report.epo_cost = bvh.info.epo_cost;
+    report.epo_computed = (bvh.info.flags & format::kBvhInfoHasEpo) != 0;
+    report.bvh_depth = bvh.info.depth;
+    report.textures = scene.textures.size();
     report.bvh_triangle_refs = bvh.info.triangle_refs;
     report.bvh_build_seconds = bvh.info.build_seconds;
     report.file_bytes = file_bytes;

@@ -38,6 +38,9 @@ struct CompileReport {
     uint64_t wide_bvh_nodes = 0;  ///< WideBvhNodes written (0 = none)
     float sah_cost = 0.0f;
     float epo_cost = 0.0f;        ///< 0 when not computed
+    bool epo_computed = false;    ///< `--epo`: epo_cost holds the metric
+    uint32_t bvh_depth = 0;       ///< levels below the root of the deepest leaf (BvhInfo::depth)
+    uint64_t textures = 0;        ///< textures stored (Textures section)
     uint64_t bvh_triangle_refs = 0; ///< > triangles when SBVH duplicated references
     double bvh_build_seconds = 0.0; ///< the builder alone (BvhInfo::build_seconds)
     uint64_t file_bytes = 0;

@@ -1,7 +1,10 @@
 /// kiln-compile: course-dialect JSON scene (+ glTF/OBJ/PLY meshes) -> one packed .kiln file.
 
 #include "compiler/compile.h"
+#include "compiler/compile_summary.h"
+#include "format/file_kind.h"
 #include "format/kiln_format.h"
+#include "format/output_file.h"
 
 #include <CLI/CLI.hpp>
 
@@ -10,6 +13,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <iostream>
 #include <string>
 #include <sys/resource.h>
 
@@ -30,9 +35,56 @@ uint64_t parse_size(const std::string& text) {
     return value > UINT64_MAX / (scale == 0 ? 1 : scale) ? 0 : value * scale;
 }
 
-double peak_rss_mib() {
-    rusage usage{}; // Linux: kilobytes
-    return getrusage(RUSAGE_SELF, &usage) == 0 ? static_cast<double>(usage.ru_maxrss) / 1024.0 : 0.0;
+/// Refuses, by content whatever the name, a scene input that is another kind of file: a .kiln,
+/// a mesh, an image. JSON and unrecognised text go on to the scene parser, which locates errors.
+kiln::Status check_scene_input(const std::string& path) {
+    using kiln::format::FileKind;
+    const FileKind kind = kiln::format::detect_file_kind(path);
+    const std::string what = kiln::format::file_kind_description(kind);
+    if (kind == FileKind::Kiln) {
+        return kiln::Status::error(path + ": this is " + what +
+                                   "; render it with kiln-render or inspect it with kiln-dump");
+    }
+    if (kiln::format::is_mesh_kind(kind)) {
+        return kiln::Status::error(path + ": this is a mesh file (" + what +
+                                   "); kiln-compile takes a scene JSON that names it (an Objects entry with "
+                                   "TYPE mesh, or a GLTF entry; docs/scene-format.md)");
+    }
+    if (kind == FileKind::Png || kind == FileKind::Jpeg || kind == FileKind::RadianceHdr || kind == FileKind::OpenExr) {
+        return kiln::Status::error(path + ": this is " + what +
+                                   ", not a scene; kiln-compile takes a scene JSON (docs/scene-format.md), which "
+                                   "uses images as textures; an environment map can also be added with --env");
+    }
+    return kiln::Status::success();
+}
+
+/// The output path compile_scene will write.
+std::string output_path(const kiln::compiler::CompileOptions& options) {
+    return options.output.empty() ? std::filesystem::path(options.input).replace_extension(".kiln").string()
+                                  : options.output;
+}
+
+/// True when `path` is this process's standard output (/dev/stdout, /dev/fd/1).
+bool is_stdout(const std::string& path) {
+    kiln::format::OutputTarget target;
+    return kiln::format::resolve_output(path, target).ok() &&
+           target.kind == kiln::format::OutputTarget::Kind::Descriptor && target.descriptor == 1;
+}
+
+/// The checks made before any work, so a mistyped input or output fails in the first millisecond:
+/// the input is a scene, the output can be written (not a folder) and is not an input.
+kiln::Status check_paths(const kiln::compiler::CompileOptions& options) {
+    KILN_TRY(check_scene_input(options.input));
+    const std::string output = output_path(options);
+    for (const std::string& input : options.environments) {
+        if (kiln::Status s = kiln::format::check_output_path(output, input); !s.ok()) {
+            return kiln::Status::error("-o " + s.message());
+        }
+    }
+    if (kiln::Status s = kiln::format::check_output_path(output, options.input); !s.ok()) {
+        return kiln::Status::error("-o " + s.message());
+    }
+    return kiln::Status::success();
 }
 
 } // namespace
@@ -41,7 +93,7 @@ int main(int argc, char** argv) {
     CLI::App app{"kiln-compile: compiles a scene (CIS 565 JSON dialect, glTF/OBJ/PLY meshes) into a .kiln file"};
     kiln::compiler::CompileOptions options;
     bool verbose = false;
-    bool version = false;
+    bool json = false;
     app.add_option("scene", options.input, "scene JSON file")->check(CLI::ExistingFile);
     app.add_option("-o,--output", options.output, "output .kiln (default: next to the input)");
     app.add_option("--bvh-bins", options.bvh_bins, "binned-SAH bins per axis (default: builder's)")
@@ -63,19 +115,29 @@ int main(int argc, char** argv) {
     app.add_option("--max-memory", max_memory,
                    "host memory bound, e.g. 4G or 512M (RLIMIT_DATA): past it the compile fails cleanly");
     app.add_flag("-v,--verbose", verbose, "print stage timings and counts");
-    app.add_flag("--version", version, "print the version");
-    CLI11_PARSE(app, argc, argv);
-    options.wide_bvh = !no_wide_bvh;
-
-    if (version) {
-        std::printf("kiln-compile %s (writes .kiln format %u.%u)\n", KILN_VERSION,
-                    unsigned{kiln::format::kVersionMajor}, unsigned{kiln::format::kVersionMinor});
-        return 0;
+    app.add_flag("--json", json,
+                 "print a JSON summary (schema kiln-compile/1, docs/kiln-compile.md) on stdout, also on failure");
+    app.set_version_flag("--version", std::string("kiln-compile ") + KILN_VERSION + " (writes .kiln format " +
+                                          std::to_string(kiln::format::kVersionMajor) + "." +
+                                          std::to_string(kiln::format::kVersionMinor) + ")");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 2; // --help, --version: 0; every command-line error: 2
     }
+    options.wide_bvh = !no_wide_bvh;
     if (options.input.empty()) {
         std::fprintf(stderr, "kiln-compile: no scene given (see --help)\n");
         return 2;
     }
+    // The .kiln on stdout leaves room for nothing else there: -v and the "wrote" line go to stderr.
+    const bool kiln_on_stdout = is_stdout(output_path(options));
+    if (json && kiln_on_stdout) {
+        std::fprintf(stderr, "kiln-compile: --json prints on stdout, where -o %s would write the .kiln; "
+                             "name an output file\n", output_path(options).c_str());
+        return 2;
+    }
+    std::FILE* const text_out = json || kiln_on_stdout ? stderr : stdout;
 
     // Past RLIMIT_FSIZE, fail the write with EFBIG (clear error, temporary file removed) rather
     // than be killed by SIGXFSZ half-way through the atomic write.
@@ -95,49 +157,26 @@ int main(int argc, char** argv) {
         }
     }
     kiln::compiler::CompileReport report;
-    kiln::Status status = kiln::Status::success();
+    kiln::Status status = check_paths(options);
     try {
-        status = kiln::compiler::compile_scene(options, report);
+        if (status.ok()) status = kiln::compiler::compile_scene(options, report);
     } catch (const std::exception& e) { // bad_alloc, or a thread that could not get its stack
         // The output is written through a temporary file, removed on unwind.
         status = kiln::Status::error(
             options.input + ": out of host memory while compiling (" + e.what() + ")" +
             (memory_bound != 0 ? " with --max-memory " + max_memory : std::string()) + "; peak RSS " +
-            std::to_string(static_cast<long long>(peak_rss_mib())) + " MiB; no output written");
+            std::to_string(static_cast<long long>(kiln::compiler::peak_rss_mib())) + " MiB; no output written");
     }
     for (const std::string& w : report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (!status.ok()) {
         std::fprintf(stderr, "error: %s\n", status.message().c_str());
+        if (json) std::cout << kiln::compiler::compile_failure_json(options, report, status.message()).dump(2) << '\n';
         return 1;
     }
-    if (verbose) {
-        double total = 0.0;
-        for (const auto& [stage, seconds] : report.stage_seconds) {
-            std::printf("  %-16s %9.3f s\n", stage.c_str(), seconds);
-            total += seconds;
-        }
-        std::printf("  %-16s %9.3f s\n", "total", total);
-        std::printf("  environment maps %llu\n", static_cast<unsigned long long>(report.environments));
-    std::printf("  triangles %llu (dropped %llu degenerate), analytic %llu, materials %llu, lights %llu\n",
-                    static_cast<unsigned long long>(report.triangles),
-                    static_cast<unsigned long long>(report.dropped_triangles),
-                    static_cast<unsigned long long>(report.analytics),
-                    static_cast<unsigned long long>(report.materials),
-                    static_cast<unsigned long long>(report.lights));
-        const double build = report.stage_seconds.size() > 1 ? report.stage_seconds[1].second : 0.0;
-        (void)build;
-        const double builder = report.bvh_build_seconds;
-        std::printf("  bvh (%s): %llu nodes, %llu triangle references, SAH cost %.3f, EPO %.3f, "
-                    "%.2f M primitives/s (builder %.3f s)\n",
-                    options.bvh_builder.c_str(), static_cast<unsigned long long>(report.bvh_nodes),
-                    static_cast<unsigned long long>(report.bvh_triangle_refs), static_cast<double>(report.sah_cost),
-                    static_cast<double>(report.epo_cost),
-                    builder > 0.0 ? static_cast<double>(report.triangles + report.analytics) / builder * 1e-6 : 0.0,
-                    builder);
-        std::printf("  wide bvh: %llu nodes\n", static_cast<unsigned long long>(report.wide_bvh_nodes));
-        std::printf("  peak RSS %.1f MiB\n", peak_rss_mib()); // the compiler's host memory high-water mark
-    }
-    std::printf("wrote %s (%.2f MiB)\n", report.output.c_str(),
-                static_cast<double>(report.file_bytes) / (1024.0 * 1024.0));
+    if (verbose) kiln::compiler::print_compile_details(options, report, text_out);
+    if (json) std::cout << kiln::compiler::compile_summary_json(options, report).dump(2) << '\n';
+    std::fprintf(text_out, "wrote %s (%.2f MiB)\n", report.output.c_str(),
+                 static_cast<double>(report.file_bytes) / (1024.0 * 1024.0));
+    if (json && !std::cout.good()) return 1;
     return 0;
 }

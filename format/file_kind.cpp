@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <string_view>
 
@@ -60,6 +61,8 @@ FileKind detect_file_kind(std::span<const uint8_t> head) {
 }
 
 FileKind detect_file_kind(const std::string& path) {
+    std::error_code ec; // a pipe is not read: the bytes taken would be lost to the real reader
+    if (!std::filesystem::is_regular_file(path, ec)) return FileKind::Unknown;
     std::ifstream in(path, std::ios::binary);
     std::array<uint8_t, kFileKindProbeBytes> head{};
     in.read(reinterpret_cast<char*>(head.data()), head.size());

@@ -30,7 +30,8 @@ inline constexpr size_t kFileKindProbeBytes = 512;
 /// The kind of content `head` (the first bytes of a file) starts.
 FileKind detect_file_kind(std::span<const uint8_t> head);
 
-/// Reads the first bytes of `path` and detects them; Unknown when the file cannot be read.
+/// Reads the first bytes of `path` and detects them; Unknown when the file cannot be read or is
+/// not a regular file (a pipe is never read from).
 FileKind detect_file_kind(const std::string& path);
 
 /// "a compiled .kiln file", "a PNG image", ...; "" for Unknown.

@@ -2,14 +2,14 @@
 /// kiln-dump: validates a `.kiln` file and prints what is in it (text, or JSON with --json).
 /// docs/kiln-dump.md shows both outputs and the JSON schema.
 
+#include "format/file_kind.h"
+#include "format/output_file.h"
 #include "format/reader.h"
 #include "tools/dump_report.h"
 
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
-#include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -30,19 +30,30 @@ kiln::Status export_triangles(const kiln::format::KilnFile& file, const std::str
         for (const float* p : {t.p0, t.p1, t.p2}) v.insert(v.end(), {p[0], p[1], p[2], 0.0f});
     }
     const auto count = static_cast<uint32_t>(tris.size());
-    const std::string tmp = out_path + ".partial";
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        out.write(reinterpret_cast<const char*>(&count), sizeof(count));
-        out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
-        if (!out) return kiln::Status::error(out_path + ": write failed");
-    }
-    if (std::rename(tmp.c_str(), out_path.c_str()) != 0) return kiln::Status::error(out_path + ": cannot rename " + tmp);
+    kiln::format::AtomicFile out;
+    KILN_TRY(out.open(out_path));
+    KILN_TRY(out.write({reinterpret_cast<const uint8_t*>(&count), sizeof(count)}));
+    KILN_TRY(out.write({reinterpret_cast<const uint8_t*>(v.data()), v.size() * sizeof(float)}));
+    KILN_TRY(out.commit());
     const size_t analytics = file.section<kiln::format::AnalyticPrimitive>(SectionKind::AnalyticPrimitives).size();
     std::cerr << "kiln-dump: wrote " << count << " triangles to " << out_path;
     if (analytics != 0) std::cerr << " (" << analytics << " analytic primitives left out)";
     std::cerr << '\n';
     return kiln::Status::success();
+}
+
+/// For a file that is not a .kiln: what it is and which tool takes it; "" for a .kiln, or for
+/// content nobody recognises (the reader then says what is wrong with it).
+std::string explain_other_kind(const std::string& path) {
+    using kiln::format::FileKind;
+    const FileKind kind = kiln::format::detect_file_kind(path);
+    if (kind == FileKind::Kiln || kind == FileKind::Unknown) return {};
+    const std::string what = path + ": this is " + kiln::format::file_kind_description(kind) + ", not a .kiln file; ";
+    if (kind == FileKind::Json) return what + "compile the scene first: kiln-compile SCENE.json -o SCENE.kiln";
+    if (kiln::format::is_mesh_kind(kind)) {
+        return what + "name the mesh in a scene JSON (docs/scene-format.md) and compile that with kiln-compile";
+    }
+    return what + "kiln-dump reads the files kiln-compile writes";
 }
 
 } // namespace
@@ -64,8 +75,26 @@ int main(int argc, char** argv) {
     app.add_option("--export-triangles", export_path,
                    "write the triangles to FILE (uint32 count, then 3 float4 vertices per triangle: the soup "
                    "tinybvh's speed test reads) instead of printing a report");
-    CLI11_PARSE(app, argc, argv);
+    app.set_version_flag("--version", std::string("kiln-dump ") + KILN_VERSION + " (reads .kiln format " +
+                                          std::to_string(kiln::format::kVersionMajor) + ".x, knows up to " +
+                                          std::to_string(kiln::format::kVersionMajor) + "." +
+                                          std::to_string(kiln::format::kVersionMinor) + ")");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e) == 0 ? 0 : 2; // --help, --version: 0; every command-line error: 2
+    }
 
+    if (const std::string other = explain_other_kind(path); !other.empty()) {
+        std::cerr << "kiln-dump: " << other << '\n';
+        return 1;
+    }
+    if (!export_path.empty()) { // before the work: a folder, or the input itself, is refused
+        if (const kiln::Status s = kiln::format::check_output_path(export_path, path); !s.ok()) {
+            std::cerr << "kiln-dump: --export-triangles " << s.message() << '\n';
+            return 1;
+        }
+    }
     kiln::format::KilnFile file;
     if (const kiln::Status status = kiln::format::KilnFile::open(path, file); !status.ok()) {
         std::cerr << "kiln-dump: invalid file: " << status.message() << '\n';

@@ -21,6 +21,18 @@ add_test(NAME Cli.MeshFileGivenAsSceneIsExplained
          COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes/tetra.ply -o ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln 2>&1; test $? -ne 0 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/mesh.kiln && echo EXIT_NONZERO")
 set_tests_properties(Cli.MeshFileGivenAsSceneIsExplained PROPERTIES
     PASS_REGULAR_EXPRESSION "tetra.ply: this is a mesh file.*EXIT_NONZERO")
+# kiln-compile / kiln-dump at the command line: outputs never over the input or into a folder,
+# written through links and into pipes; wrong kinds of input explained; exit codes; --json
+# (tests/cli/compile_dump_cli.sh, one case per test).
+find_package(Python3 COMPONENTS Interpreter QUIET)
+foreach(_kiln_case output_is_input output_dir_fails_fast output_through_link_and_fifo wrong_input_kind
+                   usage_exit_codes dump_version json_summary json_failure)
+    add_test(NAME Cli.CompileDump.${_kiln_case}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/compile_dump_cli.sh ${_kiln_case} ${PROJECT_BINARY_DIR}
+                     ${PROJECT_SOURCE_DIR} "${Python3_EXECUTABLE}")
+    set_tests_properties(Cli.CompileDump.${_kiln_case} PROPERTIES
+        PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
+endforeach()
 # --max-memory: past the bound the compile ends with a message, exit 1 and no output (or temporary).
 add_test(NAME Cli.CompileOverMemoryBoundFailsCleanly
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory_bound.sh $<TARGET_FILE:kiln-compile> ${CMAKE_CURRENT_BINARY_DIR}/memory_bound)
