@@ -15,55 +15,71 @@ constexpr const char* kSchema = "kiln-compile/1";
 double json_number(float v) {
     char text[32];
     const auto [end, ec] = std::to_chars(text, text + sizeof(text) - 1, v);
-    if (ec != std::errc()) return static_cast<double>(v);
+    if (ec != std::errc())
+        return static_cast<double>(v);
     *end = '\0';
     return std::strtod(text, nullptr);
 }
 
 double total_seconds(const CompileReport& report) {
     double total = 0.0;
-    for (const auto& stage : report.stage_seconds) total += stage.second;
+    for (const auto& stage : report.stage_seconds)
+        total += stage.second;
     return total;
 }
 
 /// Primitives per second of the BVH builder alone, in millions; 0 when it took no measurable time.
 double build_rate_millions(const CompileReport& report) {
     const double seconds = report.bvh_build_seconds;
-    return seconds > 0.0 ? static_cast<double>(report.triangles + report.analytics) / seconds * 1e-6 : 0.0;
+    return seconds > 0.0 ? static_cast<double>(report.triangles + report.analytics) / seconds * 1e-6
+                         : 0.0;
 }
 
 } // namespace
 
 double peak_rss_mib() {
     rusage usage{}; // Linux: kilobytes
-    return getrusage(RUSAGE_SELF, &usage) == 0 ? static_cast<double>(usage.ru_maxrss) / 1024.0 : 0.0;
+    return getrusage(RUSAGE_SELF, &usage) == 0 ? static_cast<double>(usage.ru_maxrss) / 1024.0
+                                               : 0.0;
 }
 
-void print_compile_details(const CompileOptions& options, const CompileReport& report, std::FILE* out) {
-    for (const auto& [stage, seconds] : report.stage_seconds) std::fprintf(out, "  %-16s %9.3f s\n", stage.c_str(), seconds);
+void print_compile_details(const CompileOptions& options, const CompileReport& report,
+                           std::FILE* out) {
+    for (const auto& [stage, seconds] : report.stage_seconds)
+        std::fprintf(out, "  %-16s %9.3f s\n", stage.c_str(), seconds);
     std::fprintf(out, "  %-16s %9.3f s\n", "total", total_seconds(report));
-    std::fprintf(out, "  environment maps %llu, textures %llu\n", static_cast<unsigned long long>(report.environments),
+    std::fprintf(out, "  environment maps %llu, textures %llu\n",
+                 static_cast<unsigned long long>(report.environments),
                  static_cast<unsigned long long>(report.textures));
-    std::fprintf(out, "  triangles %llu (dropped %llu degenerate), analytic %llu, materials %llu, lights %llu\n",
-                 static_cast<unsigned long long>(report.triangles),
-                 static_cast<unsigned long long>(report.dropped_triangles),
-                 static_cast<unsigned long long>(report.analytics),
-                 static_cast<unsigned long long>(report.materials), static_cast<unsigned long long>(report.lights));
+    std::fprintf(
+        out,
+        "  triangles %llu (dropped %llu degenerate), analytic %llu, materials %llu, lights %llu\n",
+        static_cast<unsigned long long>(report.triangles),
+        static_cast<unsigned long long>(report.dropped_triangles),
+        static_cast<unsigned long long>(report.analytics),
+        static_cast<unsigned long long>(report.materials),
+        static_cast<unsigned long long>(report.lights));
     char epo[48] = "EPO not computed (--epo)";
-    if (report.epo_computed) std::snprintf(epo, sizeof(epo), "EPO %.3f", static_cast<double>(report.epo_cost));
+    if (report.epo_computed)
+        std::snprintf(epo, sizeof(epo), "EPO %.3f", static_cast<double>(report.epo_cost));
     std::fprintf(out,
                  "  bvh (%s): %llu nodes, depth %u, %llu triangle references, SAH cost %.3f, %s, "
                  "%.2f M primitives/s (builder %.3f s)\n",
-                 options.bvh_builder.c_str(), static_cast<unsigned long long>(report.bvh_nodes), report.bvh_depth,
-                 static_cast<unsigned long long>(report.bvh_triangle_refs), static_cast<double>(report.sah_cost),
-                 epo, build_rate_millions(report), report.bvh_build_seconds);
-    std::fprintf(out, "  wide bvh: %llu nodes\n", static_cast<unsigned long long>(report.wide_bvh_nodes));
-    std::fprintf(out, "  peak RSS %.1f MiB\n", peak_rss_mib()); // the compiler's host memory high-water mark
+                 options.bvh_builder.c_str(), static_cast<unsigned long long>(report.bvh_nodes),
+                 report.bvh_depth, static_cast<unsigned long long>(report.bvh_triangle_refs),
+                 static_cast<double>(report.sah_cost), epo, build_rate_millions(report),
+                 report.bvh_build_seconds);
+    std::fprintf(out, "  wide bvh: %llu nodes\n",
+                 static_cast<unsigned long long>(report.wide_bvh_nodes));
+    std::fprintf(out, "  peak RSS %.1f MiB\n",
+                 peak_rss_mib()); // the compiler's host memory high-water mark
 }
 
-nlohmann::ordered_json compile_summary_json(const CompileOptions& options, const CompileReport& report) {
+nlohmann::ordered_json compile_summary_json(const CompileOptions& options,
+                                            const CompileReport& report) {
     nlohmann::ordered_json stages = nlohmann::ordered_json::array();
-    for (const auto& [stage, seconds] : report.stage_seconds) stages.push_back({{"name", stage}, {"seconds", seconds}});
+    for (const auto& [stage, seconds] : report.stage_seconds)
+        stages.push_back({{"name", stage}, {"seconds", seconds}});
     return {
         {"schema", kSchema},
         {"ok", true},
@@ -83,7 +99,8 @@ nlohmann::ordered_json compile_summary_json(const CompileOptions& options, const
           {"depth", report.bvh_depth},
           {"triangle_refs", report.bvh_triangle_refs},
           {"sah_cost", json_number(report.sah_cost)},
-          {"epo", report.epo_computed ? nlohmann::ordered_json(json_number(report.epo_cost)) : nullptr},
+          {"epo",
+           report.epo_computed ? nlohmann::ordered_json(json_number(report.epo_cost)) : nullptr},
           {"wide_nodes", report.wide_bvh_nodes},
           {"build_seconds", json_number(static_cast<float>(report.bvh_build_seconds))}}},
         {"stages", stages},
@@ -93,10 +110,11 @@ nlohmann::ordered_json compile_summary_json(const CompileOptions& options, const
     };
 }
 
-nlohmann::ordered_json compile_failure_json(const CompileOptions& options, const CompileReport& report,
-                                            const std::string& error) {
+nlohmann::ordered_json compile_failure_json(const CompileOptions& options,
+                                            const CompileReport& report, const std::string& error) {
     return {
-        {"schema", kSchema}, {"ok", false}, {"input", options.input}, {"error", error}, {"warnings", report.warnings},
+        {"schema", kSchema},           {"ok", false}, {"input", options.input}, {"error", error},
+        {"warnings", report.warnings},
     };
 }
 

@@ -16,13 +16,15 @@ namespace kiln::compiler {
 double peak_rss_mib();
 
 /// Stage timings, counts and BVH figures, a line each, to `out` (`-v`).
-void print_compile_details(const CompileOptions& options, const CompileReport& report, std::FILE* out);
+void print_compile_details(const CompileOptions& options, const CompileReport& report,
+                           std::FILE* out);
 
 /// The `--json` summary of a compile that wrote its output.
-nlohmann::ordered_json compile_summary_json(const CompileOptions& options, const CompileReport& report);
+nlohmann::ordered_json compile_summary_json(const CompileOptions& options,
+                                            const CompileReport& report);
 
 /// The `--json` summary of a compile that failed: the error and the warnings gathered before it.
-nlohmann::ordered_json compile_failure_json(const CompileOptions& options, const CompileReport& report,
-                                            const std::string& error);
+nlohmann::ordered_json compile_failure_json(const CompileOptions& options,
+                                            const CompileReport& report, const std::string& error);
 
 } // namespace kiln::compiler

@@ -13,11 +13,11 @@ namespace kiln::format {
 /// What a file's content is, by its magic number or first text.
 enum class FileKind {
     Unknown,
-    Kiln,     ///< a compiled .kiln file (kMagic)
-    Json,     ///< JSON text: a scene, or a .gltf model
-    Glb,      ///< a binary glTF model
-    Obj,      ///< a Wavefront OBJ mesh
-    Ply,      ///< a PLY mesh
+    Kiln, ///< a compiled .kiln file (kMagic)
+    Json, ///< JSON text: a scene, or a .gltf model
+    Glb,  ///< a binary glTF model
+    Obj,  ///< a Wavefront OBJ mesh
+    Ply,  ///< a PLY mesh
     Png,
     Jpeg,
     RadianceHdr,

@@ -33,11 +33,13 @@ int own_descriptor(const std::string& path) {
     const std::string prefixes[] = {"/dev/fd/", "/proc/self/fd/", "/proc/thread-self/fd/",
                                     "/proc/" + std::to_string(::getpid()) + "/fd/"};
     for (const std::string& prefix : prefixes) {
-        if (path.size() <= prefix.size() || !starts_with(path, prefix)) continue;
+        if (path.size() <= prefix.size() || !starts_with(path, prefix))
+            continue;
         int fd = -1;
         const char* last = path.data() + path.size();
         const auto [end, ec] = std::from_chars(path.data() + prefix.size(), last, fd);
-        if (ec == std::errc() && end == last) return fd;
+        if (ec == std::errc() && end == last)
+            return fd;
     }
     return -1;
 }
@@ -58,7 +60,7 @@ Status follow_links(const std::string& path, OutputTarget& out) {
             out.descriptor = fd;
             return Status::success();
         }
-        struct stat st{};
+        struct stat st {};
         if (starts_with(current, "/proc/") || ::lstat(current.c_str(), &st) != 0 ||
             !S_ISLNK(st.st_mode)) {
             out.path = current;
@@ -66,10 +68,12 @@ Status follow_links(const std::string& path, OutputTarget& out) {
         }
         char text[PATH_MAX];
         const ssize_t n = ::readlink(current.c_str(), text, sizeof(text) - 1);
-        if (n < 0) return path_error(path, std::string("cannot read the link: ") + std::strerror(errno));
+        if (n < 0)
+            return path_error(path, std::string("cannot read the link: ") + std::strerror(errno));
         const fs::path next(std::string(text, static_cast<size_t>(n)));
         // A relative link is relative to the folder holding the link.
-        current = next.is_absolute() ? next.string() : (fs::path(current).parent_path() / next).string();
+        current =
+            next.is_absolute() ? next.string() : (fs::path(current).parent_path() / next).string();
     }
     return path_error(path, "too many levels of symbolic links");
 }
@@ -77,9 +81,10 @@ Status follow_links(const std::string& path, OutputTarget& out) {
 /// Says how to write the (link-free) target `out.path`; `name` is the path as given.
 Status classify_target(const std::string& name, OutputTarget& out) {
     const std::string shown = name == out.path ? name : name + " (-> " + out.path + ")";
-    struct stat st{};
+    struct stat st {};
     if (::stat(out.path.c_str(), &st) != 0) {
-        if (errno != ENOENT) return path_error(shown, std::string("cannot write: ") + std::strerror(errno));
+        if (errno != ENOENT)
+            return path_error(shown, std::string("cannot write: ") + std::strerror(errno));
         out.kind = OutputTarget::Kind::File; // a new file
     } else if (S_ISREG(st.st_mode)) {
         out.kind = OutputTarget::Kind::File;
@@ -96,9 +101,11 @@ Status classify_target(const std::string& name, OutputTarget& out) {
     // A regular file, new or replaced, needs its folder: the temporary file is made there.
     const fs::path folder = folder_of(out.path);
     std::error_code ec;
-    if (!fs::is_directory(folder, ec)) return path_error(shown, "the folder " + folder.string() + " does not exist");
+    if (!fs::is_directory(folder, ec))
+        return path_error(shown, "the folder " + folder.string() + " does not exist");
     if (::access(folder.c_str(), W_OK) != 0) {
-        return path_error(shown, "cannot write in the folder " + folder.string() + ": " + std::strerror(errno));
+        return path_error(shown, "cannot write in the folder " + folder.string() + ": " +
+                                     std::strerror(errno));
     }
     return Status::success();
 }
@@ -107,9 +114,11 @@ Status classify_target(const std::string& name, OutputTarget& out) {
 
 Status resolve_output(const std::string& path, OutputTarget& out) {
     out = OutputTarget{};
-    if (path.empty()) return Status::error("empty output path");
+    if (path.empty())
+        return Status::error("empty output path");
     KILN_TRY(follow_links(path, out));
-    if (out.kind == OutputTarget::Kind::Descriptor) return Status::success();
+    if (out.kind == OutputTarget::Kind::Descriptor)
+        return Status::success();
     return classify_target(path, out);
 }
 
@@ -118,18 +127,23 @@ Status check_output_path(const std::string& output, const std::string& input) {
     KILN_TRY(resolve_output(output, target));
     std::error_code ec; // false, no error, when either file does not exist
     if (!input.empty() && fs::equivalent(output, input, ec)) {
-        return path_error(output, "is the input file " + input + "; writing it would destroy the input");
+        return path_error(output,
+                          "is the input file " + input + "; writing it would destroy the input");
     }
     return Status::success();
 }
 
-AtomicFile::~AtomicFile() { discard(); }
+AtomicFile::~AtomicFile() {
+    discard();
+}
 
 void AtomicFile::discard() {
-    if (fd_ < 0) return;
+    if (fd_ < 0)
+        return;
     ::close(fd_);
     fd_ = -1;
-    if (!direct_) ::unlink(temp_.c_str());
+    if (!direct_)
+        ::unlink(temp_.c_str());
 }
 
 Status AtomicFile::fail(const char* what) {
@@ -148,17 +162,19 @@ Status AtomicFile::open(const std::string& path) {
     case OutputTarget::Kind::Descriptor:
         std::fflush(nullptr); // what the tool printed to stdout/stderr comes first
         fd_ = ::fcntl(target.descriptor, F_DUPFD_CLOEXEC, 0);
-        if (fd_ < 0) return fail("descriptor not open");
+        if (fd_ < 0)
+            return fail("descriptor not open");
         return Status::success();
     case OutputTarget::Kind::Stream:
         fd_ = ::open(target.path.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
-        if (fd_ < 0) return fail("cannot open");
+        if (fd_ < 0)
+            return fail("cannot open");
         return Status::success();
     case OutputTarget::Kind::File:
         break;
     }
     target_ = target.path;
-    struct stat st{};
+    struct stat st {};
     mode_ = ::stat(target_.c_str(), &st) == 0 ? st.st_mode & 07777 : 0644; // keep a replaced file's
     return open_temporary();
 }
@@ -171,8 +187,8 @@ Status AtomicFile::open_temporary() {
     temp_ = (target.parent_path() / name).string();
     fd_ = ::mkstemp(temp_.data());
     if (fd_ < 0) {
-        return Status::error(path_ + ": cannot create a temporary file in " + folder_of(target_).string() +
-                             ": " + std::strerror(errno));
+        return Status::error(path_ + ": cannot create a temporary file in " +
+                             folder_of(target_).string() + ": " + std::strerror(errno));
     }
     return Status::success();
 }
@@ -183,7 +199,8 @@ Status AtomicFile::write(std::span<const uint8_t> bytes) {
     while (size > 0) {
         const ssize_t n = ::write(fd_, data, size);
         if (n < 0) {
-            if (errno == EINTR) continue;
+            if (errno == EINTR)
+                continue;
             return fail("write failed");
         }
         data += n;
@@ -206,11 +223,14 @@ Status AtomicFile::commit() {
     if (direct_) { // nothing to sync or rename on a pipe, device or borrowed descriptor
         const int fd = fd_;
         fd_ = -1;
-        if (::close(fd) != 0) return Status::error(path_ + ": close failed: " + std::strerror(errno));
+        if (::close(fd) != 0)
+            return Status::error(path_ + ": close failed: " + std::strerror(errno));
         return Status::success();
     }
-    if (::fsync(fd_) != 0) return fail("fsync failed");
-    if (::fchmod(fd_, static_cast<mode_t>(mode_)) != 0) return fail("chmod failed");
+    if (::fsync(fd_) != 0)
+        return fail("fsync failed");
+    if (::fchmod(fd_, static_cast<mode_t>(mode_)) != 0)
+        return fail("chmod failed");
     const int fd = fd_;
     fd_ = -1;
     if (::close(fd) != 0) {

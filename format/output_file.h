@@ -23,7 +23,8 @@ struct OutputTarget {
     enum class Kind {
         File,       ///< a regular file, new or existing: temporary file + rename
         Stream,     ///< a FIFO, character device or /proc file: opened and written directly
-        Descriptor, ///< one of this process's descriptors (/dev/stdout, /dev/fd/N): written directly
+        Descriptor, ///< one of this process's descriptors (/dev/stdout, /dev/fd/N): written
+                    ///< directly
     };
     Kind kind = Kind::File;
     std::string path;    ///< the final target, symbolic links followed (File, Stream)

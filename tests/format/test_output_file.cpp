@@ -27,7 +27,9 @@ std::string read_text(const fs::path& p) {
     return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
 }
 
-void write_text(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+void write_text(const fs::path& p, const std::string& text) {
+    std::ofstream(p, std::ios::binary) << text;
+}
 
 Status write_text_atomically(const fs::path& p, const std::string& text) {
     return format::write_file_atomically(
@@ -36,7 +38,8 @@ Status write_text_atomically(const fs::path& p, const std::string& text) {
 
 /// Names in `dir` (a leftover temporary file shows up here).
 size_t entry_count(const fs::path& dir) {
-    return static_cast<size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+    return static_cast<size_t>(
+        std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
 
 TEST(OutputFile, WritesThroughASymlinkAndKeepsTheLink) {
@@ -136,7 +139,8 @@ TEST(OutputFile, OwnDescriptorIsWrittenDirectly) {
 }
 
 TEST(OutputFile, DevStdoutIsDescriptorOne) {
-    if (!fs::is_symlink("/dev/stdout")) GTEST_SKIP() << "/dev/stdout is not a symbolic link here";
+    if (!fs::is_symlink("/dev/stdout"))
+        GTEST_SKIP() << "/dev/stdout is not a symbolic link here";
     format::OutputTarget target;
     ASSERT_TRUE(format::resolve_output("/dev/stdout", target).ok());
     EXPECT_EQ(target.kind, OutputTarget::Kind::Descriptor);
@@ -162,7 +166,8 @@ TEST(OutputFile, LinkLoopIsRefused) {
     fs::create_symlink("a", dir / "b");
     const Status s = write_text_atomically(dir / "a", "x");
     ASSERT_FALSE(s.ok());
-    EXPECT_NE(s.message().find("too many levels of symbolic links"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("too many levels of symbolic links"), std::string::npos)
+        << s.message();
 }
 
 TEST(OutputFile, UncommittedWriteThroughALinkLeavesNoTemporary) {
@@ -184,7 +189,8 @@ TEST(OutputFile, ReplacedFileKeepsItsPermissions) {
     write_text(dir / "private.json", "old");
     fs::permissions(dir / "private.json", fs::perms::owner_read | fs::perms::owner_write);
     ASSERT_TRUE(write_text_atomically(dir / "private.json", "new").ok());
-    EXPECT_EQ(fs::status(dir / "private.json").permissions(), fs::perms::owner_read | fs::perms::owner_write);
+    EXPECT_EQ(fs::status(dir / "private.json").permissions(),
+              fs::perms::owner_read | fs::perms::owner_write);
 }
 
 TEST(OutputFile, OutputThatIsTheInputIsRefused) {
@@ -193,7 +199,8 @@ TEST(OutputFile, OutputThatIsTheInputIsRefused) {
     fs::create_symlink("scene.json", dir / "alias.json");
     fs::create_hard_link(dir / "scene.json", dir / "hard.json");
     const std::string input = (dir / "scene.json").string();
-    for (const fs::path& out : {dir / "scene.json", dir / "alias.json", dir / "hard.json", dir / "." / "scene.json"}) {
+    for (const fs::path& out :
+         {dir / "scene.json", dir / "alias.json", dir / "hard.json", dir / "." / "scene.json"}) {
         const Status s = format::check_output_path(out.string(), input);
         ASSERT_FALSE(s.ok()) << out;
         EXPECT_NE(s.message().find("is the input file"), std::string::npos) << s.message();
