@@ -41,6 +41,8 @@ set(KILN_COMPILER_SOURCES
     mesh_obj.cpp
     mesh_ply.cpp
     scene_json.cpp
+    scene_materials.cpp
+    scene_paths.cpp
     texture_import.cpp
     texture_mips.cpp
 )

@@ -64,7 +64,16 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     }
     Clock::time_point t = Clock::now();
     SceneIR scene;
-    KILN_TRY(load_scene_json(options.input, scene));
+    // Every return hands over the warnings gathered so far: on failure they often explain the error.
+    struct WarningsOut {
+        SceneIR& scene;
+        CompileReport& report;
+        ~WarningsOut() {
+            if (report.warnings.empty()) report.warnings = std::move(scene.warnings);
+        }
+    } warnings_out{scene, report};
+    const SceneLoadOptions json_options{options.lenient, options.search_paths};
+    KILN_TRY(load_scene_json(options.input, scene, json_options));
     for (const std::string& path : options.environments) {
         EnvironmentIR env;
         KILN_TRY(load_environment_image(path, env, &scene.warnings));

@@ -23,6 +23,10 @@ struct CompileOptions {
     int zstd_level = 3;
     /// Extra environment maps (`--env`), stored after the scene's own, chosen at render time.
     std::vector<std::string> environments;
+    bool lenient = false;         ///< `--lenient`: unknown scene keys and lines are warnings, not errors
+    /// `--search-path DIR` (repeatable): folders where a scene's asset paths are looked for after
+    /// the scene's own folder (docs/scene-format.md, "Asset paths").
+    std::vector<std::string> search_paths;
 };
 
 /// What a compile did, for `-v`.

@@ -89,6 +89,7 @@ class ObjectReader {
                                                 "\" mean the same thing; give only one");
             value = &it.value();
             found = it.key();
+            last_key_ = found;
             pointer = child_pointer(pointer_, it.key());
             used_[i] = true;
         }
@@ -111,11 +112,23 @@ class ObjectReader {
 
     const std::string& pointer() const { return pointer_; }
 
+    /// The key (as written) that the last successful find() matched.
+    const std::string& last_key() const { return last_key_; }
+
+    /// True when the object has a key matching `name` that no find() asked for yet.
+    bool has_unused(const char* name) const {
+        size_t i = 0;
+        for (auto it = object_.begin(); it != object_.end(); ++it, ++i)
+            if (!used_[i] && iequals(it.key(), name)) return true;
+        return false;
+    }
+
   private:
     const Context& ctx_;
     const Json& object_;
     std::string pointer_;
     std::vector<bool> used_;
+    std::string last_key_;
 };
 
 /// A finite float (integers accepted). Doubles that overflow float are non-finite, hence errors.

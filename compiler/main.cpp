@@ -111,6 +111,11 @@ int main(int argc, char** argv) {
     app.add_option("--env", options.environments,
                    "extra environment map(s) (.hdr, .exr) stored after the scene's own; kiln-render --env picks one")
         ->check(CLI::ExistingFile);
+    app.add_flag("--lenient", options.lenient,
+                 "forgiving reading: unknown keys and lines warn; a material Kiln cannot render faithfully is black and an unknown object TYPE a sphere (as the course loader does), with a warning");
+    app.add_option("--search-path", options.search_paths,
+                   "folder to look for a scene's meshes and environment maps in after the scene's own (repeatable)")
+        ->check(CLI::ExistingDirectory);
     std::string max_memory;
     app.add_option("--max-memory", max_memory,
                    "host memory bound, e.g. 4G or 512M (RLIMIT_DATA): past it the compile fails cleanly");

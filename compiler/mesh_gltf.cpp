@@ -296,6 +296,13 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
         }
         for (auto c = n.children.rbegin(); c != n.children.rend(); ++c) stack.push_back({*c, -1, world});
     }
+    // Exporters and hand-written files sometimes list meshes that no node (or no scene) places;
+    // such a file has nothing else to show, so its meshes are imported the seed's way.
+    if (instances.empty() && !model.meshes.empty()) {
+        out.warnings.push_back(path + ": no node of the default scene places a mesh; each of its " +
+                               std::to_string(model.meshes.size()) + " meshes imported once, without node transforms");
+        for (size_t m = 0; m < model.meshes.size(); ++m) instances.push_back({-1, static_cast<int>(m), world_from_object});
+    }
 
     // Reserve the output once: instances of small meshes would otherwise regrow it many times.
     size_t expected = 0;

@@ -7,6 +7,8 @@
 #include "compiler/json_reader.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
+#include "compiler/scene_materials.h"
+#include "compiler/scene_paths.h"
 #include "compiler/transform.h"
 
 #include <algorithm>
@@ -122,101 +124,57 @@ Status parse_json(const std::string& text, const std::string& file, Json& out) {
     return Status::success();
 }
 
-std::string resolve_path(const std::string& base_dir, std::string p) {
-    std::replace(p.begin(), p.end(), '\\', '/');
-    std::filesystem::path fp(p);
-    if (fp.is_relative()) fp = std::filesystem::path(base_dir) / fp;
-    return fp.lexically_normal().string();
-}
+/// A mesh object: its file, its material override and how a glTF is placed.
+struct MeshRequest {
+    const char* kind;         ///< "Objects" or "GLTF" (the seed's list places glTF meshes its way)
+    std::string object_name;
+    MeshFormat required = MeshFormat::Unknown;
+};
 
 struct Loader {
     Context ctx;
     SceneIR& out;
-    std::string base_dir;
+    const SceneLoadOptions& options;
+    AssetSearch search;
     std::map<std::string, uint32_t> material_ids;
+    /// The top-level "Meshes" table: name -> (path as written, its JSON pointer).
+    std::map<std::string, std::pair<std::string, std::string>> mesh_table;
 
     Status materials(const Json& v, const std::string& ptr);
-    Status material(const Json& v, const std::string& name, const std::string& ptr);
     Status camera(const Json& v, const std::string& ptr);
     Status transform(ObjectReader& r, glm::mat4& m);
+    Status meshes(const Json& v, const std::string& ptr);
+    Status mesh_path(ObjectReader& r, const MeshRequest& req, std::string& path, std::string& path_p);
+    Status mesh(ObjectReader& r, const MeshRequest& req);
+    Status object_material(ObjectReader& r, const std::string& name, bool required, uint32_t& material);
     Status objects(const Json& v, const std::string& ptr);
+    Status analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape);
+    Status unit_square(ObjectReader& r, const std::string& name, bool xz_plane);
     Status gltf_list(const Json& v, const std::string& ptr);
-    Status mesh(ObjectReader& r, const char* kind, const std::string& object_name, MeshFormat required);
     Status environment(const Json& v, const std::string& ptr);
+    Status resolve(const std::string& written, const std::string& ptr, const char* what,
+                   const std::vector<std::string>& extensions, std::string& path);
 };
 
 Status Loader::materials(const Json& v, const std::string& ptr) {
     if (!v.is_object()) return ctx.error(ptr, "expected an object of named materials, got " + json::type_name(v));
-    for (auto it = v.begin(); it != v.end(); ++it) KILN_TRY(material(it.value(), it.key(), child_pointer(ptr, it.key())));
+    for (auto it = v.begin(); it != v.end(); ++it) {
+        MaterialIR ir;
+        ir.name = it.key();
+        KILN_TRY(read_course_material(ctx, it.value(), child_pointer(ptr, it.key()), options.lenient, ir.material));
+        material_ids[ir.name] = static_cast<uint32_t>(out.materials.size());
+        out.materials.push_back(ir);
+    }
     return Status::success();
 }
 
-Status Loader::material(const Json& v, const std::string& name, const std::string& ptr) {
-    using format::MaterialType;
-    if (!v.is_object()) return ctx.error(ptr, "expected a material object, got " + json::type_name(v));
-    ObjectReader r(ctx, v, ptr);
-    const Json* f;
-    std::string p;
-    KILN_TRY(r.require({"TYPE"}, f, p));
-    std::string type_s;
-    KILN_TRY(json::read_string(ctx, *f, p, type_s));
-    MaterialType type;
-    if (iequals(type_s, "Diffuse")) type = MaterialType::Diffuse;
-    else if (iequals(type_s, "Emitting")) type = MaterialType::Emitting;
-    else if (iequals(type_s, "Specular")) type = MaterialType::Specular;
-    else if (iequals(type_s, "Transmissive")) type = MaterialType::Transmissive;
-    else if (iequals(type_s, "Dielectric")) type = MaterialType::Dielectric;
-    else if (iequals(type_s, "Pbr")) type = MaterialType::Pbr;
-    else
-        return ctx.error(p, "unknown material TYPE \"" + type_s +
-                                "\" (expected Diffuse, Emitting, Specular, Transmissive, Dielectric or Pbr)");
-
-    glm::vec3 rgb;
-    KILN_TRY(r.require({"RGB"}, f, p));
-    KILN_TRY(json::read_vec3(ctx, *f, p, rgb));
-    if (rgb.x < 0.0f || rgb.y < 0.0f || rgb.z < 0.0f) return ctx.error(p, "RGB components must be >= 0");
-    if (type != MaterialType::Emitting && (rgb.x > 1.0f || rgb.y > 1.0f || rgb.z > 1.0f))
-        ctx.warn(p, "RGB above 1 on a non-emitting material reflects more light than it receives");
-    format::Material m = make_material(type, rgb);
-    if (type == MaterialType::Pbr) m.roughness = 0.5f; // Kiln's documented default for Pbr
-
-    auto unit_range = [&](std::initializer_list<const char*> names, const char* what, float& dst) -> Status {
-        KILN_TRY(r.find(names, f, p));
-        if (!f) return Status::success();
-        KILN_TRY(json::read_float(ctx, *f, p, dst));
-        if (dst < 0.0f || dst > 1.0f) return ctx.error(p, std::string(what) + " must be in [0, 1], got " + f->dump());
-        return Status::success();
-    };
-    float emittance = 0.0f;
-    KILN_TRY(type == MaterialType::Emitting ? r.require({"EMITTANCE"}, f, p) : r.find({"EMITTANCE"}, f, p));
-    if (f) {
-        KILN_TRY(json::read_float(ctx, *f, p, emittance));
-        if (emittance < 0.0f) return ctx.error(p, "EMITTANCE must be >= 0, got " + f->dump());
-        if (type == MaterialType::Emitting && emittance == 0.0f) ctx.warn(p, "Emitting material with EMITTANCE 0");
-    }
-    if (type == MaterialType::Emitting || emittance > 0.0f)
-        for (int i = 0; i < 3; ++i) m.emission[i] = rgb[i] * emittance;
-    KILN_TRY(r.find({"IOR"}, f, p));
-    if (f) {
-        KILN_TRY(json::read_float(ctx, *f, p, m.ior));
-        if (!(m.ior > 0.0f)) return ctx.error(p, "IOR must be > 0, got " + f->dump());
-    }
-    KILN_TRY(unit_range({"ROUGHNESS"}, "ROUGHNESS", m.roughness));
-    KILN_TRY(unit_range({"METALLIC"}, "METALLIC", m.metallic));
-    KILN_TRY(unit_range({"TRANSMISSIVE"}, "TRANSMISSIVE", m.transmission));
-    KILN_TRY(r.find({"REFLECTIONODDS"}, f, p));
-    if (f) {
-        KILN_TRY(json::read_float(ctx, *f, p, m.reflection_odds));
-        if (m.reflection_odds < 0.0f || m.reflection_odds > 1.0f)
-            return ctx.error(p, "REFLECTIONODDS must be in [0, 1], got " + f->dump());
-    }
-    r.warn_unknown();
-
-    material_ids[name] = static_cast<uint32_t>(out.materials.size());
-    MaterialIR ir;
-    ir.name = name;
-    ir.material = m;
-    out.materials.push_back(ir);
+Status Loader::resolve(const std::string& written, const std::string& ptr, const char* what,
+                       const std::vector<std::string>& extensions, std::string& path) {
+    FoundAsset found;
+    if (!find_asset(search, written, extensions, found))
+        return ctx.error(ptr, std::string(what) + " '" + written + "' " + describe_missing_asset(search, written));
+    if (!found.note.empty()) ctx.warn(ptr, found.note);
+    path = found.path;
     return Status::success();
 }
 
@@ -282,9 +240,9 @@ Status Loader::transform(ObjectReader& r, glm::mat4& m) {
     glm::vec3 t(0.0f), rot(0.0f), sc(1.0f);
     const Json* f;
     std::string p;
-    KILN_TRY(r.find({"TRANS", "TRANSLATION"}, f, p));
+    KILN_TRY(r.find({"TRANS", "TRANSLATION", "TRANSLATE", "POSITION", "POS"}, f, p));
     if (f) KILN_TRY(json::read_vec3(ctx, *f, p, t));
-    KILN_TRY(r.find({"ROTAT", "ROT", "ROTATION"}, f, p));
+    KILN_TRY(r.find({"ROTAT", "ROT", "ROTATION", "ROTATE"}, f, p));
     if (f) KILN_TRY(json::read_vec3(ctx, *f, p, rot));
     KILN_TRY(r.find({"SCALE"}, f, p));
     if (f) {
@@ -297,45 +255,186 @@ Status Loader::transform(ObjectReader& r, glm::mat4& m) {
     return Status::success();
 }
 
-Status Loader::mesh(ObjectReader& r, const char* kind, const std::string& object_name, MeshFormat required) {
+
+Status Loader::meshes(const Json& v, const std::string& ptr) {
+    if (!v.is_object()) return ctx.error(ptr, "expected an object of named mesh files, got " + json::type_name(v));
+    for (auto it = v.begin(); it != v.end(); ++it) {
+        const std::string p = child_pointer(ptr, it.key());
+        std::string written;
+        if (it.value().is_object()) {
+            ObjectReader r(ctx, it.value(), p);
+            const Json* f;
+            std::string fp;
+            KILN_TRY(r.require({"FILE", "PATH", "FILENAME", "FILEPATH"}, f, fp));
+            KILN_TRY(json::read_string(ctx, *f, fp, written));
+            r.warn_unknown();
+            mesh_table[it.key()] = {written, fp};
+        } else {
+            KILN_TRY(json::read_string(ctx, it.value(), p, written));
+            mesh_table[it.key()] = {written, p};
+        }
+    }
+    return Status::success();
+}
+
+/// Students' spellings of an object's mesh file (docs/scene-format.md, "Aliases").
+constexpr std::initializer_list<const char*> kMeshPathKeys = {
+    "FILE", "PATH", "FILENAME", "FILEPATH", "OBJFILE", "OBJ_FILE", "MESH_PATH", "MESHPATH", "MESH_FILE",
+    "MESHFILE", "MODEL", "MODEL_PATH", "SRC"};
+
+Status Loader::mesh_path(ObjectReader& r, const MeshRequest& req, std::string& path, std::string& path_p) {
+    const Json* f;
+    const Json* named;
+    std::string p, named_p;
+    const bool gltf_entry = req.kind[0] == 'G';
+    if (gltf_entry) KILN_TRY(r.find({"Path", "PATH", "FILE", "FILENAME", "FILEPATH"}, f, p));
+    else KILN_TRY(r.find(kMeshPathKeys, f, p));
+    const std::string key = f ? r.last_key() : std::string();
+    KILN_TRY(r.find({"MESH", "MESH_NAME", "MESHNAME"}, named, named_p));
+    if (f && named) return ctx.error(r.pointer(), "give the mesh file (\"" + key + "\") or a \"MESH\", not both");
+    std::string written;
+    if (named) {
+        KILN_TRY(json::read_string(ctx, *named, named_p, written));
+        const auto it = mesh_table.find(written);
+        if (it != mesh_table.end()) {
+            path_p = named_p;
+            KILN_TRY(resolve(it->second.first, it->second.second, "mesh file", {".obj", ".gltf", ".glb", ".ply"}, path));
+            return Status::success();
+        }
+        ctx.warn(named_p, "\"" + written + "\" is not in the top-level \"Meshes\" table; read as the mesh file's path");
+        p = named_p;
+    } else if (f) {
+        KILN_TRY(json::read_string(ctx, *f, p, written));
+        if (!json::iequals(key, "FILE") && !json::iequals(key, "PATH"))
+            ctx.warn(p, "\"" + key + "\" read as the mesh file (FILE)");
+    } else {
+        return ctx.error(r.pointer(), "missing required key \"FILE\" (the mesh file; or \"MESH\" naming an entry "
+                                      "of the top-level \"Meshes\" table)");
+    }
+    path_p = p;
+    return resolve(written, p, "mesh file", {".obj", ".gltf", ".glb", ".ply"}, path);
+}
+
+Status Loader::object_material(ObjectReader& r, const std::string& name, bool required, uint32_t& material) {
     const Json* f;
     std::string p;
-    KILN_TRY(r.require({kind[0] == 'G' ? "Path" : "FILE", "PATH", "FILE"}, f, p));
-    std::string rel;
-    KILN_TRY(json::read_string(ctx, *f, p, rel));
-    const std::string path = resolve_path(base_dir, rel);
-    const std::string path_p = p;
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(path, ec))
-        return ctx.error(path_p, "mesh file '" + path + "' not found");
+    material = format::kNone;
+    KILN_TRY(required ? r.require({"MATERIAL"}, f, p) : r.find({"MATERIAL"}, f, p));
+    if (!f) return Status::success();
+    std::string mat;
+    // Some students' mesh objects list one material per file part; a single one is the override.
+    if (f->is_array() && f->size() == 1 && (*f)[0].is_string()) {
+        mat = (*f)[0].get<std::string>();
+        ctx.warn(p, "a one-element MATERIAL list read as the material \"" + mat + "\"");
+    } else {
+        KILN_TRY(json::read_string(ctx, *f, p, mat));
+    }
+    const auto it = material_ids.find(mat);
+    if (it == material_ids.end())
+        return ctx.error(p, "object '" + name + "' names material '" + mat + "', which /Materials does not define");
+    material = it->second;
+    return Status::success();
+}
+
+Status Loader::mesh(ObjectReader& r, const MeshRequest& req) {
+    std::string path, path_p;
+    KILN_TRY(mesh_path(r, req, path, path_p));
     const MeshFormat fmt = mesh_format_from_path(path);
     if (fmt == MeshFormat::Unknown)
         return ctx.error(path_p, "'" + path + "' is not a .gltf, .glb, .obj or .ply file");
-    if (required != MeshFormat::Unknown && fmt != required)
+    if (req.required != MeshFormat::Unknown && fmt != req.required)
         return ctx.error(path_p, "the file's extension does not match the object's TYPE");
-
-    uint32_t material = format::kNone;
-    KILN_TRY(r.find({"MATERIAL"}, f, p));
-    if (f) {
-        std::string name;
-        KILN_TRY(json::read_string(ctx, *f, p, name));
-        const auto it = material_ids.find(name);
-        if (it == material_ids.end())
-            return ctx.error(p, "object '" + object_name + "' names material '" + name +
-                                    "', which /Materials does not define");
-        material = it->second;
-    }
+    uint32_t material;
+    KILN_TRY(object_material(r, req.object_name, false, material));
     // The seed placed course-dialect GLTF entries without their node transforms; Kiln's mesh
     // objects follow glTF 2.0. "NodeTransforms" overrides either default.
-    bool node_transforms = kind[0] != 'G';
+    bool node_transforms = req.kind[0] != 'G';
+    const Json* f;
+    std::string p;
     KILN_TRY(r.find({"NodeTransforms", "NODE_TRANSFORMS"}, f, p));
     if (f) KILN_TRY(json::read_bool(ctx, *f, p, node_transforms));
     glm::mat4 m;
     KILN_TRY(transform(r, m));
     r.warn_unknown();
-    const Status s = import_mesh(path, m, material, object_name, out,
+    const Status s = import_mesh(path, m, material, req.object_name, out,
                                  node_transforms ? GltfNodes::Hierarchy : GltfNodes::MeshesOnly);
     if (!s.ok()) return ctx.error(path_p, s.message());
+    return Status::success();
+}
+
+/// Object TYPEs that name a mesh file, and the format each requires.
+struct MeshType {
+    const char* name;
+    MeshFormat format;
+};
+constexpr MeshType kMeshTypes[] = {
+    {"mesh", MeshFormat::Unknown},  {"gltf", MeshFormat::Gltf},        {"glb", MeshFormat::Gltf},
+    {"obj", MeshFormat::Obj},       {"ply", MeshFormat::Ply},          {"model", MeshFormat::Unknown},
+    {"custom", MeshFormat::Unknown}, {"custom_obj", MeshFormat::Obj},  {"custom_gltf", MeshFormat::Gltf},
+    {"trianglemesh", MeshFormat::Unknown}, {"triangle_mesh", MeshFormat::Unknown}};
+
+Status Loader::analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape) {
+    uint32_t material;
+    KILN_TRY(object_material(r, name, true, material));
+    glm::mat4 m;
+    KILN_TRY(transform(r, m));
+    r.warn_unknown();
+
+    format::AnalyticPrimitive prim{};
+    to_affine_3x4(m, prim.world_from_object);
+    to_affine_3x4(glm::inverse(m), prim.object_from_world);
+    if (shape == format::AnalyticType::Box) box_world_bounds(m, prim.bounds_min, prim.bounds_max);
+    else sphere_world_bounds(m, prim.bounds_min, prim.bounds_max);
+    // Finite inputs can still overflow (SCALE 1e30 squared, a near-singular inverse): the file
+    // must never hold what the reader refuses.
+    if (!all_finite(prim.world_from_object, 12) || !all_finite(prim.object_from_world, 12) ||
+        !all_finite(prim.bounds_min, 3) || !all_finite(prim.bounds_max, 3))
+        return ctx.error(op, "object '" + name + "': TRANS/ROTAT/SCALE give a transform, inverse or "
+                                                 "bounds that overflow float (use smaller magnitudes)");
+    prim.type = static_cast<uint32_t>(shape);
+    prim.material = material;
+    prim.object = static_cast<uint32_t>(out.objects.size());
+    out.analytics.push_back(prim);
+
+    ObjectIR obj;
+    obj.kind = shape == format::AnalyticType::Box ? format::ObjectKind::Box : format::ObjectKind::Sphere;
+    obj.name = name;
+    obj.material = material;
+    out.objects.push_back(obj);
+    return Status::success();
+}
+
+/// rect / quad: the unit square [-0.5, 0.5]^2 in the object's xy plane, normal +z (the convention
+/// of students' rect and quad intersectors and of CIS 561's SquarePlane). plane: the same square
+/// in the xz plane, normal +y (students' plane intersectors). Two triangles; two-sided like every
+/// opaque Kiln surface. docs/scene-format.md, "Objects".
+Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_plane) {
+    uint32_t material;
+    KILN_TRY(object_material(r, name, true, material));
+    glm::mat4 m;
+    KILN_TRY(transform(r, m));
+    r.warn_unknown();
+    MeshData md;
+    const float h = 0.5f;
+    if (xz_plane) {
+        md.positions = {{-h, 0.0f, h}, {h, 0.0f, h}, {h, 0.0f, -h}, {-h, 0.0f, -h}};
+        md.normals.assign(4, glm::vec3(0.0f, 1.0f, 0.0f));
+    } else {
+        md.positions = {{-h, -h, 0.0f}, {h, -h, 0.0f}, {h, h, 0.0f}, {-h, h, 0.0f}};
+        md.normals.assign(4, glm::vec3(0.0f, 0.0f, 1.0f));
+    }
+    md.uvs = {{0.0f, 1.0f}, {1.0f, 1.0f}, {1.0f, 0.0f}, {0.0f, 0.0f}};
+    md.indices = {0, 1, 2, 0, 2, 3};
+    MeshScratch scratch;
+    const AppendResult result = append_mesh(md, m, material, scratch, out);
+    ObjectIR obj;
+    obj.kind = format::ObjectKind::Mesh;
+    obj.name = name;
+    obj.material = material;
+    obj.triangle_count = result.triangles;
+    obj.dropped_triangles = result.dropped;
+    out.objects.push_back(obj);
+    if (result.triangles == 0) ctx.warn(r.pointer(), "the square is degenerate under its SCALE (no triangles)");
     return Status::success();
 }
 
@@ -351,57 +450,61 @@ Status Loader::objects(const Json& v, const std::string& ptr) {
         KILN_TRY(r.require({"TYPE"}, f, p));
         std::string type;
         KILN_TRY(json::read_string(ctx, *f, p, type));
-        if (iequals(type, "mesh")) { KILN_TRY(mesh(r, "FILE", name, MeshFormat::Unknown)); continue; }
-        if (iequals(type, "gltf")) { KILN_TRY(mesh(r, "FILE", name, MeshFormat::Gltf)); continue; }
-        if (iequals(type, "obj")) { KILN_TRY(mesh(r, "FILE", name, MeshFormat::Obj)); continue; }
-        if (iequals(type, "ply")) { KILN_TRY(mesh(r, "FILE", name, MeshFormat::Ply)); continue; }
-        format::AnalyticType shape;
-        if (iequals(type, "cube")) shape = format::AnalyticType::Box;
-        else if (iequals(type, "sphere")) shape = format::AnalyticType::Sphere;
-        else return ctx.error(p, "unknown object TYPE \"" + type + "\" (expected cube, sphere, mesh, gltf, obj or ply)");
-
-        KILN_TRY(r.require({"MATERIAL"}, f, p));
-        std::string mat;
-        KILN_TRY(json::read_string(ctx, *f, p, mat));
-        const auto it = material_ids.find(mat);
-        if (it == material_ids.end())
-            return ctx.error(p, "object '" + name + "' names material '" + mat + "', which /Materials does not define");
-        glm::mat4 m;
-        KILN_TRY(transform(r, m));
-        r.warn_unknown();
-
-        format::AnalyticPrimitive prim{};
-        to_affine_3x4(m, prim.world_from_object);
-        to_affine_3x4(glm::inverse(m), prim.object_from_world);
-        if (shape == format::AnalyticType::Box) box_world_bounds(m, prim.bounds_min, prim.bounds_max);
-        else sphere_world_bounds(m, prim.bounds_min, prim.bounds_max);
-        // Finite inputs can still overflow (SCALE 1e30 squared, a near-singular inverse): the file
-        // must never hold what the reader refuses.
-        if (!all_finite(prim.world_from_object, 12) || !all_finite(prim.object_from_world, 12) ||
-            !all_finite(prim.bounds_min, 3) || !all_finite(prim.bounds_max, 3))
-            return ctx.error(op, "object '" + name + "': TRANS/ROTAT/SCALE give a transform, inverse or "
-                                             "bounds that overflow float (use smaller magnitudes)");
-        prim.type = static_cast<uint32_t>(shape);
-        prim.material = it->second;
-        prim.object = static_cast<uint32_t>(out.objects.size());
-        out.analytics.push_back(prim);
-
-        ObjectIR obj;
-        obj.kind = shape == format::AnalyticType::Box ? format::ObjectKind::Box : format::ObjectKind::Sphere;
-        obj.name = name;
-        obj.material = it->second;
-        out.objects.push_back(obj);
+        const MeshType* mesh_type = nullptr;
+        for (const MeshType& t : kMeshTypes)
+            if (iequals(type, t.name)) mesh_type = &t;
+        if (mesh_type) {
+            KILN_TRY(mesh(r, {"Objects", name, mesh_type->format}));
+            continue;
+        }
+        if (iequals(type, "cube") || iequals(type, "box")) {
+            KILN_TRY(analytic(r, op, name, format::AnalyticType::Box));
+            continue;
+        }
+        if (iequals(type, "sphere")) {
+            KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere));
+            continue;
+        }
+        if (iequals(type, "rect") || iequals(type, "quad") || iequals(type, "rectangle") || iequals(type, "square") ||
+            iequals(type, "squareplane")) {
+            KILN_TRY(unit_square(r, name, false));
+            continue;
+        }
+        if (iequals(type, "plane")) {
+            KILN_TRY(unit_square(r, name, true));
+            continue;
+        }
+        // An unknown TYPE with a mesh file is a mesh object under another name.
+        bool has_file = false;
+        for (const char* k : kMeshPathKeys) has_file = has_file || r.has_unused(k);
+        if (has_file || r.has_unused("MESH")) {
+            ctx.warn(p, "object TYPE \"" + type + "\" with a mesh file read as TYPE mesh");
+            KILN_TRY(mesh(r, {"Objects", name, MeshFormat::Unknown}));
+            continue;
+        }
+        const std::string expected = "(expected cube, sphere, rect, quad, plane, mesh, gltf, obj or ply)";
+        if (!options.lenient)
+            return ctx.error(p, "unknown object TYPE \"" + type + "\" " + expected +
+                                    "; --lenient reads it as a sphere, as the course's loader does");
+        ctx.warn(p, "unknown object TYPE \"" + type + "\" " + expected +
+                        "; --lenient: read as a sphere, as the course's loader does");
+        KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere));
     }
     return Status::success();
 }
 
 Status Loader::gltf_list(const Json& v, const std::string& ptr) {
+    if (v.is_object()) { // one entry written without its array
+        ctx.warn(ptr, "a single glTF entry (an object, not an array of entries) read as a list of one");
+        ObjectReader r(ctx, v, ptr);
+        return mesh(r, {"GLTF", "GLTF/0", MeshFormat::Unknown});
+    }
     if (!v.is_array()) return ctx.error(ptr, "expected an array of glTF entries, got " + json::type_name(v));
     for (size_t i = 0; i < v.size(); ++i) {
         const std::string op = child_pointer(ptr, i);
         if (!v[i].is_object()) return ctx.error(op, "expected an object, got " + json::type_name(v[i]));
         ObjectReader r(ctx, v[i], op);
-        KILN_TRY(mesh(r, "GLTF", "GLTF/" + std::to_string(i), MeshFormat::Unknown));
+        KILN_TRY(mesh(r, {"GLTF", "GLTF/" + std::to_string(i), MeshFormat::Unknown}));
     }
     return Status::success();
 }
@@ -417,10 +520,10 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
         ObjectReader r(ctx, v, ptr);
         const Json* f;
         std::string p;
-        KILN_TRY(r.require({"FILE", "PATH"}, f, p));
+        KILN_TRY(r.require({"FILE", "PATH", "ENVFILE", "FILENAME", "FILEPATH", "HDR", "HDRI", "MAP"}, f, p));
         KILN_TRY(json::read_string(ctx, *f, p, rel));
         path_p = p;
-        KILN_TRY(r.find({"INTENSITY"}, f, p));
+        KILN_TRY(r.find({"INTENSITY", "STRENGTH", "EMITTANCE", "SCALE"}, f, p));
         if (f) {
             float intensity;
             KILN_TRY(json::read_float(ctx, *f, p, intensity));
@@ -439,12 +542,12 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
             }
             environment_rotation(rot.x, rot.y, rot.z, env.world_from_env);
         }
+        // Students tag equirectangular maps ("TYPE": "LatLong", "skybox"); Kiln reads only those.
+        KILN_TRY(r.find({"TYPE"}, f, p));
         r.warn_unknown();
     }
-    const std::string path = resolve_path(base_dir, rel);
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(path, ec))
-        return ctx.error(path_p, "environment map '" + path + "' not found");
+    std::string path;
+    KILN_TRY(resolve(rel, path_p, "environment map", {".hdr", ".exr"}, path));
     if (const Status s = load_environment_image(path, env, &out.warnings); !s.ok())
         return ctx.error(path_p, s.message());
     env.scene_default = true;
@@ -452,12 +555,29 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
     return Status::success();
 }
 
+/// Top-level keys the loader reads, for the "no primitives" message.
+constexpr const char* kTopLevelKeys[] = {"Materials", "Camera", "Objects", "GLTF", "Meshes", "EnvironmentMap",
+                                         "EnvMap", "Environment", "Environment_Map", "EnvironmentHDR",
+                                         "Background", "Skybox"};
+
+std::string unread_top_level_keys(const Json& root) {
+    std::string s;
+    for (auto it = root.begin(); it != root.end(); ++it) {
+        bool known = false;
+        for (const char* k : kTopLevelKeys) known = known || iequals(it.key(), k);
+        if (!known) s += (s.empty() ? "\"" : ", \"") + it.key() + "\"";
+    }
+    return s;
+}
+
 } // namespace
 
-Status load_scene_json_text(const std::string& text, const std::string& path, SceneIR& out) {
+Status load_scene_json_text(const std::string& text, const std::string& path, SceneIR& out,
+                            const SceneLoadOptions& options) {
     Json root;
     KILN_TRY(parse_json(text, path, root));
-    Loader loader{{path, &out.warnings}, out, std::filesystem::path(path).parent_path().string(), {}};
+    Loader loader{{path, &out.warnings}, out, options,
+                  {std::filesystem::path(path).parent_path().string(), options.search_paths}, {}, {}};
     const Context& ctx = loader.ctx;
     if (!root.is_object()) return ctx.error("", "expected a JSON object at the top level, got " + json::type_name(root));
     out.source_file = path;
@@ -469,25 +589,34 @@ Status load_scene_json_text(const std::string& text, const std::string& path, Sc
     if (f) KILN_TRY(loader.materials(*f, p));
     KILN_TRY(r.require({"Camera"}, f, p));
     KILN_TRY(loader.camera(*f, p));
+    KILN_TRY(r.find({"Meshes"}, f, p));
+    if (f) KILN_TRY(loader.meshes(*f, p));
     KILN_TRY(r.find({"Objects"}, f, p));
     if (f) KILN_TRY(loader.objects(*f, p));
     KILN_TRY(r.find({"GLTF"}, f, p));
     if (f) KILN_TRY(loader.gltf_list(*f, p));
-    KILN_TRY(r.find({"EnvironmentMap", "EnvMap", "Environment", "Environment_Map"}, f, p));
+    KILN_TRY(r.find({"EnvironmentMap", "EnvMap", "Environment", "Environment_Map", "EnvironmentHDR", "Background",
+                     "Skybox"},
+                    f, p));
     if (f) KILN_TRY(loader.environment(*f, p));
     r.warn_unknown();
 
-    if (out.analytics.empty() && out.triangle_positions.empty())
-        return Status::error(path + ": the scene has no primitives (no Objects and no mesh triangles)");
+    if (out.analytics.empty() && out.triangle_positions.empty()) {
+        const std::string unread = unread_top_level_keys(root);
+        return Status::error(path + ": the scene has no primitives (no Objects and no mesh triangles)" +
+                             (unread.empty() ? std::string()
+                                             : "; top-level keys Kiln does not read: " + unread +
+                                                   " (docs/scene-format.md lists the schema)"));
+    }
     return Status::success();
 }
 
-Status load_scene_json(const std::string& path, SceneIR& out) {
+Status load_scene_json(const std::string& path, SceneIR& out, const SceneLoadOptions& options) {
     std::ifstream in(path, std::ios::binary);
     if (!in) return Status::error(path + ": cannot open scene file");
     std::ostringstream ss;
     ss << in.rdbuf();
-    return load_scene_json_text(ss.str(), path, out);
+    return load_scene_json_text(ss.str(), path, out, options);
 }
 
 } // namespace kiln::compiler

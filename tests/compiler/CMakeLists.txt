@@ -1,6 +1,10 @@
 kiln_add_test(test_compiler
     SOURCES test_scene_json.cpp test_mesh_import.cpp test_compile.cpp test_gltf_materials.cpp
     LIBS kiln_compiler)
+# Student-written course scenes (issue 15): aliases, --lenient, asset paths, and a corpus in each style.
+kiln_add_test(test_scene_aliases
+    SOURCES test_scene_aliases.cpp test_scene_corpus.cpp
+    LIBS kiln_compiler)
 kiln_add_test(test_bvh
     SOURCES test_bvh_build.cpp test_traversal.cpp test_bvh_builders.cpp test_task_queue.cpp
     LIBS kiln_compiler kiln_runtime_core)
@@ -16,3 +20,7 @@ kiln_add_test(test_texcoord1
 kiln_add_test(test_compile_environment
     SOURCES test_environment.cpp
     LIBS kiln_compiler kiln_runtime_core)
+# The legacy .txt scene reader (2012-2023 course scenes): base scenes, rules, errors, --to-json.
+kiln_add_test(test_scene_txt
+    SOURCES test_scene_txt.cpp
+    LIBS kiln_compiler)
