@@ -2,6 +2,14 @@
 # writer; libstdc++ and libgcc statically so it runs on a bare machine.
 find_package(CLI11 REQUIRED)
 
+# The commit kiln-render was built from (kiln:commit, --version), refreshed at every build.
+set(KILN_COMMIT_HEADER "${CMAKE_CURRENT_BINARY_DIR}/generated/kiln_commit.h")
+add_custom_target(kiln_commit_id
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${KILN_COMMIT_HEADER}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/commit_id.cmake
+    BYPRODUCTS ${KILN_COMMIT_HEADER}
+    COMMENT "kiln-render: commit id")
+
 # Output assembly, progress and statistics, apart from main() so the tests can use them.
 add_library(kiln_render_app STATIC
     checkpoint.cpp
@@ -12,8 +20,16 @@ add_library(kiln_render_app STATIC
     environment_choice.cpp
     accumulation.cpp
     multi_device.cpp
+    option_checks.cpp
+    memory_check.cpp
+    output_paths.cpp
+    render_options.cpp
+    build_info.cpp
 )
-target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io)
+target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io
+                                      PRIVATE CLI11::CLI11)
+add_dependencies(kiln_render_app kiln_commit_id)
+target_include_directories(kiln_render_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
 add_executable(kiln-render render_main.cpp render_group_single.cpp)
 target_link_libraries(kiln-render PRIVATE kiln_render_app kiln_runtime_cpu kiln_runtime_host

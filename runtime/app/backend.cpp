@@ -144,13 +144,19 @@ class CudaBackend final : public RenderBackend {
 
 std::string built_backends() { return cuda::built() ? "cpu, cuda" : "cpu"; }
 
+bool backend_resolves_to_cpu(const std::string& kind) {
+    return kind == "cpu" || (kind == "auto" && cuda::device_count() == 0);
+}
+
 Status make_backend(const SceneView& scene, const RenderSettings& settings,
                     const BackendOptions& options, std::unique_ptr<RenderBackend>& out) {
     std::string why;
     const int devices = cuda::device_count(&why);
     bool use_cuda = false;
     if (options.kind == "cuda") {
-        if (devices == 0) return Status::error("--backend cuda: no usable CUDA device (" + why + ")");
+        if (devices == 0) {
+            return Status::error("--backend cuda: " + why + "; render on the CPU with --backend cpu (or --backend auto)");
+        }
         use_cuda = true;
     } else if (options.kind == "auto") {
         use_cuda = devices > 0;

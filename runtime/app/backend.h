@@ -79,6 +79,9 @@ struct BackendOptions {
 Status make_backend(const SceneView& scene, const RenderSettings& settings,
                     const BackendOptions& options, std::unique_ptr<RenderBackend>& out);
 
+/// True when make_backend with this kind renders on the CPU (cpu, or auto without a device).
+bool backend_resolves_to_cpu(const std::string& kind);
+
 /// "cpu" or "cpu, cuda".
 std::string built_backends();
 

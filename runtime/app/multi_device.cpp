@@ -148,7 +148,7 @@ Status make_multi_device_backend(const SceneView& scene, const RenderSettings& s
     if (options.kind == "cpu") return Status::error("--gpus needs the CUDA backend (not --backend cpu)");
     std::string why;
     const int available = cuda::device_count(&why);
-    if (available == 0) return Status::error("--gpus " + gpus + ": no usable CUDA device (" + why + ")");
+    if (available == 0) return Status::error("--gpus " + gpus + ": no usable CUDA device (" + why + "); render on the CPU without --gpus");
     uint32_t count = 0;
     KILN_TRY(parse_gpu_count(gpus, available, count));
     std::vector<std::unique_ptr<RenderBackend>> devices(count);

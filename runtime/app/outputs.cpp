@@ -42,6 +42,24 @@ uint8_t level(float v) { return image::encode_level(v, image::PngEncoding::Linea
 
 } // namespace
 
+std::vector<image::Attribute> exr_attributes(const RenderMetadata& m) {
+    using image::Attribute;
+    auto count = [](uint32_t v) { return static_cast<int32_t>(std::min<uint32_t>(v, INT32_MAX)); };
+    return {Attribute::integer("kiln:spp", count(m.spp)),
+            Attribute::integer("kiln:spp_requested", count(m.spp_requested)),
+            Attribute::integer("kiln:seed", count(m.seed)),
+            Attribute::integer("kiln:depth", count(m.depth)),
+            Attribute::integer("kiln:russian_roulette", m.rr_start_depth != 0 ? 1 : 0),
+            Attribute::integer("kiln:rr_start_depth", count(m.rr_start_depth)),
+            Attribute::real("kiln:render_seconds", static_cast<float>(m.render_seconds)),
+            Attribute::string("kiln:integrator", m.integrator),
+            Attribute::string("kiln:environment", m.environment),
+            Attribute::string("kiln:backend", m.backend),
+            Attribute::string("kiln:scene", m.scene),
+            Attribute::string("kiln:version", m.version),
+            Attribute::string("kiln:commit", m.commit)};
+}
+
 bool is_exr_path(const std::string& path) {
     std::string ext = std::filesystem::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),

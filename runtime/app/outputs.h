@@ -29,6 +29,25 @@ struct OutputOptions {
     std::vector<image::Attribute> metadata; ///< EXR header attributes
 };
 
+/// What a render was, for the EXR header (docs/kiln-render.md, "Outputs", lists the keys).
+struct RenderMetadata {
+    uint32_t spp = 0;            ///< samples rendered
+    uint32_t spp_requested = 0;
+    uint32_t seed = 0;
+    uint32_t depth = 0;
+    uint32_t rr_start_depth = 0; ///< 0 = Russian roulette off
+    double render_seconds = 0.0;
+    std::string integrator;      ///< path or bsdf
+    std::string environment;     ///< the map's name, or none
+    std::string backend;
+    std::string scene;
+    std::string version;
+    std::string commit;
+};
+
+/// The typed EXR attributes of `m` (counts as ints, saturated at INT32_MAX; seconds as a float).
+std::vector<image::Attribute> exr_attributes(const RenderMetadata& m);
+
 /// True for a path ending in ".exr" (case-insensitive); false for ".png".
 bool is_exr_path(const std::string& path);
 

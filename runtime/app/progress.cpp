@@ -39,8 +39,16 @@ ProgressReporter::ProgressReporter(bool enabled, bool terminal, uint32_t total_s
                                    double time_limit_s)
     : enabled_(enabled), terminal_(terminal), total_(total_samples), time_limit_s_(time_limit_s) {}
 
+double ProgressReporter::eta(uint32_t done, double elapsed_s) const {
+    double remaining = done ? elapsed_s * (total_ - done) / done : -1.0;
+    if (time_limit_s_ > 0.0) remaining = std::min(remaining, std::max(0.0, time_limit_s_ - elapsed_s));
+    return remaining;
+}
+
 void ProgressReporter::update(uint32_t done, double elapsed_s, double rays_per_s) {
     if (!enabled_) return;
+    // The last line is finish()'s, printed once: a plain line at 100 % here would repeat it.
+    if (!terminal_ && done >= total_) return;
     const double interval = terminal_ ? kTerminalInterval : kLineInterval;
     if (elapsed_s - last_print_s_ < interval) return;
     last_print_s_ = elapsed_s;
@@ -68,11 +76,9 @@ void ProgressReporter::draw(uint32_t done, double elapsed_s, double rays_per_s) 
     char bar[kBarWidth + 1];
     for (int i = 0; i < kBarWidth; ++i) bar[i] = i < filled ? '#' : '-';
     bar[kBarWidth] = '\0';
-    double eta = done ? elapsed_s * (total_ - done) / done : -1.0;
-    if (time_limit_s_ > 0.0) eta = std::min(eta, std::max(0.0, time_limit_s_ - elapsed_s));
     char elapsed[32], remaining[32], rate[32];
     format_duration(elapsed_s, elapsed, sizeof(elapsed));
-    format_duration(eta, remaining, sizeof(remaining));
+    format_duration(eta(done, elapsed_s), remaining, sizeof(remaining));
     format_si(rays_per_s, rate, sizeof(rate));
     // \033[K clears what a longer previous line left behind.
     std::fprintf(stderr, "\r[%s] %u/%u spp  %s elapsed  ETA %s  %srays/s\033[K", bar, done, total_,
@@ -81,12 +87,19 @@ void ProgressReporter::draw(uint32_t done, double elapsed_s, double rays_per_s) 
 }
 
 void ProgressReporter::line(uint32_t done, double elapsed_s, double rays_per_s) {
-    char elapsed[32], rate[32];
+    char elapsed[32], remaining[32], rate[32];
     format_duration(elapsed_s, elapsed, sizeof(elapsed));
+    format_duration(eta(done, elapsed_s), remaining, sizeof(remaining));
     format_si(rays_per_s, rate, sizeof(rate));
     const double percent = total_ ? 100.0 * done / total_ : 100.0;
-    std::fprintf(stderr, "progress: %u/%u spp (%.0f%%), %s elapsed, %srays/s\n", done, total_,
-                 percent, elapsed, rate);
+    // Logs and CI keep these lines: each says how long is left, the last one what it took.
+    if (done >= total_) {
+        std::fprintf(stderr, "progress: %u/%u spp (100%%), %s elapsed, done, %srays/s\n", done, total_,
+                     elapsed, rate);
+    } else {
+        std::fprintf(stderr, "progress: %u/%u spp (%.0f%%), %s elapsed, ETA %s, %srays/s\n", done, total_,
+                     percent, elapsed, remaining, rate);
+    }
     std::fflush(stderr);
 }
 

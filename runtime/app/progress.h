@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// Render progress on stderr: a bar redrawn in place on a terminal, or one plain line every few
-/// seconds when stderr is a file or a pipe.
+/// seconds, each with an ETA, when stderr is a file or a pipe (the last line, once, at the end).
 
 #include <cstdint>
 #include <cstdio>
@@ -19,6 +19,8 @@ class ProgressReporter {
     void finish(uint32_t done, double elapsed_s, double rays_per_s);
 
   private:
+    /// Seconds left: from the rate so far, capped by the time limit; negative when unknown.
+    double eta(uint32_t done, double elapsed_s) const;
     void draw(uint32_t done, double elapsed_s, double rays_per_s);
     void line(uint32_t done, double elapsed_s, double rays_per_s);
 

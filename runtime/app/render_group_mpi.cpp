@@ -107,7 +107,7 @@ Status RenderGroup::make_backend(const SceneView& scene, const RenderSettings& s
     std::string why;
     const int devices = o.kind == "cpu" ? 0 : cuda::device_count(&why);
     if (!gpus.empty() && o.kind == "cpu") return Status::error("--gpus needs the CUDA backend (not --backend cpu)");
-    if (o.kind == "cuda" && devices == 0) return Status::error("--backend cuda: no usable CUDA device (" + why + ")");
+    if (o.kind == "cuda" && devices == 0) return Status::error("--backend cuda: " + why + "; render on the CPU with --backend cpu");
     if (!gpus.empty() && devices == 0) return Status::error("--gpus " + gpus + ": no usable CUDA device (" + why + ")");
     if (devices > 0) {
         uint32_t usable = static_cast<uint32_t>(devices);

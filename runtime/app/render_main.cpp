@@ -9,10 +9,17 @@
 #include "runtime/app/progress.h"
 #include "runtime/app/stats.h"
 #include "runtime/app/backend.h"
+#include "runtime/app/build_info.h"
 #include "runtime/app/checkpoint.h"
 #include "format/checksum.h"
 #include "runtime/app/environment_choice.h"
+#include "runtime/app/memory_check.h"
+#include "runtime/app/option_checks.h"
+#include "runtime/app/output_paths.h"
 #include "runtime/app/render_group.h"
+#include "runtime/app/render_options.h"
+#include "runtime/host/file_kind.h"
+#include "runtime/core/environment.h"
 #include "runtime/host/scene_loader.h"
 
 #include <CLI/CLI.hpp>
@@ -23,7 +30,9 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <exception>
 #include <memory>
+#include <new>
 #include <optional>
 #include <string>
 #include <unistd.h>
@@ -38,61 +47,6 @@ double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-struct Options {
-    std::string scene;
-    std::string output;
-    uint32_t spp = 0;   // 0 = scene ITERATIONS
-    uint32_t depth = 0; // 0 = scene DEPTH
-    uint32_t seed = 0;
-    std::string res;
-    std::string backend = "auto";
-    uint32_t threads = 0;
-    uint32_t tile = 16;
-    double time_limit = 0.0;
-    std::vector<std::string> aovs;
-    bool stats = false;
-    std::string stats_json;
-    bool quiet = false;
-    std::string png_encoding = "srgb";
-    std::string exr_type = "float";
-    std::string rr = "on";
-    std::string pipeline = "megakernel";
-    std::string sort = "off";
-    std::string shade_kernels = "unified";
-    std::string gpu_textures = "hardware";
-    std::string gpu_bvh = "trace";
-    std::string path_regen = "on";
-    std::string gpu_bvh_order = "octant";
-    std::string compact = "on";
-    uint32_t samples_per_wave = 4;
-    std::string integrator = "path";
-    std::string env; // empty = the scene's own map
-    std::string checkpoint;
-    double checkpoint_every = 300.0;
-    std::string resume;
-    double partial_every = 0.0;
-    std::string gpus; // empty: one device
-};
-
-std::string version_text() {
-    std::string s = "kiln-render " KILN_VERSION "\n";
-    s += ".kiln format " + std::to_string(format::kVersionMajor) + "." +
-         std::to_string(format::kVersionMinor) + " (reads major " +
-         std::to_string(format::kVersionMajor) + ", any minor)\n";
-    s += "backends: " + app::built_backends();
-    return s;
-}
-
-bool parse_resolution(const std::string& text, uint32_t& w, uint32_t& h) {
-    unsigned long a = 0, b = 0;
-    char x = 0, rest = 0;
-    if (std::sscanf(text.c_str(), "%lu%c%lu%c", &a, &x, &b, &rest) != 3) return false;
-    if ((x != 'x' && x != 'X') || a == 0 || b == 0 || a > 65536 || b > 65536) return false;
-    w = static_cast<uint32_t>(a);
-    h = static_cast<uint32_t>(b);
-    return true;
-}
-
 int fail(const std::string& message, int code = 1) {
     const app::RenderGroup* group = app::current_render_group();
     std::fprintf(stderr, "kiln-render: %s%s\n", group ? group->message_prefix().c_str() : "", message.c_str());
@@ -100,99 +54,86 @@ int fail(const std::string& message, int code = 1) {
     return code;
 }
 
-} // namespace
-
-int main(int argc, char** argv) {
-    const Clock::time_point start = Clock::now();
-    app::RenderGroup group(argc, argv); // kiln-render-mpi: the MPI job (docs/multi-gpu.md)
-    Options opt;
+/// Parses the command line into `opt`. Returns -1 to go on, else the exit status: 0 after --help
+/// or --version, 2 for a bad command line (CLI11's own codes, 105/106/109..., all become 2).
+int parse_command_line(int argc, char** argv, app::RenderOptions& opt, std::vector<std::string>& cuda_only) {
     CLI::App cli{"kiln-render: path traces a compiled .kiln scene", "kiln-render"};
-    cli.set_version_flag("--version", version_text());
-    cli.add_option("scene", opt.scene, "Compiled scene (.kiln)")->required();
-    cli.add_option("-o,--output", opt.output,
-                   "Output image, .exr (linear, with AOV layers) or .png (default: FILE.png of "
-                   "the scene, in the current directory)");
-    cli.add_option("--spp", opt.spp, "Samples per pixel (default: the scene's ITERATIONS)")
-        ->check(CLI::PositiveNumber);
-    cli.add_option("--depth", opt.depth,
-                   "Ray-surface intersections per path, camera hit included (default: DEPTH)")
-        ->check(CLI::PositiveNumber);
-    cli.add_option("--seed", opt.seed, "Random seed (default 0)");
-    cli.add_option("--res", opt.res, "Resolution WxH (default: the scene's RES)");
-    cli.add_option("--backend", opt.backend, "auto, cuda or cpu")
-        ->check(CLI::IsMember({"auto", "cuda", "cpu"}));
-    cli.add_option("--threads", opt.threads, "CPU threads (default: all cores)");
-    cli.add_option("--tile", opt.tile, "CPU tile edge in pixels (default 16)")
-        ->check(CLI::PositiveNumber);
-    cli.add_option("--time-limit", opt.time_limit,
-                   "Stop after the sample pass that crosses this many seconds")
-        ->check(CLI::NonNegativeNumber);
-    cli.add_option("--aov", opt.aovs,
-                   "AOVs to write: albedo, normal, depth, material_id, metal_rough, bvh_heat, all")
-        ->delimiter(',');
-    cli.add_flag("--stats", opt.stats, "Print statistics at the end");
-    cli.add_option("--stats-json", opt.stats_json, "Write the statistics as JSON to this file");
-    cli.add_flag("-q,--quiet", opt.quiet, "No progress display");
-    cli.add_option("--png-encoding", opt.png_encoding,
-                   "srgb (sRGB OETF) or linear (floor(255*clamp(v)), the CIS 565 base code)")
-        ->check(CLI::IsMember({"srgb", "linear"}));
-    cli.add_option("--exr-type", opt.exr_type, "EXR channel type: float or half")
-        ->check(CLI::IsMember({"float", "half"}));
-    cli.add_option("--rr", opt.rr, "Russian roulette: on or off")
-        ->check(CLI::IsMember({"on", "off"}));
-    cli.add_option("--pipeline", opt.pipeline,
-                   "CUDA: megakernel (default: fastest on the bench, bench/results) or wavefront (a kernel per stage over path queues)")
-        ->check(CLI::IsMember({"wavefront", "megakernel"}));
-    cli.add_option("--sort", opt.sort, "CUDA wavefront: sort paths by material before shading (default off)")
-        ->check(CLI::IsMember({"on", "off"}));
-    cli.add_option("--shade-kernels", opt.shade_kernels,
-                   "CUDA wavefront with --sort on: unified (one kernel, default) or per-class (one per material class)")
-        ->check(CLI::IsMember({"unified", "per-class"}));
-    cli.add_option("--gpu-textures", opt.gpu_textures,
-                   "CUDA: hardware (texture objects, default) or software (the CPU's sampler, bit-exact with --backend cpu)")
-        ->check(CLI::IsMember({"hardware", "software"}));
-    cli.add_option("--gpu-bvh", opt.gpu_bvh,
-                   "CUDA: trace (default: the binary tree in the GPU trace layout, TraceBvhNodes; binary when absent), "
-                   "binary (the reference traversal of BvhNodes) or wide (the 8-wide compressed BVH; binary when absent)")
-        ->check(CLI::IsMember({"trace", "binary", "wide"}));
-    cli.add_option("--gpu-bvh-order", opt.gpu_bvh_order,
-                   "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off (stored order)")
-        ->check(CLI::IsMember({"octant", "off"}));
-    cli.add_option("--path-regen", opt.path_regen,
-                   "CUDA megakernel: on (a lane starts its pixel's next sample as soon as its path ends, default) or off "
-                   "(each sample waits for the warp's longest path); the same image either way")
-        ->check(CLI::IsMember({"on", "off"}));
-    cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
-        ->check(CLI::IsMember({"on", "off"}));
-    cli.add_option("--samples-per-wave", opt.samples_per_wave,
-                   "CUDA wavefront: most samples of every pixel per wave (default 4; fewer if memory is short)")
-        ->check(CLI::Range(1u, 1024u));
-    cli.add_option("--integrator", opt.integrator,
-                   "path (next-event estimation + MIS, default) or bsdf (BSDF sampling only, the reference)")
-        ->check(CLI::IsMember({"path", "bsdf"}));
-    cli.add_option("--env", opt.env,
-                   "Environment map: a name or index of the file's maps (kiln-dump lists them), or none "
-                   "(default: the scene's own)");
-    cli.add_option("--checkpoint", opt.checkpoint,
-                   "Save the render state here (atomically) periodically, on SIGINT/SIGTERM, at the "
-                   "time limit and at the end; --resume FILE continues it");
-    cli.add_option("--checkpoint-every", opt.checkpoint_every,
-                   "Seconds between checkpoints (default 300)")
-        ->check(CLI::PositiveNumber);
-    cli.add_option("--resume", opt.resume,
-                   "Continue the render saved in this checkpoint (same scene, settings and version)");
-    cli.add_option("--write-partial-images", opt.partial_every,
-                   "Also write the image so far every this many seconds (atomically)")
-        ->check(CLI::PositiveNumber);
-    cli.add_option("--gpus", opt.gpus,
-                   "CUDA: all, or a count of devices to render on (one process: a thread each; MPI: the "
-                   "ranks of a machine share them; docs/multi-gpu.md)");
+    app::add_render_options(cli, opt);
     try {
         cli.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return cli.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return cli.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return cli.exit(e);
     } catch (const CLI::ParseError& e) {
-        const int code = cli.exit(e);
-        return code == 0 ? 0 : 2;
+        std::fprintf(stderr, "kiln-render: %s\nRun kiln-render --help for the options.\n", e.what());
+        return 2;
     }
+    cuda_only = app::cuda_only_options_given(cli);
+    return -1;
+}
+
+/// Every file the render will write, checked before rendering (--stats-json - is stdout).
+Status check_output_paths(const app::RenderOptions& opt, const std::string& output, uint32_t aov_mask) {
+    KILN_TRY(app::check_output_path("-o", output, opt.scene));
+    if (!app::is_exr_path(output)) {
+        for (uint32_t i = 0; i < host::kAovCount; ++i) {
+            if (aov_mask & (1u << i)) KILN_TRY(app::check_output_path("-o", app::aov_png_path(output, static_cast<host::Aov>(i)), opt.scene));
+        }
+    }
+    if (!opt.stats_json.empty() && opt.stats_json != app::kStdoutName) {
+        KILN_TRY(app::check_output_path("--stats-json", opt.stats_json, opt.scene));
+    }
+    if (!opt.checkpoint.empty()) KILN_TRY(app::check_output_path("--checkpoint", opt.checkpoint, opt.scene));
+    return Status::success();
+}
+
+/// The name of the environment map a render uses, or "none".
+std::string environment_name(const format::KilnFile& file, const SceneView& scene, uint32_t choice) {
+    const format::EnvironmentMap* env = active_environment(scene, choice);
+    return env != nullptr ? file.string(env->name) : "none";
+}
+
+/// Floats per pixel of the AOVs in `mask`.
+uint32_t aov_floats(uint32_t mask) {
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < host::kAovCount; ++i) n += (mask & (1u << i)) ? host::kAovDescs[i].channels : 0;
+    return n;
+}
+
+/// Refuses, before any film is allocated, a render whose host buffers do not fit in memory.
+Status check_memory(const app::RenderOptions& opt, const RenderSettings& rs, uint32_t aov_mask,
+                    const std::string& output) {
+    const bool cpu_film = app::backend_resolves_to_cpu(opt.backend) && opt.gpus.empty();
+    const app::HostMemoryNeed need = app::host_memory_need(rs.width, rs.height, aov_floats(aov_mask), cpu_film,
+                                                           app::is_exr_path(output), !opt.checkpoint.empty());
+    std::string source;
+    const uint64_t available = app::available_host_memory(source);
+    const std::string what = "a " + std::to_string(rs.width) + "x" + std::to_string(rs.height) + " render" +
+                             (aov_mask ? " with " + std::to_string(aov_floats(aov_mask)) + " AOV floats per pixel" : "") +
+                             (cpu_film ? " on the CPU" : "");
+    return app::check_host_memory(need, available, source, what);
+}
+
+/// Writes the statistics JSON to `path`, or to standard output for "-" (the shared writer writes
+/// /dev/stdout directly; the --stats text already in stdio's buffer goes first).
+Status write_stats_json(const std::string& path, const app::RenderStats& stats) {
+    const std::string json = app::stats_json(stats);
+    const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(json.data()), json.size());
+    if (path != app::kStdoutName) return format::write_file_atomically(path, bytes);
+    std::fflush(stdout);
+    const Status s = format::write_file_atomically("/dev/stdout", bytes);
+    return s.ok() ? s : Status::error("--stats-json -: " + s.message());
+}
+
+int run(int argc, char** argv) {
+    const Clock::time_point start = Clock::now();
+    app::RenderGroup group(argc, argv); // kiln-render-mpi: the MPI job (docs/multi-gpu.md)
+    app::RenderOptions opt;
+    std::vector<std::string> cuda_only;
+    if (const int code = parse_command_line(argc, argv, opt, cuda_only); code >= 0) return code;
 
     uint32_t aov_mask = 0;
     for (const std::string& name : opt.aovs) {
@@ -206,8 +147,13 @@ int main(int argc, char** argv) {
         }
     }
     uint32_t res_w = 0, res_h = 0;
-    if (!opt.res.empty() && !parse_resolution(opt.res, res_w, res_h)) {
-        return fail("--res: expected WxH with positive integers, got '" + opt.res + "'", 2);
+    if (!opt.res.empty()) {
+        if (const std::string e = app::parse_resolution(opt.res, res_w, res_h); !e.empty()) {
+            return fail("--res: " + e, 2); // checked by the parser already; kept for safety
+        }
+    }
+    if (!opt.output.empty() && std::filesystem::is_directory(opt.output)) {
+        return fail(app::check_output_path("-o", opt.output, opt.scene).message()); // before the extension check
     }
     if (!opt.output.empty() && !app::is_exr_path(opt.output) &&
         std::filesystem::path(opt.output).extension() != ".png") {
@@ -224,6 +170,9 @@ int main(int argc, char** argv) {
     if (opt.backend != "cpu" && opt.gpus.empty() && group.size() == 1 && cuda::built()) prewarm.emplace(0);
     Clock::time_point t = Clock::now();
     format::KilnFile file;
+    if (const std::string what = host::describe_non_kiln_file(opt.scene); !what.empty()) {
+        return fail(opt.scene + ": " + what);
+    }
     if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) return fail(s.message());
     stats.map_validate_s = seconds_since(t);
     if (prewarm) stats.context_prewarm_s = prewarm->join();
@@ -258,6 +207,9 @@ int main(int argc, char** argv) {
         output = base + ".png";
     }
 
+    if (Status s = check_output_paths(opt, output, aov_mask); !s.ok()) return fail(s.message());
+    if (Status s = check_memory(opt, rs, aov_mask, output); !s.ok()) return fail(s.message());
+
     app::BackendOptions bo;
     bo.kind = opt.backend;
     bo.threads = opt.threads;
@@ -279,6 +231,12 @@ int main(int argc, char** argv) {
     if (!group.root()) return group.serve(*backend); // MPI ranks 1..N-1: rank 0 drives the render
     app::RenderBackend& renderer = *backend;
     stats.backend = renderer.name();
+    if (std::string(renderer.name()) == "cpu" && !cuda_only.empty()) {
+        std::string names;
+        for (const std::string& n : cuda_only) names += (names.empty() ? "" : ", ") + n;
+        std::fprintf(stderr, "kiln-render: warning: %s %s only to the CUDA backend; ignored on the CPU\n",
+                     names.c_str(), cuda_only.size() == 1 ? "applies" : "apply");
+    }
 
     // Checkpoints: what identifies this render, and the state of the one being resumed.
     app::Checkpoint ckpt;
@@ -342,15 +300,20 @@ int main(int argc, char** argv) {
         out.exr_type = opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
         out.png_encoding = opt.png_encoding == "linear" ? image::PngEncoding::Linear
                                                         : image::PngEncoding::Srgb;
-        char seconds[32];
-        std::snprintf(seconds, sizeof(seconds), "%.3f", resumed_seconds + render_s);
-        out.metadata = {{"kiln:spp", std::to_string(renderer.samples_done())},
-                        {"kiln:seed", std::to_string(rs.seed)},
-                        {"kiln:depth", std::to_string(rs.max_depth)},
-                        {"kiln:render_seconds", seconds},
-                        {"kiln:version", KILN_VERSION},
-                        {"kiln:backend", renderer.name()},
-                        {"kiln:scene", opt.scene}};
+        app::RenderMetadata meta;
+        meta.spp = renderer.samples_done();
+        meta.spp_requested = spp;
+        meta.seed = rs.seed;
+        meta.depth = rs.max_depth;
+        meta.rr_start_depth = rs.rr_start_depth;
+        meta.render_seconds = resumed_seconds + render_s;
+        meta.integrator = opt.integrator;
+        meta.environment = environment_name(file, scene, rs.environment);
+        meta.backend = renderer.name();
+        meta.scene = opt.scene;
+        meta.version = KILN_VERSION;
+        meta.commit = app::build_commit();
+        out.metadata = app::exr_attributes(meta);
         return app::write_outputs(image, out, written);
     };
 
@@ -360,16 +323,8 @@ int main(int argc, char** argv) {
     const bool terminal = isatty(STDERR_FILENO) != 0;
     app::ProgressReporter progress(progress_on, terminal, spp, opt.time_limit);
     const Clock::time_point render_start = Clock::now();
-    // Fail now, not after hours, when the outputs cannot be written: the output directory must be
-    // writable, and the first checkpoint (the state we start from) is written right away.
-    {
-        const std::filesystem::path dir = std::filesystem::path(output).has_parent_path()
-                                              ? std::filesystem::path(output).parent_path()
-                                              : std::filesystem::path(".");
-        if (::access(dir.c_str(), W_OK) != 0) {
-            return fail(output + ": cannot write to the directory " + dir.string() + ": " + std::strerror(errno));
-        }
-    }
+    // The first checkpoint (the state we start from) is written right away, so a checkpoint that
+    // cannot be written fails now, not at the first period (the paths were checked above).
     if (!opt.checkpoint.empty()) {
         if (Status s = save_checkpoint(0.0); !s.ok()) return fail(s.message());
     }
@@ -454,12 +409,24 @@ int main(int argc, char** argv) {
     }
     if (opt.stats) std::fputs(app::format_stats(stats).c_str(), stdout);
     if (!opt.stats_json.empty()) {
-        const std::string json = app::stats_json(stats);
-        const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(json.data()),
-                                             json.size());
-        if (Status s = format::write_file_atomically(opt.stats_json, bytes); !s.ok()) {
-            return fail(s.message());
-        }
+        if (Status s = write_stats_json(opt.stats_json, stats); !s.ok()) return fail(s.message());
     }
     return stopped_by != 0 ? 128 + stopped_by : 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    // Sizes are checked before the big allocations (check_memory); this catches what is left (a
+    // checkpoint read, an encoder) so the process never aborts with a core dump.
+    try {
+        return run(argc, argv);
+    } catch (const std::bad_alloc&) {
+        std::string source;
+        const uint64_t available = app::available_host_memory(source);
+        return fail("out of host memory (std::bad_alloc); " + app::format_bytes(available) + " available (" +
+                    source + "); lower --res or drop AOVs");
+    } catch (const std::exception& e) {
+        return fail(std::string("internal error: ") + e.what());
+    }
 }

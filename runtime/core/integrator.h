@@ -20,7 +20,7 @@ namespace kiln {
 /// One path's result for one pixel sample, with the camera ray's first-hit debug channels.
 struct PixelSample {
     Vec3 radiance;
-    Vec3 albedo;         ///< base_color at the first hit (emission for Emitting), 0 on a miss
+    Vec3 albedo;         ///< denoiser_albedo at the first hit, in [0, 1]; 0 on a miss
     Vec3 normal;         ///< shading normal at the first hit (world space, outward), 0 on a miss
     float depth = 0.0f;  ///< distance to the first hit, 0 on a miss
     float material_id = -1.0f; ///< -1 on a miss
@@ -32,6 +32,22 @@ struct PixelSample {
     uint32_t path_depth = 0; ///< intersections of the path
 };
 
+/// The albedo AOV in the form denoisers take it (Intel Open Image Denoise, "Albedos" in its API
+/// documentation: the surface colour independent of lighting and view, always in [0, 1]): the base
+/// colour, clamped, of diffuse, PBR (a metal's base colour is its reflectance at normal incidence),
+/// mirror (its tint) and glass surfaces (their tint: 1 for clear glass, OIDN's choice for
+/// dielectrics); for an emitter, whose radiance is no albedo, its colour scaled so the largest
+/// channel is 1 (a white light reads 1, as OIDN's own renderers write it).
+KILN_HD KILN_INLINE Vec3 denoiser_albedo(const format::Material& m) {
+    if (static_cast<format::MaterialType>(m.type) == format::MaterialType::Emitting) {
+        const Vec3 e = make_vec3(m.emission);
+        const float peak = max_component(e);
+        return peak > 0.0f ? vmin(e * (1.0f / peak), Vec3{1.0f, 1.0f, 1.0f}) : Vec3{};
+    }
+    const Vec3 c = make_vec3(m.base_color);
+    return {saturate(c.x), saturate(c.y), saturate(c.z)};
+}
+
 /// Fills the first-hit AOVs of `out` from the camera ray's surface point.
 /// `shading` is the hit's textured material (path.h shading_point), so the albedo, normal and
 /// metal-roughness channels show the textures. sp.material is valid.
@@ -42,9 +58,7 @@ KILN_HD KILN_INLINE void write_first_hit_aovs(const Ray& ray, float t,
     out.depth = t * length(ray.direction);
     const format::Material& m = shading.material;
     out.material_id = static_cast<float>(sp.material);
-    out.albedo = static_cast<format::MaterialType>(m.type) == format::MaterialType::Emitting
-                     ? make_vec3(m.emission)
-                     : make_vec3(m.base_color);
+    out.albedo = denoiser_albedo(m);
     out.metallic = m.metallic;
     out.roughness = m.roughness;
 }

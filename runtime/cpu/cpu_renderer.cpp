@@ -21,9 +21,15 @@ Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
     camera_ = make_camera(*scene.settings, settings.width, settings.height);
     threads_ = options.threads != 0 ? options.threads
                                     : std::max(1u, std::thread::hardware_concurrency());
-    tile_size_ = options.tile_size;
-    tiles_x_ = (settings.width + tile_size_ - 1) / tile_size_;
-    tiles_y_ = (settings.height + tile_size_ - 1) / tile_size_;
+    // A tile larger than the image is the image: clamping keeps (edge + tile - 1) from wrapping
+    // around in 32 bits (a tile of 2^32 - 1 made zero tiles and zero threads).
+    tile_size_ = std::min(options.tile_size, std::max(settings.width, settings.height));
+    auto tiles = [&](uint32_t edge) { return (uint64_t{edge} + tile_size_ - 1) / tile_size_; };
+    // Tile indices are 32-bit (1-pixel tiles of a 65536x65536 image are 2^32); the image does not
+    // depend on the tile size, so a larger tile changes nothing but the count.
+    while (tiles(settings.width) * tiles(settings.height) > UINT32_MAX) tile_size_ *= 2;
+    tiles_x_ = static_cast<uint32_t>(tiles(settings.width));
+    tiles_y_ = static_cast<uint32_t>(tiles(settings.height));
     threads_ = std::min(threads_, tiles_x_ * tiles_y_);
     aov_mask_ = options.aov_mask;
     samples_done_ = 0;

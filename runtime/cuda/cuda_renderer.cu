@@ -221,15 +221,36 @@ double ContextPrewarm::join() {
     return impl_->seconds;
 }
 
+namespace {
+
+/// Why cudaGetDeviceCount failed, in the user's terms: the runtime's own text for a missing driver
+/// is "CUDA driver version is insufficient for CUDA runtime version", which reads as "update the
+/// driver" on a machine that has none.
+std::string device_count_failure(cudaError_t err) {
+    int driver = 0, runtime = 0;
+    cudaDriverGetVersion(&driver); // 0 when no driver is installed
+    cudaRuntimeGetVersion(&runtime);
+    if (err == cudaErrorInsufficientDriver && driver == 0) return "no NVIDIA driver was found";
+    if (err == cudaErrorInsufficientDriver) {
+        return "the NVIDIA driver supports CUDA " + std::to_string(driver / 1000) + "." +
+               std::to_string(driver % 1000 / 10) + ", this kiln-render needs CUDA " +
+               std::to_string(runtime / 1000) + "." + std::to_string(runtime % 1000 / 10) + "; update the driver";
+    }
+    if (err == cudaErrorNoDevice) return "no NVIDIA GPU was found";
+    return cudaGetErrorString(err);
+}
+
+} // namespace
+
 int device_count(std::string* why) {
     int n = 0;
     const cudaError_t err = cudaGetDeviceCount(&n);
     if (err != cudaSuccess) {
         cudaGetLastError();
-        if (why != nullptr) *why = cudaGetErrorString(err);
+        if (why != nullptr) *why = device_count_failure(err);
         return 0;
     }
-    if (n == 0 && why != nullptr) *why = "no CUDA device";
+    if (n == 0 && why != nullptr) *why = "no NVIDIA GPU was found";
     return n;
 }
 

@@ -2,5 +2,6 @@
 # the AOV definitions every backend fills.
 add_library(kiln_runtime_host STATIC
     scene_loader.cpp
+    file_kind.cpp
 )
 target_link_libraries(kiln_runtime_host PUBLIC kiln_runtime_core kiln_format_io)

@@ -4,6 +4,7 @@
 #include "runtime/image/image_codecs.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -60,6 +61,30 @@ struct ExrChannel {
     bool force_float = false;
 };
 
+/// Points `out` at `a`'s value: its text for a string (an OpenEXR string attribute is its bytes
+/// without a NUL), else the 4 little-endian bytes in `number`. tinyexr only reads the value.
+void fill_attribute(const Attribute& a, std::array<unsigned char, 4>& number, EXRAttribute& out) {
+    std::memset(&out, 0, sizeof(EXRAttribute));
+    std::memcpy(out.name, a.name.c_str(), a.name.size() + 1);
+    if (a.type == AttributeType::String) {
+        std::memcpy(out.type, "string", 7);
+        out.value = reinterpret_cast<unsigned char*>(const_cast<char*>(a.text.data()));
+        out.size = static_cast<int>(a.text.size());
+        return;
+    }
+    uint32_t bits = 0;
+    if (a.type == AttributeType::Int) {
+        std::memcpy(out.type, "int", 4);
+        std::memcpy(&bits, &a.int_value, 4);
+    } else {
+        std::memcpy(out.type, "float", 6);
+        std::memcpy(&bits, &a.float_value, 4);
+    }
+    for (int b = 0; b < 4; ++b) number[b] = static_cast<unsigned char>(bits >> (8 * b));
+    out.value = number.data();
+    out.size = 4;
+}
+
 } // namespace
 
 Status write_exr(const std::string& path, uint32_t width, uint32_t height,
@@ -111,15 +136,10 @@ Status write_exr(const std::string& path, uint32_t width, uint32_t height,
         planes[i] = reinterpret_cast<unsigned char*>(channels[i].plane.data());
     }
     std::vector<EXRAttribute> attrs(attributes.size());
+    std::vector<std::array<unsigned char, 4>> numbers(attributes.size()); // int and float values
     for (size_t i = 0; i < attributes.size(); ++i) {
-        const Attribute& a = attributes[i];
-        if (a.name.size() > 255) return Status::error(path + ": attribute name too long");
-        std::memset(&attrs[i], 0, sizeof(EXRAttribute));
-        std::memcpy(attrs[i].name, a.name.c_str(), a.name.size() + 1);
-        std::memcpy(attrs[i].type, "string", 7);
-        // tinyexr only reads the value; an OpenEXR string attribute is its bytes without a NUL.
-        attrs[i].value = reinterpret_cast<unsigned char*>(const_cast<char*>(a.value.data()));
-        attrs[i].size = static_cast<int>(a.value.size());
+        if (attributes[i].name.size() > 255) return Status::error(path + ": attribute name too long");
+        fill_attribute(attributes[i], numbers[i], attrs[i]);
     }
 
     EXRHeader header;

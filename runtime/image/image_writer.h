@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace kiln::image {
@@ -30,10 +31,26 @@ struct ImageLayer {
     bool force_float = false;          ///< keep 32-bit floats even in a half file (ids, counts)
 };
 
-/// A string attribute of the EXR header ("kiln:spp" = "64").
+/// OpenEXR attribute types Kiln writes (OpenEXR's "string", "int" (signed 32-bit) and "float").
+enum class AttributeType { String, Int, Float };
+
+/// One typed attribute of the EXR header ("kiln:spp" = int 64), so readers get numbers, not text.
 struct Attribute {
     std::string name;
-    std::string value;
+    AttributeType type = AttributeType::String;
+    std::string text;      ///< String
+    int32_t int_value = 0; ///< Int
+    float float_value = 0.0f; ///< Float
+
+    static Attribute string(std::string name, std::string value) {
+        return {std::move(name), AttributeType::String, std::move(value), 0, 0.0f};
+    }
+    static Attribute integer(std::string name, int32_t value) {
+        return {std::move(name), AttributeType::Int, {}, value, 0.0f};
+    }
+    static Attribute real(std::string name, float value) {
+        return {std::move(name), AttributeType::Float, {}, 0, value};
+    }
 };
 
 /// Writes every layer's channels into one scanline EXR. Channels are stored sorted by full name,

@@ -3,3 +3,7 @@
 kiln_add_test(test_multi_device
     SOURCES test_multi_device.cpp
     LIBS kiln_render_app)
+# kiln-render's up-front checks: option messages, host memory, output paths, non-.kiln inputs.
+kiln_add_test(test_render_checks
+    SOURCES test_render_checks.cpp
+    LIBS kiln_render_app)

@@ -33,6 +33,16 @@ foreach(_kiln_case output_is_input output_dir_fails_fast output_through_link_and
     set_tests_properties(Cli.CompileDump.${_kiln_case} PROPERTIES
         PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
 endforeach()
+# kiln-render at the command line (tests/cli/render_cli.sh, one case per test).
+foreach(_kiln_case huge_film_refused tile_overflow stats_json_stdout outputs_refused_up_front
+                   output_through_link number_messages wrong_file_explained no_driver_message
+                   usage_exit_codes cuda_options_warned_on_cpu progress_without_terminal
+                   exr_metadata_and_albedo)
+    add_test(NAME Cli.Render.${_kiln_case}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli.sh ${_kiln_case} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(Cli.Render.${_kiln_case} PROPERTIES
+        PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
+endforeach()
 # --max-memory: past the bound the compile ends with a message, exit 1 and no output (or temporary).
 add_test(NAME Cli.CompileOverMemoryBoundFailsCleanly
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory_bound.sh $<TARGET_FILE:kiln-compile> ${CMAKE_CURRENT_BINARY_DIR}/memory_bound)

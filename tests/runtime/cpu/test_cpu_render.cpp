@@ -53,7 +53,9 @@ TEST_F(CpuRender, BitIdenticalAcrossThreadsTilesAndPasses) {
         std::vector<uint32_t> splits;
     };
     const Variant variants[] = {{1, 16, {}}, {2, 16, {}}, {3, 7, {}}, {2, 1, {1, 3}},
-                                {3, 64, {2}}, {0, 5, {1}}};
+                                {3, 64, {2}}, {0, 5, {1}},
+                                // A tile larger than the image (once wrapped to zero tiles).
+                                {2, UINT32_MAX, {}}};
     for (const Variant& v : variants) {
         std::unique_ptr<cpu::CpuRenderer> r;
         ASSERT_TRUE(test::render(scene_.view, rs, {v.threads, v.tile, host::kAllAovs}, kSpp, r,

@@ -34,7 +34,9 @@ std::vector<float> pattern(uint32_t w, uint32_t h, uint32_t channels, float scal
 struct ExrContents {
     std::map<std::string, std::vector<float>> channels;
     std::map<std::string, int> stored_types;
-    std::map<std::string, std::string> attributes;
+    std::map<std::string, std::string> attributes;      ///< string attributes
+    std::map<std::string, int32_t> int_attributes;      ///< OpenEXR "int"
+    std::map<std::string, float> float_attributes;      ///< OpenEXR "float"
     int width = 0;
     int height = 0;
 };
@@ -58,6 +60,14 @@ bool read_exr(const std::string& path, ExrContents& out) {
         if (std::strcmp(a.type, "string") == 0) {
             out.attributes[a.name] =
                 std::string(reinterpret_cast<const char*>(a.value), static_cast<size_t>(a.size));
+        } else if (std::strcmp(a.type, "int") == 0 && a.size == 4) {
+            int32_t v = 0;
+            std::memcpy(&v, a.value, 4); // little-endian, as on every machine Kiln runs on
+            out.int_attributes[a.name] = v;
+        } else if (std::strcmp(a.type, "float") == 0 && a.size == 4) {
+            float v = 0.0f;
+            std::memcpy(&v, a.value, 4);
+            out.float_attributes[a.name] = v;
         }
     }
     EXRImage image;
@@ -89,7 +99,10 @@ TEST(ImageWriter, ExrFloatRoundTripIsExact) {
     std::vector<image::ImageLayer> layers = {{"", {"R", "G", "B"}, rgb.data(), false},
                                              {"albedo", {"R", "G", "B"}, albedo.data(), false},
                                              {"material_id", {"id"}, ids.data(), true}};
-    const std::vector<image::Attribute> attrs = {{"kiln:spp", "64"}, {"kiln:scene", "a b.kiln"}};
+    const std::vector<image::Attribute> attrs = {image::Attribute::integer("kiln:spp", 64),
+                                                 image::Attribute::integer("kiln:seed", -7),
+                                                 image::Attribute::real("kiln:render_seconds", 1.25f),
+                                                 image::Attribute::string("kiln:scene", "a b.kiln")};
     const std::string path = (dir / "out.exr").string();
     ASSERT_TRUE(image::write_exr(path, w, h, layers, attrs, image::ExrPixelType::Float).ok());
 
@@ -106,7 +119,11 @@ TEST(ImageWriter, ExrFloatRoundTripIsExact) {
         }
         ASSERT_EQ(exr.channels["material_id.id"][p], ids[p]);
     }
-    EXPECT_EQ(exr.attributes["kiln:spp"], "64");
+    // Numbers are stored typed (an OpenEXR int and float), not as their text.
+    EXPECT_EQ(exr.int_attributes["kiln:spp"], 64);
+    EXPECT_EQ(exr.int_attributes["kiln:seed"], -7);
+    EXPECT_EQ(exr.float_attributes["kiln:render_seconds"], 1.25f);
+    EXPECT_EQ(exr.attributes.count("kiln:spp"), 0u);
     EXPECT_EQ(exr.attributes["kiln:scene"], "a b.kiln");
 }
 
