@@ -43,6 +43,9 @@ set(KILN_COMPILER_SOURCES
     scene_json.cpp
     scene_materials.cpp
     scene_paths.cpp
+    scene_txt.cpp
+    scene_txt_lines.cpp
+    scene_txt_material.cpp
     texture_import.cpp
     texture_mips.cpp
 )

@@ -5,6 +5,7 @@
 #include "compiler/environment_import.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_json.h"
+#include "compiler/scene_txt.h"
 #include "format/writer.h"
 
 #include <algorithm>
@@ -55,6 +56,14 @@ void compute_bounds(SceneIR& scene) {
 Status compile_scene(const CompileOptions& options, CompileReport& report) {
     namespace fs = std::filesystem;
     report = CompileReport{};
+    const TxtSceneOptions txt_options{options.frame, options.lenient, options.search_paths};
+    const bool txt_scene = is_txt_scene_file(options.input);
+    if (options.to_json) {
+        if (!txt_scene) return Status::error(options.input + ": --to-json takes a legacy .txt scene (MATERIAL/CAMERA/OBJECT blocks)");
+        report.output = options.output.empty() ? fs::path(options.input).replace_extension(".json").string()
+                                               : options.output;
+        return write_txt_scene_as_json(options.input, report.output, txt_options, report.file_bytes, report.warnings);
+    }
     report.output = options.output.empty() ? fs::path(options.input).replace_extension(".kiln").string()
                                            : options.output;
 
@@ -73,7 +82,8 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
         }
     } warnings_out{scene, report};
     const SceneLoadOptions json_options{options.lenient, options.search_paths};
-    KILN_TRY(load_scene_json(options.input, scene, json_options));
+    KILN_TRY(txt_scene ? load_scene_txt(options.input, txt_options, scene)
+                       : load_scene_json(options.input, scene, json_options));
     for (const std::string& path : options.environments) {
         EnvironmentIR env;
         KILN_TRY(load_environment_image(path, env, &scene.warnings));

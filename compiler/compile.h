@@ -27,6 +27,8 @@ struct CompileOptions {
     /// `--search-path DIR` (repeatable): folders where a scene's asset paths are looked for after
     /// the scene's own folder (docs/scene-format.md, "Asset paths").
     std::vector<std::string> search_paths;
+    uint32_t frame = 0;           ///< `--frame K`: the animation frame of a legacy .txt scene
+    bool to_json = false;         ///< `--to-json`: write a legacy .txt scene as course JSON, compile nothing
 };
 
 /// What a compile did, for `-v`.

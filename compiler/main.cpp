@@ -116,6 +116,9 @@ int main(int argc, char** argv) {
     app.add_option("--search-path", options.search_paths,
                    "folder to look for a scene's meshes and environment maps in after the scene's own (repeatable)")
         ->check(CLI::ExistingDirectory);
+    app.add_option("--frame", options.frame, "legacy .txt scenes: the animation frame (`frame K` blocks) to compile (default 0)");
+    app.add_flag("--to-json", options.to_json,
+                 "legacy .txt scenes: write the equivalent course JSON (to -o, default next to the input) instead of compiling");
     std::string max_memory;
     app.add_option("--max-memory", max_memory,
                    "host memory bound, e.g. 4G or 512M (RLIMIT_DATA): past it the compile fails cleanly");
