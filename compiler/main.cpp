@@ -115,6 +115,7 @@ int main(int argc, char** argv) {
                  "forgiving reading: unknown keys and lines warn; a material Kiln cannot render faithfully is black and an unknown object TYPE a sphere (as the course loader does), with a warning");
     app.add_option("--search-path", options.search_paths,
                    "folder to look for a scene's meshes and environment maps in after the scene's own (repeatable)")
+        ->allow_extra_args(false) // one folder per --search-path, so the scene after it stays positional
         ->check(CLI::ExistingDirectory);
     app.add_option("--frame", options.frame, "legacy .txt scenes: the animation frame (`frame K` blocks) to compile (default 0)");
     app.add_flag("--to-json", options.to_json,

@@ -170,10 +170,14 @@ std::string describe_missing_asset(const AssetSearch& search, const std::string&
     const bool want_stem = !fs::path(w).has_extension();
     std::error_code ec;
     const fs::path scene = fs::absolute(search.scene_dir.empty() ? fs::path(".") : fs::path(search.scene_dir), ec);
-    std::vector<fs::path> roots;
+    // The scene's folder first, so its own tree is searched before the budget goes; then two
+    // ancestors (a repository root, a build folder's parent), never a filesystem root.
+    std::vector<fs::path> roots{scene};
     fs::path top = scene;
-    for (int level = 0; level < 2 && top.has_parent_path() && top.parent_path() != top; ++level) top = top.parent_path();
-    roots.push_back(top);
+    for (int level = 0; level < 2 && top.parent_path() != top && top.parent_path() != top.root_path(); ++level) {
+        top = top.parent_path();
+        roots.push_back(top);
+    }
     for (const std::string& d : search.search_paths) roots.push_back(fs::absolute(d, ec));
 
     std::vector<fs::path> hits;
