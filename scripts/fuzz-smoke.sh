@@ -17,7 +17,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 SECONDS_PER_TARGET=${1:-60}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -eq 0 ] && TARGETS=(kiln scene_json gltf obj ply image)
+[ ${#TARGETS[@]} -eq 0 ] && TARGETS=(kiln scene_json scene_txt gltf obj ply image)
 BUILD=${BUILD_DIR:-$ROOT/build-fuzz}
 JOBS=${JOBS:-1}
 

@@ -21,6 +21,7 @@ endfunction()
 
 kiln_fuzz_target(kiln FuzzKilnLoader LIBS ${KILN_FUZZ_RUNTIME_LIBS})
 kiln_fuzz_target(scene_json FuzzSceneJson LIBS ${KILN_FUZZ_COMPILER_LIBS})
+kiln_fuzz_target(scene_txt FuzzSceneTxt LIBS ${KILN_FUZZ_COMPILER_LIBS})
 kiln_fuzz_target(gltf FuzzGltfImport LIBS ${KILN_FUZZ_COMPILER_LIBS})
 kiln_fuzz_target(obj FuzzObjImport LIBS ${KILN_FUZZ_COMPILER_LIBS})
 kiln_fuzz_target(ply FuzzPlyImport LIBS ${KILN_FUZZ_COMPILER_LIBS})
