@@ -77,6 +77,13 @@ void print_compile_details(const CompileOptions& options, const CompileReport& r
 
 nlohmann::ordered_json compile_summary_json(const CompileOptions& options,
                                             const CompileReport& report) {
+    if (options.to_json) { // a translation, not a compile: no counts, BVH or stages
+        return {{"schema", kSchema},
+                {"ok", true},
+                {"input", options.input},
+                {"output", {{"path", report.output}, {"bytes", report.file_bytes}}},
+                {"warnings", report.warnings}};
+    }
     nlohmann::ordered_json stages = nlohmann::ordered_json::array();
     for (const auto& [stage, seconds] : report.stage_seconds)
         stages.push_back({{"name", stage}, {"seconds", seconds}});

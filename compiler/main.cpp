@@ -58,10 +58,10 @@ kiln::Status check_scene_input(const std::string& path) {
     return kiln::Status::success();
 }
 
-/// The output path compile_scene will write.
+/// The output path compile_scene will write: -o, else the input's name with .kiln (.json for --to-json).
 std::string output_path(const kiln::compiler::CompileOptions& options) {
-    return options.output.empty() ? std::filesystem::path(options.input).replace_extension(".kiln").string()
-                                  : options.output;
+    if (!options.output.empty()) return options.output;
+    return std::filesystem::path(options.input).replace_extension(options.to_json ? ".json" : ".kiln").string();
 }
 
 /// True when `path` is this process's standard output (/dev/stdout, /dev/fd/1).

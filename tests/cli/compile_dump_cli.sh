@@ -134,6 +134,10 @@ PY
     "$compile" scene.json --json --epo -o out.kiln > epo.json 2> /dev/null || fail "compile --epo failed"
     "$python" -c 'import json, sys; e = json.load(open(sys.argv[1]))["bvh"]["epo"]; assert isinstance(e, (int, float)) and e >= 0, e' epo.json ||
         fail "--epo did not fill bvh.epo"
+    cp "$scenes/txt/student_extensions.txt" "$scenes/txt/tetra.obj" .
+    "$compile" student_extensions.txt --to-json --json > to_json.json 2> /dev/null || fail "--to-json failed"
+    "$python" -c 'import json, sys; s = json.load(open(sys.argv[1])); assert s["ok"] and s["output"]["path"] == "student_extensions.json" and "counts" not in s, s' to_json.json ||
+        fail "the --to-json summary is wrong"
     echo "kiln-compile --json summary: OK" ;;
 json_failure) # a failed compile with --json: ok false, the error and the warnings, exit 1
     [ -n "$python" ] || { echo "SKIP: no Python to parse the JSON"; exit 0; }
