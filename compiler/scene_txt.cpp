@@ -30,13 +30,13 @@ size_t block_end(const std::vector<Line>& lines, size_t open) {
     return i;
 }
 
-/// Like block_end, but the object's own two lines (its type, then `material n`, which the course
-/// wrote in lower case) never open a block.
+/// Like block_end, but the object's own lines never open a block: its first two (the type, then
+/// `material n`) and any `material n` in lower case, as the course wrote it (students moved it).
 size_t object_block_end(const std::vector<Line>& lines, size_t open) {
     size_t i = open + 1;
     for (size_t own = 0; i < lines.size() && !lines[i].blank(); ++i) {
         if (lines[i].comment) continue;
-        if (own++ >= 2 && txt::opens_block(lines[i])) break;
+        if (own++ >= 2 && txt::opens_block(lines[i]) && lines[i].tokens[0] != "material") break;
     }
     return i;
 }
@@ -101,6 +101,7 @@ class Translator {
     Status camera(size_t open, size_t end);
     Status object(size_t open, size_t end);
     Status object_type(const Line& line, Json& obj, const std::string& ptr, bool& mesh);
+    Status object_material(const Line& line, bool mesh, const std::string& ptr, Json& obj);
     Status check_materials();
     void note(const std::string& pointer, const Line& line) {
         out_.sources.emplace_back(pointer, src_.where(line, line.tokens[0]));
@@ -308,6 +309,22 @@ Status Translator::object_type(const Line& line, Json& obj, const std::string& p
     return Status::success();
 }
 
+/// `material <id>`: the id of a MATERIAL block, or -1 (meshes only: the file's own materials).
+Status Translator::object_material(const Line& line, bool mesh, const std::string& ptr, Json& obj) {
+    double id;
+    if (line.tokens.size() < 2 || !txt::parse_number(line.tokens[1], id) ||
+        id != static_cast<double>(static_cast<int64_t>(id)) || id < -1.0)
+        return src_.error(line, line.tokens[0], "expected material <id>");
+    if (id < 0.0) {
+        if (!mesh) return src_.error(line, line.tokens[0], "material -1 (the file's own) needs a mesh");
+        return Status::success();
+    }
+    obj["MATERIAL"] = std::to_string(static_cast<int64_t>(id));
+    note(ptr + "/MATERIAL", line);
+    material_refs_.emplace_back(obj["MATERIAL"].get<std::string>(), &line);
+    return Status::success();
+}
+
 Status Translator::object(size_t open, size_t end) {
     const Line& l = lines_[open];
     const std::string ptr = "/Objects/" + std::to_string(objects_.size());
@@ -319,29 +336,23 @@ Status Translator::object(size_t open, size_t end) {
     KILN_TRY(object_type(lines_[i], obj, ptr, mesh));
     if (!obj.contains("TYPE")) return Status::success(); // --lenient skipped an unknown type
     for (++i; i < end && lines_[i].comment;) ++i;
-    const Line* material_line = nullptr;
-    if (i < end && lines_[i].key() == "MATERIAL") {
-        material_line = &lines_[i++];
-        double id;
-        if (material_line->tokens.size() < 2 || !txt::parse_number(material_line->tokens[1], id) ||
-            id != static_cast<double>(static_cast<int64_t>(id)) || id < -1.0)
-            return src_.error(*material_line, material_line->tokens[0], "expected material <id>");
-        if (id >= 0.0) {
-            obj["MATERIAL"] = std::to_string(static_cast<int64_t>(id));
-            note(ptr + "/MATERIAL", *material_line);
-            material_refs_.emplace_back(obj["MATERIAL"].get<std::string>(), material_line);
-        } else if (!mesh) {
-            return src_.error(*material_line, material_line->tokens[0], "material -1 (the file's own) needs a mesh");
-        }
+    // `mesh` then the file on a line of its own (a student habit).
+    if (mesh && !obj.contains("FILE") && i < end && is_mesh_path(lines_[i].tokens[0])) {
+        obj["FILE"] = lines_[i].tokens[0];
+        note(ptr + "/FILE", lines_[i++]);
     }
-    if (!mesh && !obj.contains("MATERIAL"))
-        return src_.error(l, l.tokens[0], "expected a 'material <id>' line after the object's type");
-
+    const Line* material_line = nullptr;
     std::vector<const Line*> body;
     KILN_TRY(select_frame(src_, lines_, i, end, l, options_.frame, body));
     for (const Line* line : body) {
         const std::string k = line->key();
         glm::dvec3 v;
+        if (k == "MATERIAL") { // the course's place is right after the type; students moved it
+            if (material_line) return src_.error(*line, line->tokens[0], "a second material line in this object");
+            material_line = line;
+            KILN_TRY(object_material(*line, mesh, ptr, obj));
+            continue;
+        }
         const char* json_key = k == "TRANS" || k == "TRANSLATE" || k == "TRANSLATION" ? "TRANS"
                              : k == "ROTAT" || k == "ROT" || k == "ROTATE" || k == "ROTATION" ? "ROTAT"
                              : k == "SCALE" ? "SCALE"
@@ -364,6 +375,8 @@ Status Translator::object(size_t open, size_t end) {
             return src_.error(*line, line->tokens[0], "SCALE components must be non-zero");
         obj[json_key] = vec3_json(v);
     }
+    if (!mesh && !material_line)
+        return src_.error(l, l.tokens[0], "expected a 'material <id>' line after the object's type");
     if (mesh && !obj.contains("FILE"))
         return src_.error(lines_[open + 1].comment ? l : lines_[open + 1], l.tokens[0],
                           "a mesh object needs its file (on the type line, or a FILE line)");

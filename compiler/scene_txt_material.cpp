@@ -226,13 +226,15 @@ Status read_material(const Source& src, const Block& block, size_t course_lines,
     }
     const Field& ior = f["IOR"].set() ? f["IOR"] : f["REFRIOR"];
     const bool refracts = c.type == "Transmissive" || c.type == "Dielectric";
-    if (ior.set() && (refracts || f["IOR"].set() || ior.v[0] > 0.0)) {
-        if (!(ior.v[0] > 0.0))
-            return src.error(*ior.line, ior.line->tokens[0], "the index of refraction must be > 0, got " + ior.line->tokens[1]);
+    if (ior.set() && ior.v[0] > 0.0) {
         out["IOR"] = ior.v[0];
         note("IOR", *ior.line);
+    } else if (ior.set() && f["IOR"].set()) {
+        return src.error(*ior.line, ior.line->tokens[0], "the index of refraction must be > 0, got " + ior.line->tokens[1]);
     } else if (refracts) {
-        src.warn(*c.why, c.why->tokens[0], "refractive material without REFRIOR: Kiln uses 1.5");
+        // The course's loader took REFRIOR 0 (or none) and refracted with it; Kiln needs an index.
+        const Line& at = ior.set() ? *ior.line : *c.why;
+        src.warn(at, at.tokens[0], "a refractive material needs an index of refraction > 0: Kiln uses 1.5");
     }
     if (f["ROUGHNESS"].set()) {
         out["ROUGHNESS"] = f["ROUGHNESS"].v[0];

@@ -392,6 +392,28 @@ TEST(SceneTxt, AMeshErrorIsReportedAtItsLine) {
     EXPECT_NE(e.find("student_extensions.txt"), std::string::npos) << e;
 }
 
+TEST(SceneTxt, ObjectLinesWhereStudentsMovedThem) {
+    // The mesh file alone on the line after `mesh`, and the material line after the transform.
+    const std::string objects = std::string(kObjects) + "\nOBJECT 2\nmesh\ntetra.obj\nTRANS 1 0 0\nmaterial 1\n";
+    TxtTranslation t;
+    ASSERT_EQ(translate(scene_text(kMaterials, kCamera, objects), t), "");
+    EXPECT_EQ(t.document["Objects"][2]["FILE"], "tetra.obj");
+    EXPECT_EQ(t.document["Objects"][2]["MATERIAL"], "1");
+    SceneIR ir;
+    ASSERT_EQ(load(scene_text(kMaterials, kCamera, objects), ir), "");
+    EXPECT_EQ(ir.triangle_positions.size(), 4u);
+}
+
+TEST(SceneTxt, RefractionWithoutAnIndexGetsOnePointFiveWithAWarning) {
+    const std::string materials = replace(kMaterials, "REFR        0\nREFRIOR     0\nEMITTANCE   0",
+                                          "REFR        1\nREFRIOR     0\nEMITTANCE   0");
+    SceneIR ir;
+    ASSERT_EQ(load(scene_text(materials), ir), "");
+    EXPECT_EQ(ir.materials[1].material.type, uint32_t(format::MaterialType::Transmissive));
+    EXPECT_FLOAT_EQ(ir.materials[1].material.ior, 1.5f);
+    EXPECT_TRUE(has_warning(ir.warnings, "inline.txt:16: REFRIOR: a refractive material needs an index"));
+}
+
 // ---- --to-json ------------------------------------------------------------------------------
 
 TEST(SceneTxt, ToJsonRoundTripCompilesToTheSameContents) {

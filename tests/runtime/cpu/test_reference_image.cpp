@@ -207,6 +207,14 @@ void print(const char* name, const Metrics& m) {
               << m.block_bound() << ", " << m.blocks << " block-channels)\n";
 }
 
+/// The acceptance test of every scene that should reproduce the reference: (a) and (b) above.
+void expect_within_bounds(const Metrics& m) {
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_LT(std::fabs(m.ratio[c] - 1.0), m.ratio_bound(c)) << "channel " << c;
+    }
+    EXPECT_LT(m.block_error, m.block_bound());
+}
+
 TEST(ReferenceImage, CornellMatchesCourseReference) {
     KILN_REQUIRE_ASSETS(assets);
     const auto ref_dir = assets / "seed-scenes/reference";
@@ -229,10 +237,7 @@ TEST(ReferenceImage, CornellMatchesCourseReference) {
     RecordProperty("mean_ratio_b", std::to_string(m.ratio[2]));
     RecordProperty("block_rel_error", std::to_string(m.block_error));
     RecordProperty("block_rel_error_noise", std::to_string(m.block_noise));
-    for (int c = 0; c < 3; ++c) {
-        EXPECT_LT(std::fabs(m.ratio[c] - 1.0), m.ratio_bound(c)) << "channel " << c;
-    }
-    EXPECT_LT(m.block_error, m.block_bound());
+    expect_within_bounds(m);
 
     // The same metrics must reject a mirrored image, a wrong field of view and an extra bounce.
     const Metrics mirror = compare(mirrored(ours), ref);
@@ -258,6 +263,26 @@ TEST(ReferenceImage, CornellMatchesCourseReference) {
     bool rejected = false;
     for (int c = 0; c < 3; ++c) rejected = rejected || std::fabs(d.ratio[c] - 1.0) > d.ratio_bound(c);
     EXPECT_TRUE(rejected) << "an extra bounce went unnoticed";
+}
+
+// The image was rendered from the 2015 starter's cornell.txt (reference/NOTES.md); compiled by the
+// legacy .txt reader (compiler/scene_txt.h) it must pass the same test. Its lens (DOF_APER 0.001,
+// DOF_DIST 6) is kept: the blur is far below a pixel.
+TEST(ReferenceImage, LegacyTxtStarterCornellMatchesCourseReference) {
+    KILN_REQUIRE_ASSETS(assets);
+    Reference ref;
+    ASSERT_TRUE(load_reference(assets / "seed-scenes/reference/REFERENCE_cornell.5000samp.png", ref));
+    const auto dir = test::temp_dir("reference-image-txt");
+    test::LoadedScene scene;
+    const Status s = test::load_scene(assets / "seed-scenes/legacy-txt/2015-starter/cornell.txt", dir, scene);
+    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_EQ(scene.view.settings->width, kRefRes);
+    ASSERT_EQ(scene.view.settings->height, kRefRes);
+    Estimate ours;
+    ASSERT_TRUE(render_batches(scene.view, scene.view.settings->max_depth, kBatches, ours).ok());
+    const Metrics m = compare(ours, ref);
+    print("2015 starter cornell.txt", m);
+    expect_within_bounds(m);
 }
 
 } // namespace
