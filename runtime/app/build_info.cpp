@@ -4,6 +4,8 @@
 
 namespace kiln::app {
 
-const char* build_commit() { return KILN_COMMIT; }
+const char* build_commit() {
+    return KILN_COMMIT;
+}
 
 } // namespace kiln::app

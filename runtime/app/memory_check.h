@@ -16,15 +16,17 @@ namespace kiln::app {
 struct HostMemoryNeed {
     uint64_t film = 0;       ///< the CPU backend's float sums (radiance and AOVs); 0 on the GPU
     uint64_t output = 0;     ///< means handed to the writer and the encoder's copies of them
-    uint64_t checkpoint = 0; ///< the copy of the sums a checkpoint writes
+    uint64_t checkpoint = 0; ///< copies of the sums: one to save a checkpoint, two to resume one
     uint64_t total() const { return film + output + checkpoint; }
 };
 
 /// What the render needs. `aov_floats`: floats per pixel of the enabled AOVs; `cpu_film`: the
 /// sums live in host memory (the CPU backend); `exr`: the output is an EXR (planes are copied
-/// per channel and compressed in memory) rather than PNGs; `checkpoint`: --checkpoint is on.
+/// per channel and compressed in memory) rather than PNGs; `state_copies`: copies of the sums
+/// held besides the film (1 for --checkpoint: the saved state; 2 for --resume: the file read and
+/// its parsed buffers).
 HostMemoryNeed host_memory_need(uint32_t width, uint32_t height, uint32_t aov_floats, bool cpu_film,
-                                bool exr, bool checkpoint);
+                                bool exr, uint32_t state_copies);
 
 /// Bytes this process can still allocate: MemAvailable of /proc/meminfo (sysinfo's free and
 /// buffer memory when that is unreadable), lowered to what RLIMIT_AS / RLIMIT_DATA leave.

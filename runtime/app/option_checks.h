@@ -18,7 +18,8 @@ inline constexpr uint32_t kMaxImageEdge = 65536;
 /// `text` is a decimal integer in [min, max]. `note` is added in parentheses (what the number is,
 /// or what 0 means: "0 = all cores"). Messages leave out the option name, which CLI11 puts in
 /// front ("--spp: must be a positive integer up to 4294967295, got '0'").
-std::string check_integer(const std::string& text, uint64_t min, uint64_t max, const char* note = nullptr);
+std::string check_integer(const std::string& text, uint64_t min, uint64_t max,
+                          const char* note = nullptr);
 
 /// `text` is a finite number of seconds, > 0 (`allow_zero` false) or >= 0.
 std::string check_seconds(const std::string& text, bool allow_zero);

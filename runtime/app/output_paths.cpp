@@ -4,7 +4,8 @@
 
 namespace kiln::app {
 
-Status check_output_path(const std::string& option, const std::string& path, const std::string& input) {
+Status check_output_path(const std::string& option, const std::string& path,
+                         const std::string& input) {
     const Status s = format::check_output_path(path, input);
     return s.ok() ? s : Status::error(option + " " + s.message());
 }

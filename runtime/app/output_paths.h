@@ -16,6 +16,7 @@ inline constexpr const char* kStdoutName = "-";
 
 /// format::check_output_path of `path` against the scene `input`, its message led by `option`
 /// ("--stats-json nope/s.json: the folder nope does not exist").
-Status check_output_path(const std::string& option, const std::string& path, const std::string& input);
+Status check_output_path(const std::string& option, const std::string& path,
+                         const std::string& input);
 
 } // namespace kiln::app

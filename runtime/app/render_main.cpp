@@ -2,24 +2,24 @@
 // Exit status: 0 success, 1 bad input file / render or write failure, 2 bad command line,
 // 128 + N stopped by signal N (SIGINT, SIGTERM) after writing the checkpoint and the partial image.
 
+#include "format/checksum.h"
 #include "format/kiln_format.h"
 #include "format/reader.h"
 #include "format/writer.h"
-#include "runtime/app/outputs.h"
-#include "runtime/app/progress.h"
-#include "runtime/app/stats.h"
 #include "runtime/app/backend.h"
 #include "runtime/app/build_info.h"
 #include "runtime/app/checkpoint.h"
-#include "format/checksum.h"
 #include "runtime/app/environment_choice.h"
 #include "runtime/app/memory_check.h"
 #include "runtime/app/option_checks.h"
 #include "runtime/app/output_paths.h"
+#include "runtime/app/outputs.h"
+#include "runtime/app/progress.h"
 #include "runtime/app/render_group.h"
 #include "runtime/app/render_options.h"
-#include "runtime/host/file_kind.h"
+#include "runtime/app/stats.h"
 #include "runtime/core/environment.h"
+#include "runtime/host/file_kind.h"
 #include "runtime/host/scene_loader.h"
 
 #include <CLI/CLI.hpp>
@@ -29,8 +29,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <exception>
+#include <filesystem>
 #include <memory>
 #include <new>
 #include <optional>
@@ -49,14 +49,17 @@ double seconds_since(Clock::time_point t0) {
 
 int fail(const std::string& message, int code = 1) {
     const app::RenderGroup* group = app::current_render_group();
-    std::fprintf(stderr, "kiln-render: %s%s\n", group ? group->message_prefix().c_str() : "", message.c_str());
-    if (group != nullptr) group->abort_if_distributed(code); // no rank waits for this one forever
+    std::fprintf(stderr, "kiln-render: %s%s\n", group ? group->message_prefix().c_str() : "",
+                 message.c_str());
+    if (group != nullptr)
+        group->abort_if_distributed(code); // no rank waits for this one forever
     return code;
 }
 
 /// Parses the command line into `opt`. Returns -1 to go on, else the exit status: 0 after --help
 /// or --version, 2 for a bad command line (CLI11's own codes, 105/106/109..., all become 2).
-int parse_command_line(int argc, char** argv, app::RenderOptions& opt, std::vector<std::string>& cuda_only) {
+int parse_command_line(int argc, char** argv, app::RenderOptions& opt,
+                       std::vector<std::string>& cuda_only) {
     CLI::App cli{"kiln-render: path traces a compiled .kiln scene", "kiln-render"};
     app::add_render_options(cli, opt);
     try {
@@ -68,7 +71,8 @@ int parse_command_line(int argc, char** argv, app::RenderOptions& opt, std::vect
     } catch (const CLI::CallForVersion& e) {
         return cli.exit(e);
     } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "kiln-render: %s\nRun kiln-render --help for the options.\n", e.what());
+        std::fprintf(stderr, "kiln-render: %s\nRun kiln-render --help for the options.\n",
+                     e.what());
         return 2;
     }
     cuda_only = app::cuda_only_options_given(cli);
@@ -76,22 +80,27 @@ int parse_command_line(int argc, char** argv, app::RenderOptions& opt, std::vect
 }
 
 /// Every file the render will write, checked before rendering (--stats-json - is stdout).
-Status check_output_paths(const app::RenderOptions& opt, const std::string& output, uint32_t aov_mask) {
+Status check_output_paths(const app::RenderOptions& opt, const std::string& output,
+                          uint32_t aov_mask) {
     KILN_TRY(app::check_output_path("-o", output, opt.scene));
     if (!app::is_exr_path(output)) {
         for (uint32_t i = 0; i < host::kAovCount; ++i) {
-            if (aov_mask & (1u << i)) KILN_TRY(app::check_output_path("-o", app::aov_png_path(output, static_cast<host::Aov>(i)), opt.scene));
+            if (aov_mask & (1u << i))
+                KILN_TRY(app::check_output_path(
+                    "-o", app::aov_png_path(output, static_cast<host::Aov>(i)), opt.scene));
         }
     }
     if (!opt.stats_json.empty() && opt.stats_json != app::kStdoutName) {
         KILN_TRY(app::check_output_path("--stats-json", opt.stats_json, opt.scene));
     }
-    if (!opt.checkpoint.empty()) KILN_TRY(app::check_output_path("--checkpoint", opt.checkpoint, opt.scene));
+    if (!opt.checkpoint.empty())
+        KILN_TRY(app::check_output_path("--checkpoint", opt.checkpoint, opt.scene));
     return Status::success();
 }
 
 /// The name of the environment map a render uses, or "none".
-std::string environment_name(const format::KilnFile& file, const SceneView& scene, uint32_t choice) {
+std::string environment_name(const format::KilnFile& file, const SceneView& scene,
+                             uint32_t choice) {
     const format::EnvironmentMap* env = active_environment(scene, choice);
     return env != nullptr ? file.string(env->name) : "none";
 }
@@ -99,7 +108,8 @@ std::string environment_name(const format::KilnFile& file, const SceneView& scen
 /// Floats per pixel of the AOVs in `mask`.
 uint32_t aov_floats(uint32_t mask) {
     uint32_t n = 0;
-    for (uint32_t i = 0; i < host::kAovCount; ++i) n += (mask & (1u << i)) ? host::kAovDescs[i].channels : 0;
+    for (uint32_t i = 0; i < host::kAovCount; ++i)
+        n += (mask & (1u << i)) ? host::kAovDescs[i].channels : 0;
     return n;
 }
 
@@ -107,13 +117,18 @@ uint32_t aov_floats(uint32_t mask) {
 Status check_memory(const app::RenderOptions& opt, const RenderSettings& rs, uint32_t aov_mask,
                     const std::string& output) {
     const bool cpu_film = app::backend_resolves_to_cpu(opt.backend) && opt.gpus.empty();
-    const app::HostMemoryNeed need = app::host_memory_need(rs.width, rs.height, aov_floats(aov_mask), cpu_film,
-                                                           app::is_exr_path(output), !opt.checkpoint.empty());
+    const uint32_t state_copies =
+        (opt.checkpoint.empty() ? 0u : 1u) + (opt.resume.empty() ? 0u : 2u);
+    const app::HostMemoryNeed need =
+        app::host_memory_need(rs.width, rs.height, aov_floats(aov_mask), cpu_film,
+                              app::is_exr_path(output), state_copies);
     std::string source;
     const uint64_t available = app::available_host_memory(source);
-    const std::string what = "a " + std::to_string(rs.width) + "x" + std::to_string(rs.height) + " render" +
-                             (aov_mask ? " with " + std::to_string(aov_floats(aov_mask)) + " AOV floats per pixel" : "") +
-                             (cpu_film ? " on the CPU" : "");
+    const std::string what =
+        "a " + std::to_string(rs.width) + "x" + std::to_string(rs.height) + " render" +
+        (aov_mask ? " with " + std::to_string(aov_floats(aov_mask)) + " AOV floats per pixel"
+                  : "") +
+        (cpu_film ? " on the CPU" : "");
     return app::check_host_memory(need, available, source, what);
 }
 
@@ -121,8 +136,10 @@ Status check_memory(const app::RenderOptions& opt, const RenderSettings& rs, uin
 /// /dev/stdout directly; the --stats text already in stdio's buffer goes first).
 Status write_stats_json(const std::string& path, const app::RenderStats& stats) {
     const std::string json = app::stats_json(stats);
-    const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(json.data()), json.size());
-    if (path != app::kStdoutName) return format::write_file_atomically(path, bytes);
+    const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(json.data()),
+                                         json.size());
+    if (path != app::kStdoutName)
+        return format::write_file_atomically(path, bytes);
     std::fflush(stdout);
     const Status s = format::write_file_atomically("/dev/stdout", bytes);
     return s.ok() ? s : Status::error("--stats-json -: " + s.message());
@@ -133,7 +150,8 @@ int run(int argc, char** argv) {
     app::RenderGroup group(argc, argv); // kiln-render-mpi: the MPI job (docs/multi-gpu.md)
     app::RenderOptions opt;
     std::vector<std::string> cuda_only;
-    if (const int code = parse_command_line(argc, argv, opt, cuda_only); code >= 0) return code;
+    if (const int code = parse_command_line(argc, argv, opt, cuda_only); code >= 0)
+        return code;
 
     uint32_t aov_mask = 0;
     for (const std::string& name : opt.aovs) {
@@ -153,7 +171,8 @@ int run(int argc, char** argv) {
         }
     }
     if (!opt.output.empty() && std::filesystem::is_directory(opt.output)) {
-        return fail(app::check_output_path("-o", opt.output, opt.scene).message()); // before the extension check
+        return fail(app::check_output_path("-o", opt.output, opt.scene)
+                        .message()); // before the extension check
     }
     if (!opt.output.empty() && !app::is_exr_path(opt.output) &&
         std::filesystem::path(opt.output).extension() != ".png") {
@@ -165,22 +184,27 @@ int run(int argc, char** argv) {
     app::RenderStats stats;
     stats.scene = opt.scene;
     // The CUDA context (~0.25 s) is created on a thread of its own while the file is mapped and
-    // validated (one device, one process; several devices and MPI ranks create theirs in the backend).
+    // validated (one device, one process; several devices and MPI ranks create theirs in the
+    // backend).
     std::optional<cuda::ContextPrewarm> prewarm;
-    if (opt.backend != "cpu" && opt.gpus.empty() && group.size() == 1 && cuda::built()) prewarm.emplace(0);
+    if (opt.backend != "cpu" && opt.gpus.empty() && group.size() == 1 && cuda::built())
+        prewarm.emplace(0);
     Clock::time_point t = Clock::now();
     format::KilnFile file;
     if (const std::string what = host::describe_non_kiln_file(opt.scene); !what.empty()) {
         return fail(opt.scene + ": " + what);
     }
-    if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) return fail(s.message());
+    if (Status s = format::KilnFile::open(opt.scene, file); !s.ok())
+        return fail(s.message());
     stats.map_validate_s = seconds_since(t);
-    if (prewarm) stats.context_prewarm_s = prewarm->join();
+    if (prewarm)
+        stats.context_prewarm_s = prewarm->join();
     stats.file_bytes = file.file_bytes().size();
 
     t = Clock::now();
     SceneView scene;
-    if (Status s = host::make_scene_view(file, scene); !s.ok()) return fail(s.message());
+    if (Status s = host::make_scene_view(file, scene); !s.ok())
+        return fail(s.message());
     stats.scene_view_s = seconds_since(t);
     stats.scene_bytes = host::scene_view_bytes(scene);
 
@@ -190,25 +214,31 @@ int run(int argc, char** argv) {
     rs.height = res_h ? res_h : ss.height;
     rs.max_depth = opt.depth ? opt.depth : ss.max_depth;
     rs.seed = opt.seed;
-    if (opt.rr == "off") rs.rr_start_depth = 0;
-    rs.integrator = static_cast<uint32_t>(opt.integrator == "bsdf" ? IntegratorMode::Bsdf : IntegratorMode::Path);
+    if (opt.rr == "off")
+        rs.rr_start_depth = 0;
+    rs.integrator = static_cast<uint32_t>(opt.integrator == "bsdf" ? IntegratorMode::Bsdf
+                                                                   : IntegratorMode::Path);
     if (!opt.env.empty()) {
         if (Status s = app::resolve_environment(file, scene, opt.env, rs.environment); !s.ok()) {
             return fail(s.message(), 2);
         }
     }
     const uint32_t spp = opt.spp ? opt.spp : ss.samples_per_pixel;
-    if (spp == 0) return fail(opt.scene + ": the scene asks for 0 samples per pixel; pass --spp");
+    if (spp == 0)
+        return fail(opt.scene + ": the scene asks for 0 samples per pixel; pass --spp");
 
     std::string output = opt.output;
     if (output.empty()) {
         std::string base = std::filesystem::path(file.string(ss.output_name)).filename().string();
-        if (base.empty()) base = std::filesystem::path(opt.scene).stem().string();
+        if (base.empty())
+            base = std::filesystem::path(opt.scene).stem().string();
         output = base + ".png";
     }
 
-    if (Status s = check_output_paths(opt, output, aov_mask); !s.ok()) return fail(s.message());
-    if (Status s = check_memory(opt, rs, aov_mask, output); !s.ok()) return fail(s.message());
+    if (Status s = check_output_paths(opt, output, aov_mask); !s.ok())
+        return fail(s.message());
+    if (Status s = check_memory(opt, rs, aov_mask, output); !s.ok())
+        return fail(s.message());
 
     app::BackendOptions bo;
     bo.kind = opt.backend;
@@ -227,14 +257,18 @@ int run(int argc, char** argv) {
     bo.wide_ordered = opt.gpu_bvh_order == "octant";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;
-    if (Status s = group.make_backend(scene, rs, bo, opt.gpus, backend); !s.ok()) return fail(s.message());
-    if (!group.root()) return group.serve(*backend); // MPI ranks 1..N-1: rank 0 drives the render
+    if (Status s = group.make_backend(scene, rs, bo, opt.gpus, backend); !s.ok())
+        return fail(s.message());
+    if (!group.root())
+        return group.serve(*backend); // MPI ranks 1..N-1: rank 0 drives the render
     app::RenderBackend& renderer = *backend;
     stats.backend = renderer.name();
     if (std::string(renderer.name()) == "cpu" && !cuda_only.empty()) {
         std::string names;
-        for (const std::string& n : cuda_only) names += (names.empty() ? "" : ", ") + n;
-        std::fprintf(stderr, "kiln-render: warning: %s %s only to the CUDA backend; ignored on the CPU\n",
+        for (const std::string& n : cuda_only)
+            names += (names.empty() ? "" : ", ") + n;
+        std::fprintf(stderr,
+                     "kiln-render: warning: %s %s only to the CUDA backend; ignored on the CPU\n",
                      names.c_str(), cuda_only.size() == 1 ? "applies" : "apply");
     }
 
@@ -256,24 +290,28 @@ int run(int argc, char** argv) {
              {"integrator", opt.integrator},
              {"env", opt.env},
              {"aov_mask", std::to_string(aov_mask)},
-             {"backend", cuda ? "cuda/" + opt.pipeline + "/textures-" + opt.gpu_textures : std::string(renderer.name())}});
+             {"backend", cuda ? "cuda/" + opt.pipeline + "/textures-" + opt.gpu_textures
+                              : std::string(renderer.name())}});
     }
     app::install_stop_handlers(); // SIGINT/SIGTERM: finish the pass, save, write the image, exit
     app::install_mapping_fault_handler(opt.scene);
     double resumed_seconds = 0.0;
     if (!opt.resume.empty()) {
         app::Checkpoint saved;
-        if (Status s = app::read_checkpoint(opt.resume, saved); !s.ok()) return fail(s.message());
-        if (Status s = app::check_checkpoint_matches(saved, opt.resume, ckpt.scene_hash, ckpt.scene_bytes,
-                                                     ckpt.settings);
+        if (Status s = app::read_checkpoint(opt.resume, saved); !s.ok())
+            return fail(s.message());
+        if (Status s = app::check_checkpoint_matches(saved, opt.resume, ckpt.scene_hash,
+                                                     ckpt.scene_bytes, ckpt.settings);
             !s.ok()) {
             return fail(s.message());
         }
         if (saved.state.samples_done > spp) {
-            return fail(opt.resume + ": the checkpoint already holds " + std::to_string(saved.state.samples_done) +
-                        " spp, more than the " + std::to_string(spp) + " asked for");
+            return fail(opt.resume + ": the checkpoint already holds " +
+                        std::to_string(saved.state.samples_done) + " spp, more than the " +
+                        std::to_string(spp) + " asked for");
         }
-        if (Status s = renderer.load_state(saved.state); !s.ok()) return fail(opt.resume + ": " + s.message());
+        if (Status s = renderer.load_state(saved.state); !s.ok())
+            return fail(opt.resume + ": " + s.message());
         resumed_seconds = saved.render_seconds;
         if (progress_on) {
             std::fprintf(stderr, "kiln-render: resuming %s at %u of %u spp\n", opt.resume.c_str(),
@@ -292,14 +330,16 @@ int run(int argc, char** argv) {
         image.height = rs.height;
         KILN_TRY(renderer.mean_radiance(image.rgb));
         for (uint32_t i = 0; i < host::kAovCount; ++i) {
-            if ((aov_mask & (1u << i)) == 0) continue;
+            if ((aov_mask & (1u << i)) == 0)
+                continue;
             KILN_TRY(renderer.mean_aov(static_cast<host::Aov>(i), image.aovs[i]));
         }
         app::OutputOptions out;
         out.path = output;
-        out.exr_type = opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
-        out.png_encoding = opt.png_encoding == "linear" ? image::PngEncoding::Linear
-                                                        : image::PngEncoding::Srgb;
+        out.exr_type =
+            opt.exr_type == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
+        out.png_encoding =
+            opt.png_encoding == "linear" ? image::PngEncoding::Linear : image::PngEncoding::Srgb;
         app::RenderMetadata meta;
         meta.spp = renderer.samples_done();
         meta.spp_requested = spp;
@@ -326,7 +366,8 @@ int run(int argc, char** argv) {
     // The first checkpoint (the state we start from) is written right away, so a checkpoint that
     // cannot be written fails now, not at the first period (the paths were checked above).
     if (!opt.checkpoint.empty()) {
-        if (Status s = save_checkpoint(0.0); !s.ok()) return fail(s.message());
+        if (Status s = save_checkpoint(0.0); !s.ok())
+            return fail(s.message());
     }
     app::PeriodicTimer checkpoint_timer(opt.checkpoint.empty() ? 0.0 : opt.checkpoint_every);
     app::PeriodicTimer partial_timer(opt.partial_every);
@@ -339,24 +380,30 @@ int run(int argc, char** argv) {
         const uint32_t first = renderer.samples_done();
         const uint32_t end = std::min<uint64_t>(spp, uint64_t{first} + pass);
         const Clock::time_point pass_start = Clock::now();
-        if (Status s = renderer.render_samples(end); !s.ok()) return fail(s.message());
+        if (Status s = renderer.render_samples(end); !s.ok())
+            return fail(s.message());
         const double pass_s = seconds_since(pass_start);
         const double elapsed = seconds_since(render_start);
-        if (first == 0) stats.time_to_first_sample_s = seconds_since(start);
+        if (first == 0)
+            stats.time_to_first_sample_s = seconds_since(start);
         const double rate =
-            elapsed > 0.0 ? static_cast<double>(renderer.rays_traced() - rays_before) / elapsed : 0.0;
+            elapsed > 0.0 ? static_cast<double>(renderer.rays_traced() - rays_before) / elapsed
+                          : 0.0;
         progress.update(renderer.samples_done(), elapsed, rate);
-        if (renderer.samples_done() < spp && (stopped_by = app::stop_signal()) != 0) break;
+        if (renderer.samples_done() < spp && (stopped_by = app::stop_signal()) != 0)
+            break;
         if (opt.time_limit > 0.0 && elapsed >= opt.time_limit && renderer.samples_done() < spp) {
             stats.time_limit_hit = true;
             break;
         }
         if (renderer.samples_done() < spp && checkpoint_timer.due(elapsed)) {
-            if (Status s = save_checkpoint(elapsed); !s.ok()) return fail(s.message());
+            if (Status s = save_checkpoint(elapsed); !s.ok())
+                return fail(s.message());
         }
         if (renderer.samples_done() < spp && partial_timer.due(elapsed)) {
             std::vector<std::string> written;
-            if (Status s = write_image(elapsed, written); !s.ok()) return fail(s.message());
+            if (Status s = write_image(elapsed, written); !s.ok())
+                return fail(s.message());
         }
         const double per_sample = pass_s / (end - first);
         double next = per_sample > 0.0 ? kPassSeconds / per_sample : 1024.0;
@@ -386,12 +433,14 @@ int run(int argc, char** argv) {
                      renderer.samples_done(), spp);
     }
     if (!opt.checkpoint.empty()) {
-        if (Status s = save_checkpoint(stats.render_s); !s.ok()) return fail(s.message());
+        if (Status s = save_checkpoint(stats.render_s); !s.ok())
+            return fail(s.message());
     }
 
     // Write.
     t = Clock::now();
-    if (Status s = write_image(stats.render_s, stats.outputs); !s.ok()) return fail(s.message());
+    if (Status s = write_image(stats.render_s, stats.outputs); !s.ok())
+        return fail(s.message());
     stats.write_s = seconds_since(t);
     stats.total_s = seconds_since(start);
 
@@ -405,11 +454,14 @@ int run(int argc, char** argv) {
     stats.russian_roulette = rs.rr_start_depth != 0;
     stats.peak_rss_bytes = app::peak_rss_bytes();
     if (progress_on) {
-        for (const std::string& p : stats.outputs) std::fprintf(stderr, "wrote %s\n", p.c_str());
+        for (const std::string& p : stats.outputs)
+            std::fprintf(stderr, "wrote %s\n", p.c_str());
     }
-    if (opt.stats) std::fputs(app::format_stats(stats).c_str(), stdout);
+    if (opt.stats)
+        std::fputs(app::format_stats(stats).c_str(), stdout);
     if (!opt.stats_json.empty()) {
-        if (Status s = write_stats_json(opt.stats_json, stats); !s.ok()) return fail(s.message());
+        if (Status s = write_stats_json(opt.stats_json, stats); !s.ok())
+            return fail(s.message());
     }
     return stopped_by != 0 ? 128 + stopped_by : 0;
 }
@@ -424,8 +476,8 @@ int main(int argc, char** argv) {
     } catch (const std::bad_alloc&) {
         std::string source;
         const uint64_t available = app::available_host_memory(source);
-        return fail("out of host memory (std::bad_alloc); " + app::format_bytes(available) + " available (" +
-                    source + "); lower --res or drop AOVs");
+        return fail("out of host memory (std::bad_alloc); " + app::format_bytes(available) +
+                    " available (" + source + "); lower --res or drop AOVs");
     } catch (const std::exception& e) {
         return fail(std::string("internal error: ") + e.what());
     }

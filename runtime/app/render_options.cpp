@@ -11,8 +11,7 @@ namespace kiln::app {
 namespace {
 
 /// A CLI11 check from one of option_checks.h's (an empty string = good).
-template <class Check>
-CLI::Validator check(Check fn, const std::string& description) {
+template <class Check> CLI::Validator check(Check fn, const std::string& description) {
     return CLI::Validator([fn](std::string& text) { return fn(text); }, description);
 }
 
@@ -25,10 +24,9 @@ CLI::Validator seconds(bool allow_zero) {
 }
 
 /// Options only the CUDA backend reads; given to a CPU render they are ignored (with a warning).
-constexpr const char* kCudaOnlyOptions[] = {"--pipeline",   "--sort",          "--shade-kernels",
-                                            "--compact",    "--samples-per-wave", "--gpu-textures",
-                                            "--gpu-bvh",    "--gpu-bvh-order", "--path-regen",
-                                            "--gpus"};
+constexpr const char* kCudaOnlyOptions[] = {
+    "--pipeline",     "--sort",    "--shade-kernels", "--compact",    "--samples-per-wave",
+    "--gpu-textures", "--gpu-bvh", "--gpu-bvh-order", "--path-regen", "--gpus"};
 
 } // namespace
 
@@ -44,7 +42,8 @@ std::string version_text() {
 std::vector<std::string> cuda_only_options_given(const CLI::App& cli) {
     std::vector<std::string> given;
     for (const char* name : kCudaOnlyOptions) {
-        if (cli.count(name) > 0) given.emplace_back(name);
+        if (cli.count(name) > 0)
+            given.emplace_back(name);
     }
     return given;
 }
@@ -53,7 +52,8 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
     // Counts the EXR header stores as OpenEXR ints (signed 32-bit) stop at INT32_MAX.
     constexpr uint64_t kInt = INT32_MAX;
     cli.set_version_flag("--version", version_text());
-    cli.add_option("scene", opt.scene, "Compiled scene (.kiln, written by kiln-compile)")->required();
+    cli.add_option("scene", opt.scene, "Compiled scene (.kiln, written by kiln-compile)")
+        ->required();
     cli.add_option("-o,--output", opt.output,
                    "Output image, .exr (linear, with AOV layers) or .png (default: FILE.png of "
                    "the scene, in the current directory)");
@@ -63,12 +63,16 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
                    "Ray-surface intersections per path, camera hit included (default: DEPTH)")
         ->check(integer(1, kInt, "intersections per path"));
     cli.add_option("--seed", opt.seed, "Random seed (default 0)")
-        ->check(integer(0, kInt, "the random seed: each value gives the same image with other noise"));
-    cli.add_option("--res", opt.res, "Resolution WxH (default: the scene's RES; each side at most 65536)")
-        ->check(check([](const std::string& t) {
-            uint32_t w = 0, h = 0;
-            return parse_resolution(t, w, h);
-        }, ""));
+        ->check(
+            integer(0, kInt, "the random seed: each value gives the same image with other noise"));
+    cli.add_option("--res", opt.res,
+                   "Resolution WxH (default: the scene's RES; each side at most 65536)")
+        ->check(check(
+            [](const std::string& t) {
+                uint32_t w = 0, h = 0;
+                return parse_resolution(t, w, h);
+            },
+            ""));
     cli.add_option("--backend", opt.backend, "auto, cuda or cpu")
         ->check(CLI::IsMember({"auto", "cuda", "cpu"}));
     cli.add_option("--threads", opt.threads, "CPU threads (default: all cores)")
@@ -93,55 +97,74 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
     cli.add_option("--rr", opt.rr, "Russian roulette: on or off")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--pipeline", opt.pipeline,
-                   "CUDA: megakernel (default: fastest on the bench, bench/results) or wavefront (a kernel per stage over path queues)")
+                   "CUDA: megakernel (default: fastest on the bench, bench/results) or wavefront "
+                   "(a kernel per stage over path queues)")
         ->check(CLI::IsMember({"wavefront", "megakernel"}));
-    cli.add_option("--sort", opt.sort, "CUDA wavefront: sort paths by material before shading (default off)")
+    cli.add_option("--sort", opt.sort,
+                   "CUDA wavefront: sort paths by material before shading (default off)")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--shade-kernels", opt.shade_kernels,
-                   "CUDA wavefront with --sort on: unified (one kernel, default) or per-class (one per material class)")
+                   "CUDA wavefront with --sort on: unified (one kernel, default) or per-class (one "
+                   "per material class)")
         ->check(CLI::IsMember({"unified", "per-class"}));
     cli.add_option("--gpu-textures", opt.gpu_textures,
-                   "CUDA: hardware (texture objects, default) or software (the CPU's sampler, bit-exact with --backend cpu)")
+                   "CUDA: hardware (texture objects, default) or software (the CPU's sampler, "
+                   "bit-exact with --backend cpu)")
         ->check(CLI::IsMember({"hardware", "software"}));
     cli.add_option("--gpu-bvh", opt.gpu_bvh,
-                   "CUDA: trace (default: the binary tree in the GPU trace layout, TraceBvhNodes; binary when absent), "
-                   "binary (the reference traversal of BvhNodes) or wide (the 8-wide compressed BVH; binary when absent)")
+                   "CUDA: trace (default: the binary tree in the GPU trace layout, TraceBvhNodes; "
+                   "binary when absent), "
+                   "binary (the reference traversal of BvhNodes) or wide (the 8-wide compressed "
+                   "BVH; binary when absent)")
         ->check(CLI::IsMember({"trace", "binary", "wide"}));
     cli.add_option("--gpu-bvh-order", opt.gpu_bvh_order,
-                   "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off (stored order)")
+                   "CUDA with --gpu-bvh wide: octant (children by ray direction, default) or off "
+                   "(stored order)")
         ->check(CLI::IsMember({"octant", "off"}));
     cli.add_option("--path-regen", opt.path_regen,
-                   "CUDA megakernel: on (a lane starts its pixel's next sample as soon as its path ends, default) or off "
+                   "CUDA megakernel: on (a lane starts its pixel's next sample as soon as its path "
+                   "ends, default) or off "
                    "(each sample waits for the warp's longest path); the same image either way")
         ->check(CLI::IsMember({"on", "off"}));
-    cli.add_option("--compact", opt.compact, "CUDA wavefront: compact ended paths out of the queue (default on)")
+    cli.add_option("--compact", opt.compact,
+                   "CUDA wavefront: compact ended paths out of the queue (default on)")
         ->check(CLI::IsMember({"on", "off"}));
     cli.add_option("--samples-per-wave", opt.samples_per_wave,
-                   "CUDA wavefront: most samples of every pixel per wave (default 4; fewer if memory is short)")
+                   "CUDA wavefront: most samples of every pixel per wave (default 4; fewer if "
+                   "memory is short)")
         ->check(integer(1, 1024, "samples of every pixel per wave"));
     cli.add_option("--integrator", opt.integrator,
-                   "path (next-event estimation + MIS, default) or bsdf (BSDF sampling only, the reference)")
+                   "path (next-event estimation + MIS, default) or bsdf (BSDF sampling only, the "
+                   "reference)")
         ->check(CLI::IsMember({"path", "bsdf"}));
-    cli.add_option("--env", opt.env,
-                   "Environment map: a name or index of the file's maps (kiln-dump lists them), or none "
-                   "(default: the scene's own)");
-    cli.add_option("--checkpoint", opt.checkpoint,
-                   "Save the render state here (atomically) periodically, on SIGINT/SIGTERM, at the "
-                   "time limit and at the end; --resume FILE continues it");
+    cli.add_option(
+        "--env", opt.env,
+        "Environment map: a name or index of the file's maps (kiln-dump lists them), or none "
+        "(default: the scene's own)");
+    cli.add_option(
+        "--checkpoint", opt.checkpoint,
+        "Save the render state here (atomically) periodically, on SIGINT/SIGTERM, at the "
+        "time limit and at the end; --resume FILE continues it");
     cli.add_option("--checkpoint-every", opt.checkpoint_every,
                    "Seconds between checkpoints (default 300)")
         ->check(seconds(false));
-    cli.add_option("--resume", opt.resume,
-                   "Continue the render saved in this checkpoint (same scene, settings and version)");
+    cli.add_option(
+        "--resume", opt.resume,
+        "Continue the render saved in this checkpoint (same scene, settings and version)");
     cli.add_option("--write-partial-images", opt.partial_every,
                    "Also write the image so far every this many seconds (atomically)")
         ->check(seconds(false));
-    cli.add_option("--gpus", opt.gpus,
-                   "CUDA: all, or a count of devices to render on (one process: a thread each; MPI: the "
-                   "ranks of a machine share them; docs/multi-gpu.md)")
-        ->check(check([](const std::string& t) {
-            return t == "all" ? std::string() : check_integer(t, 1, 1024, "or all: the CUDA devices to render on");
-        }, ""));
+    cli.add_option(
+           "--gpus", opt.gpus,
+           "CUDA: all, or a count of devices to render on (one process: a thread each; MPI: the "
+           "ranks of a machine share them; docs/multi-gpu.md)")
+        ->check(check(
+            [](const std::string& t) {
+                return t == "all"
+                           ? std::string()
+                           : check_integer(t, 1, 1024, "or all: the CUDA devices to render on");
+            },
+            ""));
 }
 
 } // namespace kiln::app

@@ -4,10 +4,12 @@ namespace kiln::host {
 namespace {
 
 constexpr const char* kScene =
-    ", not a compiled .kiln file; compile a scene first: kiln-compile SCENE.json -o SCENE.kiln, then "
+    ", not a compiled .kiln file; compile a scene first: kiln-compile SCENE.json -o SCENE.kiln, "
+    "then "
     "kiln-render SCENE.kiln (a .gltf model is named by a scene's GLTF entry; docs/scene-format.md)";
 constexpr const char* kMesh =
-    "; kiln-render takes compiled .kiln files: name the model in a scene JSON (an Objects entry with "
+    "; kiln-render takes compiled .kiln files: name the model in a scene JSON (an Objects entry "
+    "with "
     "TYPE mesh, or a GLTF entry; docs/scene-format.md) and compile that with kiln-compile";
 constexpr const char* kImage =
     "; kiln-render takes compiled .kiln files (an environment map goes into one with "

@@ -1,8 +1,8 @@
 #pragma once
 /// \file
 /// What to tell a kiln-render user whose scene file is not a `.kiln`: the kind of file it is
-/// (format::detect_file_kind, by content) and which tool takes it ("JSON text (a scene ...): compile
-/// it with kiln-compile first") instead of "bad magic".
+/// (format::detect_file_kind, by content) and which tool takes it ("JSON text (a scene ...):
+/// compile it with kiln-compile first") instead of "bad magic".
 
 #include "format/file_kind.h"
 

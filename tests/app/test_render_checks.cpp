@@ -15,7 +15,9 @@
 namespace kiln {
 namespace {
 
-bool contains(const std::string& text, std::string_view part) { return text.find(part) != std::string::npos; }
+bool contains(const std::string& text, std::string_view part) {
+    return text.find(part) != std::string::npos;
+}
 
 TEST(OptionChecks, IntegersInRangeAreAccepted) {
     EXPECT_EQ(app::check_integer("1", 1, 10), "");
@@ -56,18 +58,18 @@ TEST(OptionChecks, ResolutionNamesTheLimit) {
 
 TEST(MemoryCheck, NeedCountsFilmOutputAndCheckpoint) {
     // 10x10 pixels, 3 AOV floats: 6 floats per pixel.
-    const app::HostMemoryNeed cpu_png = app::host_memory_need(10, 10, 3, true, false, false);
+    const app::HostMemoryNeed cpu_png = app::host_memory_need(10, 10, 3, true, false, 0);
     EXPECT_EQ(cpu_png.film, 100u * 6 * 4);
     EXPECT_EQ(cpu_png.output, 100u * 6 * 4 + 2 * 100u * 3);
     EXPECT_EQ(cpu_png.checkpoint, 0u);
-    const app::HostMemoryNeed gpu_exr = app::host_memory_need(10, 10, 3, false, true, true);
+    const app::HostMemoryNeed gpu_exr = app::host_memory_need(10, 10, 3, false, true, 3);
     EXPECT_EQ(gpu_exr.film, 0u);
     EXPECT_EQ(gpu_exr.output, 3 * 100u * 6 * 4);
-    EXPECT_EQ(gpu_exr.checkpoint, 100u * 6 * 4);
+    EXPECT_EQ(gpu_exr.checkpoint, 3 * 100u * 6 * 4); // --checkpoint and --resume
 }
 
 TEST(MemoryCheck, A65536SquareFilmIsRefusedWithTheBytes) {
-    const app::HostMemoryNeed need = app::host_memory_need(65536, 65536, 0, true, false, false);
+    const app::HostMemoryNeed need = app::host_memory_need(65536, 65536, 0, true, false, 0);
     const uint64_t available = uint64_t{24} << 30; // 24 GiB, injected
     const Status s = app::check_host_memory(need, available, "test", "a 65536x65536 render");
     ASSERT_FALSE(s.ok());
@@ -90,7 +92,8 @@ TEST(OutputPaths, MessagesLeadWithTheOption) {
     const Status is_dir = app::check_output_path("-o", dir.string(), "");
     ASSERT_FALSE(is_dir.ok());
     EXPECT_EQ(is_dir.message().rfind("-o " + dir.string(), 0), 0u) << is_dir.message();
-    const Status missing = app::check_output_path("--stats-json", (dir / "nope" / "s.json").string(), "");
+    const Status missing =
+        app::check_output_path("--stats-json", (dir / "nope" / "s.json").string(), "");
     ASSERT_FALSE(missing.ok());
     EXPECT_TRUE(contains(missing.message(), "does not exist")) << missing.message();
     EXPECT_EQ(missing.message().rfind("--stats-json ", 0), 0u) << missing.message();
@@ -104,7 +107,8 @@ TEST(FileKindAdvice, EachKindNamesItsTool) {
     for (const FileKind mesh : {FileKind::Glb, FileKind::Obj, FileKind::Ply}) {
         EXPECT_TRUE(contains(host::explain_non_kiln(mesh), "name the model in a scene JSON"));
     }
-    for (const FileKind image : {FileKind::Png, FileKind::Jpeg, FileKind::RadianceHdr, FileKind::OpenExr}) {
+    for (const FileKind image :
+         {FileKind::Png, FileKind::Jpeg, FileKind::RadianceHdr, FileKind::OpenExr}) {
         EXPECT_TRUE(contains(host::explain_non_kiln(image), "--env"));
     }
 }

@@ -37,10 +37,13 @@ TEST(AovAlbedo, BlackEmitterIsZero) {
 }
 
 TEST(AovAlbedo, SurfacesGiveTheirBaseColourClampedToUnitRange) {
-    for (const MaterialType t : {MaterialType::Diffuse, MaterialType::Specular, MaterialType::Transmissive,
-                                 MaterialType::Dielectric, MaterialType::Pbr}) {
-        expect_vec3(denoiser_albedo(test::make_material(t, {0.25f, 0.5f, 0.75f})), {0.25f, 0.5f, 0.75f});
-        expect_vec3(denoiser_albedo(test::make_material(t, {1.7f, -0.2f, 1.0f})), {1.0f, 0.0f, 1.0f});
+    for (const MaterialType t :
+         {MaterialType::Diffuse, MaterialType::Specular, MaterialType::Transmissive,
+          MaterialType::Dielectric, MaterialType::Pbr}) {
+        expect_vec3(denoiser_albedo(test::make_material(t, {0.25f, 0.5f, 0.75f})),
+                    {0.25f, 0.5f, 0.75f});
+        expect_vec3(denoiser_albedo(test::make_material(t, {1.7f, -0.2f, 1.0f})),
+                    {1.0f, 0.0f, 1.0f});
     }
 }
 
