@@ -71,3 +71,9 @@ add_test(NAME Cli.MpiRanksGiveTheSingleProcessImage
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_render.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Cli.MpiRanksGiveTheSingleProcessImage PROPERTIES
     TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIP:")
+
+# Legacy .txt scenes through kiln-compile: --frame, --to-json, located errors, --lenient
+# (tests/cli/legacy_txt.sh).
+add_test(NAME Cli.LegacyTxtScenesCompileWithFrameToJsonAndLocatedErrors
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/legacy_txt.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.LegacyTxtScenesCompileWithFrameToJsonAndLocatedErrors PROPERTIES TIMEOUT 120)
