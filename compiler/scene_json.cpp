@@ -148,8 +148,13 @@ struct Loader {
     Status mesh(ObjectReader& r, const MeshRequest& req);
     Status object_material(ObjectReader& r, const std::string& name, bool required, uint32_t& material);
     Status objects(const Json& v, const std::string& ptr);
-    Status analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape);
-    Status unit_square(ObjectReader& r, const std::string& name, bool xz_plane);
+    Status analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape,
+                    uint32_t material);
+    Status unit_square(ObjectReader& r, const std::string& name, bool xz_plane, uint32_t material);
+    Status add_square(const MeshData& md, const glm::mat4& m, const std::string& name, const std::string& ptr,
+                      uint32_t material);
+    Status lights(const Json& v, const std::string& ptr);
+    Status light(const Json& v, const std::string& ptr, const std::string& name);
     Status gltf_list(const Json& v, const std::string& ptr);
     Status environment(const Json& v, const std::string& ptr);
     Status resolve(const std::string& written, const std::string& ptr, const char* what,
@@ -244,12 +249,21 @@ Status Loader::transform(ObjectReader& r, glm::mat4& m) {
     if (f) KILN_TRY(json::read_vec3(ctx, *f, p, t));
     KILN_TRY(r.find({"ROTAT", "ROT", "ROTATION", "ROTATE"}, f, p));
     if (f) KILN_TRY(json::read_vec3(ctx, *f, p, rot));
-    KILN_TRY(r.find({"SCALE"}, f, p));
+    KILN_TRY(r.find({"SCALE", "SIZE"}, f, p));
     if (f) {
         KILN_TRY(json::read_vec3(ctx, *f, p, sc));
         for (int i = 0; i < 3; ++i)
             if (sc[i] == 0.0f)
                 return ctx.error(child_pointer(p, static_cast<size_t>(i)), "SCALE components must be non-zero");
+    } else {
+        // Students' spheres by centre and radius: the unit sphere has radius 0.5.
+        KILN_TRY(r.find({"RADIUS"}, f, p));
+        if (f) {
+            float radius = 0.0f;
+            KILN_TRY(json::read_float(ctx, *f, p, radius));
+            if (!(radius > 0.0f)) return ctx.error(p, "RADIUS must be > 0, got " + f->dump());
+            sc = glm::vec3(2.0f * radius);
+        }
     }
     m = make_world_from_object(t, rot, sc);
     return Status::success();
@@ -373,9 +387,8 @@ constexpr MeshType kMeshTypes[] = {
     {"custom", MeshFormat::Unknown}, {"custom_obj", MeshFormat::Obj},  {"custom_gltf", MeshFormat::Gltf},
     {"trianglemesh", MeshFormat::Unknown}, {"triangle_mesh", MeshFormat::Unknown}};
 
-Status Loader::analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape) {
-    uint32_t material;
-    KILN_TRY(object_material(r, name, true, material));
+Status Loader::analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape,
+                        uint32_t material) {
     glm::mat4 m;
     KILN_TRY(transform(r, m));
     r.warn_unknown();
@@ -408,9 +421,7 @@ Status Loader::analytic(ObjectReader& r, const std::string& op, const std::strin
 /// of students' rect and quad intersectors and of CIS 561's SquarePlane). plane: the same square
 /// in the xz plane, normal +y (students' plane intersectors). Two triangles; two-sided like every
 /// opaque Kiln surface. docs/scene-format.md, "Objects".
-Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_plane) {
-    uint32_t material;
-    KILN_TRY(object_material(r, name, true, material));
+Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_plane, uint32_t material) {
     glm::mat4 m;
     KILN_TRY(transform(r, m));
     r.warn_unknown();
@@ -423,6 +434,13 @@ Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_pla
         md.positions = {{-h, -h, 0.0f}, {h, -h, 0.0f}, {h, h, 0.0f}, {-h, h, 0.0f}};
         md.normals.assign(4, glm::vec3(0.0f, 0.0f, 1.0f));
     }
+    return add_square(md, m, name, r.pointer(), material);
+}
+
+/// Appends the quad `md` (4 corners) as two triangles and one mesh object.
+Status Loader::add_square(const MeshData& square, const glm::mat4& m, const std::string& name, const std::string& ptr,
+                          uint32_t material) {
+    MeshData md = square;
     md.uvs = {{0.0f, 1.0f}, {1.0f, 1.0f}, {1.0f, 0.0f}, {0.0f, 0.0f}};
     md.indices = {0, 1, 2, 0, 2, 3};
     MeshScratch scratch;
@@ -434,8 +452,13 @@ Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_pla
     obj.triangle_count = result.triangles;
     obj.dropped_triangles = result.dropped;
     out.objects.push_back(obj);
-    if (result.triangles == 0) ctx.warn(r.pointer(), "the square is degenerate under its SCALE (no triangles)");
+    if (result.triangles == 0) ctx.warn(ptr, "the square is degenerate under its transform (no triangles)");
     return Status::success();
+}
+
+bool is_square_type(const std::string& type) {
+    return iequals(type, "rect") || iequals(type, "quad") || iequals(type, "rectangle") || iequals(type, "square") ||
+           iequals(type, "squareplane") || iequals(type, "plane");
 }
 
 Status Loader::objects(const Json& v, const std::string& ptr) {
@@ -457,21 +480,14 @@ Status Loader::objects(const Json& v, const std::string& ptr) {
             KILN_TRY(mesh(r, {"Objects", name, mesh_type->format}));
             continue;
         }
-        if (iequals(type, "cube") || iequals(type, "box")) {
-            KILN_TRY(analytic(r, op, name, format::AnalyticType::Box));
-            continue;
-        }
-        if (iequals(type, "sphere")) {
-            KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere));
-            continue;
-        }
-        if (iequals(type, "rect") || iequals(type, "quad") || iequals(type, "rectangle") || iequals(type, "square") ||
-            iequals(type, "squareplane")) {
-            KILN_TRY(unit_square(r, name, false));
-            continue;
-        }
-        if (iequals(type, "plane")) {
-            KILN_TRY(unit_square(r, name, true));
+        uint32_t material = format::kNone;
+        const bool box = iequals(type, "cube") || iequals(type, "box");
+        const bool square = is_square_type(type);
+        if (box || square || iequals(type, "sphere")) {
+            KILN_TRY(object_material(r, name, true, material));
+            if (box) KILN_TRY(analytic(r, op, name, format::AnalyticType::Box, material));
+            else if (square) KILN_TRY(unit_square(r, name, iequals(type, "plane"), material));
+            else KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere, material));
             continue;
         }
         // An unknown TYPE with a mesh file is a mesh object under another name.
@@ -488,9 +504,86 @@ Status Loader::objects(const Json& v, const std::string& ptr) {
                                     "; --lenient reads it as a sphere, as the course's loader does");
         ctx.warn(p, "unknown object TYPE \"" + type + "\" " + expected +
                         "; --lenient: read as a sphere, as the course's loader does");
-        KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere));
+        KILN_TRY(object_material(r, name, true, material));
+        KILN_TRY(analytic(r, op, name, format::AnalyticType::Sphere, material));
     }
     return Status::success();
+}
+
+/// A top-level "Lights" list (some students keep area lights out of Objects): each entry becomes
+/// an Emitting material "Lights/i" on its shape. A rect is either POSITION (a corner) with EDGE1
+/// and EDGE2, or the unit square under TRANS/ROTAT/SCALE; cube and sphere take the transform.
+Status Loader::light(const Json& v, const std::string& ptr, const std::string& name) {
+    if (!v.is_object()) return ctx.error(ptr, "expected a light object, got " + json::type_name(v));
+    ObjectReader r(ctx, v, ptr);
+    const Json* f;
+    std::string p;
+    std::string shape;
+    KILN_TRY(r.find({"GEOMTYPE", "GEOM_TYPE", "SHAPE"}, f, p));
+    if (f) KILN_TRY(json::read_string(ctx, *f, p, shape));
+    const Json* type_f;
+    std::string type_p;
+    KILN_TRY(r.find({"TYPE"}, type_f, type_p));
+    if (shape.empty() && type_f) KILN_TRY(json::read_string(ctx, *type_f, type_p, shape));
+    if (iequals(shape, "environment") || iequals(shape, "env") || iequals(shape, "sky")) {
+        ctx.warn(ptr, "an environment light without a map is not read (give an EnvironmentMap)");
+        return Status::success();
+    }
+    glm::vec3 color(1.0f);
+    float strength = 1.0f;
+    KILN_TRY(r.find({"EMISSION", "RADIANCE", "L"}, f, p));
+    const bool radiance = f != nullptr;
+    if (f) KILN_TRY(json::read_vec3(ctx, *f, p, color));
+    else {
+        KILN_TRY(r.find({"RGB", "COLOR", "COLOUR"}, f, p));
+        if (f) KILN_TRY(json::read_vec3(ctx, *f, p, color));
+    }
+    KILN_TRY(r.find({"EMITTANCE", "INTENSITY", "STRENGTH", "POWER"}, f, p));
+    if (f) KILN_TRY(json::read_float(ctx, *f, p, strength));
+    if (color.x < 0.0f || color.y < 0.0f || color.z < 0.0f || strength < 0.0f)
+        return ctx.error(ptr, "a light's colour and strength must be >= 0");
+    MaterialIR ir;
+    ir.name = name;
+    ir.material = make_material(format::MaterialType::Emitting, radiance ? glm::min(color, glm::vec3(1.0f)) : color);
+    for (int i = 0; i < 3; ++i) ir.material.emission[i] = color[i] * strength;
+    const uint32_t material = static_cast<uint32_t>(out.materials.size());
+    out.materials.push_back(ir);
+
+    const Json* edge1;
+    const Json* edge2;
+    std::string e1p, e2p;
+    KILN_TRY(r.find({"EDGE1", "U"}, edge1, e1p));
+    KILN_TRY(r.find({"EDGE2", "V"}, edge2, e2p));
+    if (edge1 && edge2) {
+        glm::vec3 corner(0.0f), u, w;
+        KILN_TRY(r.require({"POSITION", "CORNER", "ORIGIN"}, f, p));
+        KILN_TRY(json::read_vec3(ctx, *f, p, corner));
+        KILN_TRY(json::read_vec3(ctx, *edge1, e1p, u));
+        KILN_TRY(json::read_vec3(ctx, *edge2, e2p, w));
+        r.warn_unknown();
+        MeshData md;
+        md.positions = {corner, corner + u, corner + u + w, corner + w};
+        return add_square(md, glm::mat4(1.0f), name, ptr, material);
+    }
+    if (is_square_type(shape) || iequals(shape, "area") || iequals(shape, "arealight") || shape.empty())
+        return unit_square(r, name, iequals(shape, "plane"), material);
+    const std::string op = ptr;
+    if (iequals(shape, "sphere")) return analytic(r, op, name, format::AnalyticType::Sphere, material);
+    if (iequals(shape, "cube") || iequals(shape, "box")) return analytic(r, op, name, format::AnalyticType::Box, material);
+    return ctx.error(type_f ? type_p : ptr, "unknown light shape \"" + shape + "\" (expected rect, quad, plane, sphere or cube)");
+}
+
+Status Loader::lights(const Json& v, const std::string& ptr) {
+    if (v.is_array()) {
+        for (size_t i = 0; i < v.size(); ++i) KILN_TRY(light(v[i], child_pointer(ptr, i), "Lights/" + std::to_string(i)));
+        return Status::success();
+    }
+    if (v.is_object()) {
+        for (auto it = v.begin(); it != v.end(); ++it)
+            KILN_TRY(light(it.value(), child_pointer(ptr, it.key()), "Lights/" + it.key()));
+        return Status::success();
+    }
+    return ctx.error(ptr, "expected an array of lights, got " + json::type_name(v));
 }
 
 Status Loader::gltf_list(const Json& v, const std::string& ptr) {
@@ -556,7 +649,7 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
 }
 
 /// Top-level keys the loader reads, for the "no primitives" message.
-constexpr const char* kTopLevelKeys[] = {"Materials", "Camera", "Objects", "GLTF", "Meshes", "EnvironmentMap",
+constexpr const char* kTopLevelKeys[] = {"Materials", "Camera", "Objects", "GLTF", "Meshes", "Lights", "EnvironmentMap",
                                          "EnvMap", "Environment", "Environment_Map", "EnvironmentHDR",
                                          "Background", "Skybox"};
 
@@ -595,6 +688,8 @@ Status load_scene_json_text(const std::string& text, const std::string& path, Sc
     if (f) KILN_TRY(loader.objects(*f, p));
     KILN_TRY(r.find({"GLTF"}, f, p));
     if (f) KILN_TRY(loader.gltf_list(*f, p));
+    KILN_TRY(r.find({"Lights"}, f, p));
+    if (f) KILN_TRY(loader.lights(*f, p));
     KILN_TRY(r.find({"EnvironmentMap", "EnvMap", "Environment", "Environment_Map", "EnvironmentHDR", "Background",
                      "Skybox"},
                     f, p));

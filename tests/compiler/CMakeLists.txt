@@ -5,6 +5,10 @@ kiln_add_test(test_compiler
 kiln_add_test(test_scene_aliases
     SOURCES test_scene_aliases.cpp test_scene_corpus.cpp
     LIBS kiln_compiler)
+# rect / plane / quad traced through the runtime's scene view (camera rays, no image).
+kiln_add_test(test_scene_squares_trace
+    SOURCES test_scene_squares_trace.cpp
+    LIBS kiln_compiler kiln_runtime_core kiln_runtime_host)
 kiln_add_test(test_bvh
     SOURCES test_bvh_build.cpp test_traversal.cpp test_bvh_builders.cpp test_task_queue.cpp
     LIBS kiln_compiler kiln_runtime_core)

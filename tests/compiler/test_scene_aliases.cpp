@@ -257,6 +257,34 @@ INSTANTIATE_TEST_SUITE_P(
         SquareCase{"plane", R"("TRANS": [0, 5, 0], "SCALE": [4, 0.01, 4])", {0, 1, 0}, {-2, 5, -2}, {2, 5, 2}}),
     [](const auto& info) { return std::string(info.param.type); });
 
+TEST(SceneAliases, PositionSizeAndRadiusPlaceCubesAndSpheres) {
+    const Loaded l = load_inline(object_scene(R"({"TYPE": "cube", "MATERIAL": "w", "POSITION": [0, 5, 0], "SIZE": [10, 0.5, 2]},
+                                                 {"TYPE": "sphere", "MATERIAL": "w", "POSITION": [1, 2, 3], "RADIUS": 2})"));
+    ASSERT_TRUE(l.status.ok()) << l.status.message();
+    ASSERT_EQ(l.ir.analytics.size(), 2u);
+    EXPECT_FLOAT_EQ(l.ir.analytics[0].bounds_min[0], -5.0f);
+    EXPECT_FLOAT_EQ(l.ir.analytics[0].bounds_max[1], 5.25f);
+    EXPECT_FLOAT_EQ(l.ir.analytics[1].bounds_min[0], -1.0f);
+    EXPECT_FLOAT_EQ(l.ir.analytics[1].bounds_max[2], 5.0f);
+}
+
+TEST(SceneAliases, TopLevelLightsBecomeEmitters) {
+    const Loaded l = load_inline(object_scene(R"({"TYPE": "cube", "MATERIAL": "w"})",
+        R"(, "Lights": [{"TYPE": "rect", "EMISSION": [10, 10, 10], "POSITION": [-1.5, 9.85, -1.5],
+                          "EDGE1": [3, 0, 0], "EDGE2": [0, 0, 3]},
+                         {"TYPE": "AREA", "GEOMTYPE": "SPHERE", "RGB": [1, 0.5, 0.5], "EMITTANCE": 4,
+                          "TRANS": [0, 8, 0], "SCALE": [1, 1, 1]}])"));
+    ASSERT_TRUE(l.status.ok()) << l.status.message();
+    EXPECT_EQ(l.ir.triangle_positions.size(), 2u);
+    EXPECT_EQ(l.ir.analytics.size(), 2u);
+    ASSERT_EQ(l.ir.materials.size(), 3u);
+    EXPECT_EQ(l.ir.materials[1].material.type, static_cast<uint32_t>(MaterialType::Emitting));
+    EXPECT_FLOAT_EQ(l.ir.materials[1].material.emission[0], 10.0f);
+    EXPECT_FLOAT_EQ(l.ir.materials[2].material.emission[1], 2.0f);
+    for (const float* v : {l.ir.triangle_positions[0].p0, l.ir.triangle_positions[0].p1, l.ir.triangle_positions[0].p2})
+        EXPECT_FLOAT_EQ(v[1], 9.85f);
+}
+
 /// A scratch folder with the tetrahedron under `rel`.
 fs::path tree_with_mesh(const std::string& name, const std::string& rel) {
     const fs::path dir = kiln::test::temp_dir(name);

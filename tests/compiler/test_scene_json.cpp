@@ -333,11 +333,12 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(SceneJson, UnknownKeysWarnWithPointer) {
     SceneIR ir;
     const std::string mats = R"("white": {"TYPE": "Diffuse", "RGB": [1, 1, 1], "SHINY": 3})";
-    ASSERT_EQ(load_error(scene(mats, kCamera, kCube, R"(, "Lights": [])"), &ir), "");
+    // (A top-level "Lights" list is read since issue 15; "Notes" is not.)
+    ASSERT_EQ(load_error(scene(mats, kCamera, kCube, R"(, "Notes": [])"), &ir), "");
     bool mat = false, top = false;
     for (const std::string& w : ir.warnings) {
         mat |= w.find("inline.json: /Materials/white/SHINY") != std::string::npos;
-        top |= w.find("inline.json: /Lights") != std::string::npos;
+        top |= w.find("inline.json: /Notes") != std::string::npos;
     }
     EXPECT_TRUE(mat);
     EXPECT_TRUE(top);
