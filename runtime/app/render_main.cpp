@@ -161,7 +161,9 @@ int run(int argc, char** argv) {
         } else if (host::aov_from_name(name, aov)) {
             aov_mask |= host::aov_bit(aov);
         } else {
-            return fail("--aov: unknown AOV '" + name + "'", 2);
+            std::string names;
+            for (const host::AovDesc& d : host::kAovDescs) names += std::string(d.name) + ", ";
+            return fail("--aov: unknown AOV '" + name + "' (" + names + "or all)", 2);
         }
     }
     uint32_t res_w = 0, res_h = 0;
