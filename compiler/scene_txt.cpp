@@ -8,6 +8,7 @@
 #include "compiler/scene_txt_material.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -22,6 +23,9 @@ using txt::Block;
 using txt::Line;
 using txt::Source;
 using txt::SourceMap;
+
+/// A frame number or an id: a whole number in [0, 2^31) (checked before any integer conversion).
+bool is_index(double v) { return v >= 0.0 && v < 2147483648.0 && v == std::floor(v); }
 
 /// Index one past the block opened at lines[open]: the first blank line or block opener.
 size_t block_end(const std::vector<Line>& lines, size_t open) {
@@ -63,7 +67,7 @@ Status select_frame(const Source& src, const std::vector<Line>& lines, size_t fi
             uint64_t k = 0;
             double v;
             KILN_TRY(src.number(l, v));
-            if (v < 0.0 || v != static_cast<double>(static_cast<uint64_t>(v)))
+            if (!is_index(v))
                 return src.error(l, l.tokens[0], "expected a frame number (0, 1, ...), got " + l.tokens[1]);
             k = static_cast<uint64_t>(v);
             frames.push_back(k);
@@ -153,7 +157,7 @@ Status Translator::material(size_t open, size_t end) {
     if (l.tokens.size() < 2) return src_.error(l, l.tokens[0], "expected MATERIAL <id>");
     const std::string id = l.tokens[1];
     double v;
-    if (!txt::parse_number(id, v) || v < 0.0 || v != static_cast<double>(static_cast<int64_t>(v)))
+    if (!txt::parse_number(id, v) || !is_index(v))
         return src_.error(l, l.tokens[0], "expected a material id (0, 1, ...), got " + id);
     const std::string name = std::to_string(static_cast<int64_t>(v));
     if (materials_.contains(name)) return src_.error(l, l.tokens[0], "material " + name + " is defined twice");
@@ -313,7 +317,7 @@ Status Translator::object_type(const Line& line, Json& obj, const std::string& p
 Status Translator::object_material(const Line& line, bool mesh, const std::string& ptr, Json& obj) {
     double id;
     if (line.tokens.size() < 2 || !txt::parse_number(line.tokens[1], id) ||
-        id != static_cast<double>(static_cast<int64_t>(id)) || id < -1.0)
+        (id != -1.0 && !is_index(id)))
         return src_.error(line, line.tokens[0], "expected material <id>");
     if (id < 0.0) {
         if (!mesh) return src_.error(line, line.tokens[0], "material -1 (the file's own) needs a mesh");
