@@ -44,6 +44,7 @@ set(KILN_COMPILER_SOURCES
     scene_materials.cpp
     scene_paths.cpp
     scene_txt.cpp
+    scene_txt_convert.cpp
     scene_txt_lines.cpp
     scene_txt_material.cpp
     texture_import.cpp

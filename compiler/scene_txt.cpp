@@ -1,10 +1,10 @@
 /// \file
 /// Legacy `.txt` scenes: the block structure, the camera and the objects, translated to the
-/// course JSON; materials are in scene_txt_material.cpp.
+/// course JSON; materials are in scene_txt_material.cpp, loading and --to-json in
+/// scene_txt_convert.cpp.
 
 #include "compiler/scene_txt.h"
 
-#include "compiler/scene_json.h"
 #include "compiler/scene_txt_material.h"
 
 #include <algorithm>
@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 
 namespace kiln::compiler {
 
@@ -397,32 +396,6 @@ Status Translator::check_materials() {
     return Status::success();
 }
 
-/// "file: /pointer: message" from the JSON front end, as "file:line: TOKEN: message" when the
-/// pointer (or the nearest enclosing one) came from a line.
-std::string relocate(const std::string& message, const std::string& path, const SourceMap& sources) {
-    const std::string prefix = path + ": /";
-    if (message.compare(0, prefix.size(), prefix) != 0) return message;
-    const size_t colon = message.find(": ", prefix.size());
-    if (colon == std::string::npos) return message;
-    const std::string pointer = message.substr(path.size() + 2, colon - path.size() - 2);
-    const std::pair<std::string, std::string>* best = nullptr;
-    for (const auto& s : sources) {
-        const bool encloses = pointer.compare(0, s.first.size(), s.first) == 0 &&
-                              (pointer.size() == s.first.size() || pointer[s.first.size()] == '/');
-        if (encloses && (!best || s.first.size() > best->first.size())) best = &s;
-    }
-    return best ? best->second + message.substr(colon) : message;
-}
-
-Status read_text(const std::string& path, std::string& text) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return Status::error(path + ": cannot open scene file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    text = ss.str();
-    return Status::success();
-}
-
 } // namespace
 
 bool looks_like_txt_scene(const std::string& text) {
@@ -453,65 +426,6 @@ Status translate_txt_scene(const std::string& text, const std::string& path, con
     const std::vector<Line> lines = txt::split_lines(text);
     Translator t(src, lines, options, out);
     return t.run();
-}
-
-Status load_scene_txt_text(const std::string& text, const std::string& path, const TxtSceneOptions& options,
-                           SceneIR& out) {
-    TxtTranslation t;
-    KILN_TRY(translate_txt_scene(text, path, options, t));
-    const size_t first = out.warnings.size();
-    const Status s = load_scene_json_text(t.document.dump(), path, out, SceneLoadOptions{options.lenient, options.search_paths});
-    for (size_t i = first; i < out.warnings.size(); ++i) out.warnings[i] = relocate(out.warnings[i], path, t.sources);
-    out.warnings.insert(out.warnings.begin() + static_cast<std::ptrdiff_t>(first), t.warnings.begin(), t.warnings.end());
-    if (!s.ok()) return Status::error(relocate(s.message(), path, t.sources));
-    return Status::success();
-}
-
-Status load_scene_txt(const std::string& path, const TxtSceneOptions& options, SceneIR& out) {
-    std::string text;
-    KILN_TRY(read_text(path, text));
-    return load_scene_txt_text(text, path, options, out);
-}
-
-Status write_txt_scene_as_json(const std::string& txt_path, const std::string& json_path,
-                               const TxtSceneOptions& options, uint64_t& bytes_written,
-                               std::vector<std::string>& warnings) {
-    namespace fs = std::filesystem;
-    const fs::path from = fs::absolute(fs::path(txt_path)).parent_path().lexically_normal();
-    const fs::path to = fs::absolute(fs::path(json_path)).parent_path().lexically_normal();
-    if (fs::absolute(fs::path(txt_path)).lexically_normal() == fs::absolute(fs::path(json_path)).lexically_normal())
-        return Status::error(json_path + ": --to-json would overwrite its own input; give another -o");
-    std::string text;
-    KILN_TRY(read_text(txt_path, text));
-    TxtTranslation t;
-    KILN_TRY(translate_txt_scene(text, txt_path, options, t));
-    warnings.insert(warnings.end(), t.warnings.begin(), t.warnings.end());
-    // Mesh paths are relative to the scene file; keep them valid from where the JSON goes.
-    for (Json& obj : t.document["Objects"]) {
-        if (!obj.contains("FILE") || from == to) continue;
-        const fs::path p = obj["FILE"].get<std::string>();
-        if (p.is_absolute()) continue;
-        const fs::path rebased = (from / p).lexically_normal().lexically_relative(to);
-        obj["FILE"] = rebased.empty() ? (from / p).lexically_normal().generic_string() : rebased.generic_string();
-    }
-    const std::string json = t.document.dump(4) + "\n";
-    const std::string tmp = json_path + ".tmp";
-    {
-        std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
-        if (!o || !o.write(json.data(), static_cast<std::streamsize>(json.size())) || !o.flush()) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            return Status::error(json_path + ": cannot write the JSON scene");
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, json_path, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        return Status::error(json_path + ": cannot write the JSON scene (" + ec.message() + ")");
-    }
-    bytes_written = json.size();
-    return Status::success();
 }
 
 } // namespace kiln::compiler
