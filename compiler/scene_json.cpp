@@ -336,7 +336,13 @@ Status Loader::object_material(ObjectReader& r, const std::string& name, bool re
     KILN_TRY(required ? r.require({"MATERIAL"}, f, p) : r.find({"MATERIAL"}, f, p));
     if (!f) return Status::success();
     std::string mat;
-    // Some students' mesh objects list one material per file part; a single one is the override.
+    // Some students' mesh objects list one material per file part; a single one is the override,
+    // several leave the file's own materials (Kiln cannot tell which part each names).
+    if (f->is_array() && !required && f->size() > 1) {
+        ctx.warn(p, "a MATERIAL list of " + std::to_string(f->size()) + " (one per part) is not read; the mesh file's "
+                                                                        "own materials are used");
+        return Status::success();
+    }
     if (f->is_array() && f->size() == 1 && (*f)[0].is_string()) {
         mat = (*f)[0].get<std::string>();
         ctx.warn(p, "a one-element MATERIAL list read as the material \"" + mat + "\"");
@@ -344,9 +350,17 @@ Status Loader::object_material(ObjectReader& r, const std::string& name, bool re
         KILN_TRY(json::read_string(ctx, *f, p, mat));
     }
     const auto it = material_ids.find(mat);
-    if (it == material_ids.end())
-        return ctx.error(p, "object '" + name + "' names material '" + mat + "', which /Materials does not define");
-    material = it->second;
+    if (it != material_ids.end()) {
+        material = it->second;
+        return Status::success();
+    }
+    const std::string missing = "object '" + name + "' names material '" + mat + "', which /Materials does not define";
+    // The course loader's MatNameToID[name] silently reads the first material for a typo.
+    if (!options.lenient || out.materials.empty())
+        return ctx.error(p, missing + (out.materials.empty() ? "" : " (--lenient uses the first material, as the "
+                                                                    "course's loader does)"));
+    ctx.warn(p, missing + "; --lenient: the first material '" + out.materials[0].name + "', as the course's loader does");
+    material = 0;
     return Status::success();
 }
 

@@ -406,7 +406,13 @@ Status read_course_material(const Context& ctx, const Json& v, const std::string
     MaterialReading m{ctx, ObjectReader(ctx, v, ptr), {}, {}};
     const Json* f;
     std::string type_p;
-    KILN_TRY(m.r.require({"TYPE"}, f, type_p));
+    KILN_TRY(m.r.find({"TYPE"}, f, type_p));
+    if (!f && lenient) { // the course loader's `p["TYPE"] == ...` matches nothing: a black material
+        ctx.warn(ptr, "no TYPE; --lenient: rendered black, as the course's loader does");
+        out = make_material(MaterialType::Diffuse, glm::vec3(0.0f));
+        return Status::success();
+    }
+    if (!f) return ctx.error(ptr, "missing required key \"TYPE\" (--lenient renders it black, as the course's loader does)");
     std::string type_s;
     KILN_TRY(json::read_string(ctx, *f, type_p, type_s));
     const TypeName* name = find_type(type_s);

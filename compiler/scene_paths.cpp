@@ -130,6 +130,36 @@ bool try_bases(const std::vector<Base>& bases, const fs::path& rel, const std::v
     return false;
 }
 
+/// Files named like `written` (any letter case; without an extension, any of `extensions`, or any
+/// extension when that is empty) under `roots`, each walk bounded in entries and depth.
+std::vector<fs::path> same_name_files(const std::vector<fs::path>& roots, const fs::path& written,
+                                      const std::vector<std::string>& extensions) {
+    const std::string want = lower(written.filename().string());
+    const bool want_stem = !written.has_extension();
+    std::vector<fs::path> hits;
+    size_t visited = 0;
+    std::error_code ec;
+    for (const fs::path& root : roots) {
+        fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec);
+        for (; !ec && it != fs::recursive_directory_iterator() && visited < kMaxEntriesVisited; it.increment(ec)) {
+            ++visited;
+            const std::string name = it->path().filename().string();
+            if (it.depth() >= kMaxDepth || (!name.empty() && name[0] == '.')) {
+                if (it->is_directory(ec)) it.disable_recursion_pending();
+                continue;
+            }
+            const std::string ext = lower(it->path().extension().string());
+            const bool ext_ok = extensions.empty() || std::find(extensions.begin(), extensions.end(), ext) != extensions.end();
+            const bool match = lower(name) == want || (want_stem && ext_ok && lower(it->path().stem().string()) == want);
+            if (match && it->is_regular_file(ec) &&
+                std::find(hits.begin(), hits.end(), it->path().lexically_normal()) == hits.end())
+                hits.push_back(it->path().lexically_normal());
+        }
+        ec.clear();
+    }
+    return hits;
+}
+
 } // namespace
 
 bool find_asset(const AssetSearch& search, const std::string& written, const std::vector<std::string>& extensions,
@@ -149,25 +179,36 @@ bool find_asset(const AssetSearch& search, const std::string& written, const std
     }
     // A path from the author's machine ("C:/Users/.../scenes/models/x.gltf", "/home/...") or one
     // with extra leading folders: its trailing components under any base.
+    // An absolute-looking path may also be a folder + "/obj/x.obj" concatenation in its author's
+    // loader: its whole relative part is tried too.
     const size_t n = component_count(rel);
     std::vector<Base> bases = primary_bases(search);
     const std::vector<Base> more = fallback_bases(search);
     bases.insert(bases.end(), more.begin(), more.end());
-    for (size_t drop = 1; drop < n; ++drop)
+    const bool rooted = rel.is_absolute() || rel.has_root_name() || rel.has_root_directory();
+    for (size_t drop = rooted ? 0 : 1; drop < n; ++drop)
         if (try_bases(bases, drop_leading(rel, drop), extensions, false, found)) {
             found.note = "'" + rel.generic_string() + "' not found; using '" + found.path + "' (its last " +
                          std::to_string(n - drop) + " path component(s) under " +
                          found.note.substr(found.note.rfind("relative to ") + 12);
             return true;
         }
-    return false;
+    // Loaders that put a fixed folder in front of the name ("../models/" + name + ".obj"): the one
+    // file of that name in the scene's repository (the JSON folder's parent), if it is the only one.
+    std::error_code ec;
+    const fs::path scene = fs::absolute(search.scene_dir.empty() ? fs::path(".") : fs::path(search.scene_dir), ec);
+    const fs::path repo = scene.parent_path() != scene.root_path() ? scene.parent_path() : scene;
+    const std::vector<fs::path> hits = same_name_files({repo}, rel, extensions);
+    if (hits.size() != 1) return false;
+    found.path = hits[0].string();
+    found.note = "'" + rel.generic_string() + "' not found; using '" + found.path +
+                 "', the only file of that name under " + repo.string();
+    return true;
 }
 
 std::string describe_missing_asset(const AssetSearch& search, const std::string& written) {
     std::string w = written;
     std::replace(w.begin(), w.end(), '\\', '/');
-    const std::string want = lower(fs::path(w).filename().string());
-    const bool want_stem = !fs::path(w).has_extension();
     std::error_code ec;
     const fs::path scene = fs::absolute(search.scene_dir.empty() ? fs::path(".") : fs::path(search.scene_dir), ec);
     // The scene's folder first, so its own tree is searched before the budget goes; then two
@@ -179,26 +220,7 @@ std::string describe_missing_asset(const AssetSearch& search, const std::string&
         roots.push_back(top);
     }
     for (const std::string& d : search.search_paths) roots.push_back(fs::absolute(d, ec));
-
-    std::vector<fs::path> hits;
-    size_t visited = 0;
-    for (const fs::path& root : roots) {
-        fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec);
-        for (; !ec && it != fs::recursive_directory_iterator() && visited < kMaxEntriesVisited; it.increment(ec)) {
-            ++visited;
-            const std::string name = it->path().filename().string();
-            if (it.depth() >= kMaxDepth || (!name.empty() && name[0] == '.')) {
-                if (it->is_directory(ec)) it.disable_recursion_pending();
-                continue;
-            }
-            const std::string l = lower(name);
-            const bool match = l == want || (want_stem && lower(it->path().stem().string()) == want);
-            if (match && it->is_regular_file(ec) &&
-                std::find(hits.begin(), hits.end(), it->path().lexically_normal()) == hits.end())
-                hits.push_back(it->path().lexically_normal());
-        }
-        ec.clear();
-    }
+    std::vector<fs::path> hits = same_name_files(roots, fs::path(w), {});
     // Nearest first: fewest path components away from the scene's folder.
     auto distance = [&](const fs::path& p) { return component_count(p.lexically_relative(scene)); };
     std::stable_sort(hits.begin(), hits.end(), [&](const fs::path& a, const fs::path& b) { return distance(a) < distance(b); });

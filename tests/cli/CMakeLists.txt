@@ -48,9 +48,9 @@ endforeach()
 add_test(NAME Cli.WarningsBeforeAnErrorArePrinted
          COMMAND sh -c "$<TARGET_FILE:kiln-compile> ${PROJECT_SOURCE_DIR}/tests/data/scenes/bad_alias_then_missing.json -o ${CMAKE_CURRENT_BINARY_DIR}/alias.kiln 2>&1; test $? -eq 1 && test ! -e ${CMAKE_CURRENT_BINARY_DIR}/alias.kiln && echo EXIT_ONE")
 set_tests_properties(Cli.WarningsBeforeAnErrorArePrinted PROPERTIES
-    PASS_REGULAR_EXPRESSION "warning: [^\n]*read as Dielectric \\(IOR 1.5 from \"ETA\"\\).*error: [^\n]*/Objects/1/FILENAME: mesh file 'tetra.ply' not found.*EXIT_ONE")
+    PASS_REGULAR_EXPRESSION "warning: [^\n]*read as Dielectric \\(IOR 1.5 from \"ETA\"\\).*error: [^\n]*/Objects/1/FILENAME: mesh file 'nowhere.ply' not found.*EXIT_ONE")
 add_test(NAME Cli.SearchPathFindsTheMesh
-         COMMAND sh -c "$<TARGET_FILE:kiln-compile> --search-path ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes ${PROJECT_SOURCE_DIR}/tests/data/scenes/bad_alias_then_missing.json -o ${CMAKE_CURRENT_BINARY_DIR}/alias_found.kiln 2>&1 && test -s ${CMAKE_CURRENT_BINARY_DIR}/alias_found.kiln && echo COMPILED")
+         COMMAND sh -c "$<TARGET_FILE:kiln-compile> --search-path ${PROJECT_SOURCE_DIR}/tests/data/scenes/meshes ${PROJECT_SOURCE_DIR}/tests/data/scenes/search_path_scene.json -o ${CMAKE_CURRENT_BINARY_DIR}/alias_found.kiln 2>&1 && test -s ${CMAKE_CURRENT_BINARY_DIR}/alias_found.kiln && echo COMPILED")
 set_tests_properties(Cli.SearchPathFindsTheMesh PROPERTIES
     PASS_REGULAR_EXPRESSION "relative to --search-path .*COMPILED")
 # --max-memory: past the bound the compile ends with a message, exit 1 and no output (or temporary).

@@ -367,6 +367,36 @@ TEST(SceneAliases, ForeignAbsolutePathsResolveByTheirTail) {
     EXPECT_TRUE(l.warned("path component(s)")) << l.warnings();
 }
 
+TEST(SceneAliases, RootedPathsAreAlsoTriedUnderTheScenesFolder) {
+    // A loader that concatenates the JSON's folder and "/obj/x.obj".
+    const fs::path dir = tree_with_mesh("alias-rooted", "scenes/obj/tetra.ply");
+    const Loaded l = load(object_scene(R"({"TYPE": "obj", "PATH": "/obj/tetra.ply", "MATERIAL": "w"})"),
+                          dir / "scenes" / "s.json");
+    ASSERT_FALSE(l.status.ok()); // TYPE obj with a .ply file: the path was found, the TYPE does not match
+    EXPECT_NE(l.status.message().find("does not match the object's TYPE"), std::string::npos) << l.status.message();
+    EXPECT_TRUE(l.warned("/obj/tetra.ply' not found; using")) << l.warnings();
+}
+
+TEST(SceneAliases, MaterialListsKeepTheFilesMaterials) {
+    const fs::path dir = tree_with_mesh("alias-material-list", "scenes/tetra.ply");
+    const Loaded l = load(object_scene(R"({"TYPE": "mesh", "PATH": "tetra.ply", "MATERIAL": ["w", "w"]})"),
+                          dir / "scenes" / "s.json");
+    ASSERT_TRUE(l.status.ok()) << l.status.message();
+    EXPECT_TRUE(l.warned("own materials are used")) << l.warnings();
+    EXPECT_EQ(l.ir.materials[l.ir.triangle_attributes[0].material].name, "kiln/default_diffuse");
+}
+
+TEST(SceneAliases, UndefinedMaterialIsTheFirstWithLenient) {
+    const std::string text = object_scene(R"({"TYPE": "sphere", "MATERIAL": "typo"})");
+    const Loaded strict = load_inline(text);
+    ASSERT_FALSE(strict.status.ok());
+    EXPECT_NE(strict.status.message().find("--lenient uses the first material"), std::string::npos);
+    const Loaded lenient = load_inline(text, true);
+    ASSERT_TRUE(lenient.status.ok()) << lenient.status.message();
+    EXPECT_EQ(lenient.ir.analytics[0].material, 0u);
+    EXPECT_TRUE(lenient.warned("the first material 'w'")) << lenient.warnings();
+}
+
 TEST(SceneAliases, SearchPathIsUsed) {
     const fs::path dir = tree_with_mesh("alias-search-path", "elsewhere/deep/tetra.ply");
     fs::create_directories(dir / "a" / "b" / "c" / "d" / "e" / "scenes");
@@ -380,9 +410,21 @@ TEST(SceneAliases, SearchPathIsUsed) {
     EXPECT_TRUE(l.warned("--search-path")) << l.warnings();
 }
 
+TEST(SceneAliases, TheOnlyFileOfThatNameInTheRepositoryIsUsed) {
+    // A loader that prefixed a fixed folder: "../models/" + name + ".obj".
+    const fs::path dir = tree_with_mesh("alias-unique", "project/models/tetra.ply");
+    fs::create_directories(dir / "project" / "scenes");
+    const Loaded l = load(object_scene(R"({"TYPE": "mesh", "MESH": "tetra", "MATERIAL": "w"})"),
+                          dir / "project" / "scenes" / "s.json");
+    ASSERT_TRUE(l.status.ok()) << l.status.message();
+    EXPECT_TRUE(l.warned("the only file of that name")) << l.warnings();
+}
+
 TEST(SceneAliases, NotFoundListsFilesOfThatName) {
     const fs::path dir = tree_with_mesh("alias-candidates", "project/assets/misc/tetra.ply");
     fs::create_directories(dir / "project" / "scenes");
+    fs::create_directories(dir / "project" / "old");
+    fs::copy_file(dir / "project" / "assets" / "misc" / "tetra.ply", dir / "project" / "old" / "tetra.ply");
     const Loaded l = load(object_scene(R"({"TYPE": "mesh", "FILE": "meshes/tetra.ply", "MATERIAL": "w"})"),
                           dir / "project" / "scenes" / "s.json");
     ASSERT_FALSE(l.status.ok());
