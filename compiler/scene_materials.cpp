@@ -311,6 +311,11 @@ MaterialType resolve_type(MaterialReading& m, Family family, const Params& q) {
     }
     if (family == Family::Specular && is_fraction(q.transmission))
         m.refuse("TRANSMISSION " + number_text(q.transmission) + " on a mirror mixes lobes");
+    if (family == Family::Specular && q.have_spec && q.have_rgb && q.spec_rgb == glm::vec3(0.0f) &&
+        q.rgb != glm::vec3(0.0f)) {
+        m.notes.push_back("\"" + q.spec_key + "\" black: a diffuse surface of RGB");
+        return MaterialType::Diffuse;
+    }
     if (family == Family::Diffuse && q.reflect_flag == 1.0f) {
         m.notes.push_back(q.reflect_key + " 1");
         return MaterialType::Specular;
@@ -332,10 +337,10 @@ Status resolve_color(MaterialReading& m, MaterialType type, Family family, const
     const bool tint = type == MaterialType::Specular || type == MaterialType::Transmissive ||
                       type == MaterialType::Dielectric;
     if (tint && q.have_spec) {
-        if (q.have_rgb && q.rgb != q.spec_rgb)
+        if (q.have_rgb && q.rgb != q.spec_rgb && q.rgb != glm::vec3(0.0f) && q.spec_rgb != glm::vec3(0.0f))
             m.refuse("\"" + q.spec_key + "\" and a different RGB on one " + type_label(type) +
                      " (Kiln's has one colour)");
-        if (!q.have_rgb) m.notes.push_back("colour from \"" + q.spec_key + "\"");
+        if (!q.have_rgb || q.rgb == glm::vec3(0.0f)) m.notes.push_back("colour from \"" + q.spec_key + "\"");
         out = q.spec_rgb;
         return Status::success();
     }

@@ -130,6 +130,12 @@ INSTANTIATE_TEST_SUITE_P(
                   MaterialType::Dielectric, {1, 1, 1}, 1.6f, 0.0f, 0.0f, "read as Dielectric (colour from \"SPEC_RGB\")"},
         AliasCase{"DielectricWithoutAnyColour", R"({"TYPE": "Dielectric", "IOR": 1.6, "ROUGHNESS": 0.0})",
                   MaterialType::Dielectric, {1, 1, 1}, 1.6f, 0.0f, 0.0f, ""},
+        AliasCase{"SpecularWithBlackSpecularColourIsDiffuse",
+                  R"({"TYPE": "Specular", "RGB": [0.98, 0.98, 0.98], "ROUGHNESS": 1.0, "SPECULAR_COLOR": [0, 0, 0]})",
+                  MaterialType::Diffuse, {0.98f, 0.98f, 0.98f}, 1.5f, 1.0f, 0.0f, "a diffuse surface of RGB"},
+        AliasCase{"SpecularWithBlackRgbReadsItsSpecularColour",
+                  R"({"TYPE": "Specular", "RGB": [0, 0, 0], "SPECULAR_COLOR": [0.9, 0.9, 0.9]})",
+                  MaterialType::Specular, {0.9f, 0.9f, 0.9f}, 1.5f, 0.0f, 0.0f, "colour from \"SPECULAR_COLOR\""},
         AliasCase{"KilnTypesStaySilent", R"({"TYPE": "Pbr", "RGB": [0.5, 0.5, 0.5], "METALLIC": 1, "ROUGHNESS": 0.3})",
                   MaterialType::Pbr, {0.5f, 0.5f, 0.5f}, 1.5f, 0.3f, 1.0f, ""}),
     [](const auto& info) { return std::string(info.param.name); });
@@ -185,7 +191,7 @@ INSTANTIATE_TEST_SUITE_P(
                                  R"({"TYPE": "Refractive", "RGB": [1, 1, 1], "REFLECTIVE": 0.15, "REFRACTIVE": 0.8})",
                                  "fractions"},
                       Unfaithful{"MirrorWithTwoColours",
-                                 R"({"TYPE": "Specular", "RGB": [0.98, 0.98, 0.98], "SPECULAR_COLOR": [0, 0, 0]})",
+                                 R"({"TYPE": "Specular", "RGB": [0.98, 0.98, 0.98], "SPECULAR_COLOR": [0.5, 0.2, 0.1]})",
                                  "different RGB"}),
     [](const auto& info) { return std::string(info.param.name); });
 
