@@ -304,6 +304,7 @@ Status Translator::object_type(const Line& line, Json& obj, const std::string& p
     note(ptr + "/TYPE", line);
     for (const std::string& t : line.tokens)
         if (is_mesh_path(t)) {
+            KILN_TRY(src_.text(line, t, t));
             std::string p = t;
             std::replace(p.begin(), p.end(), '\\', '/');
             obj["FILE"] = p;
@@ -341,6 +342,7 @@ Status Translator::object(size_t open, size_t end) {
     for (++i; i < end && lines_[i].comment;) ++i;
     // `mesh` then the file on a line of its own (a student habit).
     if (mesh && !obj.contains("FILE") && i < end && is_mesh_path(lines_[i].tokens[0])) {
+        KILN_TRY(src_.text(lines_[i], lines_[i].tokens[0], lines_[i].tokens[0]));
         obj["FILE"] = lines_[i].tokens[0];
         note(ptr + "/FILE", lines_[i++]);
     }

@@ -33,6 +33,10 @@ std::string relocate(const std::string& message, const std::string& path, const 
     return best ? best->second + message.substr(colon) : message;
 }
 
+/// The document as text. The reader refuses malformed UTF-8 with its line before this; replacing
+/// any that got through keeps nlohmann from throwing.
+std::string dump(const Json& doc, int indent) { return doc.dump(indent, ' ', false, Json::error_handler_t::replace); }
+
 Status read_text(const std::string& path, std::string& text) {
     std::ifstream in(path, std::ios::binary);
     if (!in) return Status::error(path + ": cannot open scene file");
@@ -49,7 +53,7 @@ Status load_scene_txt_text(const std::string& text, const std::string& path, con
     TxtTranslation t;
     KILN_TRY(translate_txt_scene(text, path, options, t));
     const size_t first = out.warnings.size();
-    const Status s = load_scene_json_text(t.document.dump(), path, out, SceneLoadOptions{options.lenient, options.search_paths});
+    const Status s = load_scene_json_text(dump(t.document, -1), path, out, SceneLoadOptions{options.lenient, options.search_paths});
     for (size_t i = first; i < out.warnings.size(); ++i) out.warnings[i] = relocate(out.warnings[i], path, t.sources);
     out.warnings.insert(out.warnings.begin() + static_cast<std::ptrdiff_t>(first), t.warnings.begin(), t.warnings.end());
     if (!s.ok()) return Status::error(relocate(s.message(), path, t.sources));
@@ -83,7 +87,7 @@ Status write_txt_scene_as_json(const std::string& txt_path, const std::string& j
         const fs::path rebased = (from / p).lexically_normal().lexically_relative(to);
         obj["FILE"] = rebased.empty() ? (from / p).lexically_normal().generic_string() : rebased.generic_string();
     }
-    const std::string json = t.document.dump(4) + "\n";
+    const std::string json = dump(t.document, 4) + "\n";
     const std::string tmp = json_path + ".tmp";
     {
         std::ofstream o(tmp, std::ios::binary | std::ios::trunc);

@@ -128,11 +128,28 @@ Status Source::positive_int(const Line& line, size_t index, double max, uint64_t
     return Status::success();
 }
 
+bool valid_utf8(const std::string& s) {
+    for (size_t i = 0; i < s.size();) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        const size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+        if (n == 0 || i + n > s.size()) return false;
+        for (size_t k = 1; k < n; ++k)
+            if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+        i += n;
+    }
+    return true;
+}
+
+Status Source::text(const Line& line, const std::string& token, const std::string& value) const {
+    if (!valid_utf8(value)) return error(line, token, "not valid UTF-8 (file names and words must be)");
+    return Status::success();
+}
+
 Status Source::rest(const Line& line, std::string& out) const {
     if (line.tokens.size() < 2) return error(line, line.tokens[0], "expected a file name after it");
     out = line.tokens[1];
     for (size_t i = 2; i < line.tokens.size(); ++i) out += " " + line.tokens[i];
-    return Status::success();
+    return text(line, line.tokens[0], out);
 }
 
 } // namespace kiln::compiler::txt

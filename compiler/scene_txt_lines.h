@@ -56,7 +56,10 @@ class Source {
     Status vec3(const Line& line, glm::dvec3& out) const;
     /// The token `index` (1 = the first after the key) as a positive integer of at most `max`.
     Status positive_int(const Line& line, size_t index, double max, uint64_t& out) const;
-    /// The rest of the line after the key, as one string (a path); an error when it is missing.
+    /// An error unless `value` (a word or path that goes into the JSON) is valid UTF-8.
+    Status text(const Line& line, const std::string& token, const std::string& value) const;
+    /// The rest of the line after the key, as one string (a path); an error when it is missing or
+    /// not valid UTF-8.
     Status rest(const Line& line, std::string& out) const;
 
     const std::string& file() const { return file_; }
@@ -67,6 +70,9 @@ class Source {
     bool lenient_;
     std::vector<std::string>& warnings_;
 };
+
+/// True when `s` is well-formed UTF-8 (JSON strings must be).
+bool valid_utf8(const std::string& s);
 
 /// Parses one number token. Unlike the course's atof, which read "abc" as 0, the whole token must
 /// be a number (".98", "5", "-1e-3", "+2"), finite as a float.

@@ -341,6 +341,8 @@ TEST(SceneTxt, ErrorsNameTheFileLineAndToken) {
     EXPECT_EQ(translate_error(scene_text(kMaterials, kCamera, replace(kObjects, "sphere", "torus"))),
               f + "37: torus: unknown object type (expected cube, sphere, mesh or a .obj, .gltf, .glb or .ply "
                   "file) (--lenient makes this a warning)");
+    EXPECT_EQ(translate_error(scene_text(kMaterials, replace(kCamera, "FILE        out", "FILE o\xff"))),
+              f + "24: FILE: not valid UTF-8 (file names and words must be)"); // fuzz regression
     EXPECT_EQ(translate_error(scene_text(kMaterials, "", kObjects)),
               data_dir().string() + "/inline.txt: no CAMERA block (every legacy scene has one)");
     // Errors the JSON front end finds come back at the line they came from.
