@@ -20,6 +20,12 @@
 
 namespace {
 
+/// The --json document as text; invalid UTF-8 in a message (a path or token from the input) becomes
+/// U+FFFD rather than an exception.
+std::string json_text(const nlohmann::ordered_json& doc) {
+    return doc.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
+}
+
 /// "512M", "4G", "1500000000": bytes; 0 when the text is not a size.
 uint64_t parse_size(const std::string& text) {
     size_t used = 0;
@@ -179,11 +185,11 @@ int main(int argc, char** argv) {
     for (const std::string& w : report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (!status.ok()) {
         std::fprintf(stderr, "error: %s\n", status.message().c_str());
-        if (json) std::cout << kiln::compiler::compile_failure_json(options, report, status.message()).dump(2) << '\n';
+        if (json) std::cout << json_text(kiln::compiler::compile_failure_json(options, report, status.message())) << '\n';
         return 1;
     }
     if (verbose) kiln::compiler::print_compile_details(options, report, text_out);
-    if (json) std::cout << kiln::compiler::compile_summary_json(options, report).dump(2) << '\n';
+    if (json) std::cout << json_text(kiln::compiler::compile_summary_json(options, report)) << '\n';
     std::fprintf(text_out, "wrote %s (%.2f MiB)\n", report.output.c_str(),
                  static_cast<double>(report.file_bytes) / (1024.0 * 1024.0));
     if (json && !std::cout.good()) return 1;

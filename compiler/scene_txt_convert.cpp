@@ -4,6 +4,7 @@
 
 #include "compiler/scene_json.h"
 #include "compiler/scene_txt.h"
+#include "format/output_file.h"
 
 #include <filesystem>
 #include <fstream>
@@ -88,21 +89,10 @@ Status write_txt_scene_as_json(const std::string& txt_path, const std::string& j
         obj["FILE"] = rebased.empty() ? (from / p).lexically_normal().generic_string() : rebased.generic_string();
     }
     const std::string json = dump(t.document, 4) + "\n";
-    const std::string tmp = json_path + ".tmp";
-    {
-        std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
-        if (!o || !o.write(json.data(), static_cast<std::streamsize>(json.size())) || !o.flush()) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            return Status::error(json_path + ": cannot write the JSON scene");
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, json_path, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        return Status::error(json_path + ": cannot write the JSON scene (" + ec.message() + ")");
-    }
+    // The shared writer: through symbolic links, straight to pipes and devices, atomic otherwise.
+    const auto* data = reinterpret_cast<const uint8_t*>(json.data());
+    if (const Status s = format::write_file_atomically(json_path, {data, json.size()}); !s.ok())
+        return Status::error(json_path + ": cannot write the JSON scene (" + s.message() + ")");
     bytes_written = json.size();
     return Status::success();
 }

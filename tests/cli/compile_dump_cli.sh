@@ -152,6 +152,13 @@ s = json.load(open(sys.argv[1]))
 assert s["schema"] == "kiln-compile/1" and s["ok"] is False and "bad.json" in s["error"], s
 assert isinstance(s["warnings"], list), s
 PY
+    # A message quoting bytes that are not UTF-8 (a mesh path) still gives one parseable document.
+    printf '{"Camera": {"RES": [8, 8], "FOVY": 45, "ITERATIONS": 1, "DEPTH": 2, "EYE": [0, 0, 5], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]}, "Objects": [{"TYPE": "mesh", "FILE": "m\377\376.obj"}]}' > latin1.json
+    "$compile" latin1.json --json -o latin1.kiln > latin1_out.json 2> /dev/null
+    rc=$?
+    [ $rc -eq 1 ] || fail "invalid UTF-8 in a message: exit $rc (expected 1)"
+    "$python" -c 'import json, sys; s = json.load(open(sys.argv[1])); assert not s["ok"] and "\ufffd" in s["error"], s' latin1_out.json ||
+        fail "invalid UTF-8 in a message broke the JSON failure summary"
     mkdir outdir
     "$compile" scene.json --json -o outdir > refused.json 2> /dev/null
     [ $? -eq 1 ] || fail "a refused output did not exit 1"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # kiln-compile on legacy .txt scenes (issue 17): a scene compiles, --frame picks a frame (a missing
-# one is a located error, exit 1, no output), --to-json writes JSON that compiles, a bad value is
+# one is a located error, exit 1, no output), --to-json writes JSON that compiles (through a
+# link too), a bad value is
 # reported as file:line: TOKEN with exit 1, and --lenient turns an unknown key into a warning.
 # Usage: legacy_txt.sh BUILD_DIR SOURCE_DIR
 set -uo pipefail
@@ -28,6 +29,9 @@ check frame-missing 1 "v0_frames.txt:25: CAMERA: has no frame 5" "$COMPILE" "$V0
 cmp -s "$TMP/a.kiln" "$TMP/b.kiln" && { echo "FAIL --frame 1 gave frame 0's file"; fail=1; }
 check to-json 0 "wrote" "$COMPILE" --to-json "$V0" -o "$TMP/v0.json"
 grep -q '"Camera"' "$TMP/v0.json" || { echo "FAIL --to-json wrote no course JSON"; fail=1; }
+ln -s v0.json "$TMP/link.json" # --to-json writes through a link, as every output does
+check to-json-link 0 "wrote" "$COMPILE" --to-json "$V0" -o "$TMP/link.json"
+[ -L "$TMP/link.json" ] && cmp -s "$TMP/link.json" "$TMP/v0.json" || { echo "FAIL --to-json replaced the link"; fail=1; }
 check json-compiles 0 "wrote" "$COMPILE" "$TMP/v0.json" -o "$TMP/d.kiln"
 sed 's/^FOVY        30/FOVY        3x/' "$V0" > "$TMP/bad.txt"
 check bad-number 1 "bad.txt:27: FOVY: '3x' is not a number" "$COMPILE" "$TMP/bad.txt" -o "$TMP/e.kiln"
