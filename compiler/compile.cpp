@@ -23,8 +23,9 @@ double seconds_since(Clock::time_point start) {
     return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-/// World bounds of every primitive, stored in SceneSettings for the runtime and kiln-dump.
-void compute_bounds(SceneIR& scene) {
+} // namespace
+
+void compute_scene_bounds(SceneIR& scene) {
     float lo[3], hi[3];
     for (int k = 0; k < 3; ++k) {
         lo[k] = std::numeric_limits<float>::max();
@@ -50,8 +51,6 @@ void compute_bounds(SceneIR& scene) {
         scene.settings.bounds_max[k] = hi[k];
     }
 }
-
-} // namespace
 
 Status compile_scene(const CompileOptions& options, CompileReport& report) {
     namespace fs = std::filesystem;
@@ -93,7 +92,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     if (scene.triangle_positions.empty() && scene.analytics.empty()) {
         return Status::error(options.input + ": the scene has no primitives (no objects, no mesh triangles)");
     }
-    compute_bounds(scene);
+    compute_scene_bounds(scene);
 
     t = Clock::now();
     BvhBuildConfig config;

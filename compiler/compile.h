@@ -55,6 +55,11 @@ struct CompileReport {
     std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
+struct SceneIR;
+
+/// World bounds of every primitive, stored in SceneSettings for the runtime and kiln-dump.
+void compute_scene_bounds(SceneIR& scene);
+
 Status compile_scene(const CompileOptions& options, CompileReport& report);
 
 } // namespace kiln::compiler

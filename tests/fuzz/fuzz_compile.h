@@ -5,6 +5,7 @@
 /// validator and render (the compiler never writes a file the runtime refuses).
 
 #include "compiler/bvh_builder.h"
+#include "compiler/compile.h"
 #include "compiler/emit.h"
 #include "compiler/scene_ir.h"
 #include "format/writer.h"
@@ -16,38 +17,10 @@
 
 namespace kiln::fuzz {
 
-/// World bounds, as compile_scene computes them (compiler/compile.cpp).
-inline void set_bounds(compiler::SceneIR& scene) {
-    float lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) {
-        lo[k] = std::numeric_limits<float>::max();
-        hi[k] = -std::numeric_limits<float>::max();
-    }
-    auto grow = [&](const float* p) {
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min(lo[k], p[k]);
-            hi[k] = std::max(hi[k], p[k]);
-        }
-    };
-    for (const auto& t : scene.triangle_positions) {
-        grow(t.p0);
-        grow(t.p1);
-        grow(t.p2);
-    }
-    for (const auto& a : scene.analytics) {
-        grow(a.bounds_min);
-        grow(a.bounds_max);
-    }
-    for (int k = 0; k < 3; ++k) {
-        scene.settings.bounds_min[k] = lo[k];
-        scene.settings.bounds_max[k] = hi[k];
-    }
-}
-
 /// Bounds, BVH, emit, serialise, validate, render: any refusal after the BVH is a finding.
 inline void compile_validate_render(compiler::SceneIR& scene) {
     if (scene.triangle_positions.empty() && scene.analytics.empty()) return;
-    set_bounds(scene);
+    compiler::compute_scene_bounds(scene);
     compiler::BvhBuildConfig config;
     config.threads = 1;
     compiler::BvhBuildResult bvh;
