@@ -120,7 +120,7 @@ bool try_bases(const std::vector<Base>& bases, const fs::path& rel, const std::v
                 found.path = p.lexically_normal().string();
                 const bool plain = pass == 0 && b == 0 && primary_exact_is_plain && r == rel;
                 if (!plain)
-                    found.note = "'" + rel.generic_string() + "' found as '" + found.path + "' (" +
+                    found.note = std::string("'") + rel.generic_string() + "' found as '" + found.path + "' (" +
                                  (pass == 1 ? "another letter case, " : "") +
                                  (r != rel ? "extension added, " : "") + "relative to " + bases[b].label + ")";
                 return true;
@@ -188,7 +188,7 @@ bool find_asset(const AssetSearch& search, const std::string& written, const std
     const bool rooted = rel.is_absolute() || rel.has_root_name() || rel.has_root_directory();
     for (size_t drop = rooted ? 0 : 1; drop < n; ++drop)
         if (try_bases(bases, drop_leading(rel, drop), extensions, false, found)) {
-            found.note = "'" + rel.generic_string() + "' not found; using '" + found.path + "' (its last " +
+            found.note = std::string("'") + rel.generic_string() + "' not found; using '" + found.path + "' (its last " +
                          std::to_string(n - drop) + " path component(s) under " +
                          found.note.substr(found.note.rfind("relative to ") + 12);
             return true;
@@ -201,7 +201,7 @@ bool find_asset(const AssetSearch& search, const std::string& written, const std
     const std::vector<fs::path> hits = same_name_files({repo}, rel, extensions);
     if (hits.size() != 1) return false;
     found.path = hits[0].string();
-    found.note = "'" + rel.generic_string() + "' not found; using '" + found.path +
+    found.note = std::string("'") + rel.generic_string() + "' not found; using '" + found.path +
                  "', the only file of that name under " + repo.string();
     return true;
 }

@@ -19,8 +19,9 @@
 
 namespace kiln::app {
 
-/// Checkpoint file layout version (bump on any change of the byte layout).
-inline constexpr uint32_t kCheckpointVersion = 1;
+/// Checkpoint file version: bump on any change of the byte layout or of what a stored buffer
+/// means. 2: the albedo sums hold the denoiser albedo (base colour in [0, 1], not emission).
+inline constexpr uint32_t kCheckpointVersion = 2;
 
 /// Everything a checkpoint file holds.
 struct Checkpoint {
