@@ -143,7 +143,9 @@ TEST(TraceBvh, EveryBinaryLeafOnceChildrenAfterParents) {
         EXPECT_EQ(t->trace.size(), t->ordered->nodes.size() - 1 - binary_leaves(t->ordered->nodes).size());
         for (size_t i = 0; i < t->trace.size(); ++i) {
             for (int s = 0; s < 2; ++s) {
-                if ((t->trace[i].child[s] & format::kTraceLeafBit) == 0) EXPECT_GT(t->trace[i].child[s], i);
+                if ((t->trace[i].child[s] & format::kTraceLeafBit) == 0) {
+                    EXPECT_GT(t->trace[i].child[s], i);
+                }
             }
         }
     }
