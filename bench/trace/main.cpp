@@ -82,8 +82,9 @@ Status make_sets(const Options& o, const SceneView& view, uint32_t threads, std:
     }
     if (o.peer_camera) {
         const Vec3 eye = make_vec3(view.settings->eye), target = make_vec3(view.settings->lookat);
-        std::printf("peer camera: TINYBVH_EYE=%.9g,%.9g,%.9g TINYBVH_TARGET=%.9g,%.9g,%.9g\n", eye.x, eye.y, eye.z,
-                    target.x, target.y, target.z);
+        auto d = [](float v) { return static_cast<double>(v); };
+        std::printf("peer camera: TINYBVH_EYE=%.9g,%.9g,%.9g TINYBVH_TARGET=%.9g,%.9g,%.9g\n", d(eye.x), d(eye.y),
+                    d(eye.z), d(target.x), d(target.y), d(target.z));
         sets.push_back(make_peer_camera_rays(eye, target));
     }
     if (!listed(o.rays, "primary") && !listed(o.rays, "diffuse") && !listed(o.rays, "shadow")) return Status::success();

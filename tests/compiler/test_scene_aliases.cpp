@@ -138,7 +138,7 @@ INSTANTIATE_TEST_SUITE_P(
                   MaterialType::Specular, {0.9f, 0.9f, 0.9f}, 1.5f, 0.0f, 0.0f, "colour from \"SPECULAR_COLOR\""},
         AliasCase{"KilnTypesStaySilent", R"({"TYPE": "Pbr", "RGB": [0.5, 0.5, 0.5], "METALLIC": 1, "ROUGHNESS": 0.3})",
                   MaterialType::Pbr, {0.5f, 0.5f, 0.5f}, 1.5f, 0.3f, 1.0f, ""}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(SceneAliases, EmissionColourTimesStrength) {
     const Loaded l = load_inline(material_scene(R"({"TYPE": "Emissive", "EMISSION": [1, 0.5, 0], "STRENGTH": 2})"));
@@ -193,7 +193,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Unfaithful{"MirrorWithTwoColours",
                                  R"({"TYPE": "Specular", "RGB": [0.98, 0.98, 0.98], "SPECULAR_COLOR": [0.5, 0.2, 0.1]})",
                                  "different RGB"}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(SceneAliases, OutOfRangeValuesStayErrorsWithLenient) {
     const Loaded l = load_inline(material_scene(R"({"TYPE": "Glass", "RGB": [1, 1, 1], "ROUGHNESS": 2})"), true);
@@ -261,7 +261,7 @@ INSTANTIATE_TEST_SUITE_P(
                    {-1.5f, 9.9f, -1.5f}, {1.5f, 9.9f, 1.5f}},
         SquareCase{"quad", R"("TRANS": [1, 2, 3], "SCALE": [2, 4, 1])", {0, 0, 1}, {0, 0, 3}, {2, 4, 3}},
         SquareCase{"plane", R"("TRANS": [0, 5, 0], "SCALE": [4, 0.01, 4])", {0, 1, 0}, {-2, 5, -2}, {2, 5, 2}}),
-    [](const auto& info) { return std::string(info.param.type); });
+    [](const auto& test_info) { return std::string(test_info.param.type); });
 
 TEST(SceneAliases, PositionSizeAndRadiusPlaceCubesAndSpheres) {
     const Loaded l = load_inline(object_scene(R"({"TYPE": "cube", "MATERIAL": "w", "POSITION": [0, 5, 0], "SIZE": [10, 0.5, 2]},

@@ -89,7 +89,7 @@ INSTANTIATE_TEST_SUITE_P(
                     {"extension added", "path component(s)", "another letter case"}},
         CorpusScene{"squares_and_gltf.json", {{"light", MaterialType::Emitting}}, 0, 3 * 2 + 4,
                     {"list of one"}}),
-    [](const auto& info) { return kiln::test::param_name(info.param.file); });
+    [](const auto& test_info) { return kiln::test::param_name(test_info.param.file); });
 
 /// The rect light of squares_and_gltf.json (rubenaryo's cornell.json placement): ROTAT x 90 turns
 /// the xy square into the ceiling at y = 9.9, 3 x 3, facing down.
