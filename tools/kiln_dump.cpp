@@ -85,10 +85,6 @@ int main(int argc, char** argv) {
         return app.exit(e) == 0 ? 0 : 2; // --help, --version: 0; every command-line error: 2
     }
 
-    if (const std::string other = explain_other_kind(path); !other.empty()) {
-        std::cerr << "kiln-dump: " << other << '\n';
-        return 1;
-    }
     if (!export_path.empty()) { // before the work: a folder, or the input itself, is refused
         if (const kiln::Status s = kiln::format::check_output_path(export_path, path); !s.ok()) {
             std::cerr << "kiln-dump: --export-triangles " << s.message() << '\n';
@@ -97,7 +93,9 @@ int main(int argc, char** argv) {
     }
     kiln::format::KilnFile file;
     if (const kiln::Status status = kiln::format::KilnFile::open(path, file); !status.ok()) {
-        std::cerr << "kiln-dump: invalid file: " << status.message() << '\n';
+        // Only a refused file is sniffed: say what it is and which tool takes it, not "bad magic".
+        const std::string other = explain_other_kind(path);
+        std::cerr << "kiln-dump: " << (other.empty() ? "invalid file: " + status.message() : other) << '\n';
         return 1;
     }
     if (!export_path.empty()) {

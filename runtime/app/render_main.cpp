@@ -193,11 +193,11 @@ int run(int argc, char** argv) {
         prewarm.emplace(0);
     Clock::time_point t = Clock::now();
     format::KilnFile file;
-    if (const std::string what = host::describe_non_kiln_file(opt.scene); !what.empty()) {
-        return fail(opt.scene + ": " + what);
+    if (Status s = format::KilnFile::open(opt.scene, file); !s.ok()) {
+        // Only a refused file is sniffed: say what it is and which tool takes it, not "bad magic".
+        const std::string what = host::describe_non_kiln_file(opt.scene);
+        return fail(what.empty() ? s.message() : opt.scene + ": " + what);
     }
-    if (Status s = format::KilnFile::open(opt.scene, file); !s.ok())
-        return fail(s.message());
     stats.map_validate_s = seconds_since(t);
     if (prewarm)
         stats.context_prewarm_s = prewarm->join();
