@@ -13,7 +13,7 @@ namespace kiln::format {
 /// Major: layout/ABI change; readers reject another major.
 /// Minor: new section kinds or flags; readers accept a newer minor and skip what they do not know.
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 4;
+inline constexpr uint16_t kVersionMinor = 5;
 
 /// "KILN\r\n\x1a\n": the PNG trick, so text-mode transfers and truncated copies are caught early.
 inline constexpr uint8_t kMagic[8] = {'K', 'I', 'L', 'N', '\r', '\n', 0x1a, '\n'};
@@ -73,6 +73,9 @@ enum class SectionKind : uint32_t {
     TriangleColors = 18,     ///< TriangleColors[] parallel to TriangleAttributes (minor 2)
     TriangleUvSet1 = 19,     ///< TriangleUvSet1[] parallel to TriangleAttributes: glTF TEXCOORD_1 (minor 3)
     TraceBvhNodes = 20,      ///< TraceNode[]: the binary tree in the GPU trace layout, both child boxes per node (minor 4)
+    // Minor 5: instancing (two-level BVH).
+    Instances = 21,          ///< Instance[]: placements of bottom-level meshes, in world-tree leaf order (minor 5)
+    Blas = 22,               ///< Blas[]: one bottom-level acceleration structure per unique mesh (minor 5)
 };
 
 /// Whether this reader knows (validates and uses) sections of kind `kind`. A feature adds its
@@ -98,7 +101,9 @@ constexpr bool is_known_section_kind(uint32_t kind) {
     case SectionKind::EnvironmentData:
     case SectionKind::LightSampling:
     case SectionKind::WideBvhNodes:
-    case SectionKind::TraceBvhNodes: return true;
+    case SectionKind::TraceBvhNodes:
+    case SectionKind::Instances:
+    case SectionKind::Blas: return true;
     default: return false;
     }
 }
@@ -280,12 +285,18 @@ inline constexpr uint32_t kMaxBvhDepth = 64;
 
 /// BvhNode::count bit that marks a leaf over AnalyticPrimitives instead of triangles.
 inline constexpr uint32_t kLeafAnalyticBit = 0x80000000u;
-inline constexpr uint32_t kLeafCountMask = 0x7fffffffu;
+/// BvhNode::count bit that marks a leaf over Instances (minor 5; only in the world tree). Never
+/// set together with kLeafAnalyticBit.
+inline constexpr uint32_t kLeafInstanceBit = 0x40000000u;
+inline constexpr uint32_t kLeafCountMask = 0x3fffffffu;
 
 /// A 32-byte binary BVH node. Interior (count == 0): children are `first` and `first + 1`, always an
 /// even index, so a sibling pair shares one 64-byte line. Leaf (count != 0): primitives
-/// [first, first + (count & kLeafCountMask)) of TrianglePositions, or of AnalyticPrimitives when
-/// kLeafAnalyticBit is set. Nodes are in depth-first order, sibling pairs adjacent; node 1 is padding.
+/// [first, first + (count & kLeafCountMask)) of TrianglePositions, of AnalyticPrimitives when
+/// kLeafAnalyticBit is set, or of Instances when kLeafInstanceBit is set. Nodes are in depth-first
+/// order, sibling pairs adjacent; node 1 is padding. With instancing (minor 5) the array holds the
+/// world tree first (root 0) and then every Blas's tree in Blas order, each starting at an even
+/// index with its own padding node after the root; every `first` is an absolute index.
 struct BvhNode {
     float bounds_min[3];
     uint32_t first;
@@ -303,7 +314,8 @@ struct BvhInfo {
     uint32_t bin_count;
     uint32_t max_leaf_size;
     /// Levels below the root of the deepest leaf of BvhNodes (0: a single leaf); traversal stacks
-    /// are sized by it. Minor 4 (reserved, 0, before: readers then assume kMaxBvhDepth).
+    /// are sized by it. Minor 4 (reserved, 0, before: readers then assume kMaxBvhDepth). With
+    /// instancing: the deepest of the world tree and every Blas tree (each level's stack holds it).
     uint32_t depth;
     float traversal_cost;      ///< SAH constant C_t per interior node visited
     float intersection_cost;   ///< SAH constant C_i per primitive tested
@@ -338,7 +350,9 @@ inline constexpr uint32_t kTraceIndexMask = 0x7fffffffu;
 /// order (node 0 the root, every child index above its parent's). Child i is interior when
 /// `child[i]` lacks kTraceLeafBit (then it indexes TraceBvhNodes and count[i] is 0), else a leaf of
 /// primitives [child[i] & kTraceIndexMask, + (count[i] & kLeafCountMask)) of TrianglePositions, or of
-/// AnalyticPrimitives when count[i] has kLeafAnalyticBit: exactly the BvhNodes leaves. When the
+/// AnalyticPrimitives when count[i] has kLeafAnalyticBit, of Instances when it has kLeafInstanceBit:
+/// exactly the BvhNodes leaves. With instancing the world tree's nodes come first, then each Blas's
+/// (Blas::trace_root), every child index absolute. When the
 /// whole tree is one leaf, node 0 holds it in child 0 and child 1 is empty: a leaf of no primitives
 /// whose box is (+inf, -inf), which no ray enters.
 struct TraceNode {
@@ -358,7 +372,9 @@ inline constexpr uint32_t kWideBvhWidth = 8;
 /// WideBvhNode::primitive_base bit: the node's leaf children index AnalyticPrimitives, not
 /// TrianglePositions (the mask gives the index).
 inline constexpr uint32_t kWideLeafAnalyticBit = 0x80000000u;
-inline constexpr uint32_t kWidePrimitiveBaseMask = 0x7fffffffu;
+/// WideBvhNode::primitive_base bit: the node's leaf children index Instances (minor 5).
+inline constexpr uint32_t kWideLeafInstanceBit = 0x40000000u;
+inline constexpr uint32_t kWidePrimitiveBaseMask = 0x3fffffffu;
 /// Most primitives one wide leaf child may hold (3 bits of WideBvhNode::meta).
 inline constexpr uint32_t kWideMaxLeafPrimitives = 7;
 /// The leaf children of one wide node lie in [primitive_base, primitive_base + this).
@@ -371,7 +387,8 @@ inline constexpr uint32_t kWidePrimitiveWindow = 32;
 /// Slot i is empty when meta[i] == 0, interior when imask bit i is set (meta[i] = 0x20 | (24 + i)),
 /// else a leaf: primitives [base + (meta[i] & 31), base + (meta[i] & 31) + (meta[i] >> 5)) with
 /// base = primitive_base & kWidePrimitiveBaseMask, of AnalyticPrimitives when primitive_base has
-/// kWideLeafAnalyticBit, else of TrianglePositions. The interior children of a node are stored
+/// kWideLeafAnalyticBit, of Instances when it has kWideLeafInstanceBit, else of TrianglePositions.
+/// With instancing the world tree's nodes come first, then each Blas's (Blas::wide_root). The interior children of a node are stored
 /// contiguously from child_base in slot order: slot i's node is child_base + popcount(imask & ((1 << i) - 1)).
 /// Node 0 is the root. Children are placed in slots by direction (slot i holds the child farthest
 /// towards the octant whose axis k is negative when bit k of i is clear), so a traversal visiting
@@ -397,6 +414,61 @@ struct WideBvhNode {
 static_assert(sizeof(WideBvhNode) == 80 && alignof(WideBvhNode) == 4);
 static_assert(offsetof(WideBvhNode, meta) == 24 && offsetof(WideBvhNode, q_lo_x) == 32);
 
+/// Instance::flags bits.
+enum InstanceFlags : uint32_t {
+    /// det(world_from_object) < 0: the placement mirrors the mesh, so its triangles' winding (and
+    /// with it the geometric normal of p0, p1, p2) is reversed in world space; shading flips it back.
+    kInstanceMirrored = 1u << 0,
+};
+
+/// One placement of a bottom-level mesh (section Instances, minor 5), in world-tree leaf order.
+/// Matrices as AnalyticPrimitive's: 3x4 row-major affine, p_world = M[0..2][0..2] p_object + M[.][3];
+/// `object_from_world` is its inverse. A ray enters the mesh as (object_from_world o,
+/// object_from_world d) with d not renormalised, so hit distances t are the same in both spaces.
+struct Instance {
+    float world_from_object[12];
+    float object_from_world[12];
+    float bounds_min[3];   ///< world bounds: the Blas box's eight corners transformed
+    uint32_t blas;         ///< index into Blas
+    float bounds_max[3];
+    uint32_t flags;        ///< InstanceFlags
+    uint32_t material;     ///< material of every triangle of this placement, or kNone: the triangles' own
+    uint32_t object;       ///< index into Objects
+    uint32_t reserved[2];  ///< 0
+
+    /// Field-by-field equality (round-trip tests); floats compare with ==.
+    friend bool operator==(const Instance&, const Instance&) = default;
+};
+static_assert(sizeof(Instance) == 144 && alignof(Instance) == 4);
+
+/// One bottom-level acceleration structure (section Blas, minor 5): a unique mesh with its own
+/// tree over its own object-space triangles. Its triangles are the contiguous range
+/// [first_triangle, first_triangle + triangle_count) of TrianglePositions (and every array parallel
+/// to it), after the world triangles and the ranges of the Blas entries before it. Its trees lie in
+/// BvhNodes [node_root, node_root + node_count) (node_root even, node_root + 1 padding), in
+/// TraceBvhNodes [trace_root, trace_root + trace_node_count) and, when the file has WideBvhNodes, in
+/// WideBvhNodes [wide_root, wide_root + wide_node_count) (else wide_root is kNone and the count 0),
+/// in Blas order after the world tree's nodes; indices inside them are absolute. Leaves hold only
+/// its triangles.
+struct Blas {
+    float bounds_min[3];       ///< object-space bounds of its triangles
+    uint32_t node_root;        ///< BvhNodes index of its root
+    float bounds_max[3];
+    uint32_t node_count;       ///< BvhNodes of its tree, the padding node included
+    uint32_t first_triangle;
+    uint32_t triangle_count;   ///< >= 1
+    uint32_t trace_root;       ///< TraceBvhNodes index of its root
+    uint32_t trace_node_count;
+    uint32_t wide_root;        ///< WideBvhNodes index of its root, or kNone
+    uint32_t wide_node_count;
+    uint32_t depth;            ///< levels below its root of its deepest leaf (<= BvhInfo::depth)
+    uint32_t name;             ///< string id (the mesh's source), or kNone
+
+    /// Field-by-field equality (round-trip tests).
+    friend bool operator==(const Blas&, const Blas&) = default;
+};
+static_assert(sizeof(Blas) == 64 && alignof(Blas) == 4);
+
 /// Object kinds as written in the scene.
 enum class ObjectKind : uint32_t {
     Sphere = 0,
@@ -419,15 +491,29 @@ struct ObjectInfo {
 };
 static_assert(sizeof(ObjectInfo) == 32 && alignof(ObjectInfo) == 4);
 
-/// Light::kind values.
+/// Light::kind values (the low 8 bits of Light::kind).
 enum class LightKind : uint32_t {
-    Triangle = 0, ///< index into TrianglePositions
+    Triangle = 0, ///< index into TrianglePositions (a world-space triangle)
     Analytic = 1, ///< index into AnalyticPrimitives
+    /// index into TrianglePositions: an object-space triangle of a Blas, placed by the instance in
+    /// bits 8-31 of Light::kind (minor 5). Each placement of an emissive mesh is its own light.
+    InstanceTriangle = 2,
 };
+inline constexpr uint32_t kLightKindMask = 0xffu;
+inline constexpr uint32_t kLightInstanceShift = 8;
+/// Instances a light can name (24 bits of Light::kind).
+inline constexpr uint32_t kMaxLightInstances = 1u << 24;
+
+/// Light::kind of an emissive triangle of instance `instance`.
+constexpr uint32_t instance_light_kind(uint32_t instance) {
+    return static_cast<uint32_t>(LightKind::InstanceTriangle) | (instance << kLightInstanceShift);
+}
 
 /// One emissive primitive.
 struct Light {
-    uint32_t kind;   ///< LightKind
+    /// LightKind in bits 0-7; for InstanceTriangle the instance in bits 8-31 (0 otherwise). Lights
+    /// sort by this whole word, then by `index`.
+    uint32_t kind;
     uint32_t index;  ///< primitive index
     float power;     ///< emitted power (luminance of emission * area * pi), for sampling
     float area;      ///< world-space surface area

@@ -25,6 +25,9 @@ enum class HitKind : uint32_t {
     Analytic = 2,
 };
 
+/// Hit::instance of a primitive that is not in an instanced mesh.
+inline constexpr uint32_t kNoInstance = 0xffffffffu;
+
 /// The closest hit found by traversal; shading data is computed from it afterwards.
 struct Hit {
     float t = kInfinity;
@@ -32,6 +35,9 @@ struct Hit {
     uint32_t primitive = 0; ///< index into TrianglePositions or AnalyticPrimitives
     float u = 0.0f;         ///< triangle barycentrics (weights of p1 and p2)
     float v = 0.0f;
+    /// The Instances entry whose mesh holds the triangle (its positions are then object-space), or
+    /// kNoInstance.
+    uint32_t instance = kNoInstance;
 
     KILN_HD KILN_INLINE bool valid() const { return kind != static_cast<uint32_t>(HitKind::None); }
 };

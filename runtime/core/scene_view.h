@@ -65,6 +65,13 @@ struct SceneView {
     /// Levels of the tree its traversal stack must hold (format::trace_depth_limit: BvhInfo::depth,
     /// or kMaxBvhDepth when the file does not record it).
     uint32_t trace_depth = format::kMaxBvhDepth;
+    /// Instancing (format minor 5): the placements the world tree's instance leaves index, and the
+    /// bottom-level trees they place (roots into nodes / trace_nodes / wide_nodes). Null and 0 in a
+    /// single-level scene.
+    const format::Instance* instances = nullptr;
+    uint32_t instance_count = 0;
+    const format::Blas* blases = nullptr;
+    uint32_t blas_count = 0;
 };
 
 } // namespace kiln
