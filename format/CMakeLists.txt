@@ -11,8 +11,10 @@ add_library(kiln_format_io STATIC
     reader.cpp
     validate.cpp
     validate_environment.cpp
+    validate_instances.cpp
     validate_shading.cpp
     validate_trace_bvh.cpp
+    validate_trees.cpp
     validate_wide_bvh.cpp
     writer.cpp
 )

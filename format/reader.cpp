@@ -35,6 +35,8 @@ std::string section_kind_name(uint32_t kind) {
     case SectionKind::TriangleColors: return "TriangleColors";
     case SectionKind::TriangleUvSet1: return "TriangleUvSet1";
     case SectionKind::TraceBvhNodes: return "TraceBvhNodes";
+    case SectionKind::Instances: return "Instances";
+    case SectionKind::Blas: return "Blas";
     }
     return "unknown(" + std::to_string(kind) + ")";
 }

@@ -49,6 +49,8 @@ uint32_t expected_stride(uint32_t kind) {
     case SectionKind::LightSampling: return sizeof(LightAlias);
     case SectionKind::WideBvhNodes: return sizeof(WideBvhNode);
     case SectionKind::TraceBvhNodes: return sizeof(TraceNode);
+    case SectionKind::Instances: return sizeof(Instance);
+    case SectionKind::Blas: return sizeof(Blas);
     default: break; // reserved kinds: not known yet (is_known_section_kind)
     }
     return 0;
@@ -181,36 +183,37 @@ Status check_primitives(const Checker& c, std::span<const AnalyticPrimitive> a,
     return Status::success();
 }
 
-/// The node graph must be a tree over every node but the padding node 1, with every primitive in
-/// exactly one leaf and no root-to-leaf path deeper than kMaxBvhDepth. O(nodes + primitives).
-Status check_bvh(const Checker& c, std::span<const BvhNode> nodes, size_t triangle_count,
-                 size_t analytic_count) {
-    if (triangle_count + analytic_count == 0) return c.fail("BvhNodes", "scene has no primitives");
-    if (nodes.size() < 2) return c.fail("BvhNodes", "needs at least 2 nodes (root and padding)");
-    if (nodes.size() > 0xfffffffeu) return c.fail("BvhNodes", "too many nodes");
-    std::vector<uint8_t> node_seen(nodes.size(), 0);
-    std::vector<uint8_t> tri_seen(triangle_count, 0), ana_seen(analytic_count, 0);
+/// One tree of BvhNodes: from `tree.root`, children inside its node range (its padding node
+/// root + 1 never reached), at most kMaxBvhDepth levels (exactly Blas::depth for a Blas), every
+/// node reached once (`node_seen` is shared by the trees of the array), leaves marked in `leaves`.
+Status check_binary_tree(const Checker& c, std::span<const BvhNode> nodes, const TreeScope& tree,
+                         std::vector<uint8_t>& node_seen, LeafCoverage& leaves) {
+    if (tree.node_end < uint64_t{tree.root} + 2 || tree.node_end > nodes.size()) {
+        return c.fail("BvhNodes", "needs at least 2 nodes (root and padding)");
+    }
     struct Item {
         uint32_t node;
         uint32_t depth;
     };
     std::vector<Item> stack;
-    stack.push_back({0, 0});
-    node_seen[0] = 1;
-    node_seen[1] = 1;
+    stack.push_back({tree.root, 0});
+    node_seen[tree.root] = 1;
+    node_seen[tree.root + 1] = 1;
     uint64_t reached = 2;
+    uint32_t deepest = 0;
+    const std::string suffix = tree.bottom_level ? " (" + tree.label + ")" : "";
     while (!stack.empty()) {
         const Item it = stack.back();
         stack.pop_back();
         const BvhNode& n = nodes[it.node];
-        const auto where = [&] { return std::string("BvhNodes[" + std::to_string(it.node) + "]"); };
+        const auto where = [&] { return "BvhNodes[" + std::to_string(it.node) + "]" + suffix; };
         if (!finite_all(n.bounds_min, 3) || !finite_all(n.bounds_max, 3)) return c.fail(where(), "non-finite bounds");
         for (int k = 0; k < 3; ++k) {
             if (n.bounds_min[k] > n.bounds_max[k]) return c.fail(where(), "inverted bounds");
         }
         if (n.count == 0) {
             const uint64_t first = n.first;
-            if (first < 2 || first % 2 != 0 || first + 1 >= nodes.size()) {
+            if (first < uint64_t{tree.root} + 2 || first % 2 != 0 || first + 1 >= tree.node_end) {
                 return c.fail(where(), "child index " + std::to_string(first) + " out of range or odd");
             }
             if (it.depth + 1 > kMaxBvhDepth) return c.fail(where(), "tree deeper than " + std::to_string(kMaxBvhDepth));
@@ -220,31 +223,39 @@ Status check_bvh(const Checker& c, std::span<const BvhNode> nodes, size_t triang
                 ++reached;
                 stack.push_back({static_cast<uint32_t>(child), it.depth + 1});
             }
-        } else {
-            const bool analytic = (n.count & kLeafAnalyticBit) != 0;
-            const uint64_t count = n.count & kLeafCountMask;
-            const uint64_t limit = analytic ? analytic_count : triangle_count;
-            if (count == 0 || n.first + count > limit) {
-                return c.fail(where(), std::string("leaf range [") + std::to_string(n.first) + ", " +
-                                         std::to_string(n.first + count) + ") outside the " +
-                                         std::to_string(limit) + (analytic ? " analytic primitives" : " triangles"));
-            }
-            std::vector<uint8_t>& seen = analytic ? ana_seen : tri_seen;
-            for (uint64_t p = n.first; p < n.first + count; ++p) {
-                if (seen[p]) return c.fail(where(), "primitive " + std::to_string(p) + " in more than one leaf");
-                seen[p] = 1;
-            }
+            continue;
         }
+        LeafKind kind;
+        if (!leaf_kind_of((n.count & kLeafAnalyticBit) != 0, (n.count & kLeafInstanceBit) != 0, kind)) {
+            return c.fail(where(), "leaf flagged both analytic and instance");
+        }
+        KILN_TRY(leaves.mark(c, tree, where(), kind, n.first, n.count & kLeafCountMask));
+        deepest = std::max(deepest, it.depth);
     }
-    if (reached != nodes.size()) {
-        return c.fail("BvhNodes", std::to_string(nodes.size() - reached) + " nodes unreachable from the root");
+    const uint64_t size = tree.node_end - tree.root;
+    if (reached != size) {
+        return c.fail("BvhNodes" + suffix, std::to_string(size - reached) + " nodes unreachable from the root");
     }
-    if (std::find(tri_seen.begin(), tri_seen.end(), 0) != tri_seen.end()) return c.fail("BvhNodes", "a triangle is in no leaf");
-    if (std::find(ana_seen.begin(), ana_seen.end(), 0) != ana_seen.end()) return c.fail("BvhNodes", "an analytic primitive is in no leaf");
+    if (tree.depth != kNone && deepest != tree.depth) {
+        return c.fail(tree.label, "tree depth " + std::to_string(deepest) + ", the entry says " + std::to_string(tree.depth));
+    }
     return Status::success();
 }
 
 } // namespace
+
+/// Each tree of BvhNodes (the world tree, then every Blas's) a tree over its node range with
+/// every primitive in exactly one leaf. O(nodes + primitives).
+Status check_binary_trees(const Checker& c, std::span<const BvhNode> nodes, const TreeLayout& layout,
+                          size_t triangles, size_t analytics, size_t instances) {
+    if (layout.world_triangles + analytics + instances == 0) return c.fail("BvhNodes", "scene has no primitives");
+    if (nodes.size() < 2) return c.fail("BvhNodes", "needs at least 2 nodes (root and padding)");
+    if (nodes.size() > 0xfffffffeu) return c.fail("BvhNodes", "too many nodes");
+    std::vector<uint8_t> node_seen(nodes.size(), 0);
+    LeafCoverage leaves("BvhNodes", triangles, analytics, instances);
+    for (const TreeScope& tree : layout.binary) KILN_TRY(check_binary_tree(c, nodes, tree, node_seen, leaves));
+    return leaves.check_complete(c);
+}
 
 const std::span<const uint8_t>* SectionViews::find(SectionKind kind) const {
     for (size_t i = 0; i < table.size(); ++i) {
@@ -371,7 +382,6 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
     const auto tri_pos = typed<TrianglePositions>(views.find(SectionKind::TrianglePositions));
     const auto tri_attr = typed<TriangleAttributes>(views.find(SectionKind::TriangleAttributes));
     const auto objects = typed<ObjectInfo>(views.find(SectionKind::Objects));
-    const auto lights = typed<Light>(views.find(SectionKind::Lights));
 
     KILN_TRY(check_settings(c, typed<SceneSettings>(views.find(SectionKind::SceneSettings))));
     const auto textures = typed<TextureInfo>(views.find(SectionKind::Textures));
@@ -388,16 +398,14 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
         if (!c.string_ok(o.name) || !c.string_ok(o.source_file)) return c.fail(where, "string id out of range");
         if (o.material != kNone && o.material >= materials.size()) return c.fail(where, "material index out of range");
     }
-    for (size_t i = 0; i < lights.size(); ++i) {
-        const Light& l = lights[i];
-        const auto where = [&] { return std::string("Lights[" + std::to_string(i) + "]"); };
-        const size_t limit = l.kind == static_cast<uint32_t>(LightKind::Triangle) ? tri_pos.size() : analytics.size();
-        if (l.kind > static_cast<uint32_t>(LightKind::Analytic) || l.index >= limit) return c.fail(where(), "primitive index out of range");
-        if (!std::isfinite(l.power) || l.power < 0.0f || !std::isfinite(l.area) || l.area < 0.0f) return c.fail(where(), "bad power or area");
-    }
     if (const auto* info = views.find(SectionKind::BvhInfo); info != nullptr && info->size() != sizeof(BvhInfo)) {
         return c.fail("BvhInfo", "expected exactly 1 element");
     }
+    // The Blas table splits the node and triangle arrays into trees; the walks below rely on it.
+    TreeLayout layout;
+    KILN_TRY(plan_trees(c, views, layout));
+    KILN_TRY(check_instances(c, views));
+    KILN_TRY(check_lights(c, views, layout));
     // The checks over the big arrays read disjoint sections and only their own memory: run them side
     // by side (time to first sample on multi-million-triangle files), and report the first failure
     // in this fixed order, so a file's message does not depend on the machine.
@@ -405,9 +413,12 @@ Status validate_contents(const SectionViews& views, const std::string& name) {
         [&] { return check_primitives(c, analytics, tri_pos, tri_attr, static_cast<uint32_t>(materials.size()), objects.size()); },
         [&] { return check_triangle_shading(c, views, tri_pos.size()); },
         [&] { return validate_environment_sections(views, name); },
-        [&] { return validate_wide_bvh(views, name); },
-        [&] { return validate_trace_bvh(views, name); },
-        [&] { return check_bvh(c, typed<BvhNode>(views.find(SectionKind::BvhNodes)), tri_pos.size(), analytics.size()); },
+        [&] { return check_wide_trees(c, views, layout); },
+        [&] { return check_trace_trees(c, views, layout); },
+        [&] {
+            return check_binary_trees(c, typed<BvhNode>(views.find(SectionKind::BvhNodes)), layout, tri_pos.size(),
+                                      analytics.size(), typed<Instance>(views.find(SectionKind::Instances)).size());
+        },
     };
     constexpr uint32_t kChecks = sizeof(checks) / sizeof(checks[0]);
     std::vector<Status> results(kChecks, Status::success());

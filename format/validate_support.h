@@ -45,18 +45,74 @@ struct Checker {
     }
 };
 
-/// Every triangle and analytic primitive covered by a leaf of the tree in `section` (the flags a
-/// tree walk set), else an error naming the first one left out.
-inline Status check_all_covered(const Checker& c, const char* section, const std::vector<uint8_t>& triangles,
-                                const std::vector<uint8_t>& analytics) {
-    for (size_t p = 0; p < triangles.size(); ++p) {
-        if (triangles[p] == 0) return c.fail(section, "triangle " + std::to_string(p) + " in no leaf");
-    }
-    for (size_t p = 0; p < analytics.size(); ++p) {
-        if (analytics[p] == 0) return c.fail(section, "analytic primitive " + std::to_string(p) + " in no leaf");
-    }
-    return Status::success();
+/// What a leaf indexes (the kLeafAnalyticBit / kLeafInstanceBit bits of BvhNode::count and
+/// TraceNode::count, kWideLeafAnalyticBit / kWideLeafInstanceBit of WideBvhNode::primitive_base).
+enum class LeafKind : uint8_t { Triangle, Analytic, Instance };
+
+/// One tree of a node array (minor 5: the world tree, then one per Blas): its root, the node
+/// range its nodes must lie in, and the primitives its leaves may name.
+struct TreeScope {
+    std::string label;            ///< "world tree" or "Blas[i]", for messages
+    uint32_t root = 0;            ///< node index of its root
+    uint64_t node_end = 0;        ///< its nodes are [root, node_end)
+    uint64_t triangle_begin = 0;  ///< its leaves' triangles lie in [triangle_begin, triangle_end)
+    uint64_t triangle_end = 0;
+    uint64_t analytic_count = 0;  ///< analytic primitives its leaves may name (0 in a Blas)
+    uint64_t instance_count = 0;  ///< instances its leaves may name (0 in a Blas)
+    uint32_t depth = kNone;       ///< the levels its deepest leaf must sit at (Blas::depth), or kNone
+    bool bottom_level = false;    ///< a Blas's tree: leaves hold only its own triangles
+};
+
+/// The trees of each node array, world tree first, then every Blas in Blas order (validate_trees.cpp).
+/// A file without Blas has the world tree alone, over every triangle.
+struct TreeLayout {
+    std::vector<TreeScope> binary; ///< BvhNodes
+    std::vector<TreeScope> trace;  ///< TraceBvhNodes (empty when the section is absent)
+    std::vector<TreeScope> wide;   ///< WideBvhNodes (empty when the section is absent)
+    uint64_t world_triangles = 0;  ///< triangles before the first Blas's (all of them without Blas)
+};
+
+/// Checks the Blas table (bounds, name, depth, and its triangle and node ranges: in bounds,
+/// contiguous, in Blas order, after the world tree's) and fills `out`.
+Status plan_trees(const Checker& c, const SectionViews& views, TreeLayout& out);
+
+/// The primitives the leaves of one node array name: every leaf inside what its tree may name,
+/// and (check_complete) every triangle, analytic primitive and instance in exactly one leaf.
+class LeafCoverage {
+  public:
+    LeafCoverage(const char* section, size_t triangles, size_t analytics, size_t instances);
+    /// Marks leaf [first, first + count) of `kind` of tree `tree`; `where` names the node.
+    Status mark(const Checker& c, const TreeScope& tree, const std::string& where, LeafKind kind, uint64_t first,
+                uint64_t count);
+    Status check_complete(const Checker& c) const;
+
+  private:
+    const char* section_;
+    std::vector<uint8_t> triangles_, analytics_, instances_;
+};
+
+/// The kind of a leaf from its two flag bits; false when both are set.
+inline bool leaf_kind_of(bool analytic_bit, bool instance_bit, LeafKind& kind) {
+    if (analytic_bit && instance_bit) return false;
+    kind = analytic_bit ? LeafKind::Analytic : instance_bit ? LeafKind::Instance : LeafKind::Triangle;
+    return true;
 }
+
+/// The three tree walks over the scopes of `layout` (validate.cpp, validate_trace_bvh.cpp,
+/// validate_wide_bvh.cpp). The trace and wide walks return success when their section is absent.
+Status check_binary_trees(const Checker& c, std::span<const BvhNode> nodes, const TreeLayout& layout,
+                          size_t triangles, size_t analytics, size_t instances);
+Status check_trace_trees(const Checker& c, const SectionViews& views, const TreeLayout& layout);
+Status check_wide_trees(const Checker& c, const SectionViews& views, const TreeLayout& layout);
+
+/// Instances (validate_instances.cpp): Blas id, finite transforms whose stored inverse matches,
+/// not singular, the mirrored flag equal to det < 0, material and object ids, and world bounds
+/// holding the transformed Blas box. Needs plan_trees' checks of the Blas table first.
+Status check_instances(const Checker& c, const SectionViews& views);
+
+/// Lights (validate_instances.cpp): the kind word (LightKind <= 2, instance bits only for
+/// InstanceTriangle), each index inside the primitives its kind names, power and area.
+Status check_lights(const Checker& c, const SectionViews& views, const TreeLayout& layout);
 
 /// TriangleTangents, TriangleColors and TriangleUvSet1 (validate_shading.cpp): counts equal to the
 /// triangles', finite values, unit or zero tangents with sign +-1; Material::uv_sets only names

@@ -27,14 +27,55 @@ uint32_t trace_depth_limit(const SectionViews& views) {
     return kMaxBvhDepth;
 }
 
-Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
+namespace {
+
+/// One child slot of trace node `node` of tree `tree`: an empty child, an interior child (queued
+/// when it is inside the tree's range, after its parent, not reached before and within the depth
+/// limit) or a leaf (marked in `leaves`).
+Status check_trace_child(const Checker& c, const TraceNode& n, uint32_t node, int s, const TreeScope& tree,
+                         uint32_t max_level, std::vector<uint8_t>& level, std::vector<uint8_t>& seen,
+                         std::vector<uint32_t>& queue, LeafCoverage& leaves) {
+    const auto slot = [&] {
+        return "TraceBvhNodes[" + std::to_string(node) + "].child[" + std::to_string(s) + "]" +
+               (tree.bottom_level ? " (" + tree.label + ")" : "");
+    };
+    const bool leaf = (n.child[s] & kTraceLeafBit) != 0;
+    const uint32_t index = n.child[s] & kTraceIndexMask;
+    if (leaf && n.count[s] == 0) { // an empty child: no ray may enter it
+        if (!empty_box(n.child_min[s], n.child_max[s])) return c.fail(slot(), "empty child without the empty box");
+        return Status::success();
+    }
+    if (!finite_all(n.child_min[s], 3) || !finite_all(n.child_max[s], 3)) return c.fail(slot(), "non-finite box");
+    for (int k = 0; k < 3; ++k) {
+        if (n.child_min[s][k] > n.child_max[s][k]) return c.fail(slot(), "inverted box");
+    }
+    if (!leaf) {
+        if (n.count[s] != 0) return c.fail(slot(), "interior child with a primitive count");
+        if (index <= node || index >= tree.node_end) {
+            return c.fail(slot(), "child index " + std::to_string(index) + " not after the node or out of range");
+        }
+        if (seen[index] != 0) return c.fail(slot(), "node " + std::to_string(index) + " reached twice");
+        if (level[node] + 1u >= max_level) {
+            return c.fail(slot(), "deeper than the tree depth " + std::to_string(max_level) + " (BvhInfo)");
+        }
+        seen[index] = 1;
+        level[index] = static_cast<uint8_t>(level[node] + 1u);
+        queue.push_back(index);
+        return Status::success();
+    }
+    LeafKind kind;
+    if (!leaf_kind_of((n.count[s] & kLeafAnalyticBit) != 0, (n.count[s] & kLeafInstanceBit) != 0, kind)) {
+        return c.fail(slot(), "leaf flagged both analytic and instance");
+    }
+    return leaves.mark(c, tree, slot(), kind, index, n.count[s] & kLeafCountMask);
+}
+
+} // namespace
+
+Status check_trace_trees(const Checker& c, const SectionViews& views, const TreeLayout& layout) {
     const auto* bytes = views.find(SectionKind::TraceBvhNodes);
     if (bytes == nullptr) return Status::success();
-    const auto* strings = views.find(SectionKind::StringTable);
-    const Checker c{name, strings != nullptr ? *strings : std::span<const uint8_t>{}};
     const auto nodes = typed<TraceNode>(bytes);
-    const size_t triangles = typed<TrianglePositions>(views.find(SectionKind::TrianglePositions)).size();
-    const size_t analytics = typed<AnalyticPrimitive>(views.find(SectionKind::AnalyticPrimitives)).size();
     if (nodes.empty()) return c.fail("TraceBvhNodes", "empty");
     if (nodes.size() > kTraceIndexMask) return c.fail("TraceBvhNodes", "more than 2^31 - 1 nodes");
     const auto info = typed<BvhInfo>(views.find(SectionKind::BvhInfo));
@@ -45,60 +86,36 @@ Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
     // both bound the trace tree's levels by kMaxBvhDepth here, since the runtime then assumes it.
     const uint32_t max_level = trace_depth_limit(views);
     std::vector<uint8_t> level(nodes.size(), 0), seen(nodes.size(), 0);
-    std::vector<uint8_t> covered_tri(triangles, 0), covered_an(analytics, 0);
+    LeafCoverage leaves("TraceBvhNodes", typed<TrianglePositions>(views.find(SectionKind::TrianglePositions)).size(),
+                        typed<AnalyticPrimitive>(views.find(SectionKind::AnalyticPrimitives)).size(),
+                        typed<Instance>(views.find(SectionKind::Instances)).size());
     std::vector<uint32_t> queue;
     queue.reserve(nodes.size());
-    queue.push_back(0);
-    seen[0] = 1;
-    for (size_t q = 0; q < queue.size(); ++q) {
-        const uint32_t i = queue[q];
-        const TraceNode& n = nodes[i];
-        const auto where = [&] { return std::string("TraceBvhNodes[" + std::to_string(i) + "]"); };
-        for (int s = 0; s < 2; ++s) {
-            const auto slot = [&] { return std::string(where() + ".child[" + std::to_string(s) + "]"); };
-            const bool leaf = (n.child[s] & kTraceLeafBit) != 0;
-            const uint32_t index = n.child[s] & kTraceIndexMask;
-            if (leaf && n.count[s] == 0) { // an empty child: no ray may enter it
-                if (!empty_box(n.child_min[s], n.child_max[s])) return c.fail(slot(), "empty child without the empty box");
-                continue;
-            }
-            if (!finite_all(n.child_min[s], 3) || !finite_all(n.child_max[s], 3)) return c.fail(slot(), "non-finite box");
-            for (int k = 0; k < 3; ++k) {
-                if (n.child_min[s][k] > n.child_max[s][k]) return c.fail(slot(), "inverted box");
-            }
-            if (!leaf) {
-                if (n.count[s] != 0) return c.fail(slot(), "interior child with a primitive count");
-                if (index <= i || index >= nodes.size()) {
-                    return c.fail(slot(), "child index " + std::to_string(index) + " not after the node or out of range");
-                }
-                if (seen[index] != 0) return c.fail(slot(), "node " + std::to_string(index) + " reached twice");
-                if (level[i] + 1u >= max_level) {
-                    return c.fail(slot(), "deeper than the tree depth " + std::to_string(max_level) + " (BvhInfo)");
-                }
-                seen[index] = 1;
-                level[index] = static_cast<uint8_t>(level[i] + 1u);
-                queue.push_back(index);
-                continue;
-            }
-            const bool analytic = (n.count[s] & kLeafAnalyticBit) != 0;
-            const uint64_t count = n.count[s] & kLeafCountMask;
-            const size_t limit = analytic ? analytics : triangles;
-            if (uint64_t{index} + count > limit) {
-                return c.fail(slot(), "leaf range [" + std::to_string(index) + ", " + std::to_string(index + count) +
-                                        ") outside the " + std::to_string(limit) +
-                                        (analytic ? " analytic primitives" : " triangles"));
-            }
-            std::vector<uint8_t>& covered = analytic ? covered_an : covered_tri;
-            for (uint64_t p = index; p < index + count; ++p) {
-                if (covered[p] != 0) return c.fail(slot(), "primitive " + std::to_string(p) + " in two leaves");
-                covered[p] = 1;
+    for (const TreeScope& tree : layout.trace) {
+        const size_t first = queue.size();
+        queue.push_back(tree.root);
+        seen[tree.root] = 1;
+        for (size_t q = first; q < queue.size(); ++q) {
+            for (int s = 0; s < 2; ++s) {
+                KILN_TRY(check_trace_child(c, nodes[queue[q]], queue[q], s, tree, max_level, level, seen, queue, leaves));
             }
         }
+        const uint64_t size = tree.node_end - tree.root;
+        if (queue.size() - first != size) {
+            return c.fail(tree.bottom_level ? "TraceBvhNodes (" + tree.label + ")" : std::string("TraceBvhNodes"),
+                          std::to_string(size - (queue.size() - first)) + " nodes unreachable from the root");
+        }
     }
-    if (queue.size() != nodes.size()) {
-        return c.fail("TraceBvhNodes", std::to_string(nodes.size() - queue.size()) + " nodes unreachable from the root");
-    }
-    return check_all_covered(c, "TraceBvhNodes", covered_tri, covered_an);
+    return leaves.check_complete(c);
+}
+
+Status validate_trace_bvh(const SectionViews& views, const std::string& name) {
+    if (views.find(SectionKind::TraceBvhNodes) == nullptr) return Status::success();
+    const auto* strings = views.find(SectionKind::StringTable);
+    const Checker c{name, strings != nullptr ? *strings : std::span<const uint8_t>{}};
+    TreeLayout layout;
+    KILN_TRY(plan_trees(c, views, layout));
+    return check_trace_trees(c, views, layout);
 }
 
 } // namespace kiln::format

@@ -80,7 +80,7 @@ TEST(FormatContents, RejectsAPrimitiveInTwoLeaves) {
 TEST(FormatContents, RejectsAPrimitiveInNoLeaf) {
     TinyScene s = make_tiny_scene();
     s.nodes[2].count = 1; // triangle 1 in no leaf
-    expect_rejected(s, "a triangle is in no leaf");
+    expect_rejected(s, "BvhNodes: triangle 1 in no leaf");
 }
 
 TEST(FormatContents, RejectsAnAnalyticPrimitiveInNoLeaf) {
@@ -88,7 +88,7 @@ TEST(FormatContents, RejectsAnAnalyticPrimitiveInNoLeaf) {
     // Node 3 becomes a leaf over the sphere alone; 4 and 5 unreachable, so drop them.
     s.nodes[3] = s.nodes[4];
     s.nodes.resize(4);
-    expect_rejected(s, "an analytic primitive is in no leaf");
+    expect_rejected(s, "BvhNodes: analytic primitive 1 in no leaf");
 }
 
 /// A caterpillar tree: every interior node has a one-triangle leaf and an interior (or, at the

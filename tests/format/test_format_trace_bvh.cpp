@@ -64,7 +64,7 @@ TEST(FormatTraceBvh, RejectsBadLeaves) {
     expect_rejected(s, "TraceBvhNodes[0].child[0]: leaf range [0, 3) outside the 2 triangles");
     s = tiny_with_trace();
     s.trace_nodes[1].child[1] = kTraceLeafBit | 0u; // the sphere twice, the box in no leaf
-    expect_rejected(s, "in two leaves");
+    expect_rejected(s, "primitive 0 in more than one leaf");
     s = tiny_with_trace();
     s.trace_nodes[0].count[0] = 1; // triangle 1 in no leaf
     expect_rejected(s, "triangle 1 in no leaf");
