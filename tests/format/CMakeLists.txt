@@ -9,7 +9,7 @@ kiln_add_test(test_format
 set(KILN_GOLDEN_FILE ${PROJECT_SOURCE_DIR}/tests/data/golden_tiny.kiln)
 add_test(NAME kiln_dump.text COMMAND kiln-dump ${KILN_GOLDEN_FILE} --materials --objects)
 set_tests_properties(kiln_dump.text PROPERTIES PASS_REGULAR_EXPRESSION
-    "format version +1\\.4 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
+    "format version +1\\.5 .*generator +kiln-format-tests.*SAH cost +3\\.964286 recomputed")
 add_test(NAME kiln_dump.json COMMAND kiln-dump ${KILN_GOLDEN_FILE} --json)
 set_tests_properties(kiln_dump.json PROPERTIES PASS_REGULAR_EXPRESSION
     "\"schema\": \"kiln-dump/1\".*\"triangles\": 2,.*\"leaf_nodes\": 3,")
