@@ -151,6 +151,11 @@ LeafCoverage::LeafCoverage(const char* section, size_t triangles, size_t analyti
 
 Status LeafCoverage::mark(const Checker& c, const TreeScope& tree, const std::string& where, LeafKind kind,
                           uint64_t first, uint64_t count) {
+    if (tree.bottom_level && kind != LeafKind::Triangle) {
+        return c.fail(where, std::string(kind == LeafKind::Instance ? "instance" : "analytic") + " leaf in " + tree.label +
+                                 "'s tree (a Blas holds only its own triangles)");
+    }
+    if (kind == LeafKind::Instance && instances_.empty()) return c.fail(where, "instance leaf in a file without Instances");
     uint64_t begin = 0, end = 0;
     std::vector<uint8_t>* seen = &triangles_;
     std::string what;
@@ -159,30 +164,29 @@ Status LeafCoverage::mark(const Checker& c, const TreeScope& tree, const std::st
         begin = tree.triangle_begin;
         end = tree.triangle_end;
         // A single-level file keeps its message ("the 2 triangles"); two levels name the range.
-        what = !tree.bottom_level && end == triangles_.size() ? std::to_string(end) + " triangles"
-                                                              : tree.label + "'s triangles " + range_text(begin, end);
+        what = !tree.bottom_level && end == triangles_.size() ? "the " + std::to_string(end) + " triangles"
+                                                              : (tree.bottom_level ? "" : "the ") + tree.label +
+                                                                    "'s triangles " + range_text(begin, end);
         break;
     case LeafKind::Analytic:
         end = tree.analytic_count;
         seen = &analytics_;
-        what = std::to_string(end) + " analytic primitives";
+        what = "the " + std::to_string(end) + " analytic primitives";
         break;
     case LeafKind::Instance:
         end = tree.instance_count;
         seen = &instances_;
-        what = std::to_string(end) + " instances";
-        if (instances_.empty()) return c.fail(where, "instance leaf in a file without Instances");
+        what = "the " + std::to_string(end) + " instances";
         break;
     }
-    if (tree.bottom_level && kind != LeafKind::Triangle) {
-        return c.fail(where, std::string(kind == LeafKind::Instance ? "instance" : "analytic") + " leaf in " + tree.label +
-                                 "'s tree (a Blas holds only its own triangles)");
-    }
     if (count == 0 || first < begin || first + count > end) {
-        return c.fail(where, "leaf range " + range_text(first, first + count) + " outside the " + what);
+        return c.fail(where, "leaf range " + range_text(first, first + count) + " outside " + what);
     }
     for (uint64_t p = first; p < first + count; ++p) {
-        if ((*seen)[p] != 0) return c.fail(where, "primitive " + std::to_string(p) + " in more than one leaf");
+        if ((*seen)[p] != 0) {
+            return c.fail(where, std::string(kind == LeafKind::Instance ? "instance " : "primitive ") + std::to_string(p) +
+                                     " in more than one leaf");
+        }
         (*seen)[p] = 1;
     }
     return Status::success();

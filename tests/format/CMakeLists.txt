@@ -2,7 +2,7 @@ kiln_add_test(test_format
     SOURCES test_format_roundtrip.cpp test_format_validation.cpp test_format_contents.cpp
             test_format_golden.cpp test_format_spec.cpp test_bvh_stats.cpp test_format_writer.cpp
             test_format_textures.cpp test_format_uv_set1.cpp test_format_trace_bvh.cpp test_parallel.cpp
-            test_output_file.cpp test_file_kind.cpp
+            test_output_file.cpp test_file_kind.cpp test_format_instances.cpp
     LIBS kiln_format_io)
 
 # kiln-dump smoke tests on the checked-in golden file and on corrupted copies of it.
