@@ -25,9 +25,11 @@ add_library(kiln_render_app STATIC
     output_paths.cpp
     render_options.cpp
     build_info.cpp
+    tev_protocol.cpp
+    display_client.cpp
 )
 target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io
-                                      PRIVATE CLI11::CLI11)
+                                      PRIVATE CLI11::CLI11 Threads::Threads)
 add_dependencies(kiln_render_app kiln_commit_id)
 target_include_directories(kiln_render_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 

@@ -7,3 +7,8 @@ kiln_add_test(test_multi_device
 kiln_add_test(test_render_checks
     SOURCES test_render_checks.cpp
     LIBS kiln_render_app)
+# kiln-render --display-server (runtime/app/display_client.h): tev's packets, the checks, and the
+# client against a local listener that decodes the protocol (tests/app/tev_listener.h).
+kiln_add_test(test_display_client
+    SOURCES test_display_client.cpp
+    LIBS kiln_render_app)
