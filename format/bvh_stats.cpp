@@ -19,21 +19,26 @@ double box_surface_area(const float bounds_min[3], const float bounds_max[3]) {
 
 Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal_cost,
                          float intersection_cost, BvhStats& out) {
+    return compute_bvh_stats(nodes, 0, traversal_cost, intersection_cost, out);
+}
+
+Status compute_bvh_stats(std::span<const format::BvhNode> nodes, uint32_t root, float traversal_cost,
+                         float intersection_cost, BvhStats& out) {
     out = BvhStats{};
     out.node_array_size = nodes.size();
     out.traversal_cost = traversal_cost;
     out.intersection_cost = intersection_cost;
-    if (nodes.empty()) return Status::error("BvhNodes: empty node array");
+    if (root >= nodes.size()) return Status::error("BvhNodes: root " + std::to_string(root) + " outside the node array");
 
-    out.root_surface_area = box_surface_area(nodes[0].bounds_min, nodes[0].bounds_max);
+    out.root_surface_area = box_surface_area(nodes[root].bounds_min, nodes[root].bounds_max);
     const double root_area = out.root_surface_area;
     std::vector<uint8_t> seen(nodes.size(), 0);
     struct Item {
         uint32_t node;
         uint32_t depth;
     };
-    std::vector<Item> stack{{0, 0}};
-    seen[0] = 1;
+    std::vector<Item> stack{{root, 0}};
+    seen[root] = 1;
     double depth_sum = 0.0, weighted_depth_sum = 0.0, cost = 0.0;
     while (!stack.empty()) {
         const Item it = stack.back();
@@ -49,7 +54,7 @@ Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal
             out.sah_interior_term += weight;
             cost += double{traversal_cost} * weight;
             const uint64_t first = n.first;
-            if (first < 2 || first + 1 >= nodes.size()) {
+            if (first < uint64_t{root} + 2 || first + 1 >= nodes.size()) {
                 return Status::error("BvhNodes[" + std::to_string(it.node) + "]: child index " +
                                      std::to_string(first) + " out of range");
             }
@@ -69,9 +74,10 @@ Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal
         }
         const uint32_t size = n.count & format::kLeafCountMask;
         const bool analytic = (n.count & format::kLeafAnalyticBit) != 0;
+        const bool instance = (n.count & format::kLeafInstanceBit) != 0;
         ++out.leaf_nodes;
-        (analytic ? out.analytic_leaves : out.triangle_leaves) += 1;
-        (analytic ? out.analytic_refs : out.triangle_refs) += size;
+        (analytic ? out.analytic_leaves : instance ? out.instance_leaves : out.triangle_leaves) += 1;
+        (analytic ? out.analytic_refs : instance ? out.instance_refs : out.triangle_refs) += size;
         out.max_depth = std::max(out.max_depth, it.depth);
         out.max_leaf_size = std::max(out.max_leaf_size, size);
         ++out.leaf_size_histogram[std::min(size, kLeafHistogramBins - 1)];
@@ -81,7 +87,7 @@ Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal
         weighted_depth_sum += static_cast<double>(it.depth) * static_cast<double>(size);
         cost += double{intersection_cost} * static_cast<double>(size) * weight;
     }
-    const uint64_t refs = out.triangle_refs + out.analytic_refs;
+    const uint64_t refs = out.triangle_refs + out.analytic_refs + out.instance_refs;
     if (out.leaf_nodes > 0) {
         out.mean_leaf_depth = depth_sum / static_cast<double>(out.leaf_nodes);
         out.mean_leaf_size = static_cast<double>(refs) / static_cast<double>(out.leaf_nodes);
@@ -204,7 +210,8 @@ Status compute_bvh_epo(std::span<const format::BvhNode> nodes,
             stack.pop_back();
             const format::BvhNode& n = nodes[it.node];
             if (n.count != 0) {
-                const bool analytic = (n.count & format::kLeafAnalyticBit) != 0;
+                // Analytic and instance leaves hold no triangle of S: an empty range.
+                const bool analytic = (n.count & (format::kLeafAnalyticBit | format::kLeafInstanceBit)) != 0;
                 const uint32_t c = n.count & format::kLeafCountMask;
                 if (!analytic && uint64_t{n.first} + c > nt) return Status::error("EPO: leaf outside the triangles");
                 range_lo[it.node] = analytic ? 0xffffffffu : n.first;

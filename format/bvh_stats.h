@@ -21,8 +21,8 @@ namespace kiln {
 /// Leaves of kLeafHistogramBins - 1 or more primitives share the last histogram bin.
 inline constexpr uint32_t kLeafHistogramBins = 33;
 
-/// What compute_bvh_stats measures. Only nodes reachable from the root count; the padding node 1
-/// and anything unreachable are left out (a validated file has nothing unreachable).
+/// What compute_bvh_stats measures. Only nodes reachable from the root count; the padding node
+/// after the root and anything unreachable are left out (in a two-level file, the other trees).
 struct BvhStats {
     uint64_t node_array_size = 0;   ///< elements of the node array, padding included
     uint64_t reachable_nodes = 0;   ///< interior + leaves
@@ -32,6 +32,8 @@ struct BvhStats {
     uint64_t analytic_leaves = 0;   ///< leaves over AnalyticPrimitives (kLeafAnalyticBit)
     uint64_t triangle_refs = 0;     ///< triangles referenced by leaves
     uint64_t analytic_refs = 0;     ///< analytic primitives referenced by leaves
+    uint64_t instance_leaves = 0;   ///< world-tree leaves over Instances (kLeafInstanceBit, format 1.5)
+    uint64_t instance_refs = 0;     ///< instances referenced by leaves
     uint32_t max_depth = 0;         ///< edges on the longest root-to-leaf path (0: root is a leaf)
     double mean_leaf_depth = 0.0;   ///< mean depth over leaves, every leaf weighted 1
     /// Mean depth over primitives: each leaf weighted by its primitive count (the depth a random
@@ -80,7 +82,9 @@ struct BvhEpo {
 };
 
 /// Computes EPO of a tree whose i-th leaf-order triangle is triangles[leaf_triangle[i]] (empty
-/// leaf_triangle: triangles is in leaf order). Entries of leaf_triangle that are equal are copies
+/// leaf_triangle: triangles is in leaf order). Analytic and instance leaves contain no surface of S.
+/// Only the tree at node 0 is walked: for a two-level file pass the world triangles alone (the
+/// Blas triangles are in object space). Entries of leaf_triangle that are equal are copies
 /// of one real triangle (SBVH). Work is split into fixed chunks on `threads` threads and summed in
 /// chunk order, so the result does not depend on the thread count. O(sum over triangles of the
 /// nodes overlapping their bounds).
@@ -101,6 +105,12 @@ double box_surface_area(const float bounds_min[3], const float bounds_max[3]);
 /// bounds-checked and the walk stops below format::kMaxBvhDepth; an out-of-range child, a node
 /// reached twice or too deep a tree returns an error (validated files never do).
 Status compute_bvh_stats(std::span<const format::BvhNode> nodes, float traversal_cost,
+                         float intersection_cost, BvhStats& out);
+
+/// The same for the tree rooted at `root` (even; its padding node is root + 1): in a two-level
+/// file (format 1.5) the world tree is at 0 and each Blas's at Blas::node_root, indices absolute.
+/// Instance leaves count as leaves of their instance count (the world tree's view of the scene).
+Status compute_bvh_stats(std::span<const format::BvhNode> nodes, uint32_t root, float traversal_cost,
                          float intersection_cost, BvhStats& out);
 
 /// Just the SAH cost (compute_bvh_stats(...).sah_cost), 0 on a malformed tree. The compiler

@@ -3,6 +3,6 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
-add_executable(kiln-dump kiln_dump.cpp dump_report.cpp dump_text.cpp dump_environment.cpp)
+add_executable(kiln-dump kiln_dump.cpp dump_report.cpp dump_text.cpp dump_environment.cpp dump_instancing.cpp)
 target_link_libraries(kiln-dump PRIVATE kiln_format_io nlohmann_json::nlohmann_json
                                         CLI11::CLI11)

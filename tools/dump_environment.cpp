@@ -50,12 +50,20 @@ Json light_sampling_block(const format::KilnFile& file, size_t max_rows) {
     for (size_t k = 0; k < order.size() && k < max_rows; ++k) {
         const size_t i = order[k];
         const format::Light& l = lights[i];
-        rows.push_back({{"index", i},
-                        {"kind", l.kind == static_cast<uint32_t>(format::LightKind::Triangle) ? "triangle" : "analytic"},
-                        {"primitive", l.index},
-                        {"power", l.power},
-                        {"area", l.area},
-                        {"pmf", has_table ? Json(table[i].pmf) : Json(nullptr)}});
+        const uint32_t kind = l.kind & format::kLightKindMask;
+        Json row = {{"index", i},
+                    {"kind", kind == static_cast<uint32_t>(format::LightKind::Triangle)   ? "triangle"
+                             : kind == static_cast<uint32_t>(format::LightKind::Analytic) ? "analytic"
+                                                                                           : "instance_triangle"},
+                    {"primitive", l.index},
+                    {"power", l.power},
+                    {"area", l.area},
+                    {"pmf", has_table ? Json(table[i].pmf) : Json(nullptr)}};
+        // Only instanced lights carry the key, so single-level reports stay as they were.
+        if (kind == static_cast<uint32_t>(format::LightKind::InstanceTriangle)) {
+            row["instance"] = l.kind >> format::kLightInstanceShift;
+        }
+        rows.push_back(std::move(row));
     }
     return {{"lights", lights.size()}, {"alias_table", has_table}, {"total_power", total}, {"listed", rows}};
 }
@@ -80,9 +88,10 @@ void render_environment_text(std::ostream& o, const Json& r) {
                       l["alias_table"].get<bool>() ? "alias table" : "no LightSampling: found by BSDF sampling only");
         o << buf;
         for (const Json& row : l["listed"]) {
+            const std::string kind = row.contains("instance") ? "inst " + std::to_string(row["instance"].get<uint64_t>())
+                                                               : row["kind"].get<std::string>();
             std::snprintf(buf, sizeof(buf), "  [%llu] %-8s %-8llu power %-12g area %-10g pmf %s\n",
-                          static_cast<unsigned long long>(row["index"].get<uint64_t>()),
-                          row["kind"].get<std::string>().c_str(),
+                          static_cast<unsigned long long>(row["index"].get<uint64_t>()), kind.c_str(),
                           static_cast<unsigned long long>(row["primitive"].get<uint64_t>()), row["power"].get<double>(),
                           row["area"].get<double>(), row["pmf"].is_null() ? "-" : std::to_string(row["pmf"].get<double>()).c_str());
             o << buf;

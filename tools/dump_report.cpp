@@ -3,12 +3,14 @@
 #include "format/checksum.h"
 #include "format/bvh_stats.h"
 #include "tools/dump_environment.h"
+#include "tools/dump_instancing.h"
 
 #include <array>
 #include <charconv>
 #include <cstdlib>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace kiln {
@@ -182,7 +184,9 @@ Json epo_json(const format::KilnFile& file, std::span<const format::BvhNode> nod
     e["stored"] = has_stored ? fnum(info[0].epo_cost) : Json(nullptr);
     e["recomputed"] = nullptr;
     if (recompute) {
-        const auto tris = file.section<format::TrianglePositions>(SectionKind::TrianglePositions);
+        // The world tree's surfaces only: Blas triangles are in object space (format 1.5).
+        const auto tris = file.section<format::TrianglePositions>(SectionKind::TrianglePositions)
+                              .first(world_triangle_count(file));
         const std::vector<uint32_t> ids = triangle_ids_by_position(tris);
         BvhEpo epo;
         if (compute_bvh_epo(nodes, tris, ids, ct, ci, 0, epo).ok()) {
@@ -196,12 +200,18 @@ Json epo_json(const format::KilnFile& file, std::span<const format::BvhNode> nod
     return e;
 }
 
+/// The SAH constants C_t and C_i of BvhInfo; without a BvhInfo section C_t = C_i = 1.
+std::pair<float, float> sah_constants(const format::KilnFile& file) {
+    const auto info = file.section<format::BvhInfo>(SectionKind::BvhInfo);
+    if (info.empty()) return {1.0f, 1.0f};
+    return {info[0].traversal_cost, info[0].intersection_cost};
+}
+
+/// The tree at node 0: the whole BVH, or in a two-level file the world tree (the TLAS).
 Json bvh_block(const format::KilnFile& file, bool recompute_epo) {
     const auto nodes = file.section<format::BvhNode>(SectionKind::BvhNodes);
     const auto info = file.section<format::BvhInfo>(SectionKind::BvhInfo);
-    // Without a BvhInfo section the SAH uses C_t = C_i = 1.
-    const float ct = info.empty() ? 1.0f : info[0].traversal_cost;
-    const float ci = info.empty() ? 1.0f : info[0].intersection_cost;
+    const auto [ct, ci] = sah_constants(file);
     BvhStats st;
     const Status status = compute_bvh_stats(nodes, ct, ci, st);
     Json b;
@@ -216,6 +226,7 @@ Json bvh_block(const format::KilnFile& file, bool recompute_epo) {
     b["leaf_nodes"] = st.leaf_nodes;
     b["triangle_leaves"] = st.triangle_leaves;
     b["analytic_leaves"] = st.analytic_leaves;
+    b["instance_leaves"] = st.instance_leaves;
     b["depth"] = {{"max", st.max_depth},
                   {"mean_over_leaves", st.mean_leaf_depth},
                   {"mean_over_primitives", st.mean_primitive_depth}};
@@ -388,6 +399,8 @@ Json build_dump_report(const format::KilnFile& file, const DumpOptions& options)
         r["bounds"] = {{"min", vec3(s.bounds_min)}, {"max", vec3(s.bounds_max)}};
         r["camera"] = camera(file);
         r["bvh"] = bvh_block(file, options.epo);
+        const auto [ct, ci] = sah_constants(file);
+        r["instancing"] = instancing_block(file, ct, ci);
         r["memory"] = memory_block(file);
         r["textures"] = textures_block(file);
         r["environments"] = environments_block(file);

@@ -2,6 +2,7 @@
 /// Text rendering of a kiln-dump report (the layout is shown in docs/kiln-dump.md).
 
 #include "tools/dump_environment.h"
+#include "tools/dump_instancing.h"
 #include "tools/dump_report.h"
 
 #include <charconv>
@@ -103,8 +104,8 @@ void render_bvh_details(std::ostringstream& o, const Json& b) {
     }
 }
 
-void render_bvh(std::ostringstream& o, const Json& b) {
-    o << "\nBVH\n";
+void render_bvh(std::ostringstream& o, const Json& b, bool two_level) {
+    o << (two_level ? "\nBVH (world tree, the TLAS: Blas trees under Instancing)\n" : "\nBVH\n");
     if (b.contains("error")) {
         line(o, "error", num(b["error"]));
         return;
@@ -112,8 +113,10 @@ void render_bvh(std::ostringstream& o, const Json& b) {
     line(o, "nodes", num(b["nodes"]) + " reachable of " + num(b["node_array_size"]) +
                          " in the array (node 1 is padding)");
     line(o, "interior nodes", num(b["interior_nodes"]));
+    const bool instance_leaves = b.contains("instance_leaves") && b["instance_leaves"].get<uint64_t>() != 0;
     line(o, "leaves", num(b["leaf_nodes"]) + " (" + num(b["triangle_leaves"]) + " triangle, " +
-                          num(b["analytic_leaves"]) + " analytic)");
+                          num(b["analytic_leaves"]) + " analytic" +
+                          (instance_leaves ? ", " + num(b["instance_leaves"]) + " instance" : std::string()) + ")");
     const Json& d = b["depth"];
     line(o, "depth max", num(d["max"]));
     line(o, "depth mean", num(d["mean_over_leaves"]) + " over leaves (each leaf weighted 1), " +
@@ -191,7 +194,9 @@ std::string render_dump_text(const Json& r) {
         line(o, "samples per pixel", num(cam["samples_per_pixel"]));
         line(o, "max depth", num(cam["max_depth"]));
         line(o, "output name", num(cam["output_name"]));
-        render_bvh(o, r["bvh"]);
+        const bool two_level = r.contains("instancing") && !r["instancing"].is_null();
+        render_bvh(o, r["bvh"], two_level);
+        render_instancing_text(o, r);
         render_memory(o, r["memory"]);
         if (!r["textures"].empty()) {
             uint64_t total = 0;

@@ -16,6 +16,15 @@ set_tests_properties(kiln_dump.json PROPERTIES PASS_REGULAR_EXPRESSION
 add_test(NAME kiln_dump.sections COMMAND kiln-dump ${KILN_GOLDEN_FILE} --sections)
 set_tests_properties(kiln_dump.sections PROPERTIES PASS_REGULAR_EXPRESSION "Sections \\(10\\)"
     FAIL_REGULAR_EXPRESSION "BVH")
+# A two-level file (format 1.5, tests/data/golden_instanced.kiln: 3 instances of 2 Blas): the
+# world tree counts its instance leaf, the Instancing block stored vs effective triangles.
+set(KILN_GOLDEN_INSTANCED ${PROJECT_SOURCE_DIR}/tests/data/golden_instanced.kiln)
+add_test(NAME kiln_dump.instanced_text COMMAND kiln-dump ${KILN_GOLDEN_INSTANCED})
+set_tests_properties(kiln_dump.instanced_text PROPERTIES PASS_REGULAR_EXPRESSION
+    "BVH \\(world tree[^\n]*\n.*leaves +3 \\(1 triangle, 1 analytic, 1 instance\\).*Instancing\n +instances +3 \\(1 mirrored\\)\n +unique meshes +2 \\(Blas\\)\n +triangles +5 stored \\(2 world, 3 in Blas\\), 7 effective.*\\[0\\] quad\\.obj: 2 triangles, 2 instances, 3 nodes, depth 1, SAH 5\n +\\[1\\] triangle\\.ply: 1 triangles.*\\[1\\] inst 0 ")
+add_test(NAME kiln_dump.instanced_json COMMAND kiln-dump ${KILN_GOLDEN_INSTANCED} --json)
+set_tests_properties(kiln_dump.instanced_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "\"instance_leaves\": 1,.*\"instancing\": {\n +\"instances\": 3,.*\"effective_triangles\": 7,.*\"kind\": \"instance_triangle\",\n +\"primitive\": 2,.*\"instance\": 0")
 # A byte flipped inside the first section: rejected with the checksum message, exit code 1.
 set(KILN_DUMP_CORRUPT ${CMAKE_CURRENT_BINARY_DIR}/corrupt_tiny.kiln)
 add_test(NAME kiln_dump.rejects_corrupted_copy
@@ -48,6 +57,13 @@ if(Python3_Interpreter_FOUND)
                     ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_json_schema.py
                     ${PROJECT_SOURCE_DIR}/tools/kiln_dump.schema.json)
         set_tests_properties(kiln_dump.json_schema PROPERTIES PASS_REGULAR_EXPRESSION "valid kiln-dump/1 report")
+        add_test(NAME kiln_dump.instanced_json_schema
+            COMMAND sh -c "\"$0\" \"$1\" --json --materials --objects --epo > \"$2\" && \"$3\" \"$4\" \"$5\" \"$2\" && \"$3\" \"$6\" \"$2\""
+                    $<TARGET_FILE:kiln-dump> ${KILN_GOLDEN_INSTANCED} ${CMAKE_CURRENT_BINARY_DIR}/instanced_report.json
+                    ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_json_schema.py
+                    ${PROJECT_SOURCE_DIR}/tools/kiln_dump.schema.json ${CMAKE_CURRENT_SOURCE_DIR}/check_dump_bvh_sums.py)
+        set_tests_properties(kiln_dump.instanced_json_schema PROPERTIES PASS_REGULAR_EXPRESSION
+            "valid kiln-dump/1 report\nkiln-dump BVH histograms consistent")
     endif()
 endif()
 

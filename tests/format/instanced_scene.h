@@ -15,6 +15,7 @@
 ///   WideBvhNodes  0 root (floor leaf, two interior slots), 1 analytic leaf, 2 instance leaf;
 ///                 3 Blas 0; 4 Blas 1.
 
+#include "format/bvh_stats.h"
 #include "tests/format/tiny_scene.h"
 
 #include <algorithm>
@@ -207,6 +208,7 @@ inline InstancedScene make_instanced_scene() {
     for (uint32_t instance : {0u, 1u}) {
         for (uint32_t index : {2u, 3u}) t.lights.push_back(Light{instance_light_kind(instance), index, 1.0f, 0.5f});
     }
+    t.info.sah_cost = static_cast<float>(bvh_sah_cost(t.nodes, t.info.traversal_cost, t.info.intersection_cost));
     t.info.depth = 2;
     t.info.triangle_refs = 5;
     t.info.unique_triangles = 5;

@@ -1,7 +1,8 @@
-/// The golden file: the tiny scene written by KilnWriter must match tests/data/golden_tiny.kiln
-/// byte for byte. A deliberate layout change regenerates it: KILN_UPDATE_GOLDEN=1 ctest -R Golden
-/// (format/SPEC.md, "Golden file").
+/// The golden files: the tiny scene written by KilnWriter must match tests/data/golden_tiny.kiln
+/// byte for byte, the two-level scene tests/data/golden_instanced.kiln. A deliberate layout change
+/// regenerates them: KILN_UPDATE_GOLDEN=1 ctest -R Golden (format/SPEC.md, "Golden file").
 
+#include "tests/format/instanced_scene.h"
 #include "tests/format/tiny_scene.h"
 #include "tests/test_support.h"
 
@@ -15,6 +16,7 @@ namespace kiln::test {
 namespace {
 
 std::filesystem::path golden_path() { return source_dir() / "tests" / "data" / "golden_tiny.kiln"; }
+std::filesystem::path instanced_golden_path() { return source_dir() / "tests" / "data" / "golden_instanced.kiln"; }
 
 /// Where byte `offset` of `bytes` lies, for a readable failure.
 std::string locate(const std::vector<uint8_t>& bytes, uint64_t offset) {
@@ -33,23 +35,31 @@ std::string locate(const std::vector<uint8_t>& bytes, uint64_t offset) {
     return "padding";
 }
 
-TEST(FormatGolden, TinySceneMatchesTheCheckedInBytes) {
-    const std::vector<uint8_t> bytes = to_bytes(make_tiny_scene());
+/// `bytes` must equal the checked-in file `path`; KILN_UPDATE_GOLDEN=1 rewrites it instead.
+void expect_golden(const std::filesystem::path& path, const std::vector<uint8_t>& bytes) {
     const char* update = std::getenv("KILN_UPDATE_GOLDEN");
     if (update != nullptr && std::string(update) == "1") {
-        const Status st = format::write_file_atomically(golden_path().string(), bytes);
+        const Status st = format::write_file_atomically(path.string(), bytes);
         ASSERT_TRUE(st.ok()) << st.message();
-        GTEST_SKIP() << "regenerated " << golden_path() << " (" << bytes.size() << " bytes)";
+        GTEST_SKIP() << "regenerated " << path << " (" << bytes.size() << " bytes)";
     }
-    std::ifstream in(golden_path(), std::ios::binary);
-    ASSERT_TRUE(in) << golden_path() << " missing; regenerate with KILN_UPDATE_GOLDEN=1";
+    std::ifstream in(path, std::ios::binary);
+    ASSERT_TRUE(in) << path << " missing; regenerate with KILN_UPDATE_GOLDEN=1";
     const std::vector<uint8_t> golden((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     if (golden == bytes) return;
     size_t first = 0;
     while (first < golden.size() && first < bytes.size() && golden[first] == bytes[first]) ++first;
-    FAIL() << "written " << bytes.size() << " bytes, golden " << golden.size() << "; first difference at byte "
-           << first << " (" << locate(bytes, first) << "). If the layout changed on purpose, bump the "
-           << "format version, update format/SPEC.md and regenerate with KILN_UPDATE_GOLDEN=1.";
+    FAIL() << path << ": written " << bytes.size() << " bytes, golden " << golden.size()
+           << "; first difference at byte " << first << " (" << locate(bytes, first) << "). If the layout changed "
+           << "on purpose, bump the format version, update format/SPEC.md and regenerate with KILN_UPDATE_GOLDEN=1.";
+}
+
+TEST(FormatGolden, TinySceneMatchesTheCheckedInBytes) { expect_golden(golden_path(), to_bytes(make_tiny_scene())); }
+
+/// The two-level scene of tests/format/instanced_scene.h (format 1.5): kiln-dump's instancing
+/// tests read it, and a reader of another language can check its two-level support against it.
+TEST(FormatGolden, InstancedSceneMatchesTheCheckedInBytes) {
+    expect_golden(instanced_golden_path(), to_bytes(make_instanced_scene()));
 }
 
 TEST(FormatGolden, CheckedInFileOpensAndValidates) {
@@ -59,6 +69,14 @@ TEST(FormatGolden, CheckedInFileOpensAndValidates) {
     EXPECT_EQ(f.header().version_major, format::kVersionMajor);
     EXPECT_EQ(f.section<format::BvhNode>(format::SectionKind::BvhNodes).size(), 6u);
     EXPECT_STREQ(f.string(f.settings().output_name), "golden_tiny");
+}
+
+TEST(FormatGolden, CheckedInInstancedFileOpensAndValidates) {
+    format::KilnFile f;
+    const Status st = format::KilnFile::open(instanced_golden_path().string(), f);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_EQ(f.section<format::Instance>(format::SectionKind::Instances).size(), 3u);
+    EXPECT_EQ(f.section<format::Blas>(format::SectionKind::Blas).size(), 2u);
 }
 
 } // namespace
