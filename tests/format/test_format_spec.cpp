@@ -191,6 +191,27 @@ const Field kFields[] = {
     KILN_FIELD(TriangleUvSet1, uv0),
     KILN_FIELD(TriangleUvSet1, uv1),
     KILN_FIELD(TriangleUvSet1, uv2),
+    KILN_FIELD(Instance, world_from_object),
+    KILN_FIELD(Instance, object_from_world),
+    KILN_FIELD(Instance, bounds_min),
+    KILN_FIELD(Instance, blas),
+    KILN_FIELD(Instance, bounds_max),
+    KILN_FIELD(Instance, flags),
+    KILN_FIELD(Instance, material),
+    KILN_FIELD(Instance, object),
+    KILN_FIELD(Instance, reserved),
+    KILN_FIELD(Blas, bounds_min),
+    KILN_FIELD(Blas, node_root),
+    KILN_FIELD(Blas, bounds_max),
+    KILN_FIELD(Blas, node_count),
+    KILN_FIELD(Blas, first_triangle),
+    KILN_FIELD(Blas, triangle_count),
+    KILN_FIELD(Blas, trace_root),
+    KILN_FIELD(Blas, trace_node_count),
+    KILN_FIELD(Blas, wide_root),
+    KILN_FIELD(Blas, wide_node_count),
+    KILN_FIELD(Blas, depth),
+    KILN_FIELD(Blas, name),
 };
 
 const std::map<std::string, size_t> kStructSizes = {
@@ -213,6 +234,8 @@ const std::map<std::string, size_t> kStructSizes = {
     {"Light", sizeof(Light)},
     {"EnvironmentMap", sizeof(EnvironmentMap)},
     {"LightAlias", sizeof(LightAlias)},
+    {"Instance", sizeof(Instance)},
+    {"Blas", sizeof(Blas)},
 };
 
 /// (struct, field) -> (offset, size) from the "### Struct" tables of SPEC.md, whose rows read
