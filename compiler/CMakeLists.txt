@@ -31,9 +31,11 @@ set(KILN_COMPILER_SOURCES
     bvh_wide.cpp
     compile.cpp
     emit.cpp
+    emit_instances.cpp
     environment_import.cpp
     gltf_textures.cpp
     image_bytes.cpp
+    instancing.cpp
     light_tables.cpp
     mesh_gltf.cpp
     mesh_import.cpp

@@ -311,7 +311,7 @@ class BinnedSahBuilder {
         }
         if (n <= leaf_size_ && (!split.valid || split.cost >= ci_ * static_cast<float>(n))) {
             nodes_.make_leaf(index, refs_, begin, end, pairs);
-            return sizes_[index] = nodes_[index].count == 0 ? 3u : 1u;
+            return sizes_[index] = nodes_.leaf_subtree_nodes(index);
         }
         uint32_t mid = begin;
         if (split.valid && split.sweep) {

@@ -121,21 +121,30 @@ struct Box4 {
     }
 };
 
+/// Primitive kinds of a PrimRef (lane 3 of `hi`). Instances (world tree only) build like analytic
+/// primitives (never split, never duplicated) but never share a leaf with them.
+enum class PrimKind : uint32_t { Triangle = 0, Analytic = 1, Instance = 2 };
+
 /// One primitive: world bounds in lanes 0..2; lane 3 of `lo` holds the id (bit pattern), lane 3
-/// of `hi` 1.0 for analytic primitives.
+/// of `hi` its PrimKind (0.0 triangle, 1.0 analytic, 2.0 instance).
 struct alignas(16) PrimRef {
     V4 lo;
     V4 hi;
     uint32_t id() const { return std::bit_cast<uint32_t>(lo[3]); }
+    /// Not a triangle: an analytic primitive or an instance (both whole, by their bounds).
     bool analytic() const { return hi[3] != 0.0f; }
+    PrimKind kind() const { return static_cast<PrimKind>(static_cast<uint32_t>(hi[3])); }
     V4 lo_xyz() const { return xyz(lo); }
     V4 hi_xyz() const { return xyz(hi); }
     /// Centroid in lanes 0..2 (each bound halved first: no overflow), 0 in lane 3.
     V4 centroid() const { return lo_xyz() * splat(0.5f) + hi_xyz() * splat(0.5f); }
 
     static PrimRef make(const float* plo, const float* phi, uint32_t id, bool analytic) {
+        return make(plo, phi, id, analytic ? PrimKind::Analytic : PrimKind::Triangle);
+    }
+    static PrimRef make(const float* plo, const float* phi, uint32_t id, PrimKind kind) {
         return {V4{plo[0], plo[1], plo[2], std::bit_cast<float>(id)},
-                V4{phi[0], phi[1], phi[2], analytic ? 1.0f : 0.0f}};
+                V4{phi[0], phi[1], phi[2], static_cast<float>(static_cast<uint32_t>(kind))}};
     }
 };
 static_assert(sizeof(PrimRef) == 32);
@@ -188,26 +197,56 @@ class NodeArena {
         nodes_[index].count = 0;
     }
 
-    /// Makes refs[begin, end) (boxed by nodes_[index]'s box, already set) a leaf, or two leaves
-    /// under `index` when the range mixes triangles and analytic primitives (triangles first; the
-    /// order within each kind is kept; the pair from pairs.allocate_pair()).
+    /// Makes refs[begin, end) (boxed by nodes_[index]'s box, already set) a leaf, or leaves of one
+    /// kind each under `index` when the range mixes kinds (triangles first, then analytic
+    /// primitives, then instances; the order within each kind is kept; pairs from
+    /// pairs.allocate_pair()). Instance leaves carry kLeafAnalyticBit here, like analytic ones:
+    /// build_bvh tells them apart by id when it writes the file's leaves.
     template <class Pairs> void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end, Pairs& pairs) {
-        uint32_t analytic = 0;
-        for (uint32_t i = begin; i < end; ++i) analytic += refs[i].analytic() ? 1u : 0u;
+        uint32_t analytic = 0, instance = 0;
+        for (uint32_t i = begin; i < end; ++i) {
+            analytic += refs[i].kind() == PrimKind::Analytic ? 1u : 0u;
+            instance += refs[i].kind() == PrimKind::Instance ? 1u : 0u;
+        }
         const uint32_t n = end - begin;
-        if (analytic == 0 || analytic == n) {
+        const uint32_t other = analytic + instance;
+        if ((other == 0 || other == n) && (analytic == 0 || instance == 0)) {
             nodes_[index].first = begin;
-            nodes_[index].count = n | (analytic != 0 ? format::kLeafAnalyticBit : 0u);
+            nodes_[index].count = n | (other != 0 ? format::kLeafAnalyticBit : 0u);
             return;
         }
         std::stable_partition(refs + begin, refs + end, [](const PrimRef& r) { return !r.analytic(); });
-        const uint32_t mid = end - analytic;
+        std::stable_partition(refs + end - other, refs + end,
+                              [](const PrimRef& r) { return r.kind() == PrimKind::Analytic; });
+        const uint32_t triangles_end = end - other, analytic_end = end - instance;
+        if (triangles_end == begin || analytic_end == triangles_end || analytic_end == end) {
+            // Two kinds: one leaf each.
+            const uint32_t mid = triangles_end == begin ? analytic_end : triangles_end;
+            const uint32_t pair = pairs.allocate_pair();
+            set_interior(index, pair);
+            typed_leaf(pair, refs, begin, mid, triangles_end == begin ? format::kLeafAnalyticBit : 0u);
+            typed_leaf(pair + 1, refs, mid, end, format::kLeafAnalyticBit);
+            return;
+        }
+        // All three: the triangles, and an interior node over the analytic and the instance leaf.
         const uint32_t pair = pairs.allocate_pair();
         set_interior(index, pair);
-        typed_leaf(pair, refs, begin, mid, 0);
-        typed_leaf(pair + 1, refs, mid, end, format::kLeafAnalyticBit);
+        typed_leaf(pair, refs, begin, triangles_end, 0);
+        Box4 box = Box4::empty(), centroids = Box4::empty();
+        ref_bounds(refs, triangles_end, end, box, centroids);
+        nodes_[pair + 1].set_box(box);
+        const uint32_t inner = pairs.allocate_pair();
+        set_interior(pair + 1, inner);
+        typed_leaf(inner, refs, triangles_end, analytic_end, format::kLeafAnalyticBit);
+        typed_leaf(inner + 1, refs, analytic_end, end, format::kLeafAnalyticBit);
     }
     void make_leaf(uint32_t index, PrimRef* refs, uint32_t begin, uint32_t end) { make_leaf(index, refs, begin, end, *this); }
+    /// Nodes make_leaf put at `index`: 1, 3 (two kinds) or 5 (three kinds).
+    uint32_t leaf_subtree_nodes(uint32_t index) const {
+        if (nodes_[index].count != 0) return 1;
+        const uint32_t pair = nodes_[index].first;
+        return 1 + leaf_subtree_nodes(pair) + leaf_subtree_nodes(pair + 1);
+    }
 
   private:
     void typed_leaf(uint32_t index, const PrimRef* refs, uint32_t begin, uint32_t end, uint32_t bit) {

@@ -203,12 +203,19 @@ void emit_tree_parallel(const BuildNode* build, const uint32_t* sizes, const Pri
 
 bool finite3(const float* p) { return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]); }
 
-/// One PrimRef per primitive, triangles first; false (and `bad` set) on non-finite input.
+bool valid_box(const float* lo, const float* hi) {
+    return finite3(lo) && finite3(hi) && lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2];
+}
+
+/// One PrimRef per primitive, triangles first, then analytic primitives, then instances (ids
+/// after the analytic ones: both share the non-triangle leaf order until split_instance_leaves);
+/// false (and `bad` set) on non-finite input.
 bool make_refs(std::span<const format::TrianglePositions> triangles,
-               std::span<const format::AnalyticPrimitive> analytics, uint32_t threads, PrimRef* refs,
-               std::string& bad) {
+               std::span<const format::AnalyticPrimitive> analytics, std::span<const format::Instance> instances,
+               uint32_t threads, PrimRef* refs, std::string& bad) {
     const uint32_t nt = static_cast<uint32_t>(triangles.size());
-    const uint32_t n = nt + static_cast<uint32_t>(analytics.size());
+    const uint32_t na = static_cast<uint32_t>(analytics.size());
+    const uint32_t n = nt + na + static_cast<uint32_t>(instances.size());
     const uint32_t chunks = std::max(1u, n / bvh::kChunkPrims);
     std::vector<uint32_t> first_bad(chunks, 0xffffffffu);
     parallel_chunks(threads, chunks, [&](uint32_t c) {
@@ -227,25 +234,62 @@ bool make_refs(std::span<const format::TrianglePositions> triangles,
                     hi[k] = std::max(std::max(t.p0[k], t.p1[k]), t.p2[k]);
                 }
                 refs[i] = PrimRef::make(lo, hi, i, false);
-            } else {
+            } else if (i < nt + na) {
                 const format::AnalyticPrimitive& a = analytics[i - nt];
-                if (!finite3(a.bounds_min) || !finite3(a.bounds_max) || a.bounds_min[0] > a.bounds_max[0] ||
-                    a.bounds_min[1] > a.bounds_max[1] || a.bounds_min[2] > a.bounds_max[2]) {
+                if (!valid_box(a.bounds_min, a.bounds_max)) {
                     first_bad[c] = std::min(first_bad[c], i);
                     continue;
                 }
                 refs[i] = PrimRef::make(a.bounds_min, a.bounds_max, i - nt, true);
+            } else {
+                const format::Instance& inst = instances[i - nt - na];
+                if (!valid_box(inst.bounds_min, inst.bounds_max)) {
+                    first_bad[c] = std::min(first_bad[c], i);
+                    continue;
+                }
+                refs[i] = PrimRef::make(inst.bounds_min, inst.bounds_max, i - nt, bvh::PrimKind::Instance);
             }
         }
     });
     for (uint32_t c = 0; c < chunks; ++c) {
         if (first_bad[c] == 0xffffffffu) continue;
         const uint32_t i = first_bad[c];
-        bad = i < nt ? "triangle " + std::to_string(i) + " has a non-finite vertex"
-                     : "analytic primitive " + std::to_string(i - nt) + " has non-finite or inverted bounds";
+        bad = i < nt        ? "triangle " + std::to_string(i) + " has a non-finite vertex"
+              : i < nt + na ? "analytic primitive " + std::to_string(i - nt) + " has non-finite or inverted bounds"
+                            : "instance " + std::to_string(i - nt - na) + " has non-finite or inverted bounds";
         return false;
     }
     return true;
+}
+
+/// The builder leaves analytic primitives and instances in one leaf order (ids >= `analytics` are
+/// instances; make_leaf never mixes them in a leaf): splits it into out.analytic_order and
+/// out.instance_order and gives instance leaves kLeafInstanceBit and their first index in
+/// instance order.
+void split_instance_leaves(uint32_t analytics, BvhBuildResult& out) {
+    const std::vector<uint32_t> combined = std::move(out.analytic_order);
+    // instances_before[p]: instances among combined[0, p).
+    std::vector<uint32_t> instances_before(combined.size() + 1, 0);
+    for (size_t p = 0; p < combined.size(); ++p)
+        instances_before[p + 1] = instances_before[p] + (combined[p] >= analytics ? 1u : 0u);
+    out.analytic_order.clear();
+    out.instance_order.clear();
+    for (uint32_t id : combined) {
+        if (id >= analytics) out.instance_order.push_back(id - analytics);
+        else out.analytic_order.push_back(id);
+    }
+    for (size_t i = 0; i < out.nodes.size(); ++i) {
+        BvhNode& node = out.nodes[i];
+        if (i == 1 || node.count == 0 || (node.count & kLeafAnalyticBit) == 0) continue;
+        const uint32_t n = node.count & format::kLeafCountMask;
+        const uint32_t before = instances_before[node.first];
+        if (combined[node.first] >= analytics) {
+            node.first = before;
+            node.count = n | format::kLeafInstanceBit;
+        } else {
+            node.first -= before;
+        }
+    }
 }
 
 } // namespace
@@ -262,11 +306,18 @@ const char* bvh_builder_name(uint32_t builder) {
 Status build_bvh(std::span<const format::TrianglePositions> triangles,
                  std::span<const format::AnalyticPrimitive> analytics, const BvhBuildConfig& config,
                  BvhBuildResult& out) {
+    return build_bvh(triangles, analytics, {}, config, out);
+}
+
+Status build_bvh(std::span<const format::TrianglePositions> triangles,
+                 std::span<const format::AnalyticPrimitive> analytics, std::span<const format::Instance> instances,
+                 const BvhBuildConfig& config, BvhBuildResult& out) {
     const auto start = std::chrono::steady_clock::now();
     out = BvhBuildResult{};
-    if (triangles.empty() && analytics.empty()) return Status::error("BVH build: the scene has no primitives");
+    if (triangles.empty() && analytics.empty() && instances.empty())
+        return Status::error("BVH build: the scene has no primitives");
     constexpr size_t kMaxPrims = format::kLeafCountMask / 2; // room for SBVH duplicates
-    if (triangles.size() + analytics.size() > kMaxPrims) {
+    if (triangles.size() + analytics.size() + instances.size() > kMaxPrims) {
         return Status::error("BVH build: more than " + std::to_string(kMaxPrims) + " primitives");
     }
     const uint32_t bins = std::clamp<uint32_t>(config.bin_count, 2, bvh::kMaxBins);
@@ -280,10 +331,11 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
     uint32_t threads = config.threads != 0 ? config.threads : std::thread::hardware_concurrency();
     threads = std::max(threads, 1u);
 
-    const uint32_t n = static_cast<uint32_t>(triangles.size() + analytics.size());
+    const uint32_t others = static_cast<uint32_t>(analytics.size() + instances.size());
+    const uint32_t n = static_cast<uint32_t>(triangles.size()) + others;
     auto refs = bvh::big_array<PrimRef>(n);
     std::string bad;
-    if (!make_refs(triangles, analytics, threads, refs.get(), bad)) return Status::error("BVH build: " + bad);
+    if (!make_refs(triangles, analytics, instances, threads, refs.get(), bad)) return Status::error("BVH build: " + bad);
 
     if (config.builder == BvhBuilder::Sbvh) {
         bvh::SbvhParams p;
@@ -303,9 +355,9 @@ Status build_bvh(std::span<const format::TrianglePositions> triangles,
         bvh::BinnedSahBuilder builder(refs.get(), n, arena, bins, leaf_size, config.traversal_cost,
                                       config.intersection_cost, config.builder == BvhBuilder::Sweep);
         builder.build(threads);
-        emit_tree_parallel(arena.data(), builder.subtree_sizes(), refs.get(), n,
-                           static_cast<uint32_t>(analytics.size()), threads, out);
+        emit_tree_parallel(arena.data(), builder.subtree_sizes(), refs.get(), n, others, threads, out);
     }
+    if (!instances.empty()) split_instance_leaves(static_cast<uint32_t>(analytics.size()), out);
 
     format::BvhInfo& info = out.info;
     info.builder = kind;

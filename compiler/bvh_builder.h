@@ -54,6 +54,8 @@ struct BvhBuildResult {
     std::vector<uint32_t> triangle_order;
     /// The i-th analytic primitive in leaf order is input analytic analytic_order[i].
     std::vector<uint32_t> analytic_order;
+    /// The i-th instance in leaf order is input instance instance_order[i] (world tree only).
+    std::vector<uint32_t> instance_order;
     /// Build parameters actually used (after clamping), SAH cost and build time (conversion,
     /// build and emission; the cost metrics after it are not counted).
     format::BvhInfo info{};
@@ -69,6 +71,13 @@ struct BvhBuildResult {
 Status build_bvh(std::span<const format::TrianglePositions> triangles,
                  std::span<const format::AnalyticPrimitive> analytics, const BvhBuildConfig& config,
                  BvhBuildResult& out);
+
+/// The world tree of an instanced scene: as above, with `instances` (their world bounds) as a third
+/// kind of primitive, built like analytic ones (never split or duplicated). Their leaves carry
+/// format::kLeafInstanceBit and index the instances in out.instance_order; leaves never mix kinds.
+Status build_bvh(std::span<const format::TrianglePositions> triangles,
+                 std::span<const format::AnalyticPrimitive> analytics, std::span<const format::Instance> instances,
+                 const BvhBuildConfig& config, BvhBuildResult& out);
 
 /// Fills out.info.epo_cost (and kBvhInfoHasEpo) from kiln::compute_bvh_epo over the input-order
 /// `triangles` the tree was built from.

@@ -133,7 +133,7 @@ class SmallSubtree {
             for (uint32_t i = 0; i < m; ++i) refs_[cursor_ + i] = loc_[s.o[3][i]];
             nodes_.make_leaf(index, refs_, cursor_, cursor_ + m, pairs_);
             cursor_ += m;
-            return nodes_[index].count == 0 ? 3u : 1u;
+            return nodes_.leaf_subtree_nodes(index);
         }
         // The list whose prefix of `pos` members goes left: the SAH axis, else a median split
         // along the widest centroid axis, else the middle of the array order.

@@ -25,7 +25,11 @@ float area(const BvhNode& n) {
 
 bool is_leaf(const BvhNode& n) { return n.count != 0; }
 uint32_t leaf_count(const BvhNode& n) { return n.count & format::kLeafCountMask; }
-bool leaf_analytic(const BvhNode& n) { return (n.count & format::kLeafAnalyticBit) != 0; }
+/// A leaf's primitive kind: 0 triangles, 1 analytic primitives, 2 instances.
+uint32_t leaf_kind(const BvhNode& n) {
+    return (n.count & format::kLeafAnalyticBit) != 0 ? 1u : (n.count & format::kLeafInstanceBit) != 0 ? 2u : 0u;
+}
+constexpr uint32_t kKindBaseBit[3] = {0u, format::kWideLeafAnalyticBit, format::kWideLeafInstanceBit};
 
 /// Smallest exponent whose 255 steps from `lo` reach `hi` in float (as traversal decodes).
 int8_t axis_exponent(float lo, float hi) {
@@ -220,17 +224,20 @@ class Collapser {
         // them inside one 32-primitive window; the others get a wrapper node each.
         std::array<bool, kWidth> wrap{};
         uint32_t base = 0;
-        bool analytic = false;
+        uint32_t kind = 0;
         {
-            std::vector<uint32_t> tri, ana;
+            std::array<std::vector<uint32_t>, 3> of_kind;
             for (uint32_t s = 0; s < kWidth; ++s) {
                 if (slot_child[s] < 0) continue;
                 const BvhNode& b = bin_[children[static_cast<size_t>(slot_child[s])]];
-                if (is_leaf(b)) (leaf_analytic(b) ? ana : tri).push_back(s);
+                if (is_leaf(b)) of_kind[leaf_kind(b)].push_back(s);
             }
-            analytic = ana.size() > tri.size();
-            std::vector<uint32_t>& kept = analytic ? ana : tri;
-            for (uint32_t s : analytic ? tri : ana) wrap[s] = true;
+            for (uint32_t k = 1; k < 3; ++k)
+                if (of_kind[k].size() > of_kind[kind].size()) kind = k;
+            std::vector<uint32_t>& kept = of_kind[kind];
+            for (uint32_t k = 0; k < 3; ++k)
+                if (k != kind)
+                    for (uint32_t s : of_kind[k]) wrap[s] = true;
             auto first_of = [&](uint32_t s) { return bin_[children[static_cast<size_t>(slot_child[s])]].first; };
             std::sort(kept.begin(), kept.end(), [&](uint32_t a, uint32_t b) { return first_of(a) < first_of(b); });
             size_t best_start = 0, best_len = 0;
@@ -278,7 +285,7 @@ class Collapser {
             node.meta[s] = static_cast<uint8_t>(0x20u | (24u + s));
             interior.push_back({c, is_leaf(b)});
         }
-        node.primitive_base = base | (analytic ? format::kWideLeafAnalyticBit : 0u);
+        node.primitive_base = base | kKindBaseBit[kind];
         node.child_base = interior.empty() ? 0u : static_cast<uint32_t>(out_.nodes.size());
         out_.nodes.resize(out_.nodes.size() + interior.size());
         out_.nodes[index] = node;

@@ -2,7 +2,9 @@
 
 #include "compiler/bvh_builder.h"
 #include "compiler/emit.h"
+#include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
+#include "compiler/instancing.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_json.h"
 #include "compiler/scene_txt.h"
@@ -46,6 +48,10 @@ void compute_scene_bounds(SceneIR& scene) {
         grow(a.bounds_min);
         grow(a.bounds_max);
     }
+    for (const format::Instance& i : scene.instances) {
+        grow(i.bounds_min);
+        grow(i.bounds_max);
+    }
     for (int k = 0; k < 3; ++k) {
         scene.settings.bounds_min[k] = lo[k];
         scene.settings.bounds_max[k] = hi[k];
@@ -81,15 +87,17 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
         }
     } warnings_out{scene, report};
     const SceneLoadOptions json_options{options.lenient, options.search_paths};
+    scene.instancing = options.instancing;
     KILN_TRY(txt_scene ? load_scene_txt(options.input, txt_options, scene)
                        : load_scene_json(options.input, scene, json_options));
+    KILN_TRY(resolve_instancing(scene));
     for (const std::string& path : options.environments) {
         EnvironmentIR env;
         KILN_TRY(load_environment_image(path, env, &scene.warnings));
         scene.environments.push_back(std::move(env));
     }
     report.stage_seconds.emplace_back("parse + import", seconds_since(t));
-    if (scene.triangle_positions.empty() && scene.analytics.empty()) {
+    if (scene.triangle_positions.empty() && scene.analytics.empty() && scene.instances.empty()) {
         return Status::error(options.input + ": the scene has no primitives (no objects, no mesh triangles)");
     }
     compute_scene_bounds(scene);
@@ -109,8 +117,14 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
         return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
     }
     BvhBuildResult bvh;
-    KILN_TRY(build_bvh(scene.triangle_positions, scene.analytics, config, bvh));
+    KILN_TRY(build_bvh(scene.triangle_positions, scene.analytics, scene.instances, config, bvh));
     report.stage_seconds.emplace_back("bvh build", seconds_since(t));
+    std::vector<BvhBuildResult> blas_trees;
+    if (!scene.meshes.empty()) {
+        t = Clock::now();
+        KILN_TRY(build_blas_trees(scene, config, blas_trees));
+        report.stage_seconds.emplace_back("blas build", seconds_since(t));
+    }
     if (options.bvh_epo) {
         t = Clock::now();
         KILN_TRY(add_bvh_epo(scene.triangle_positions, config.threads, bvh));
@@ -122,6 +136,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     EmitSummary summary;
     EmitOptions emit_options{options.compress};
     emit_options.wide_bvh = options.wide_bvh;
+    emit_options.blas_trees = &blas_trees;
     KILN_TRY(emit_sections(scene, bvh, emit_options, writer, summary));
     if (!summary.wide_bvh_skipped.empty()) scene.warnings.push_back("no wide BVH: " + summary.wide_bvh_skipped);
     report.stage_seconds.emplace_back("emit", seconds_since(t));
@@ -131,7 +146,11 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     KILN_TRY(writer.write(report.output, options.zstd_level, &file_bytes));
     report.stage_seconds.emplace_back("write", seconds_since(t));
 
-    report.triangles = scene.triangle_positions.size();
+    report.instances = summary.instances;
+    report.unique_meshes = summary.blas;
+    report.stored_triangles = scene.triangle_positions.size();
+    report.effective_triangles = bvh.info.unique_triangles + summary.instanced_triangles;
+    report.triangles = report.stored_triangles - summary.blas_triangles; // the world's rows
     report.analytics = scene.analytics.size();
     report.materials = scene.materials.size();
     report.lights = summary.lights;
@@ -142,7 +161,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.sah_cost = bvh.info.sah_cost;
     report.epo_cost = bvh.info.epo_cost;
     report.epo_computed = (bvh.info.flags & format::kBvhInfoHasEpo) != 0;
-    report.bvh_depth = bvh.info.depth;
+    report.bvh_depth = summary.depth;
     report.textures = scene.textures.size();
     report.bvh_triangle_refs = bvh.info.triangle_refs;
     report.bvh_build_seconds = bvh.info.build_seconds;

@@ -29,6 +29,9 @@ struct CompileOptions {
     std::vector<std::string> search_paths;
     uint32_t frame = 0;           ///< `--frame K`: the animation frame of a legacy .txt scene
     bool to_json = false;         ///< `--to-json`: write a legacy .txt scene as course JSON, compile nothing
+    /// `--instancing auto|off`: auto stores a mesh placed twice or more once (Blas + Instances);
+    /// off flattens every placement into world-space triangles (compiler/instancing.h).
+    bool instancing = true;
 };
 
 /// What a compile did, for `-v`.
@@ -50,6 +53,10 @@ struct CompileReport {
     uint64_t bvh_triangle_refs = 0; ///< > triangles when SBVH duplicated references
     double bvh_build_seconds = 0.0; ///< the builder alone (BvhInfo::build_seconds)
     uint64_t file_bytes = 0;
+    uint64_t instances = 0;         ///< Instances written (0: single level)
+    uint64_t unique_meshes = 0;     ///< Blas entries: meshes stored once for their instances
+    uint64_t stored_triangles = 0;  ///< triangle rows in the file (world + every Blas)
+    uint64_t effective_triangles = 0; ///< triangles the scene shows: world + each instance's mesh
     std::vector<std::string> warnings;
     /// (stage name, seconds) in order.
     std::vector<std::pair<std::string, double>> stage_seconds;

@@ -71,6 +71,13 @@ void print_compile_details(const CompileOptions& options, const CompileReport& r
                  report.bvh_build_seconds);
     std::fprintf(out, "  wide bvh: %llu nodes\n",
                  static_cast<unsigned long long>(report.wide_bvh_nodes));
+    std::fprintf(out,
+                 "  instancing: %llu instances of %llu unique meshes, %llu triangles stored, %llu "
+                 "effective\n",
+                 static_cast<unsigned long long>(report.instances),
+                 static_cast<unsigned long long>(report.unique_meshes),
+                 static_cast<unsigned long long>(report.stored_triangles),
+                 static_cast<unsigned long long>(report.effective_triangles));
     std::fprintf(out, "  peak RSS %.1f MiB\n",
                  peak_rss_mib()); // the compiler's host memory high-water mark
 }
@@ -99,7 +106,11 @@ nlohmann::ordered_json compile_summary_json(const CompileOptions& options,
           {"materials", report.materials},
           {"lights", report.lights},
           {"environments", report.environments},
-          {"textures", report.textures}}},
+          {"textures", report.textures},
+          {"instances", report.instances},
+          {"unique_meshes", report.unique_meshes},
+          {"stored_triangles", report.stored_triangles},
+          {"effective_triangles", report.effective_triangles}}},
         {"bvh",
          {{"builder", options.bvh_builder},
           {"nodes", report.bvh_nodes},

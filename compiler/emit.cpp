@@ -2,9 +2,11 @@
 
 #include "compiler/bvh_trace_layout.h"
 #include "compiler/bvh_wide.h"
+#include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
 #include "compiler/light_tables.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -194,6 +196,21 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         if (!scene.triangle_uv1.empty()) reorder_in_place(scene.triangle_uv1, bvh.triangle_order);
     }
     reorder_in_place(scene.analytics, bvh.analytic_order);
+
+    // Instancing: the Blas triangles after the world's, the instances in world-tree leaf order.
+    const uint32_t world_triangles = static_cast<uint32_t>(scene.triangle_positions.size());
+    const bool instanced = !scene.instances.empty();
+    std::vector<format::Blas> blas;
+    std::vector<uint8_t> blas_first_copy;
+    std::vector<format::Instance> instances;
+    if (instanced) {
+        if (options.blas_trees == nullptr || options.blas_trees->size() != scene.meshes.size() ||
+            bvh.instance_order.size() != scene.instances.size())
+            return Status::error("internal error: instances without their Blas trees or world-tree order");
+        append_blas_triangles(scene, *options.blas_trees, uses_uv1, blas, blas_first_copy);
+        for (uint32_t i : bvh.instance_order) instances.push_back(scene.instances[i]);
+        for (format::Blas& b : blas) summary.blas_triangles += b.triangle_count;
+    }
     const std::vector<format::TrianglePositions>& positions = scene.triangle_positions;
     const std::vector<format::TriangleAttributes>& attributes = scene.triangle_attributes;
     const std::vector<format::AnalyticPrimitive>& analytics = scene.analytics;
@@ -202,28 +219,60 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     // emitter too large for float (fuzz finding 15: a cube of SCALE 1.1e37) has no finite area or
     // power, and the light table could not sample it: refused, naming its material.
     std::vector<format::Light> lights;
-    const auto add_light = [&](format::LightKind kind, uint32_t index, uint32_t material, float power, float area) {
+    const auto add_light = [&](uint32_t kind, uint32_t index, uint32_t material, float power, float area) {
         if (!std::isfinite(power) || !std::isfinite(area)) {
             return Status::error("an emitter with material '" + scene.materials[material].name + "' has surface area " +
                                  std::to_string(area) + " and power " + std::to_string(power) +
                                  ", beyond float range: scale the object down");
         }
-        lights.push_back({static_cast<uint32_t>(kind), index, power, area});
+        lights.push_back({kind, index, power, area});
         return Status::success();
     };
-    for (uint32_t i = 0; i < positions.size(); ++i) {
+    const auto triangle_power = [&](const format::Material& m, float area) {
+        return luminance(m.emission) * emission_texture_scale(scene, m) * area * 3.14159265f;
+    };
+    for (uint32_t i = 0; i < world_triangles; ++i) {
         const format::Material& m = materials[attributes[i].material];
         if (!emissive(m) || (duplicated && first_copy[i] == 0)) continue;
         const float area = triangle_area(positions[i]);
-        KILN_TRY(add_light(format::LightKind::Triangle, i, attributes[i].material,
-                           luminance(m.emission) * emission_texture_scale(scene, m) * area * 3.14159265f, area));
+        KILN_TRY(add_light(static_cast<uint32_t>(format::LightKind::Triangle), i, attributes[i].material,
+                           triangle_power(m, area), area));
     }
     for (uint32_t i = 0; i < analytics.size(); ++i) {
         const format::Material& m = materials[analytics[i].material];
         if (!emissive(m)) continue;
         const float area = analytic_area(analytics[i]);
-        KILN_TRY(add_light(format::LightKind::Analytic, i, analytics[i].material, luminance(m.emission) * area * 3.14159265f,
-                           area));
+        KILN_TRY(add_light(static_cast<uint32_t>(format::LightKind::Analytic), i, analytics[i].material,
+                           luminance(m.emission) * area * 3.14159265f, area));
+    }
+    // Each placement of an emissive mesh is its own light per triangle, power and area in world
+    // space; instances in leaf order, so the lights stay sorted by (kind word, index).
+    std::vector<std::vector<uint32_t>> emissive_in_blas(blas.size());
+    for (size_t k = 0; k < blas.size(); ++k) {
+        for (uint32_t t = blas[k].first_triangle; t < blas[k].first_triangle + blas[k].triangle_count; ++t)
+            if (blas_first_copy[t - world_triangles] != 0 && emissive(materials[attributes[t].material]))
+                emissive_in_blas[k].push_back(t);
+    }
+    for (uint32_t i = 0; i < instances.size(); ++i) {
+        const format::Instance& inst = instances[i];
+        const format::Blas& b = blas[inst.blas];
+        const bool override = inst.material != format::kNone;
+        if (override && !emissive(materials[inst.material])) continue;
+        if (!override && emissive_in_blas[inst.blas].empty()) continue;
+        if (i >= format::kMaxLightInstances)
+            return Status::error("more than " + std::to_string(format::kMaxLightInstances) +
+                                 " instances before an emissive one: the light table cannot name it");
+        const auto add = [&](uint32_t t) {
+            const uint32_t material = override ? inst.material : attributes[t].material;
+            const float area = instance_triangle_area(inst, positions[t]);
+            return add_light(format::instance_light_kind(i), t, material, triangle_power(materials[material], area), area);
+        };
+        if (override) {
+            for (uint32_t t = b.first_triangle; t < b.first_triangle + b.triangle_count; ++t)
+                if (blas_first_copy[t - world_triangles] != 0) KILN_TRY(add(t));
+        } else {
+            for (uint32_t t : emissive_in_blas[inst.blas]) KILN_TRY(add(t));
+        }
     }
     summary.lights = lights.size();
     // Lights are in (kind, index) order by construction, as LightSampling requires.
@@ -258,7 +307,12 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     writer.add(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&settings, 1));
     writer.add(SectionKind::Materials, std::span<const format::Material>(materials));
     // The big arrays go in as views: the scene and the BVH outlive the write.
-    writer.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
+    if (instanced) {
+        const std::vector<format::BvhNode> nodes = combine_bvh_nodes(bvh, *options.blas_trees, blas);
+        writer.add(SectionKind::BvhNodes, std::span<const format::BvhNode>(nodes));
+    } else {
+        writer.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
+    }
     writer.add_view(SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(positions));
     writer.add_view(SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(attributes),
                     format::kSectionRequired, cold);
@@ -287,16 +341,21 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
                            env_flags, cold);
     }
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
-    writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&bvh.info, 1), 0);
+    format::BvhInfo info = bvh.info;
+    for (const format::Blas& b : blas) info.depth = std::max(info.depth, b.depth);
+    summary.depth = info.depth;
+    writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&info, 1), 0);
     // Optional (flag 0), like the wide tree: a reader without them traverses BvhNodes, over the same leaves.
-    const std::vector<format::TraceNode> trace_nodes = build_trace_nodes(bvh.nodes);
+    const std::vector<format::TraceNode> trace_nodes =
+        instanced ? combine_trace_nodes(bvh, *options.blas_trees, blas) : build_trace_nodes(bvh.nodes);
     writer.add(SectionKind::TraceBvhNodes, std::span<const format::TraceNode>(trace_nodes), 0);
     if (options.wide_bvh) {
         WideBvhConfig wide_config;
         wide_config.traversal_cost = bvh.info.traversal_cost;
         wide_config.intersection_cost = bvh.info.intersection_cost;
         WideBvhResult wide;
-        const Status ws = build_wide_bvh(bvh.nodes, wide_config, wide);
+        const Status ws = instanced ? combine_wide_nodes(bvh, *options.blas_trees, wide_config, blas, wide)
+                                    : build_wide_bvh(bvh.nodes, wide_config, wide);
         if (ws.ok()) {
             writer.add(SectionKind::WideBvhNodes, std::span<const format::WideBvhNode>(wide.nodes), 0);
             summary.wide_bvh_nodes = wide.nodes.size();
@@ -304,6 +363,20 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         } else {
             summary.wide_bvh_skipped = ws.message();
         }
+    }
+    if (instanced) {
+        // Required: a 1.4 reader would miss every instanced mesh.
+        for (size_t k = 0; k < blas.size(); ++k) blas[k].name = strings.add(scene.meshes[k].name);
+        writer.add(SectionKind::Instances, std::span<const format::Instance>(instances), format::kSectionRequired);
+        writer.add(SectionKind::Blas, std::span<const format::Blas>(blas), format::kSectionRequired);
+        summary.instances = instances.size();
+        summary.blas = blas.size();
+        std::vector<uint64_t> unique_triangles(blas.size());
+        for (size_t k = 0; k < blas.size(); ++k) {
+            const auto begin = blas_first_copy.begin() + (blas[k].first_triangle - world_triangles);
+            unique_triangles[k] = static_cast<uint64_t>(std::count(begin, begin + blas[k].triangle_count, uint8_t{1}));
+        }
+        for (const format::Instance& inst : instances) summary.instanced_triangles += unique_triangles[inst.blas];
     }
     if (!textures.empty()) {
         writer.add(SectionKind::Textures, std::span<const format::TextureInfo>(textures), texture_flags);

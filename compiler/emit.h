@@ -9,12 +9,15 @@
 #include "format/writer.h"
 
 #include <string>
+#include <vector>
 
 namespace kiln::compiler {
 
 struct EmitOptions {
     bool compress = false; ///< zstd-compress the cold sections (attributes, objects, strings)
     bool wide_bvh = true;  ///< also write WideBvhNodes (compiler/bvh_wide.h; `kiln-compile --no-wide-bvh` skips)
+    /// Instanced scenes: one tree per scene.meshes entry (build_blas_trees), alive until the write.
+    const std::vector<BvhBuildResult>* blas_trees = nullptr;
 };
 
 struct EmitSummary {
@@ -23,6 +26,11 @@ struct EmitSummary {
     uint64_t wide_bvh_nodes = 0;  ///< WideBvhNodes written (0 = none)
     float wide_bvh_sah = 0.0f;    ///< its collapse's SAH cost
     std::string wide_bvh_skipped; ///< why no wide tree was written although asked for, else empty
+    uint64_t instances = 0;       ///< Instances written (0: a single-level file)
+    uint64_t blas = 0;            ///< Blas entries (unique meshes stored once)
+    uint64_t blas_triangles = 0;  ///< triangle rows of all Blas (SBVH copies included)
+    uint64_t instanced_triangles = 0; ///< triangles the instances place (each Blas's unique ones x its instances)
+    uint32_t depth = 0;           ///< BvhInfo::depth written (world tree and every Blas)
 };
 
 /// Fills `writer` with every section. `bvh` must have been built over `scene`'s primitives.

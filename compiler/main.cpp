@@ -112,6 +112,11 @@ int main(int argc, char** argv) {
     app.add_flag("--epo", options.bvh_epo,
                  "also compute the End-Point Overlap metric into BvhInfo (seconds per million triangles)");
     app.add_flag("--compress", options.compress, "zstd-compress the cold sections");
+    std::string instancing = "auto";
+    app.add_option("--instancing", instancing,
+                   "auto (default): a mesh placed twice or more is stored once (Blas + Instances); off: every "
+                   "placement flattened into world-space triangles")
+        ->check(CLI::IsMember({"auto", "off"}));
     bool no_wide_bvh = false;
     app.add_flag("--no-wide-bvh", no_wide_bvh, "do not write the 8-wide compressed BVH for the GPU (WideBvhNodes)");
     app.add_option("--env", options.environments,
@@ -141,6 +146,7 @@ int main(int argc, char** argv) {
         return app.exit(e) == 0 ? 0 : 2; // --help, --version: 0; every command-line error: 2
     }
     options.wide_bvh = !no_wide_bvh;
+    options.instancing = instancing == "auto";
     if (options.input.empty()) {
         std::fprintf(stderr, "kiln-compile: no scene given (see --help)\n");
         return 2;

@@ -3,6 +3,7 @@
 /// Shared back half of the mesh importers: object-space indexed triangles in, world-space
 /// TrianglePositions / TriangleAttributes out. Internal to compiler/mesh_*.cpp.
 
+#include "compiler/mesh_data.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_ir.h"
 #include "format/status.h"
@@ -14,56 +15,6 @@
 #include <vector>
 
 namespace kiln::compiler {
-
-/// One batch of object-space triangles. Vectors are reused between batches (clear() keeps capacity),
-/// so importing allocates per batch at most, never per triangle.
-struct MeshData {
-    std::vector<glm::vec3> positions;
-    std::vector<uint32_t> indices; ///< 3 per triangle, each < positions.size()
-
-    /// Shading normals (object space). With `normal_indices` empty they are per vertex (indexed by
-    /// `indices`); otherwise `normal_indices` has 3 per triangle and kNone asks for a computed normal.
-    std::vector<glm::vec3> normals;
-    std::vector<uint32_t> normal_indices;
-
-    /// Texture coordinates, indexed like the normals; kNone (or none at all) gives (0, 0).
-    std::vector<glm::vec2> uvs;
-    std::vector<uint32_t> uv_indices;
-
-    /// One material per triangle, or empty to use the batch's material.
-    std::vector<uint32_t> materials;
-
-    /// Per-vertex tangents (object space xyz, bitangent sign w; glTF TANGENT), indexed like
-    /// positions; empty = none given.
-    std::vector<glm::vec4> tangents;
-    /// Per-vertex linear RGBA colours (glTF COLOR_0), indexed like positions; empty = white.
-    std::vector<glm::vec4> colors;
-    /// Per-vertex second uv set (glTF TEXCOORD_1), indexed like positions. With `want_uv1` the
-    /// triangles get TriangleUvSet1 rows (zeros when this is empty).
-    std::vector<glm::vec2> uvs1;
-    bool want_uv1 = false;
-    /// Generated tangents follow the uv set the normal texture reads (0 = `uvs`, 1 = `uvs1`).
-    uint32_t tangent_uv_set = 0;
-    /// The material is normal-mapped: generate tangents (mesh_tangents.h) when none are given and
-    /// per-vertex uvs exist.
-    bool want_tangents = false;
-
-    void clear() {
-        positions.clear();
-        indices.clear();
-        normals.clear();
-        normal_indices.clear();
-        uvs.clear();
-        uv_indices.clear();
-        materials.clear();
-        tangents.clear();
-        colors.clear();
-        uvs1.clear();
-        want_uv1 = false;
-        tangent_uv_set = 0;
-        want_tangents = false;
-    }
-};
 
 /// Scratch space append_mesh reuses between calls.
 struct MeshScratch {
@@ -92,6 +43,23 @@ struct AppendResult {
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out);
 
+/// Where append_mesh writes: the scene's world triangles, or a unique mesh's object-space ones.
+struct TriangleSink {
+    std::vector<format::TrianglePositions>& positions;
+    std::vector<format::TriangleAttributes>& attributes;
+    std::vector<format::TriangleTangents>& tangents;
+    std::vector<format::TriangleColors>& colors;
+    std::vector<format::TriangleUvSet1>& uv1;
+};
+inline TriangleSink world_triangles(SceneIR& s) {
+    return {s.triangle_positions, s.triangle_attributes, s.triangle_tangents, s.triangle_colors, s.triangle_uv1};
+}
+inline TriangleSink mesh_triangles(TriangleArrays& a) { return {a.positions, a.attributes, a.tangents, a.colors, a.uv1}; }
+
+/// append_mesh into any sink (the SceneIR overload writes the world triangles).
+AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
+                         MeshScratch& scratch, TriangleSink out);
+
 /// A Material of `type` with Kiln's defaults: ior 1.5, roughness 0, metallic 0, reflection_odds -1
 /// (Fresnel), no transmission, no emission, no textures, normal_scale 1, opaque (base_alpha 1).
 format::Material make_material(format::MaterialType type, const glm::vec3& base_color);
@@ -110,6 +78,20 @@ std::string mesh_object_name(const std::string& path, const std::string& object_
 /// when it kept no triangle. `format_name` ("OBJ", "PLY") is used in the warning.
 void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
                      uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out);
+
+/// The mesh source key of an OBJ or PLY file read with `material_override` (what makes two reads
+/// of it the same: compiler/instancing.h).
+std::string file_mesh_key(const std::string& path, uint32_t material_override);
+
+/// Keeps the parsed OBJ or PLY mesh `md` (its triangles' default material `material`; its objects'
+/// ObjectIR::material `object_material`) as a mesh source; returns its index.
+uint32_t add_file_mesh_source(const std::string& path, uint32_t material_override, const std::string& part,
+                              uint32_t material, MeshData&& md, SceneIR& out);
+
+/// Places mesh source `source` of the OBJ or PLY file `path` and records its object (add_file_object's
+/// name and warning; a deferred instance's counts are set later by resolve_instancing).
+void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const std::string& path,
+                     const std::string& object_name, const char* format_name, SceneIR& out);
 
 /// Format-specific importers behind import_mesh; same contract.
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,

@@ -6,6 +6,7 @@
 
 #include "compiler/gltf_accessor.h"
 #include "compiler/gltf_textures.h"
+#include "compiler/instancing.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
 
@@ -26,7 +27,7 @@ namespace {
 
 /// Extensions whose data Kiln reads (or, for KHR_mesh_quantization, needs no special code for).
 bool extension_supported(const std::string& name) {
-    return name == "KHR_mesh_quantization" || name == "KHR_materials_emissive_strength" ||
+    return name == "KHR_mesh_quantization" || name == "EXT_mesh_gpu_instancing" || name == "KHR_materials_emissive_strength" ||
            name == "KHR_materials_ior" || name == "KHR_materials_transmission" || name == "KHR_texture_transform";
 }
 
@@ -222,7 +223,155 @@ struct Instance {
     int node; ///< -1 when placed without the node hierarchy (GltfNodes::MeshesOnly)
     int mesh;
     glm::mat4 world;
+    int gpu_instance = -1; ///< index in the node's EXT_mesh_gpu_instancing arrays, or -1
 };
+
+/// One EXT_mesh_gpu_instancing attribute (TRANSLATION, ROTATION, SCALE) of a node: `comps` floats
+/// per instance into `values`, or nothing when the node does not give it.
+Status gpu_instancing_attribute(const tinygltf::Model& model, const tinygltf::Value& attributes, const char* name,
+                                int comps, const std::string& where, std::vector<float>& values) {
+    values.clear();
+    if (!attributes.Has(name)) return Status::success();
+    const tinygltf::Value& v = attributes.Get(name);
+    if (!v.IsInt() && !v.IsNumber()) return Status::error(where + "/" + name + ": expected an accessor index");
+    return gltf::read_accessor(model, v.GetNumberAsInt(), comps, values, where + "/" + name);
+}
+
+/// The instance matrices (node space, T * R * S per instance) of a node's EXT_mesh_gpu_instancing,
+/// or none when the node does not use it.
+Status gpu_instance_matrices(const std::string& path, const tinygltf::Model& model, int node_index,
+                             std::vector<glm::mat4>& out) {
+    out.clear();
+    const tinygltf::Node& node = model.nodes[static_cast<size_t>(node_index)];
+    const auto ext = node.extensions.find("EXT_mesh_gpu_instancing");
+    if (ext == node.extensions.end()) return Status::success();
+    const std::string where = path + ": /nodes/" + std::to_string(node_index) + "/extensions/EXT_mesh_gpu_instancing/attributes";
+    if (!ext->second.IsObject() || !ext->second.Has("attributes") || !ext->second.Get("attributes").IsObject())
+        return Status::error(where + ": expected an object of accessors");
+    const tinygltf::Value& attributes = ext->second.Get("attributes");
+    std::vector<float> t, r, s;
+    KILN_TRY(gpu_instancing_attribute(model, attributes, "TRANSLATION", 3, where, t));
+    KILN_TRY(gpu_instancing_attribute(model, attributes, "ROTATION", 4, where, r));
+    KILN_TRY(gpu_instancing_attribute(model, attributes, "SCALE", 3, where, s));
+    const size_t count = !t.empty() ? t.size() / 3 : !r.empty() ? r.size() / 4 : s.size() / 3;
+    if ((!t.empty() && t.size() != count * 3) || (!r.empty() && r.size() != count * 4) ||
+        (!s.empty() && s.size() != count * 3))
+        return Status::error(where + ": TRANSLATION, ROTATION and SCALE have different counts");
+    out.reserve(count);
+    for (size_t i = 0; i < count; ++i) {
+        glm::mat4 m(1.0f);
+        if (!t.empty()) m = glm::translate(m, glm::vec3(t[3 * i], t[3 * i + 1], t[3 * i + 2]));
+        if (!r.empty()) {
+            const glm::quat q(r[4 * i + 3], r[4 * i], r[4 * i + 1], r[4 * i + 2]);
+            m = m * glm::mat4_cast(glm::normalize(q));
+        }
+        if (!s.empty()) m = glm::scale(m, glm::vec3(s[3 * i], s[3 * i + 1], s[3 * i + 2]));
+        out.push_back(m);
+    }
+    return Status::success();
+}
+
+/// The triangle primitives of model.meshes[mesh_index] as parts of `parsed` (materials converted on
+/// first use into `out`, as `material_map` and `default_material` record).
+Status read_mesh_parts(const std::string& path, const tinygltf::Model& model, int mesh_index,
+                       uint32_t material_override, gltf::TextureImporter& textures,
+                       std::vector<uint32_t>& material_map, uint32_t& default_material,
+                       uint32_t& skipped_primitives, MeshSourceIR& parsed, SceneIR& out) {
+    const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(mesh_index)];
+    MeshData md;
+    std::vector<float> floats;
+    std::vector<uint32_t> corner_indices;
+    for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+        const tinygltf::Primitive& prim = mesh.primitives[pi];
+        const std::string where =
+            path + ": /meshes/" + std::to_string(mesh_index) + "/primitives/" + std::to_string(pi);
+        const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+        if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+            mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+            ++skipped_primitives;
+            continue;
+        }
+        const auto pos_it = prim.attributes.find("POSITION");
+        if (pos_it == prim.attributes.end()) return Status::error(where + ": no POSITION attribute");
+        md.clear();
+        KILN_TRY(gltf::read_accessor(model, pos_it->second, 3, floats, where + "/attributes/POSITION"));
+        const size_t vcount = floats.size() / 3;
+        if (vcount == 0) continue; // an empty primitive has no triangles (fuzz finding 7)
+        md.positions.resize(vcount);
+        std::memcpy(md.positions.data(), floats.data(), vcount * sizeof(glm::vec3));
+        const auto nrm_it = prim.attributes.find("NORMAL");
+        if (nrm_it != prim.attributes.end()) {
+            KILN_TRY(gltf::read_accessor(model, nrm_it->second, 3, floats, where + "/attributes/NORMAL"));
+            if (floats.size() != vcount * 3)
+                return Status::error(where + "/attributes/NORMAL: count differs from POSITION");
+            md.normals.resize(vcount);
+            std::memcpy(md.normals.data(), floats.data(), vcount * sizeof(glm::vec3));
+        }
+        const auto uv_it = prim.attributes.find("TEXCOORD_0");
+        if (uv_it != prim.attributes.end()) {
+            KILN_TRY(gltf::read_accessor(model, uv_it->second, 2, floats, where + "/attributes/TEXCOORD_0"));
+            if (floats.size() != vcount * 2)
+                return Status::error(where + "/attributes/TEXCOORD_0: count differs from POSITION");
+            md.uvs.resize(vcount);
+            std::memcpy(md.uvs.data(), floats.data(), vcount * sizeof(glm::vec2));
+        }
+        const auto tan_it = prim.attributes.find("TANGENT");
+        if (tan_it != prim.attributes.end()) {
+            KILN_TRY(gltf::read_accessor(model, tan_it->second, 4, floats, where + "/attributes/TANGENT"));
+            if (floats.size() != vcount * 4)
+                return Status::error(where + "/attributes/TANGENT: count differs from POSITION");
+            md.tangents.resize(vcount);
+            std::memcpy(md.tangents.data(), floats.data(), vcount * sizeof(glm::vec4));
+        }
+        const auto col_it = prim.attributes.find("COLOR_0");
+        if (col_it != prim.attributes.end()) KILN_TRY(read_colors(model, col_it->second, vcount, where, floats, md));
+        if (prim.indices >= 0) {
+            KILN_TRY(gltf::read_accessor(model, prim.indices, 1, corner_indices, where + "/indices"));
+            for (uint32_t i : corner_indices)
+                if (i >= vcount)
+                    return Status::error(where + "/indices: index " + std::to_string(i) + " out of range (" +
+                                         std::to_string(vcount) + " vertices)");
+        } else {
+            corner_indices.resize(vcount);
+            for (size_t i = 0; i < vcount; ++i) corner_indices[i] = static_cast<uint32_t>(i);
+        }
+        build_triangles(mode, corner_indices, md.indices);
+
+        uint32_t material = material_override;
+        if (material == format::kNone) {
+            if (prim.material >= 0) {
+                if (static_cast<size_t>(prim.material) >= model.materials.size())
+                    return Status::error(where + "/material: material does not exist");
+                uint32_t& slot = material_map[static_cast<size_t>(prim.material)];
+                if (slot == format::kNone) {
+                    MaterialIR ir;
+                    KILN_TRY(convert_material(path, model, prim.material, textures, ir, out));
+                    out.materials.push_back(ir);
+                    slot = static_cast<uint32_t>(out.materials.size() - 1);
+                }
+                material = slot;
+            } else {
+                if (default_material == format::kNone) {
+                    // glTF 2.0 default material: baseColor 1, metallic 1, roughness 1.
+                    MaterialIR ir;
+                    ir.name = file_name_of(path) + "#default";
+                    ir.material = make_material(format::MaterialType::Pbr, glm::vec3(1.0f));
+                    ir.material.metallic = 1.0f;
+                    ir.material.roughness = 1.0f;
+                    out.materials.push_back(ir);
+                    default_material = static_cast<uint32_t>(out.materials.size() - 1);
+                }
+                material = default_material;
+            }
+        }
+        const format::Material& mat = out.materials[material].material;
+        if (mat.uv_sets != 0u) KILN_TRY(read_uv1(model, prim, vcount, where, mat.uv_sets, floats, md, out));
+        md.want_tangents = mat.normal_texture != format::kNone;
+        parsed.parts.push_back({std::move(md), material});
+    }
+    return Status::success();
+}
+
 
 } // namespace
 
@@ -273,6 +422,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     }
     std::vector<Instance> instances;
     std::vector<Instance> stack;
+    std::vector<glm::mat4> gpu_matrices;
     if (nodes == GltfNodes::MeshesOnly) {
         // The CIS 565 seed's loader: every mesh once, in mesh order, node transforms ignored.
         for (size_t m = 0; m < model.meshes.size(); ++m) instances.push_back({-1, static_cast<int>(m), world_from_object});
@@ -292,7 +442,12 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
         if (n.mesh >= 0) {
             if (static_cast<size_t>(n.mesh) >= model.meshes.size())
                 return Status::error(path + ": /nodes/" + std::to_string(cur.node) + ": mesh does not exist");
-            instances.push_back({cur.node, n.mesh, world});
+            // EXT_mesh_gpu_instancing: the node's mesh at each instance transform, applied in
+            // the node's space before the node's own transform.
+            KILN_TRY(gpu_instance_matrices(path, model, cur.node, gpu_matrices));
+            if (gpu_matrices.empty()) instances.push_back({cur.node, n.mesh, world});
+            for (size_t g = 0; g < gpu_matrices.size(); ++g)
+                instances.push_back({cur.node, n.mesh, world * gpu_matrices[g], static_cast<int>(g)});
         }
         for (auto c = n.children.rbegin(); c != n.children.rend(); ++c) stack.push_back({*c, -1, world});
     }
@@ -306,7 +461,10 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
 
     // Reserve the output once: instances of small meshes would otherwise regrow it many times.
     size_t expected = 0;
+    std::vector<bool> counted(model.meshes.size(), false);
     for (const Instance& inst : instances) {
+        if (out.instancing && counted[static_cast<size_t>(inst.mesh)]) continue; // placed again as an instance
+        counted[static_cast<size_t>(inst.mesh)] = true;
         for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(inst.mesh)].primitives) {
             const auto pos = prim.attributes.find("POSITION");
             const int acc = prim.indices >= 0 ? prim.indices : pos != prim.attributes.end() ? pos->second : -1;
@@ -321,10 +479,6 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     gltf::TextureImporter textures(path, model, image_bytes);
     std::vector<uint32_t> material_map(model.materials.size(), format::kNone);
     uint32_t default_material = format::kNone;
-    MeshData md;
-    MeshScratch scratch;
-    std::vector<float> floats;
-    std::vector<uint32_t> corner_indices;
     uint32_t skipped_primitives = 0;
 
     for (const Instance& inst : instances) {
@@ -336,101 +490,29 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
                                  : !mesh.name.empty() ? mesh.name
                                  : inst.node >= 0 ? "node" + std::to_string(inst.node)
                                                   : "mesh" + std::to_string(inst.mesh);
-        obj.name = mesh_object_name(path, object_name, part, instances.size() == 1);
+        const std::string gpu = inst.gpu_instance >= 0 ? "[" + std::to_string(inst.gpu_instance) + "]" : "";
+        obj.name = mesh_object_name(path, object_name, part + gpu, instances.size() == 1);
         obj.source_file = path;
         obj.material = material_override;
 
-        for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
-            const tinygltf::Primitive& prim = mesh.primitives[pi];
-            const std::string where =
-                path + ": /meshes/" + std::to_string(inst.mesh) + "/primitives/" + std::to_string(pi);
-            const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-            if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
-                mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-                ++skipped_primitives;
-                continue;
-            }
-            const auto pos_it = prim.attributes.find("POSITION");
-            if (pos_it == prim.attributes.end()) return Status::error(where + ": no POSITION attribute");
-            md.clear();
-            KILN_TRY(gltf::read_accessor(model, pos_it->second, 3, floats, where + "/attributes/POSITION"));
-            const size_t vcount = floats.size() / 3;
-            if (vcount == 0) continue; // an empty primitive has no triangles (fuzz finding 7)
-            md.positions.resize(vcount);
-            std::memcpy(md.positions.data(), floats.data(), vcount * sizeof(glm::vec3));
-            const auto nrm_it = prim.attributes.find("NORMAL");
-            if (nrm_it != prim.attributes.end()) {
-                KILN_TRY(gltf::read_accessor(model, nrm_it->second, 3, floats, where + "/attributes/NORMAL"));
-                if (floats.size() != vcount * 3)
-                    return Status::error(where + "/attributes/NORMAL: count differs from POSITION");
-                md.normals.resize(vcount);
-                std::memcpy(md.normals.data(), floats.data(), vcount * sizeof(glm::vec3));
-            }
-            const auto uv_it = prim.attributes.find("TEXCOORD_0");
-            if (uv_it != prim.attributes.end()) {
-                KILN_TRY(gltf::read_accessor(model, uv_it->second, 2, floats, where + "/attributes/TEXCOORD_0"));
-                if (floats.size() != vcount * 2)
-                    return Status::error(where + "/attributes/TEXCOORD_0: count differs from POSITION");
-                md.uvs.resize(vcount);
-                std::memcpy(md.uvs.data(), floats.data(), vcount * sizeof(glm::vec2));
-            }
-            const auto tan_it = prim.attributes.find("TANGENT");
-            if (tan_it != prim.attributes.end()) {
-                KILN_TRY(gltf::read_accessor(model, tan_it->second, 4, floats, where + "/attributes/TANGENT"));
-                if (floats.size() != vcount * 4)
-                    return Status::error(where + "/attributes/TANGENT: count differs from POSITION");
-                md.tangents.resize(vcount);
-                std::memcpy(md.tangents.data(), floats.data(), vcount * sizeof(glm::vec4));
-            }
-            const auto col_it = prim.attributes.find("COLOR_0");
-            if (col_it != prim.attributes.end()) KILN_TRY(read_colors(model, col_it->second, vcount, where, floats, md));
-            if (prim.indices >= 0) {
-                KILN_TRY(gltf::read_accessor(model, prim.indices, 1, corner_indices, where + "/indices"));
-                for (uint32_t i : corner_indices)
-                    if (i >= vcount)
-                        return Status::error(where + "/indices: index " + std::to_string(i) + " out of range (" +
-                                             std::to_string(vcount) + " vertices)");
-            } else {
-                corner_indices.resize(vcount);
-                for (size_t i = 0; i < vcount; ++i) corner_indices[i] = static_cast<uint32_t>(i);
-            }
-            build_triangles(mode, corner_indices, md.indices);
-
-            uint32_t material = material_override;
-            if (material == format::kNone) {
-                if (prim.material >= 0) {
-                    if (static_cast<size_t>(prim.material) >= model.materials.size())
-                        return Status::error(where + "/material: material does not exist");
-                    uint32_t& slot = material_map[static_cast<size_t>(prim.material)];
-                    if (slot == format::kNone) {
-                        MaterialIR ir;
-                        KILN_TRY(convert_material(path, model, prim.material, textures, ir, out));
-                        out.materials.push_back(ir);
-                        slot = static_cast<uint32_t>(out.materials.size() - 1);
-                    }
-                    material = slot;
-                } else {
-                    if (default_material == format::kNone) {
-                        // glTF 2.0 default material: baseColor 1, metallic 1, roughness 1.
-                        MaterialIR ir;
-                        ir.name = file_name_of(path) + "#default";
-                        ir.material = make_material(format::MaterialType::Pbr, glm::vec3(1.0f));
-                        ir.material.metallic = 1.0f;
-                        ir.material.roughness = 1.0f;
-                        out.materials.push_back(ir);
-                        default_material = static_cast<uint32_t>(out.materials.size() - 1);
-                    }
-                    material = default_material;
-                }
-            }
-            const format::Material& mat = out.materials[material].material;
-            if (mat.uv_sets != 0u) KILN_TRY(read_uv1(model, prim, vcount, where, mat.uv_sets, floats, md, out));
-            md.want_tangents = mat.normal_texture != format::kNone;
-            const AppendResult r = append_mesh(md, inst.world, material, scratch, out);
-            obj.triangle_count += r.triangles;
-            obj.dropped_triangles += r.dropped;
+        // Each glTF mesh is read once per import: the nodes placing it again reuse its parts.
+        const std::string key = "gltf:" + path + "|" + std::to_string(material_override) + "|" + std::to_string(inst.mesh);
+        uint32_t source = find_mesh_source(out, key);
+        if (source == format::kNone) {
+            MeshSourceIR parsed;
+            parsed.key = key;
+            parsed.name = path + "#" + (mesh.name.empty() ? "mesh" + std::to_string(inst.mesh) : mesh.name);
+            KILN_TRY(read_mesh_parts(path, model, inst.mesh, material_override, textures, material_map,
+                                     default_material, skipped_primitives, parsed, out));
+            source = add_mesh_source(out, std::move(parsed));
         }
-        if (obj.triangle_count > 0 || obj.dropped_triangles > 0) out.objects.push_back(obj);
+        size_t triangles = 0;
+        for (const MeshPartIR& p : out.mesh_sources[source].parts) triangles += p.data.indices.size() / 3;
+        if (triangles == 0) continue; // points and lines only, or empty primitives: nothing to place
+        const PlaceResult placed = place_mesh_source(out, source, inst.world, static_cast<uint32_t>(out.objects.size()));
+        obj.triangle_count = placed.appended.triangles;
+        obj.dropped_triangles = placed.appended.dropped;
+        out.objects.push_back(obj);
     }
     if (skipped_primitives > 0)
         out.warnings.push_back(path + ": skipped " + std::to_string(skipped_primitives) +
@@ -438,5 +520,6 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     if (instances.empty()) out.warnings.push_back(path + ": the glTF scene has no mesh nodes");
     return Status::success();
 }
+
 
 } // namespace kiln::compiler

@@ -1,6 +1,7 @@
 /// \file
 /// import_mesh dispatch and the shared world-space triangle writer of the mesh importers.
 
+#include "compiler/instancing.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_tangents.h"
 #include "compiler/mesh_import.h"
@@ -147,6 +148,11 @@ format::TriangleColors white_triangle() {
 
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out) {
+    return append_mesh(mesh, world_from_object, material, scratch, world_triangles(out));
+}
+
+AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
+                         MeshScratch& scratch, TriangleSink out) {
     AppendResult result;
     const size_t tris = mesh.indices.size() / 3;
     if (tris == 0) return result;
@@ -176,19 +182,19 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
         tangent_set1 ? (set1_vertex_uvs ? &mesh.uvs1 : nullptr) : (vertex_uvs ? &mesh.uvs : nullptr);
     const TangentSource tangents = world_tangents(mesh, wp, linear, flip, tangent_uvs, scratch);
     // Once any triangle has a tangent frame (a colour), every triangle gets a row, earlier ones included.
-    const bool keep_tangents = tangents != TangentSource::None || !out.triangle_tangents.empty();
-    const bool keep_colors = !mesh.colors.empty() || !out.triangle_colors.empty();
-    const bool keep_uv1 = mesh.want_uv1 || !out.triangle_uv1.empty();
-    if (keep_tangents) out.triangle_tangents.resize(out.triangle_positions.size(), format::TriangleTangents{});
-    if (keep_colors) out.triangle_colors.resize(out.triangle_positions.size(), white_triangle());
-    if (keep_uv1) out.triangle_uv1.resize(out.triangle_positions.size(), format::TriangleUvSet1{});
+    const bool keep_tangents = tangents != TangentSource::None || !out.tangents.empty();
+    const bool keep_colors = !mesh.colors.empty() || !out.colors.empty();
+    const bool keep_uv1 = mesh.want_uv1 || !out.uv1.empty();
+    if (keep_tangents) out.tangents.resize(out.positions.size(), format::TriangleTangents{});
+    if (keep_colors) out.colors.resize(out.positions.size(), white_triangle());
+    if (keep_uv1) out.uv1.resize(out.positions.size(), format::TriangleUvSet1{});
 
     // Grow geometrically: an exact reserve per batch would copy everything for every primitive.
-    const size_t needed = out.triangle_positions.size() + tris;
-    if (needed > out.triangle_positions.capacity()) {
-        const size_t cap = std::max(needed, 2 * out.triangle_positions.capacity());
-        out.triangle_positions.reserve(cap);
-        out.triangle_attributes.reserve(cap);
+    const size_t needed = out.positions.size() + tris;
+    if (needed > out.positions.capacity()) {
+        const size_t cap = std::max(needed, 2 * out.positions.capacity());
+        out.positions.reserve(cap);
+        out.attributes.reserve(cap);
     }
 
     for (size_t t = 0; t < tris; ++t) {
@@ -254,7 +260,7 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
                 const glm::vec4 f = corner_tangent(tangents, scratch, vi[k], glm::vec3(ns[k][0], ns[k][1], ns[k][2]));
                 for (int j = 0; j < 4; ++j) rows[k][j] = f[j];
             }
-            out.triangle_tangents.push_back(tt);
+            out.tangents.push_back(tt);
         }
         if (keep_colors) {
             format::TriangleColors tc = white_triangle();
@@ -262,7 +268,7 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
             for (int k = 0; !mesh.colors.empty() && k < 3; ++k) {
                 for (int j = 0; j < 4; ++j) rows[k][j] = std::clamp(finite_or_zero(mesh.colors[vi[k]][j]), 0.0f, 1.0f);
             }
-            out.triangle_colors.push_back(tc);
+            out.colors.push_back(tc);
         }
         if (keep_uv1) {
             format::TriangleUvSet1 t1{};
@@ -272,10 +278,10 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
                 rows[k][0] = finite_or_zero(uv.x);
                 rows[k][1] = finite_or_zero(uv.y);
             }
-            out.triangle_uv1.push_back(t1);
+            out.uv1.push_back(t1);
         }
-        out.triangle_positions.push_back(tp);
-        out.triangle_attributes.push_back(ta);
+        out.positions.push_back(tp);
+        out.attributes.push_back(ta);
         ++result.triangles;
     }
     return result;
@@ -289,6 +295,38 @@ MeshFormat mesh_format_from_path(const std::string& path) {
     if (ext == ".obj") return MeshFormat::Obj;
     if (ext == ".ply") return MeshFormat::Ply;
     return MeshFormat::Unknown;
+}
+
+std::string file_mesh_key(const std::string& path, uint32_t material_override) {
+    return "file:" + path + "|" + std::to_string(material_override);
+}
+
+uint32_t add_file_mesh_source(const std::string& path, uint32_t material_override, const std::string& part,
+                              uint32_t material, MeshData&& md, SceneIR& out) {
+    MeshSourceIR source;
+    source.key = file_mesh_key(path, material_override);
+    source.name = path;
+    source.part_name = part;
+    source.object_material = material_override == format::kNone ? material : material_override;
+    source.parts.push_back({std::move(md), material});
+    return add_mesh_source(out, std::move(source));
+}
+
+void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const std::string& path,
+                     const std::string& object_name, const char* format_name, SceneIR& out) {
+    const std::string part = out.mesh_sources[source].part_name;
+    const uint32_t material = out.mesh_sources[source].object_material;
+    const PlaceResult placed = place_mesh_source(out, source, world_from_object, static_cast<uint32_t>(out.objects.size()));
+    if (placed.deferred) {
+        ObjectIR obj;
+        obj.kind = format::ObjectKind::Mesh;
+        obj.name = mesh_object_name(path, object_name, part, true);
+        obj.source_file = path;
+        obj.material = material;
+        out.objects.push_back(obj);
+        return;
+    }
+    add_file_object(path, object_name, part, material, placed.appended, format_name, out);
 }
 
 void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
@@ -315,7 +353,16 @@ Status import_mesh(const std::string& path, const glm::mat4& world_from_object, 
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         return Status::error(path + ": mesh file not found or not a regular file");
-    switch (mesh_format_from_path(path)) {
+    const MeshFormat format = mesh_format_from_path(path);
+    if (format == MeshFormat::Obj || format == MeshFormat::Ply) {
+        // Read once per (file, material): a file named again is placed from the parsed mesh.
+        const uint32_t source = find_mesh_source(out, file_mesh_key(path, material_override));
+        if (source != format::kNone) {
+            place_file_mesh(source, world_from_object, path, object_name, format == MeshFormat::Obj ? "OBJ" : "PLY", out);
+            return Status::success();
+        }
+    }
+    switch (format) {
     case MeshFormat::Gltf:
         return import_gltf(path, world_from_object, material_override, object_name, out, nodes);
     case MeshFormat::Obj:

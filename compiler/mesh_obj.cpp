@@ -132,11 +132,9 @@ Status import_obj(const std::string& path, const glm::mat4& world_from_object, u
         }
     }
 
-    MeshScratch scratch;
-    const AppendResult r = append_mesh(md, world_from_object, material_override, scratch, out);
-
     const std::string part = shapes.size() == 1 && !shapes[0].name.empty() ? shapes[0].name : std::string("mesh");
-    add_file_object(path, object_name, part, material_override, r, "OBJ", out);
+    place_file_mesh(add_file_mesh_source(path, material_override, part, material_override, std::move(md), out),
+                    world_from_object, path, object_name, "OBJ", out);
     return Status::success();
 }
 

@@ -413,10 +413,8 @@ Status import_ply(const std::string& path, const glm::mat4& world_from_object, u
                                " faces with fewer than 3 vertices");
 
     const uint32_t material = material_override != format::kNone ? material_override : default_diffuse_material(out);
-    MeshScratch scratch;
-    const AppendResult r = append_mesh(md, world_from_object, material, scratch, out);
-
-    add_file_object(path, object_name, "mesh", material, r, "PLY", out);
+    place_file_mesh(add_file_mesh_source(path, material_override, "mesh", material, std::move(md), out),
+                    world_from_object, path, object_name, "PLY", out);
     return Status::success();
 }
 

@@ -4,7 +4,10 @@
 /// BVH builder and emitter consume. Build layout, not file layout: geometry is in input order here;
 /// the emitter reorders it into BVH-leaf order.
 
+#include "compiler/mesh_data.h"
 #include "format/kiln_format.h"
+
+#include <glm/glm.hpp>
 
 #include <cstdint>
 #include <string>
@@ -49,6 +52,53 @@ struct ObjectIR {
     uint32_t dropped_triangles = 0;
 };
 
+/// Triangle arrays in the file's layout, parallel to `positions` (tangents, colours and second uvs
+/// either empty or parallel): a unique mesh's object-space triangles (MeshIR).
+struct TriangleArrays {
+    std::vector<format::TrianglePositions> positions;
+    std::vector<format::TriangleAttributes> attributes;
+    std::vector<format::TriangleTangents> tangents;
+    std::vector<format::TriangleColors> colors;
+    std::vector<format::TriangleUvSet1> uv1;
+};
+
+/// One part of a parsed mesh: its object-space triangles and the material of those that name none.
+struct MeshPartIR {
+    MeshData data;
+    uint32_t material = format::kNone;
+};
+
+/// A mesh as a front end parsed it, before placement (compiler/instancing.h): kept so that a file
+/// named again with the same import settings is placed without being read again, and so that a
+/// mesh placed several times can become one Blas.
+struct MeshSourceIR {
+    std::string key;          ///< file, import settings and glTF mesh: what makes two reads the same
+    std::string name;         ///< the Blas name (the file, `#mesh` for glTF)
+    std::string part_name;    ///< OBJ/PLY object part name (add_file_object)
+    uint32_t object_material = format::kNone; ///< ObjectIR::material of its placements
+    std::vector<MeshPartIR> parts;
+    uint32_t placement_count = 0;
+};
+
+/// One placement of a MeshSourceIR. The first placement of a source is appended to the world
+/// triangles at once ([world_begin, world_end)); later ones (with instancing on) wait for
+/// resolve_instancing, which turns every mesh placed twice or more into a Blas and Instances.
+struct PlacementIR {
+    uint32_t source = 0;
+    glm::mat4 world_from_object{1.0f};
+    uint32_t object = format::kNone; ///< index into SceneIR::objects
+    bool flattened = false;          ///< its triangles are in the world arrays
+    size_t world_begin = 0, world_end = 0;
+};
+
+/// A unique mesh stored once (a Blas): object-space triangles in input order (the emitter puts
+/// them in its tree's leaf order).
+struct MeshIR {
+    std::string name;
+    TriangleArrays triangles;
+    uint64_t hash = 0;            ///< content hash of the parsed object-space arrays
+};
+
 /// Everything a compile produces before the BVH: world-space geometry and the settings.
 struct SceneIR {
     format::SceneSettings settings{}; ///< string ids are filled in by the emitter
@@ -72,6 +122,16 @@ struct SceneIR {
     std::vector<format::TriangleUvSet1> triangle_uv1;
     /// The scene's EnvironmentMap first (if any), then the maps of `kiln-compile --env`.
     std::vector<EnvironmentIR> environments;
+
+    /// Instancing (compiler/instancing.h). `instancing` false (`kiln-compile --instancing off`)
+    /// flattens every placement into the world triangles.
+    bool instancing = true;
+    std::vector<MeshSourceIR> mesh_sources;
+    std::vector<PlacementIR> placements;
+    /// After resolve_instancing: the meshes stored once, and their placements with matrices,
+    /// world bounds, flags, material override and object set; `blas` indexes `meshes`.
+    std::vector<MeshIR> meshes;
+    std::vector<format::Instance> instances;
 
     std::vector<std::string> warnings;
 };

@@ -1,0 +1,194 @@
+#include "compiler/emit_instances.h"
+
+#include "compiler/bvh_trace_layout.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <string>
+#include <thread>
+
+namespace kiln::compiler {
+
+namespace {
+
+/// a[i] = old a[order[i]] (`order` may repeat indices: SBVH copies).
+template <class T> void gather(std::vector<T>& a, const std::vector<uint32_t>& order) {
+    std::vector<T> out(order.size());
+    for (size_t i = 0; i < order.size(); ++i) out[i] = a[order[i]];
+    a.swap(out);
+}
+
+/// Appends `part` to `all` (after padding both to their triangle counts with `fill` when either
+/// has rows): arrays parallel to the triangles stay parallel to all of them.
+template <class T>
+void append_parallel(std::vector<T>& all, size_t all_triangles, std::vector<T>& part, size_t part_triangles,
+                     bool keep, const T& fill) {
+    if (!keep) return;
+    all.resize(all_triangles, fill);
+    part.resize(part_triangles, fill);
+    all.insert(all.end(), part.begin(), part.end());
+}
+
+format::TriangleColors white() {
+    format::TriangleColors c{};
+    for (float* row : {c.c0, c.c1, c.c2}) std::fill(row, row + 4, 1.0f);
+    return c;
+}
+
+void transform_point(const float* m, const float* p, float* out) {
+    for (int r = 0; r < 3; ++r) out[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
+}
+
+} // namespace
+
+Status build_blas_trees(const SceneIR& scene, const BvhBuildConfig& config, std::vector<BvhBuildResult>& trees) {
+    const size_t n = scene.meshes.size();
+    trees.assign(n, BvhBuildResult{});
+    if (n == 1) return build_bvh(scene.meshes[0].triangles.positions, {}, config, trees[0]);
+    uint32_t threads = config.threads != 0 ? config.threads : std::thread::hardware_concurrency();
+    threads = std::clamp<uint32_t>(threads, 1u, static_cast<uint32_t>(std::max<size_t>(n, 1)));
+    std::vector<std::string> errors(n);
+    std::atomic<size_t> next{0};
+    auto work = [&] {
+        BvhBuildConfig one = config;
+        one.threads = 1; // meshes in parallel, each on one thread
+        for (size_t i = next++; i < n; i = next++) {
+            const Status s = build_bvh(scene.meshes[i].triangles.positions, {}, one, trees[i]);
+            if (!s.ok()) errors[i] = s.message();
+        }
+    };
+    std::vector<std::thread> pool;
+    for (uint32_t t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (std::thread& t : pool) t.join();
+    for (size_t i = 0; i < n; ++i)
+        if (!errors[i].empty()) return Status::error(scene.meshes[i].name + ": " + errors[i]);
+    return Status::success();
+}
+
+void append_blas_triangles(SceneIR& scene, const std::vector<BvhBuildResult>& trees, bool uses_uv1,
+                           std::vector<format::Blas>& blas, std::vector<uint8_t>& first_copy) {
+    bool tangents = !scene.triangle_tangents.empty(), colors = !scene.triangle_colors.empty();
+    for (const MeshIR& m : scene.meshes) {
+        tangents |= !m.triangles.tangents.empty();
+        colors |= !m.triangles.colors.empty();
+    }
+    blas.assign(scene.meshes.size(), format::Blas{});
+    first_copy.clear();
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        TriangleArrays& mesh = scene.meshes[k].triangles;
+        const std::vector<uint32_t>& order = trees[k].triangle_order;
+        const size_t mesh_triangles = mesh.positions.size();
+        std::vector<uint8_t> seen(mesh_triangles, 0);
+        for (uint32_t t : order) {
+            first_copy.push_back(seen[t] == 0 ? 1 : 0);
+            seen[t] = 1;
+        }
+        gather(mesh.positions, order);
+        gather(mesh.attributes, order);
+        if (!mesh.tangents.empty()) gather(mesh.tangents, order);
+        if (!mesh.colors.empty()) gather(mesh.colors, order);
+        if (!mesh.uv1.empty()) gather(mesh.uv1, order);
+
+        const size_t world = scene.triangle_positions.size();
+        format::Blas& b = blas[k];
+        b.first_triangle = static_cast<uint32_t>(world);
+        b.triangle_count = static_cast<uint32_t>(order.size());
+        b.depth = trees[k].info.depth;
+        const format::BvhNode& root = trees[k].nodes[0];
+        for (int a = 0; a < 3; ++a) {
+            b.bounds_min[a] = root.bounds_min[a];
+            b.bounds_max[a] = root.bounds_max[a];
+        }
+        append_parallel(scene.triangle_tangents, world, mesh.tangents, order.size(), tangents, format::TriangleTangents{});
+        append_parallel(scene.triangle_colors, world, mesh.colors, order.size(), colors, white());
+        append_parallel(scene.triangle_uv1, world, mesh.uv1, order.size(), uses_uv1, format::TriangleUvSet1{});
+        scene.triangle_positions.insert(scene.triangle_positions.end(), mesh.positions.begin(), mesh.positions.end());
+        scene.triangle_attributes.insert(scene.triangle_attributes.end(), mesh.attributes.begin(), mesh.attributes.end());
+        mesh = TriangleArrays{};
+    }
+}
+
+std::vector<format::BvhNode> combine_bvh_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
+                                               std::vector<format::Blas>& blas) {
+    std::vector<format::BvhNode> out = world.nodes;
+    for (size_t k = 0; k < trees.size(); ++k) {
+        const uint32_t base = static_cast<uint32_t>(out.size()); // even: every tree has an even node count
+        blas[k].node_root = base;
+        blas[k].node_count = static_cast<uint32_t>(trees[k].nodes.size());
+        for (size_t i = 0; i < trees[k].nodes.size(); ++i) {
+            format::BvhNode n = trees[k].nodes[i];
+            if (i != 1) n.first += n.count == 0 ? base : blas[k].first_triangle; // node 1 stays the padding
+            out.push_back(n);
+        }
+    }
+    return out;
+}
+
+std::vector<format::TraceNode> combine_trace_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
+                                                   std::vector<format::Blas>& blas) {
+    std::vector<format::TraceNode> out = build_trace_nodes(world.nodes);
+    for (size_t k = 0; k < trees.size(); ++k) {
+        const uint32_t base = static_cast<uint32_t>(out.size());
+        std::vector<format::TraceNode> local = build_trace_nodes(trees[k].nodes);
+        blas[k].trace_root = base;
+        blas[k].trace_node_count = static_cast<uint32_t>(local.size());
+        for (format::TraceNode& n : local) {
+            for (int s = 0; s < 2; ++s) {
+                if ((n.child[s] & format::kTraceLeafBit) == 0) n.child[s] += base;
+                else if (n.count[s] != 0) n.child[s] += blas[k].first_triangle;
+            }
+        }
+        out.insert(out.end(), local.begin(), local.end());
+    }
+    return out;
+}
+
+Status combine_wide_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
+                          const WideBvhConfig& config, std::vector<format::Blas>& blas, WideBvhResult& out) {
+    for (format::Blas& b : blas) {
+        b.wide_root = format::kNone;
+        b.wide_node_count = 0;
+    }
+    KILN_TRY(build_wide_bvh(world.nodes, config, out));
+    std::vector<uint32_t> roots;
+    for (size_t k = 0; k < trees.size(); ++k) {
+        WideBvhResult local;
+        KILN_TRY(build_wide_bvh(trees[k].nodes, config, local));
+        const uint32_t base = static_cast<uint32_t>(out.nodes.size());
+        roots.push_back(base);
+        for (format::WideBvhNode& n : local.nodes) {
+            if (n.imask != 0) n.child_base += base;
+            bool has_leaf = false;
+            for (uint32_t s = 0; s < format::kWideBvhWidth; ++s) has_leaf |= n.meta[s] != 0 && (n.imask >> s & 1u) == 0;
+            if (has_leaf) n.primitive_base += blas[k].first_triangle;
+        }
+        out.nodes.insert(out.nodes.end(), local.nodes.begin(), local.nodes.end());
+        out.wrapper_nodes += local.wrapper_nodes;
+        out.leaves += local.leaves;
+        out.depth = std::max(out.depth, local.depth);
+    }
+    for (size_t k = 0; k < trees.size(); ++k) {
+        blas[k].wide_root = roots[k];
+        blas[k].wide_node_count =
+            static_cast<uint32_t>((k + 1 < roots.size() ? roots[k + 1] : out.nodes.size()) - roots[k]);
+    }
+    return Status::success();
+}
+
+float instance_triangle_area(const format::Instance& instance, const format::TrianglePositions& t) {
+    float p[3][3];
+    transform_point(instance.world_from_object, t.p0, p[0]);
+    transform_point(instance.world_from_object, t.p1, p[1]);
+    transform_point(instance.world_from_object, t.p2, p[2]);
+    float e1[3], e2[3];
+    for (int k = 0; k < 3; ++k) {
+        e1[k] = p[1][k] - p[0][k];
+        e2[k] = p[2][k] - p[0][k];
+    }
+    const float c[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    return 0.5f * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+}
+
+} // namespace kiln::compiler

@@ -1,0 +1,248 @@
+#include "compiler/instancing.h"
+
+#include "compiler/transform.h"
+#include "format/checksum.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+namespace kiln::compiler {
+
+namespace {
+
+template <class T> uint64_t hash_vector(const std::vector<T>& v, uint64_t seed) {
+    const uint64_t n = v.size();
+    seed = format::xxhash64(&n, sizeof(n), seed);
+    return v.empty() ? seed : format::xxhash64(v.data(), v.size() * sizeof(T), seed);
+}
+
+/// The material of every triangle of `source` in order (before degenerate ones are dropped).
+std::vector<uint32_t> triangle_materials(const MeshSourceIR& source) {
+    std::vector<uint32_t> out;
+    for (const MeshPartIR& part : source.parts) {
+        const size_t n = part.data.indices.size() / 3;
+        if (part.data.materials.empty()) out.insert(out.end(), n, part.material);
+        else out.insert(out.end(), part.data.materials.begin(), part.data.materials.begin() + static_cast<std::ptrdiff_t>(n));
+    }
+    return out;
+}
+
+/// Instance::material for a placement of `source` of a mesh built from `mesh_source`: kNone when
+/// their triangle materials agree, the one material when `source` has one for all; false when
+/// neither (the placement cannot be an instance of that mesh).
+bool material_override(const MeshSourceIR& source, const MeshSourceIR& mesh_source, uint32_t& material) {
+    material = format::kNone;
+    if (&source == &mesh_source) return true;
+    const std::vector<uint32_t> own = triangle_materials(source);
+    if (own == triangle_materials(mesh_source)) return true;
+    if (own.empty() || std::any_of(own.begin(), own.end(), [&](uint32_t m) { return m != own[0]; })) return false;
+    material = own[0];
+    return true;
+}
+
+AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
+    AppendResult total;
+    MeshScratch scratch;
+    placement.world_begin = scene.triangle_positions.size();
+    for (const MeshPartIR& part : scene.mesh_sources[placement.source].parts) {
+        const AppendResult r = append_mesh(part.data, placement.world_from_object, part.material, scratch, scene);
+        total.triangles += r.triangles;
+        total.dropped += r.dropped;
+    }
+    placement.world_end = scene.triangle_positions.size();
+    placement.flattened = true;
+    return total;
+}
+
+/// The object-space triangles of `source` (identity placement), and how many were degenerate.
+MeshIR build_mesh(const MeshSourceIR& source, uint32_t& dropped) {
+    MeshIR mesh;
+    mesh.name = source.name;
+    mesh.hash = mesh_source_hash(source);
+    MeshScratch scratch;
+    dropped = 0;
+    for (const MeshPartIR& part : source.parts)
+        dropped += append_mesh(part.data, glm::mat4(1.0f), part.material, scratch, mesh_triangles(mesh.triangles)).dropped;
+    return mesh;
+}
+
+void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
+    for (int k = 0; k < 3; ++k) {
+        lo[k] = INFINITY;
+        hi[k] = -INFINITY;
+    }
+    for (const format::TrianglePositions& t : mesh.triangles.positions) {
+        for (const float* p : {t.p0, t.p1, t.p2}) {
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = std::min(lo[k], p[k]);
+                hi[k] = std::max(hi[k], p[k]);
+            }
+        }
+    }
+}
+
+bool all_finite(const float* v, int n) {
+    for (int i = 0; i < n; ++i)
+        if (!std::isfinite(v[i])) return false;
+    return true;
+}
+
+/// The file's Instance for `placement` of mesh `blas` (object-space box lo, hi).
+Status make_instance(const PlacementIR& placement, uint32_t blas, const float lo[3], const float hi[3],
+                     uint32_t material, const std::string& name, format::Instance& out) {
+    out = format::Instance{};
+    const glm::mat4& m = placement.world_from_object;
+    const float det = glm::determinant(glm::mat3(m));
+    to_affine_3x4(m, out.world_from_object);
+    to_affine_3x4(glm::inverse(m), out.object_from_world);
+    // World bounds: the eight corners of the mesh's box, transformed.
+    for (int k = 0; k < 3; ++k) {
+        out.bounds_min[k] = INFINITY;
+        out.bounds_max[k] = -INFINITY;
+    }
+    for (int c = 0; c < 8; ++c) {
+        const glm::vec3 corner((c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]);
+        const glm::vec3 w = glm::vec3(m * glm::vec4(corner, 1.0f));
+        for (int k = 0; k < 3; ++k) {
+            out.bounds_min[k] = std::min(out.bounds_min[k], w[k]);
+            out.bounds_max[k] = std::max(out.bounds_max[k], w[k]);
+        }
+    }
+    if (!(std::fabs(det) > 0.0f) || !std::isfinite(det) || !all_finite(out.world_from_object, 12) ||
+        !all_finite(out.object_from_world, 12) || !all_finite(out.bounds_min, 3) || !all_finite(out.bounds_max, 3))
+        return Status::error(name + ": the placement's transform is singular or overflows float (its inverse or "
+                                    "world bounds are not finite)");
+    out.blas = blas;
+    out.flags = det < 0.0f ? format::kInstanceMirrored : 0u;
+    out.material = material;
+    out.object = placement.object;
+    return Status::success();
+}
+
+/// Removes the sorted, disjoint index ranges `cut` from `v` (when v is non-empty).
+template <class T> void remove_ranges(std::vector<T>& v, const std::vector<std::pair<size_t, size_t>>& cut) {
+    if (v.empty() || cut.empty()) return;
+    size_t write = cut.front().first;
+    for (size_t i = 0; i < cut.size(); ++i) {
+        const size_t keep_end = i + 1 < cut.size() ? cut[i + 1].first : v.size();
+        for (size_t r = cut[i].second; r < keep_end; ++r) v[write++] = v[r];
+    }
+    v.resize(write);
+}
+
+void remove_world_ranges(SceneIR& scene, std::vector<std::pair<size_t, size_t>> cut) {
+    std::sort(cut.begin(), cut.end());
+    remove_ranges(scene.triangle_positions, cut);
+    remove_ranges(scene.triangle_attributes, cut);
+    remove_ranges(scene.triangle_tangents, cut);
+    remove_ranges(scene.triangle_colors, cut);
+    remove_ranges(scene.triangle_uv1, cut);
+}
+
+} // namespace
+
+uint64_t mesh_source_hash(const MeshSourceIR& source) {
+    uint64_t h = source.parts.size();
+    for (const MeshPartIR& part : source.parts) {
+        const MeshData& d = part.data;
+        for (uint64_t v : {hash_vector(d.positions, h), hash_vector(d.indices, h), hash_vector(d.normals, h),
+                           hash_vector(d.normal_indices, h), hash_vector(d.uvs, h), hash_vector(d.uv_indices, h),
+                           hash_vector(d.tangents, h), hash_vector(d.colors, h), hash_vector(d.uvs1, h)})
+            h = format::xxhash64(&v, sizeof(v), h);
+        const uint32_t flags[3] = {d.want_uv1 ? 1u : 0u, d.tangent_uv_set, d.want_tangents ? 1u : 0u};
+        h = format::xxhash64(flags, sizeof(flags), h);
+    }
+    return h;
+}
+
+uint32_t find_mesh_source(const SceneIR& scene, const std::string& key) {
+    for (size_t i = 0; i < scene.mesh_sources.size(); ++i)
+        if (scene.mesh_sources[i].key == key) return static_cast<uint32_t>(i);
+    return format::kNone;
+}
+
+uint32_t add_mesh_source(SceneIR& scene, MeshSourceIR source) {
+    scene.mesh_sources.push_back(std::move(source));
+    return static_cast<uint32_t>(scene.mesh_sources.size() - 1);
+}
+
+PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object) {
+    PlacementIR placement;
+    placement.source = source;
+    placement.world_from_object = world_from_object;
+    placement.object = object;
+    PlaceResult result;
+    MeshSourceIR& src = scene.mesh_sources[source];
+    if (scene.instancing && src.placement_count > 0) {
+        result.deferred = true;
+    } else {
+        result.appended = flatten(scene, placement);
+    }
+    ++src.placement_count;
+    scene.placements.push_back(placement);
+    return result;
+}
+
+Status resolve_instancing(SceneIR& scene) {
+    struct Group {
+        uint32_t mesh_source;
+        std::vector<uint32_t> placements;
+    };
+    std::vector<Group> groups;
+    if (scene.instancing) {
+        std::map<uint64_t, size_t> group_of_hash;
+        std::vector<uint64_t> hash_of_source(scene.mesh_sources.size(), 0);
+        std::vector<bool> hashed(scene.mesh_sources.size(), false);
+        for (uint32_t p = 0; p < scene.placements.size(); ++p) {
+            const uint32_t s = scene.placements[p].source;
+            if (!hashed[s]) hash_of_source[s] = mesh_source_hash(scene.mesh_sources[s]);
+            hashed[s] = true;
+            const auto [it, fresh] = group_of_hash.emplace(hash_of_source[s], groups.size());
+            if (fresh) groups.push_back({s, {}});
+            groups[it->second].placements.push_back(p);
+        }
+    }
+    std::vector<std::pair<size_t, size_t>> cut;
+    for (const Group& g : groups) {
+        if (g.placements.size() < 2) continue;
+        const MeshSourceIR& mesh_source = scene.mesh_sources[g.mesh_source];
+        uint32_t dropped = 0;
+        MeshIR mesh = build_mesh(mesh_source, dropped);
+        const uint32_t triangles = static_cast<uint32_t>(mesh.triangles.positions.size());
+        const uint32_t blas = static_cast<uint32_t>(scene.meshes.size());
+        float lo[3], hi[3];
+        mesh_bounds(mesh, lo, hi);
+        bool used = false;
+        for (uint32_t p : g.placements) {
+            PlacementIR& placement = scene.placements[p];
+            uint32_t material = format::kNone;
+            const bool same_materials =
+                material_override(scene.mesh_sources[placement.source], mesh_source, material);
+            ObjectIR& object = scene.objects[placement.object];
+            if (triangles == 0 || !same_materials) { // stays (or becomes) world triangles
+                if (!placement.flattened) {
+                    const AppendResult r = flatten(scene, placement);
+                    object.triangle_count = r.triangles;
+                    object.dropped_triangles = r.dropped;
+                }
+                continue;
+            }
+            format::Instance instance;
+            KILN_TRY(make_instance(placement, blas, lo, hi, material, object.name, instance));
+            scene.instances.push_back(instance);
+            if (placement.flattened) cut.emplace_back(placement.world_begin, placement.world_end);
+            object.triangle_count = triangles;
+            object.dropped_triangles = dropped;
+            used = true;
+        }
+        if (used) scene.meshes.push_back(std::move(mesh));
+    }
+    remove_world_ranges(scene, std::move(cut));
+    scene.mesh_sources.clear();
+    scene.placements.clear();
+    return Status::success();
+}
+
+} // namespace kiln::compiler

@@ -1,0 +1,51 @@
+#pragma once
+/// \file
+/// Instancing in the compiler (issue 16): front ends place parsed meshes (MeshSourceIR) instead of
+/// appending world triangles, and resolve_instancing decides what is stored once. A mesh placed
+/// once stays flattened into world space; a mesh placed twice or more, by one source or by several
+/// of identical content (same hash of the parsed object-space arrays), becomes one MeshIR (a Blas)
+/// and one format::Instance per placement. docs/scene-format.md ("Instancing").
+
+#include "compiler/mesh_builder.h"
+#include "compiler/scene_ir.h"
+#include "format/status.h"
+
+#include <glm/glm.hpp>
+
+#include <cstdint>
+#include <string>
+
+namespace kiln::compiler {
+
+/// Index of the parsed mesh with `key` in scene.mesh_sources, or kNone.
+uint32_t find_mesh_source(const SceneIR& scene, const std::string& key);
+
+/// Adds a parsed mesh to scene.mesh_sources; returns its index.
+uint32_t add_mesh_source(SceneIR& scene, MeshSourceIR source);
+
+/// What place_mesh_source did: triangles appended to the world (first placement, or instancing
+/// off), or nothing yet (`deferred`: resolve_instancing makes it an instance and sets its
+/// object's counts).
+struct PlaceResult {
+    AppendResult appended;
+    bool deferred = false;
+};
+
+/// Places source `source` at `world_from_object` for object `object` (the index its ObjectIR has
+/// or is about to get). The first placement of a source, and every one when scene.instancing is
+/// off, appends the world triangles at once (exactly what importing did before instancing); later
+/// ones are deferred.
+PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object);
+
+/// After every front end ran: groups placements by content hash; a group of two or more becomes a
+/// MeshIR in scene.meshes and Instances in scene.instances (its flattened triangles removed from
+/// the world arrays, its objects' counts set to the mesh's). A placement whose triangle materials
+/// differ from the mesh's and are not one material for all (which Instance::material would
+/// override) stays flattened. Frees the parsed meshes. Fails on a transform that is not
+/// invertible in float or gives non-finite bounds.
+Status resolve_instancing(SceneIR& scene);
+
+/// Content hash (xxHash64) of a parsed mesh's arrays, materials excluded.
+uint64_t mesh_source_hash(const MeshSourceIR& source);
+
+} // namespace kiln::compiler
