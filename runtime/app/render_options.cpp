@@ -4,6 +4,7 @@
 #include "runtime/app/backend.h"
 #include "runtime/app/build_info.h"
 #include "runtime/app/option_checks.h"
+#include "runtime/app/tev_protocol.h"
 
 #include <CLI/CLI.hpp>
 
@@ -27,6 +28,27 @@ CLI::Validator seconds(bool allow_zero) {
 constexpr const char* kCudaOnlyOptions[] = {
     "--pipeline",     "--sort",    "--shade-kernels", "--compact",    "--samples-per-wave",
     "--gpu-textures", "--gpu-bvh", "--gpu-bvh-order", "--path-regen", "--gpus"};
+
+/// --display-server and its companions (docs/kiln-render.md, "Live view in tev").
+void add_display_options(CLI::App& cli, RenderOptions& opt) {
+    cli.add_option("--display-server", opt.display_server,
+                   "Stream the image to the tev viewer at HOST:PORT (HOST alone: tev's port 14158) "
+                   "while rendering; a viewer absent or gone is retried, never waited for")
+        ->check(check(
+            [](const std::string& t) {
+                DisplayAddress address;
+                return parse_display_address(t, address);
+            },
+            ""));
+    cli.add_option("--display-interval", opt.display_interval,
+                   "Seconds between two updates of the viewer (default 2; the last image is "
+                   "always sent)")
+        ->check(seconds(false));
+    cli.add_option("--display-aov", opt.display_aovs,
+                   "AOVs sent to the viewer besides R, G, B: some of the --aov ones, or none "
+                   "(default: all the --aov ones)")
+        ->delimiter(',');
+}
 
 } // namespace
 
@@ -59,6 +81,14 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
                    "the scene, in the current directory)");
     cli.add_option("--spp", opt.spp, "Samples per pixel (default: the scene's ITERATIONS)")
         ->check(integer(1, kInt, "samples per pixel"));
+    cli.add_option("--target-noise", opt.target_noise,
+                   "Adaptive sampling: a pixel stops once its relative error (two half-buffers, "
+                   "3x3 window) is at most this, e.g. 0.01; --spp is then the upper bound")
+        ->check(check([](const std::string& t) { return check_relative_error(t); }, ""));
+    cli.add_option("--min-spp", opt.min_spp,
+                   "With --target-noise: samples every pixel takes before it may stop (default "
+                   "max(16, spp/16))")
+        ->check(integer(2, kInt, "samples before a pixel may stop"));
     cli.add_option("--depth", opt.depth,
                    "Ray-surface intersections per path, camera hit included (default: DEPTH)")
         ->check(integer(1, kInt, "intersections per path"));
@@ -165,6 +195,7 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
                            : check_integer(t, 1, 1024, "or all: the CUDA devices to render on");
             },
             ""));
+    add_display_options(cli, opt);
 }
 
 } // namespace kiln::app

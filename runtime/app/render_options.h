@@ -16,7 +16,9 @@ namespace kiln::app {
 struct RenderOptions {
     std::string scene;
     std::string output;
-    uint32_t spp = 0;   // 0 = scene ITERATIONS
+    uint32_t spp = 0;   // 0 = scene ITERATIONS; the upper bound with --target-noise
+    double target_noise = 0.0; // 0 = uniform sampling; else the relative error pixels stop at
+    uint32_t min_spp = 0;      // 0 = default_min_spp(spp) (runtime/app/adaptive.h)
     uint32_t depth = 0; // 0 = scene DEPTH
     uint32_t seed = 0;
     std::string res;
@@ -47,6 +49,9 @@ struct RenderOptions {
     std::string resume;
     double partial_every = 0.0;
     std::string gpus; // empty: one device
+    std::string display_server;            ///< tev's HOST:PORT (runtime/app/display_client.h)
+    double display_interval = 2.0;         ///< seconds between two updates of the viewer
+    std::vector<std::string> display_aovs; ///< empty: the --aov ones; "none": R, G, B only
 };
 
 /// Largest --threads value (a typo such as 100000 would otherwise start that many threads).

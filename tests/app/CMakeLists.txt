@@ -12,3 +12,10 @@ kiln_add_test(test_render_checks
 kiln_add_test(test_display_client
     SOURCES test_display_client.cpp
     LIBS kiln_render_app)
+# kiln-render --display-server end to end against the same listener: the final update equals the
+# written EXR, an absent viewer or one that closes mid-render does not stop the render.
+kiln_add_test(test_display_render
+    SOURCES test_display_render.cpp
+    LIBS kiln_image)
+target_compile_definitions(test_display_render PRIVATE KILN_RENDER_EXE="$<TARGET_FILE:kiln-render>")
+add_dependencies(test_display_render kiln-render)
