@@ -12,6 +12,7 @@ add_custom_target(kiln_commit_id
 
 # Output assembly, progress and statistics, apart from main() so the tests can use them.
 add_library(kiln_render_app STATIC
+    adaptive.cpp
     checkpoint.cpp
     outputs.cpp
     progress.cpp

@@ -1,5 +1,7 @@
 #include "runtime/app/accumulation.h"
 
+#include "runtime/core/adaptive.h"
+
 #include <algorithm>
 #include <string>
 
@@ -70,6 +72,13 @@ void state_mean_radiance(const AccumulationState& state, std::vector<float>& out
 }
 
 void state_mean_aov(const AccumulationState& state, host::Aov aov, std::vector<float>& out) {
+    if (aov == host::Aov::Spp) { // counts, not sums: every pixel has samples_done unless stopped
+        const size_t pixels = state.radiance.size() / 3;
+        const uint32_t* stop = state.stopped_at.size() == pixels ? state.stopped_at.data() : nullptr;
+        out.resize(pixels);
+        for (size_t p = 0; p < pixels; ++p) out[p] = static_cast<float>(pixel_sample_count(stop, p, state.samples_done));
+        return;
+    }
     const std::vector<float>& sum = state.aovs[static_cast<uint32_t>(aov)];
     if (aov == host::Aov::MaterialId) {
         out = sum;

@@ -17,6 +17,7 @@ class CpuBackend final : public RenderBackend {
         ro.threads = o.threads;
         ro.tile_size = o.tile_size;
         ro.aov_mask = o.aov_mask;
+        ro.adaptive = o.adaptive;
         return renderer_.init(scene, settings, ro);
     }
     const char* name() const override { return "cpu"; }
@@ -42,6 +43,8 @@ class CpuBackend final : public RenderBackend {
         out.nonfinite = renderer_.totals().nonfinite_samples;
         out.radiance = renderer_.radiance_sum();
         for (uint32_t i = 0; i < host::kAovCount; ++i) out.aovs[i] = renderer_.aov_sum(static_cast<host::Aov>(i));
+        out.radiance_odd = renderer_.radiance_odd_sum();
+        out.stopped_at = renderer_.stopped_at();
         return Status::success();
     }
     Status load_state(const AccumulationState& in) override {
@@ -49,7 +52,16 @@ class CpuBackend final : public RenderBackend {
         totals.samples = in.samples;
         totals.rays = in.rays;
         totals.nonfinite_samples = in.nonfinite;
-        return renderer_.restore(in.samples_done, totals, in.radiance, in.aovs);
+        KILN_TRY(renderer_.restore(in.samples_done, totals, in.radiance, in.aovs));
+        return renderer_.restore_adaptive(in.radiance_odd, in.stopped_at);
+    }
+    Status radiance_halves(std::vector<float>& sum, std::vector<float>& odd_sum) const override {
+        sum = renderer_.radiance_sum();
+        odd_sum = renderer_.radiance_odd_sum();
+        return Status::success();
+    }
+    Status set_stopped(const std::vector<uint32_t>& stopped_at) override {
+        return renderer_.set_stopped(stopped_at);
     }
 
   private:
@@ -77,6 +89,7 @@ class CudaBackend final : public RenderBackend {
         co.regenerate = o.path_regen;
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
+        co.adaptive = o.adaptive;
         co.device = o.device;
         co.inject_fault = std::getenv("KILN_CUDA_FAULT_INJECT") != nullptr; // test hook, docs/kiln-render.md
         pixels_ = uint64_t{settings.width} * settings.height;
@@ -91,7 +104,7 @@ class CudaBackend final : public RenderBackend {
         return Status::success();
     }
     uint32_t samples_done() const override { return renderer_.samples_done(); }
-    uint64_t samples_traced() const override { return pixels_ * renderer_.samples_done() + ranged_samples_; }
+    uint64_t samples_traced() const override { return renderer_.pixel_samples() + ranged_samples_; }
     uint64_t rays_traced() const override { return renderer_.rays_traced(); }
     uint64_t nonfinite_samples() const override { return 0; }
     uint32_t thread_count() const override { return 0; }
@@ -101,7 +114,7 @@ class CudaBackend final : public RenderBackend {
     }
     Status save_state(AccumulationState& out) const override {
         out.samples_done = renderer_.samples_done();
-        out.samples = pixels_ * renderer_.samples_done();
+        out.samples = renderer_.pixel_samples();
         out.rays = renderer_.rays_traced();
         out.nonfinite = 0;
         KILN_TRY(renderer_.channel_sums("radiance", out.radiance));
@@ -111,6 +124,9 @@ class CudaBackend final : public RenderBackend {
                 KILN_TRY(renderer_.channel_sums(host::kAovDescs[i].name, out.aovs[i]));
             }
         }
+        out.radiance_odd.clear();
+        out.stopped_at = renderer_.stopped_at();
+        if (options_.adaptive) KILN_TRY(renderer_.channel_sums("radiance_odd", out.radiance_odd));
         return Status::success();
     }
     Status load_state(const AccumulationState& in) override {
@@ -123,8 +139,21 @@ class CudaBackend final : public RenderBackend {
             }
             if (on) KILN_TRY(renderer_.set_channel_sums(host::kAovDescs[i].name, in.aovs[i]));
         }
+        if (options_.adaptive != !in.stopped_at.empty()) {
+            return Status::error(std::string("checkpoint: adaptive-sampling state ") +
+                                 (options_.adaptive ? "is missing" : "given to a render without --target-noise"));
+        }
+        if (options_.adaptive) {
+            KILN_TRY(renderer_.set_channel_sums("radiance_odd", in.radiance_odd));
+            KILN_TRY(renderer_.set_stopped(in.stopped_at));
+        }
         return renderer_.set_progress(in.samples_done, in.rays);
     }
+    Status radiance_halves(std::vector<float>& sum, std::vector<float>& odd_sum) const override {
+        KILN_TRY(renderer_.channel_sums("radiance", sum));
+        return renderer_.channel_sums("radiance_odd", odd_sum);
+    }
+    Status set_stopped(const std::vector<uint32_t>& stopped_at) override { return renderer_.set_stopped(stopped_at); }
     void fill_stats(RenderStats& s) const override {
         s.cuda = renderer_.start_stats();
         s.stage_ms = renderer_.stage_times();

@@ -27,6 +27,10 @@ struct AccumulationState {
     uint64_t nonfinite = 0;     ///< samples whose radiance was not finite (CPU)
     std::vector<float> radiance;                 ///< 3 floats per pixel
     std::vector<float> aovs[host::kAovCount];    ///< per enabled AOV (MaterialId: sample 0's value)
+    /// Adaptive renders only (empty otherwise, runtime/core/adaptive.h): the odd-index samples'
+    /// radiance sums (3 floats per pixel) and each pixel's stop word (0 = still sampling).
+    std::vector<float> radiance_odd;
+    std::vector<uint32_t> stopped_at;
 };
 
 class RenderBackend {
@@ -50,6 +54,19 @@ class RenderBackend {
     /// Replaces the sums and counters of a backend that has not rendered yet; the buffer sizes must
     /// match the image size and the enabled AOVs.
     virtual Status load_state(const AccumulationState& in) = 0;
+    /// Adaptive renders (BackendOptions::adaptive): the radiance sums and the odd-index samples'
+    /// sums, 3 floats per pixel each, for the stopping rule (runtime/app/adaptive.h).
+    virtual Status radiance_halves(std::vector<float>& sum, std::vector<float>& odd_sum) const {
+        (void)sum;
+        (void)odd_sum;
+        return Status::error(std::string(name()) + " backend: no adaptive sampling");
+    }
+    /// Adaptive renders: replaces every pixel's stop word; stopped pixels take no more samples
+    /// and their means divide by their own count.
+    virtual Status set_stopped(const std::vector<uint32_t>& stopped_at) {
+        (void)stopped_at;
+        return Status::error(std::string(name()) + " backend: no adaptive sampling");
+    }
     /// Adds backend-specific figures (device, upload, stage times) to the statistics; call it
     /// after rendering.
     virtual void fill_stats(RenderStats&) const {}
@@ -60,6 +77,7 @@ struct BackendOptions {
     uint32_t threads = 0;      ///< CPU
     uint32_t tile_size = 16;   ///< CPU
     uint32_t aov_mask = 0;
+    bool adaptive = false;     ///< keep the adaptive-sampling state (--target-noise)
     bool verbose = true;       ///< say which backend auto picked
     std::string pipeline = "megakernel"; ///< CUDA: megakernel or wavefront
     bool sort = false;         ///< CUDA wavefront: material sort

@@ -25,6 +25,7 @@ namespace {
 //   u64 samples | u64 rays | u64 nonfinite | f64 render_seconds
 //   u32 n + tool_version bytes | u32 n + settings bytes
 //   u32 aov_mask | u64 n + radiance floats | per AOV bit set: u64 n + floats
+//   u32 adaptive (0 or 1) | if 1: u64 n + odd-sample radiance floats | u64 n + u32 stop words
 //   u64 xxHash64 (seed 0) of every byte before it
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'K', 'P', 'T'};
 constexpr uint32_t kMaxString = 1u << 16;
@@ -43,11 +44,12 @@ class HashedWriter {
         value(static_cast<uint32_t>(s.size()));
         bytes(s.data(), s.size());
     }
-    Status floats(const std::vector<float>& v) {
+    template <class T> Status array(const std::vector<T>& v) {
         value(static_cast<uint64_t>(v.size()));
         KILN_TRY(flush());
-        return block(v.data(), v.size() * sizeof(float));
+        return block(v.data(), v.size() * sizeof(T));
     }
+    Status floats(const std::vector<float>& v) { return array(v); }
     Status finish() {
         KILN_TRY(flush());
         const uint64_t digest = XXH64_digest(&state_);
@@ -87,12 +89,13 @@ class Cursor {
         pos_ += n;
         return true;
     }
-    bool floats(std::vector<float>& v, uint64_t expected) {
+    template <class T> bool array(std::vector<T>& v, uint64_t expected) {
         uint64_t n = 0;
-        if (!value(n) || n != expected || n > (end_ - pos_) / sizeof(float)) return false;
+        if (!value(n) || n != expected || n > (end_ - pos_) / sizeof(T)) return false;
         v.resize(n);
-        return bytes(v.data(), n * sizeof(float));
+        return bytes(v.data(), n * sizeof(T));
     }
+    bool floats(std::vector<float>& v, uint64_t expected) { return array(v, expected); }
     bool at_end() const { return pos_ == end_; }
 
   private:
@@ -187,6 +190,12 @@ Status write_checkpoint(const std::string& path, const Checkpoint& c) {
     for (uint32_t i = 0; i < host::kAovCount; ++i) {
         if (aov_mask & (1u << i)) KILN_TRY(w.floats(s.aovs[i]));
     }
+    const bool adaptive = !s.stopped_at.empty();
+    w.value(uint32_t{adaptive ? 1u : 0u});
+    if (adaptive) {
+        KILN_TRY(w.floats(s.radiance_odd));
+        KILN_TRY(w.array(s.stopped_at));
+    }
     KILN_TRY(w.finish());
     return file.commit();
 }
@@ -228,6 +237,14 @@ Status read_checkpoint(const std::string& path, Checkpoint& out) {
         if ((aov_mask & (1u << i)) && !r.floats(s.aovs[i], pixels * host::kAovDescs[i].channels)) {
             return bad(std::string("AOV ") + host::kAovDescs[i].name + " buffer does not match the image size");
         }
+    }
+    uint32_t adaptive = 0;
+    if (!r.value(adaptive) || adaptive > 1) return bad("truncated or invalid adaptive-sampling flag");
+    if (adaptive == 1 && (!r.floats(s.radiance_odd, pixels * 3) || !r.array(s.stopped_at, pixels))) {
+        return bad("adaptive-sampling buffers do not match the image size");
+    }
+    for (const uint32_t stop : s.stopped_at) { // a stopped pixel holds at most every sample done
+        if (stop > s.samples_done) return bad("a pixel's stop count is past the samples done");
     }
     if (!r.at_end()) return bad("trailing bytes");
     return Status::success();

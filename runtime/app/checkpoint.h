@@ -21,7 +21,8 @@ namespace kiln::app {
 
 /// Checkpoint file version: bump on any change of the byte layout or of what a stored buffer
 /// means. 2: the albedo sums hold the denoiser albedo (base colour in [0, 1], not emission).
-inline constexpr uint32_t kCheckpointVersion = 2;
+/// 3: the adaptive-sampling state (odd-sample radiance sums, stop words) after the AOVs.
+inline constexpr uint32_t kCheckpointVersion = 3;
 
 /// Everything a checkpoint file holds.
 struct Checkpoint {

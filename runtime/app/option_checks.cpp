@@ -55,6 +55,15 @@ std::string check_seconds(const std::string& text, bool allow_zero) {
            " number of seconds (fractions allowed), got '" + text + "'";
 }
 
+std::string check_relative_error(const std::string& text) {
+    const char* begin = text.c_str();
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(begin, &end);
+    if (!text.empty() && end == begin + text.size() && errno == 0 && v > 0.0 && v <= 1.0) return {};
+    return "must be a relative error above 0 and at most 1 (0.01 = 1 % noise), got '" + text + "'";
+}
+
 std::string parse_resolution(const std::string& text, uint32_t& w, uint32_t& h) {
     const size_t x = text.find_first_of("xX");
     uint64_t a = 0, b = 0;

@@ -24,6 +24,9 @@ std::string check_integer(const std::string& text, uint64_t min, uint64_t max,
 /// `text` is a finite number of seconds, > 0 (`allow_zero` false) or >= 0.
 std::string check_seconds(const std::string& text, bool allow_zero);
 
+/// `text` is a relative error: a finite number in (0, 1] (--target-noise).
+std::string check_relative_error(const std::string& text);
+
 /// Parses --res "WxH" (each edge 1..kMaxImageEdge). Returns "" and sets w/h, or the message.
 std::string parse_resolution(const std::string& text, uint32_t& w, uint32_t& h);
 

@@ -81,7 +81,7 @@ std::vector<uint8_t> visualize_aov(const RenderedImage& img, Aov aov,
     std::vector<uint8_t> out(pixels * 3, 0);
     if (src.size() != pixels * host::aov_desc(aov).channels) return out;
     float max_value = 0.0f;
-    if (aov == Aov::Depth || aov == Aov::BvhHeat) {
+    if (aov == Aov::Depth || aov == Aov::BvhHeat || aov == Aov::Spp) {
         for (float v : src) {
             if (std::isfinite(v)) max_value = std::max(max_value, v);
         }
@@ -113,6 +113,7 @@ std::vector<uint8_t> visualize_aov(const RenderedImage& img, Aov aov,
             rgb[1] = src[2 * p + 1];
             break;
         case Aov::BvhHeat:
+        case Aov::Spp: // the most-sampled pixels hottest
             heat_color(max_value > 0.0f ? src[p] / max_value : 0.0f, rgb);
             break;
         }

@@ -6,6 +6,7 @@
 #include "format/kiln_format.h"
 #include "format/reader.h"
 #include "format/writer.h"
+#include "runtime/app/adaptive.h"
 #include "runtime/app/backend.h"
 #include "runtime/app/build_info.h"
 #include "runtime/app/checkpoint.h"
@@ -167,6 +168,14 @@ int run(int argc, char** argv) {
             return fail("--aov: unknown AOV '" + name + "' (" + names + "or all)", 2);
         }
     }
+    const bool adaptive = opt.target_noise > 0.0;
+    if (opt.min_spp != 0 && !adaptive)
+        return fail("--min-spp applies only with --target-noise (adaptive sampling)", 2);
+    if (adaptive && (!opt.gpus.empty() || group.size() > 1)) {
+        return fail("--target-noise: adaptive sampling runs on one device in one process; drop "
+                    "--gpus, or use kiln-render instead of kiln-render-mpi",
+                    2);
+    }
     uint32_t display_mask = 0; // the AOVs the live view shows (--display-server)
     if (const std::string e = app::display_aov_mask(opt.display_aovs, aov_mask, display_mask);
         !e.empty()) {
@@ -234,6 +243,13 @@ int run(int argc, char** argv) {
     const uint32_t spp = opt.spp ? opt.spp : ss.samples_per_pixel;
     if (spp == 0)
         return fail(opt.scene + ": the scene asks for 0 samples per pixel; pass --spp");
+    const uint32_t min_spp = opt.min_spp ? opt.min_spp : app::default_min_spp(spp);
+    if (min_spp > spp) {
+        return fail("--min-spp " + std::to_string(min_spp) + " is more than the " +
+                        std::to_string(spp) + " spp upper bound (--spp)",
+                    2);
+    }
+    app::AdaptiveSampler sampler(opt.target_noise, min_spp, rs.width, rs.height);
 
     std::string output = opt.output;
     if (output.empty()) {
@@ -252,7 +268,8 @@ int run(int argc, char** argv) {
     bo.kind = opt.backend;
     bo.threads = opt.threads;
     bo.tile_size = opt.tile;
-    bo.aov_mask = aov_mask;
+    bo.aov_mask = aov_mask & ~host::aov_bit(host::Aov::Spp); // counts come from the stop words
+    bo.adaptive = adaptive;
     bo.verbose = progress_on;
     bo.pipeline = opt.pipeline;
     bo.sort = opt.sort == "on";
@@ -298,6 +315,8 @@ int run(int argc, char** argv) {
              {"integrator", opt.integrator},
              {"env", opt.env},
              {"aov_mask", std::to_string(aov_mask)},
+             {"adaptive", adaptive ? app::adaptive_settings_text(opt.target_noise, min_spp)
+                                   : std::string("off")},
              {"backend", cuda ? "cuda/" + opt.pipeline + "/textures-" + opt.gpu_textures
                               : std::string(renderer.name())}});
     }
@@ -320,6 +339,7 @@ int run(int argc, char** argv) {
         }
         if (Status s = renderer.load_state(saved.state); !s.ok())
             return fail(opt.resume + ": " + s.message());
+        sampler.restore(saved.state.stopped_at);
         resumed_seconds = saved.render_seconds;
         if (progress_on) {
             std::fprintf(stderr, "kiln-render: resuming %s at %u of %u spp\n", opt.resume.c_str(),
@@ -396,11 +416,17 @@ int run(int argc, char** argv) {
     int stopped_by = 0;
     const uint64_t rays_before = renderer.rays_traced(); // a resumed render's earlier rays
     uint32_t pass = 1;
-    while (renderer.samples_done() < spp) {
+    // Adaptive renders stop at --spp or once every pixel has stopped; their passes end at the
+    // stopping rule's decision points, where it runs before anything else (so a checkpoint or a
+    // stop always holds the decision of the samples it has).
+    while (renderer.samples_done() < spp && !sampler.all_stopped()) {
         const uint32_t first = renderer.samples_done();
-        const uint32_t end = std::min<uint64_t>(spp, uint64_t{first} + pass);
+        const uint32_t end =
+            sampler.clip_pass(first, std::min<uint64_t>(spp, uint64_t{first} + pass));
         const Clock::time_point pass_start = Clock::now();
         if (Status s = renderer.render_samples(end); !s.ok())
+            return fail(s.message());
+        if (Status s = sampler.after_pass(renderer, end); !s.ok())
             return fail(s.message());
         const double pass_s = seconds_since(pass_start);
         const double elapsed = seconds_since(render_start);
@@ -481,6 +507,16 @@ int run(int argc, char** argv) {
     stats.seed = rs.seed;
     stats.russian_roulette = rs.rr_start_depth != 0;
     stats.peak_rss_bytes = app::peak_rss_bytes();
+    if (adaptive) {
+        stats.target_noise = opt.target_noise;
+        stats.min_spp = min_spp;
+        stats.spp = app::spp_distribution(sampler.stopped_at(), uint64_t{rs.width} * rs.height,
+                                          renderer.samples_done(), spp);
+        if (progress_on && sampler.all_stopped()) {
+            std::fprintf(stderr, "kiln-render: every pixel reached noise %g by %u spp\n",
+                         opt.target_noise, renderer.samples_done());
+        }
+    }
     if (progress_on) {
         for (const std::string& p : stats.outputs)
             std::fprintf(stderr, "wrote %s\n", p.c_str());

@@ -61,6 +61,11 @@ std::string format_stats(const RenderStats& s) {
     add("image            %ux%u, %u/%u spp%s, depth %u, seed %u, RR %s\n", s.width, s.height,
         s.spp_rendered, s.spp_requested, s.time_limit_hit ? " (time limit)" : "", s.max_depth,
         s.seed, s.russian_roulette ? "on" : "off");
+    if (s.target_noise > 0.0) {
+        add("adaptive         target noise %g, min spp %u\n", s.target_noise, s.min_spp);
+        add("spp per pixel    min %u, mean %.1f, median %.0f, p90 %.0f, max %u; %.1f %% stopped early\n",
+            s.spp.min, s.spp.mean, s.spp.median, s.spp.p90, s.spp.max, 100.0 * s.spp.stopped_early);
+    }
     add("backend          %s, %u threads\n", s.backend.c_str(), s.threads);
     add("rays traced      %srays (%llu samples)\n", rays, static_cast<unsigned long long>(s.samples));
     add("rays/s           %srays/s\n", rate);
@@ -115,6 +120,13 @@ std::string stats_json(const RenderStats& s) {
     field("height", num(uint64_t{s.height}));
     field("spp_requested", num(uint64_t{s.spp_requested}));
     field("spp_rendered", num(uint64_t{s.spp_rendered}));
+    if (s.target_noise > 0.0) {
+        field("adaptive", "{\"target_noise\": " + num(s.target_noise) + ", \"min_spp\": " + num(uint64_t{s.min_spp}) +
+                              ", \"spp_min\": " + num(uint64_t{s.spp.min}) + ", \"spp_mean\": " + num(s.spp.mean) +
+                              ", \"spp_median\": " + num(s.spp.median) + ", \"spp_p90\": " + num(s.spp.p90) +
+                              ", \"spp_max\": " + num(uint64_t{s.spp.max}) +
+                              ", \"stopped_early\": " + num(s.spp.stopped_early) + "}");
+    }
     field("max_depth", num(uint64_t{s.max_depth}));
     field("seed", num(uint64_t{s.seed}));
     field("russian_roulette", s.russian_roulette ? "true" : "false");

@@ -12,6 +12,13 @@
 
 namespace kiln::app {
 
+/// How many samples the pixels of an adaptive render got (runtime/app/adaptive.h).
+struct SppDistribution {
+    uint32_t min = 0, max = 0;
+    double mean = 0.0, median = 0.0, p90 = 0.0;
+    double stopped_early = 0.0; ///< share of pixels with fewer samples than --spp
+};
+
 struct RenderStats {
     std::string scene;
     std::vector<std::string> outputs;
@@ -44,6 +51,10 @@ struct RenderStats {
     cuda::StageTimes stage_ms;       ///< per-stage GPU milliseconds (CUDA events), summed
     std::string pipeline;            ///< wavefront or megakernel
     bool sort = false, compact = false;
+    // Adaptive sampling (--target-noise; target_noise 0 otherwise).
+    double target_noise = 0.0;
+    uint32_t min_spp = 0;
+    SppDistribution spp;
     double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
 };
 

@@ -4,6 +4,7 @@
 /// the same values in the same order.
 
 #include "format/platform.h"
+#include "runtime/core/adaptive.h"
 #include "runtime/core/integrator.h"
 
 #include <cstddef>
@@ -21,14 +22,25 @@ struct FilmView {
     float* material_id = nullptr; ///< 1 per pixel, the value of sample 0 (never summed)
     float* metal_rough = nullptr; ///< 2 per pixel
     float* bvh_heat = nullptr;    ///< 1 per pixel
+    /// Adaptive sampling (runtime/core/adaptive.h), null otherwise: the RGB sum of the samples of
+    /// odd index (the second half-buffer), and each pixel's stop word; a stopped pixel takes none.
+    float* radiance_odd = nullptr;
+    const uint32_t* stopped_at = nullptr;
 };
 
 /// Adds sample `sample_index` of pixel `p`. Callers add a pixel's samples in index order.
 KILN_HD KILN_INLINE void film_add(const FilmView& film, size_t p, const PixelSample& r,
                                   uint32_t sample_index) {
+    // Backends skip stopped pixels before tracing; this keeps every pipeline right if one does not.
+    if (!pixel_sampling(film.stopped_at, p)) return;
     film.radiance[3 * p] += r.radiance.x;
     film.radiance[3 * p + 1] += r.radiance.y;
     film.radiance[3 * p + 2] += r.radiance.z;
+    if (film.radiance_odd != nullptr && (sample_index & 1u) != 0u) {
+        film.radiance_odd[3 * p] += r.radiance.x;
+        film.radiance_odd[3 * p + 1] += r.radiance.y;
+        film.radiance_odd[3 * p + 2] += r.radiance.z;
+    }
     if (film.albedo != nullptr) {
         film.albedo[3 * p] += r.albedo.x;
         film.albedo[3 * p + 1] += r.albedo.y;

@@ -31,11 +31,13 @@ Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
     tiles_x_ = static_cast<uint32_t>(tiles(settings.width));
     tiles_y_ = static_cast<uint32_t>(tiles(settings.height));
     threads_ = std::min(threads_, tiles_x_ * tiles_y_);
-    aov_mask_ = options.aov_mask;
+    aov_mask_ = options.aov_mask & ~host::aov_bit(host::Aov::Spp); // counts, not film sums
     samples_done_ = 0;
     totals_ = {};
     const size_t pixels = size_t{settings.width} * settings.height;
     radiance_.assign(pixels * 3, 0.0f);
+    radiance_odd_.assign(options.adaptive ? pixels * 3 : 0, 0.0f);
+    stopped_at_.assign(options.adaptive ? pixels : 0, 0u);
     for (uint32_t i = 0; i < host::kAovCount; ++i) {
         if (aov_mask_ & (1u << i)) {
             // Material ids start at "miss" so a pixel never rendered reads as background.
@@ -66,12 +68,17 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
     film.material_id = aov(host::Aov::MaterialId);
     film.metal_rough = aov(host::Aov::MetalRough);
     film.bvh_heat = aov(host::Aov::BvhHeat);
+    film.radiance_odd = radiance_odd_.empty() ? nullptr : radiance_odd_.data();
+    film.stopped_at = stopped_at_.empty() ? nullptr : stopped_at_.data();
     uint64_t rays = 0;
+    uint64_t samples = 0;
     uint64_t nonfinite = 0;
 
     for (uint32_t y = y0; y < y1; ++y) {
         for (uint32_t x = x0; x < x1; ++x) {
             const size_t p = size_t{y} * settings_.width + x;
+            if (!pixel_sampling(film.stopped_at, p)) continue;
+            samples += end - first;
             // film_add (runtime/core/film.h, shared with the GPU) adds one sample at a time; we
             // add them in index order, so the sums do not depend on how samples are split into
             // passes, on the tile size or on the thread count.
@@ -83,7 +90,7 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
             }
         }
     }
-    stats.samples += uint64_t{x1 - x0} * (y1 - y0) * (end - first);
+    stats.samples += samples;
     stats.rays += rays;
     stats.nonfinite_samples += nonfinite;
 }
@@ -160,21 +167,61 @@ Status CpuRenderer::restore(uint32_t samples_done, const PassStats& totals, cons
     return Status::success();
 }
 
-std::vector<float> CpuRenderer::mean_radiance() const {
-    std::vector<float> out(radiance_.size(), 0.0f);
-    if (samples_done_ == 0) return out;
-    const float inv = 1.0f / static_cast<float>(samples_done_);
-    for (size_t i = 0; i < out.size(); ++i) out[i] = radiance_[i] * inv;
+Status CpuRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
+    if (stopped_at.size() != stopped_at_.size()) {
+        return Status::error("CPU renderer: " + std::to_string(stopped_at.size()) +
+                             " stop words for an adaptive state of " + std::to_string(stopped_at_.size()) +
+                             " pixels (adaptive sampling not enabled?)");
+    }
+    stopped_at_ = stopped_at;
+    return Status::success();
+}
+
+Status CpuRenderer::restore_adaptive(const std::vector<float>& radiance_odd,
+                                     const std::vector<uint32_t>& stopped_at) {
+    if (radiance_odd.size() != radiance_odd_.size()) {
+        return Status::error("CPU renderer: saved odd-sample radiance has " + std::to_string(radiance_odd.size()) +
+                             " floats, this render needs " + std::to_string(radiance_odd_.size()));
+    }
+    KILN_TRY(set_stopped(stopped_at));
+    radiance_odd_ = radiance_odd;
+    return Status::success();
+}
+
+namespace {
+
+/// Sums divided by each pixel's own sample count (the float reciprocal, as the GPU does), `n`
+/// floats per pixel; pixels without samples read 0.
+std::vector<float> per_pixel_mean(const std::vector<float>& sum, size_t n, const std::vector<uint32_t>& stopped_at,
+                                  uint32_t samples_done) {
+    std::vector<float> out(sum.size(), 0.0f);
+    const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
+    for (size_t p = 0; p * n < sum.size(); ++p) {
+        const uint32_t count = pixel_sample_count(stop, p, samples_done);
+        if (count == 0) continue;
+        const float inv = 1.0f / static_cast<float>(count);
+        for (size_t c = 0; c < n; ++c) out[p * n + c] = sum[p * n + c] * inv;
+    }
     return out;
 }
 
+} // namespace
+
+std::vector<float> CpuRenderer::mean_radiance() const {
+    return per_pixel_mean(radiance_, 3, stopped_at_, samples_done_);
+}
+
 std::vector<float> CpuRenderer::mean_aov(host::Aov aov) const {
+    if (aov == host::Aov::Spp) {
+        const size_t pixels = radiance_.size() / 3;
+        std::vector<float> out(pixels);
+        const uint32_t* stop = stopped_at_.empty() ? nullptr : stopped_at_.data();
+        for (size_t p = 0; p < pixels; ++p) out[p] = static_cast<float>(pixel_sample_count(stop, p, samples_done_));
+        return out;
+    }
     const std::vector<float>& sum = aovs_[static_cast<uint32_t>(aov)];
-    std::vector<float> out = sum;
-    if (aov == host::Aov::MaterialId || samples_done_ == 0) return out;
-    const float inv = 1.0f / static_cast<float>(samples_done_);
-    for (float& v : out) v *= inv;
-    return out;
+    if (aov == host::Aov::MaterialId) return sum;
+    return per_pixel_mean(sum, host::aov_desc(aov).channels, stopped_at_, samples_done_);
 }
 
 } // namespace kiln::cpu

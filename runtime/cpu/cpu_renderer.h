@@ -25,6 +25,9 @@ struct CpuRenderOptions {
     uint32_t threads = 0;   ///< worker threads, 0 = every hardware thread
     uint32_t tile_size = 16; ///< tile edge in pixels (> 0)
     uint32_t aov_mask = 0;  ///< host::aov_bit() of every AOV to accumulate
+    /// Keep the adaptive-sampling state (runtime/core/adaptive.h): the odd samples' radiance sum
+    /// and a stop word per pixel; stopped pixels (set_stopped) take no more samples.
+    bool adaptive = false;
 };
 
 /// Counters of one render_samples call.
@@ -68,10 +71,19 @@ class CpuRenderer {
     /// Only before the first render_samples call.
     Status restore(uint32_t samples_done, const PassStats& totals, const std::vector<float>& radiance,
                    const std::vector<float> (&aovs)[host::kAovCount]);
-    /// Mean radiance (sum / samples_done), 3 floats per pixel; zeros before the first pass.
+    /// Adaptive renders: the RGB sum of the odd-index samples, and each pixel's stop word (0 =
+    /// still sampling, else the samples it holds); both empty otherwise.
+    const std::vector<float>& radiance_odd_sum() const { return radiance_odd_; }
+    const std::vector<uint32_t>& stopped_at() const { return stopped_at_; }
+    /// Replaces the stop words (the stopping rule's decision, runtime/app/adaptive.h).
+    Status set_stopped(const std::vector<uint32_t>& stopped_at);
+    /// Continues an adaptive render from a checkpoint's odd sums and stop words (with restore()).
+    Status restore_adaptive(const std::vector<float>& radiance_odd, const std::vector<uint32_t>& stopped_at);
+    /// Mean radiance (each pixel's sum / its own sample count), 3 floats per pixel; zeros before
+    /// the first pass.
     std::vector<float> mean_radiance() const;
     /// Mean of one AOV, host::aov_desc(aov).channels floats per pixel (MaterialId: the value of
-    /// sample 0); empty when the AOV is not enabled.
+    /// sample 0; Spp: each pixel's sample count, always available); empty when not enabled.
     std::vector<float> mean_aov(host::Aov aov) const;
 
   private:
@@ -90,6 +102,8 @@ class CpuRenderer {
     PassStats totals_;
     std::vector<float> radiance_;
     std::vector<float> aovs_[host::kAovCount];
+    std::vector<float> radiance_odd_;
+    std::vector<uint32_t> stopped_at_;
     alignas(64) std::atomic_uint32_t next_tile_{0};
 };
 

@@ -27,6 +27,7 @@ __global__ void render_kernel(SceneView scene, Camera camera, RenderSettings set
     const uint32_t y = blockIdx.y * blockDim.y + threadIdx.y;
     if (x >= settings.width || y >= settings.height) return;
     const size_t p = size_t{y} * settings.width + x;
+    if (!pixel_sampling(film.stopped_at, p)) return; // adaptive sampling: this pixel has stopped
     uint32_t local_rays = 0;
     for (uint32_t s = first; s < end; ++s) {
         const PixelSample r = render_pixel_sample(scene, camera, settings, x, y, s);
@@ -45,6 +46,7 @@ __global__ void render_regenerated_kernel(SceneView scene, Camera camera, Render
     const uint32_t y = blockIdx.y * blockDim.y + threadIdx.y;
     if (x >= settings.width || y >= settings.height) return;
     const size_t p = size_t{y} * settings.width + x;
+    if (!pixel_sampling(film.stopped_at, p)) return; // adaptive sampling: this pixel has stopped
     uint32_t local_rays = 0;
     render_pixel_samples_regenerated(scene, camera, settings, x, y, first, end, film.bvh_heat != nullptr,
                                      [&](uint32_t s, const PixelSample& r) {
@@ -112,6 +114,8 @@ struct CudaRenderer::Impl {
     RenderSettings settings;
     Camera camera;
     FilmView film;
+    uint32_t* stopped_device = nullptr;  ///< adaptive: the stop words the kernels read
+    std::vector<uint32_t> stopped_host;  ///< adaptive: the same words, for the means
     size_t pixels = 0;
     unsigned long long* rays = nullptr;
     uint32_t samples_done = 0;
@@ -188,7 +192,7 @@ uint64_t device_scene_bytes(const SceneView& s) {
 
 /// Device bytes of the accumulation buffers init allocates.
 uint64_t film_bytes(const RenderSettings& settings, const CudaRenderOptions& o) {
-    const uint64_t floats = 3 + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
+    const uint64_t floats = 3 + (o.adaptive ? 4 : 0) + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
                             (o.material_id ? 1 : 0) + (o.metal_rough ? 2 : 0) + (o.bvh_heat ? 1 : 0);
     return uint64_t{settings.width} * settings.height * floats * sizeof(float);
 }
@@ -339,6 +343,16 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     void* rays = nullptr;
     KILN_TRY(m.allocate(&rays, sizeof(unsigned long long)));
     KILN_CUDA_TRY(cudaMemset(rays, 0, sizeof(unsigned long long)));
+    KILN_TRY(m.film_channel(options.adaptive, 3, m.film.radiance_odd, 0.0f));
+    if (options.adaptive) {
+        void* stops = nullptr;
+        KILN_TRY(m.allocate(&stops, m.pixels * sizeof(uint32_t)));
+        KILN_CUDA_TRY(cudaMemset(stops, 0, m.pixels * sizeof(uint32_t)));
+        m.start.film_bytes += m.pixels * sizeof(uint32_t);
+        m.stopped_device = static_cast<uint32_t*>(stops);
+        m.stopped_host.assign(m.pixels, 0u);
+        m.film.stopped_at = m.stopped_device;
+    }
     m.rays = static_cast<unsigned long long*>(rays);
     m.options = options;
     if (options.pipeline == Pipeline::Wavefront) {
@@ -410,14 +424,19 @@ StageTimes CudaRenderer::stage_times() const {
 
 namespace {
 
-Status download_mean(const float* device, size_t count, uint32_t samples, bool divide,
-                     std::vector<float>& out) {
-    out.assign(count, 0.0f);
+/// Downloads `pixels` x `per_pixel` floats; with `divide`, each pixel's sums over its own sample
+/// count (the float reciprocal, as the CPU backend does; 0 without samples).
+Status download_mean(const float* device, size_t pixels, size_t per_pixel, const std::vector<uint32_t>& stopped,
+                     uint32_t samples, bool divide, std::vector<float>& out) {
+    out.assign(pixels * per_pixel, 0.0f);
     if (device == nullptr) return Status::error("CUDA renderer: channel not enabled");
-    KILN_CUDA_TRY(cudaMemcpy(out.data(), device, count * sizeof(float), cudaMemcpyDeviceToHost));
-    if (divide && samples > 0) {
-        const float inv = 1.0f / static_cast<float>(samples);
-        for (float& v : out) v *= inv;
+    KILN_CUDA_TRY(cudaMemcpy(out.data(), device, out.size() * sizeof(float), cudaMemcpyDeviceToHost));
+    if (!divide) return Status::success();
+    const uint32_t* stop = stopped.empty() ? nullptr : stopped.data();
+    for (size_t p = 0; p < pixels; ++p) {
+        const uint32_t count = pixel_sample_count(stop, p, samples);
+        const float inv = count > 0 ? 1.0f / static_cast<float>(count) : 0.0f;
+        for (size_t c = 0; c < per_pixel; ++c) out[p * per_pixel + c] *= inv;
     }
     return Status::success();
 }
@@ -435,7 +454,8 @@ float* channel_pointer(const FilmView& f, const std::string& name, size_t& per_p
     };
     const Entry entries[] = {{"radiance", f.radiance, 3}, {"albedo", f.albedo, 3},       {"normal", f.normal, 3},
                              {"depth", f.depth, 1},       {"material_id", f.material_id, 1},
-                             {"metal_rough", f.metal_rough, 2}, {"bvh_heat", f.bvh_heat, 1}};
+                             {"metal_rough", f.metal_rough, 2}, {"bvh_heat", f.bvh_heat, 1},
+                             {"radiance_odd", f.radiance_odd, 3}};
     for (const Entry& e : entries) {
         if (name == e.name) {
             per_pixel = e.n;
@@ -453,7 +473,7 @@ Status CudaRenderer::channel_sums(const std::string& name, std::vector<float>& o
     size_t per_pixel = 0;
     const float* p = channel_pointer(impl_->film, name, per_pixel);
     if (p == nullptr) return Status::error("CUDA renderer: channel " + name + " not enabled");
-    return download_mean(p, impl_->pixels * per_pixel, impl_->samples_done, false, out);
+    return download_mean(p, impl_->pixels, per_pixel, impl_->stopped_host, impl_->samples_done, false, out);
 }
 
 Status CudaRenderer::set_channel_sums(const std::string& name, const std::vector<float>& in) {
@@ -477,21 +497,45 @@ Status CudaRenderer::set_progress(uint32_t samples_done, uint64_t rays) {
     return Status::success();
 }
 
+Status CudaRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
+    Impl& m = *impl_;
+    if (m.stopped_device == nullptr || stopped_at.size() != m.pixels) {
+        return Status::error("CUDA renderer: " + std::to_string(stopped_at.size()) + " stop words for " +
+                             (m.stopped_device ? std::to_string(m.pixels) + " pixels" : "a render without adaptive sampling"));
+    }
+    KILN_CUDA_TRY(cudaSetDevice(m.options.device));
+    KILN_CUDA_TRY(cudaMemcpy(m.stopped_device, stopped_at.data(), m.pixels * sizeof(uint32_t), cudaMemcpyHostToDevice));
+    m.stopped_host = stopped_at;
+    return Status::success();
+}
+
+const std::vector<uint32_t>& CudaRenderer::stopped_at() const { return impl_->stopped_host; }
+
+uint64_t CudaRenderer::pixel_samples() const {
+    const Impl& m = *impl_;
+    const uint32_t* stop = m.stopped_host.empty() ? nullptr : m.stopped_host.data();
+    if (stop == nullptr) return uint64_t{m.pixels} * m.samples_done;
+    uint64_t total = 0;
+    for (size_t p = 0; p < m.pixels; ++p) total += pixel_sample_count(stop, p, m.samples_done);
+    return total;
+}
+
 Status CudaRenderer::mean_radiance(std::vector<float>& out) const {
-    return download_mean(impl_->film.radiance, impl_->pixels * 3, impl_->samples_done, true, out);
+    return download_mean(impl_->film.radiance, impl_->pixels, 3, impl_->stopped_host, impl_->samples_done, true, out);
 }
 
 Status CudaRenderer::mean_channel(const std::string& name, std::vector<float>& out) const {
-    const FilmView& f = impl_->film;
-    const size_t n = impl_->pixels;
-    const uint32_t s = impl_->samples_done;
-    if (name == "albedo") return download_mean(f.albedo, n * 3, s, true, out);
-    if (name == "normal") return download_mean(f.normal, n * 3, s, true, out);
-    if (name == "depth") return download_mean(f.depth, n, s, true, out);
-    if (name == "material_id") return download_mean(f.material_id, n, s, false, out);
-    if (name == "metal_rough") return download_mean(f.metal_rough, n * 2, s, true, out);
-    if (name == "bvh_heat") return download_mean(f.bvh_heat, n, s, true, out);
-    return Status::error("CUDA renderer: unknown channel " + name);
+    const Impl& m = *impl_;
+    if (name == "spp") { // counts, not sums (host::Aov::Spp)
+        out.resize(m.pixels);
+        const uint32_t* stop = m.stopped_host.empty() ? nullptr : m.stopped_host.data();
+        for (size_t p = 0; p < m.pixels; ++p) out[p] = static_cast<float>(pixel_sample_count(stop, p, m.samples_done));
+        return Status::success();
+    }
+    size_t per_pixel = 0;
+    const float* p = channel_pointer(m.film, name, per_pixel);
+    if (per_pixel == 0 || name == "radiance_odd") return Status::error("CUDA renderer: unknown channel " + name);
+    return download_mean(p, m.pixels, per_pixel, m.stopped_host, m.samples_done, name != "material_id", out);
 }
 
 } // namespace kiln::cuda

@@ -78,6 +78,9 @@ struct CudaRenderOptions {
     /// replaced by an unmapped address after upload, so the first traversal faults inside the real
     /// kernel. Shows that an illegal address is reported with the kernel's name and ends cleanly.
     bool inject_fault = false;
+    /// Adaptive sampling (runtime/core/adaptive.h): keep the odd samples' radiance sum and a stop
+    /// word per pixel; the kernels skip stopped pixels.
+    bool adaptive = false;
     bool albedo = false, normal = false, depth = false, material_id = false, metal_rough = false,
          bvh_heat = false; ///< first-hit channels to accumulate
 };
@@ -130,6 +133,14 @@ class CudaRenderer {
     Status set_channel_sums(const std::string& name, const std::vector<float>& in);
     /// Continues a checkpointed render: samples [0, samples_done) are in the sums, `rays` traced.
     Status set_progress(uint32_t samples_done, uint64_t rays);
+
+    /// Adaptive renders: replaces every pixel's stop word (the host's decision); means divide by
+    /// each pixel's own count from then on. The sums of the odd samples are channel "radiance_odd".
+    Status set_stopped(const std::vector<uint32_t>& stopped_at);
+    /// The stop words (empty unless adaptive).
+    const std::vector<uint32_t>& stopped_at() const;
+    /// Pixel samples in the sums (every pixel's own count added up).
+    uint64_t pixel_samples() const;
 
   private:
     struct Impl;

@@ -42,5 +42,11 @@ Status CudaRenderer::set_channel_sums(const std::string&, const std::vector<floa
     return Status::error("CUDA backend not built");
 }
 Status CudaRenderer::set_progress(uint32_t, uint64_t) { return Status::error("CUDA backend not built"); }
+Status CudaRenderer::set_stopped(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
+const std::vector<uint32_t>& CudaRenderer::stopped_at() const {
+    static const std::vector<uint32_t> none;
+    return none;
+}
+uint64_t CudaRenderer::pixel_samples() const { return 0; }
 
 } // namespace kiln::cuda

@@ -18,14 +18,17 @@ constexpr uint32_t kMissKey = 0xffffffffu;
 
 uint32_t blocks_for(uint64_t n) { return static_cast<uint32_t>((n + kBlock - 1) / kBlock); }
 
-/// Path i of a wave is sample (first + i / pixels) of pixel (i % pixels).
+/// Path i of a wave is sample (first + i / pixels) of pixel (i % pixels). A pixel that adaptive
+/// sampling stopped (`stopped_at`) gets an ended path: no ray is traced for it and compaction
+/// drops it after the first bounce.
 __global__ void generate_kernel(Camera camera, RenderSettings settings, uint32_t pixels,
-                                uint32_t first, uint32_t count, PathState* states,
-                                PixelSample* firsts, uint32_t* queue) {
+                                uint32_t first, uint32_t count, const uint32_t* stopped_at,
+                                PathState* states, PixelSample* firsts, uint32_t* queue) {
     const uint32_t i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= count) return;
     const uint32_t p = i % pixels;
     states[i] = path_begin(camera, settings, p % settings.width, p / settings.width, first + i / pixels);
+    if (!pixel_sampling(stopped_at, p)) states[i].flags &= ~kPathActive;
     if (firsts != nullptr) firsts[i] = PixelSample{};
     queue[i] = i;
 }
@@ -303,7 +306,8 @@ Status Wavefront::wave(uint32_t first, uint32_t samples) {
 
     StageTimer t = timer(times_.generate_ms, "generate_kernel");
     KILN_TRY(t.start());
-    generate_kernel<<<blocks_for(count), kBlock>>>(camera_, settings_, pixels_, first, count, states_, firsts_, queue_[0]);
+    generate_kernel<<<blocks_for(count), kBlock>>>(camera_, settings_, pixels_, first, count, film_.stopped_at,
+                                                   states_, firsts_, queue_[0]);
     KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "generate_kernel");
     KILN_TRY(t.stop());
 

@@ -16,8 +16,11 @@ enum class Aov : uint32_t {
     MaterialId = 3, ///< material index hit by sample 0 (-1 on a miss); never averaged
     MetalRough = 4, ///< metallic and roughness of the first hit, averaged over samples
     BvhHeat = 5,    ///< BVH nodes visited by the camera ray, averaged over samples
+    /// Samples in each pixel (--target-noise stops pixels early; otherwise every pixel has the
+    /// render's count). Kept by the backend's adaptive state, never accumulated by the film.
+    Spp = 6,
 };
-inline constexpr uint32_t kAovCount = 6;
+inline constexpr uint32_t kAovCount = 7;
 
 /// How an AOV is stored: its layer name and channel names ("albedo" + "R" -> "albedo.R").
 struct AovDesc {
@@ -33,6 +36,7 @@ inline constexpr AovDesc kAovDescs[kAovCount] = {
     {"material_id", 1, {"id", nullptr, nullptr}},
     {"metal_rough", 2, {"metallic", "roughness", nullptr}},
     {"bvh_heat", 1, {"nodes", nullptr, nullptr}},
+    {"spp", 1, {"count", nullptr, nullptr}},
 };
 
 /// The descriptor of one AOV.

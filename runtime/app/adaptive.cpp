@@ -1,0 +1,158 @@
+#include "runtime/app/adaptive.h"
+
+#include "runtime/core/adaptive.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace kiln::app {
+
+namespace {
+
+constexpr uint32_t kMinStep = 8;      ///< fewest samples between two decision points
+constexpr uint32_t kStepDivisor = 8;  ///< later steps: an eighth of the samples so far
+constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
+
+uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
+
+/// Per pixel: the squared half difference and the half sum (A - B)^2, A + B, or NaN/inf markers
+/// for pixels with too few samples.
+void half_statistics(const std::vector<float>& sum, const std::vector<float>& odd_sum,
+                     const std::vector<uint32_t>& stopped_at, uint32_t samples_done,
+                     std::vector<float>& diff2, std::vector<float>& total) {
+    const size_t pixels = sum.size() / 3;
+    diff2.resize(pixels);
+    total.resize(pixels);
+    const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
+    for (size_t p = 0; p < pixels; ++p) {
+        const uint32_t count = pixel_sample_count(stop, p, samples_done);
+        if (count < 2) { // no pair of halves yet: never converged
+            diff2[p] = std::numeric_limits<float>::infinity();
+            total[p] = 0.0f;
+            continue;
+        }
+        const HalfMeans h = half_means(&sum[3 * p], &odd_sum[3 * p], count);
+        diff2[p] = (h.even - h.odd) * (h.even - h.odd);
+        total[p] = h.even + h.odd;
+    }
+}
+
+} // namespace
+
+std::string adaptive_settings_text(double target, uint32_t min_spp) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "target %.17g min-spp %u", target, min_spp);
+    return buf;
+}
+
+uint32_t default_min_spp(uint32_t spp) { return std::min(spp, std::max(16u, spp / 16u)); }
+
+uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done) {
+    uint64_t point = std::max(min_spp, 1u);
+    while (point <= samples_done) point += decision_step(static_cast<uint32_t>(point));
+    return static_cast<uint32_t>(std::min<uint64_t>(point, UINT32_MAX));
+}
+
+bool is_decision_point(uint32_t min_spp, uint32_t samples_done) {
+    return samples_done != 0 && next_decision_point(min_spp, samples_done - 1) == samples_done;
+}
+
+void relative_error_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
+                        const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
+                        uint32_t samples_done, std::vector<float>& error) {
+    std::vector<float> diff2, total;
+    half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
+    error.assign(size_t{width} * height, 0.0f);
+    for (uint32_t y = 0; y < height; ++y) {
+        for (uint32_t x = 0; x < width; ++x) {
+            // Root mean square of (A - B) over the window, against the window's mean of A + B.
+            double d2 = 0.0, s = 0.0;
+            uint32_t n = 0;
+            const uint32_t y0 = y > kWindowRadius ? y - kWindowRadius : 0;
+            const uint32_t x0 = x > kWindowRadius ? x - kWindowRadius : 0;
+            const uint32_t y1 = std::min(height - 1, y + kWindowRadius);
+            const uint32_t x1 = std::min(width - 1, x + kWindowRadius);
+            for (uint32_t v = y0; v <= y1; ++v) {
+                for (uint32_t u = x0; u <= x1; ++u) {
+                    const size_t q = size_t{v} * width + u;
+                    d2 += static_cast<double>(diff2[q]);
+                    s += static_cast<double>(total[q]);
+                    ++n;
+                }
+            }
+            const double rms = std::sqrt(d2 / n);
+            const double mean = std::max(s / n, 2.0 * static_cast<double>(kDarkFloor)); // A + B: twice the mean
+            error[size_t{y} * width + x] = static_cast<float>(rms / mean);
+        }
+    }
+}
+
+uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
+                               std::vector<uint32_t>& stopped_at) {
+    uint64_t stopped = 0;
+    for (size_t p = 0; p < stopped_at.size(); ++p) {
+        // NaN (a non-finite sample) compares false and keeps the pixel sampling.
+        if (stopped_at[p] == 0 && error[p] <= target) {
+            stopped_at[p] = samples_done;
+            ++stopped;
+        }
+    }
+    return stopped;
+}
+
+AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height)
+    : target_(static_cast<float>(target)), min_spp_(min_spp), width_(width), height_(height) {
+    if (enabled()) stopped_at_.assign(size_t{width} * height, 0u);
+}
+
+uint32_t AdaptiveSampler::clip_pass(uint32_t samples_done, uint32_t end) const {
+    return enabled() ? std::min(end, next_decision_point(min_spp_, samples_done)) : end;
+}
+
+Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done) {
+    if (!enabled() || !is_decision_point(min_spp_, samples_done)) return Status::success();
+    KILN_TRY(backend.radiance_halves(sum_, odd_));
+    const size_t pixels = size_t{width_} * height_;
+    if (sum_.size() != pixels * 3 || odd_.size() != pixels * 3) {
+        return Status::error("adaptive sampling: the backend's radiance buffers do not match the image");
+    }
+    relative_error_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
+    if (stop_converged_pixels(error_, target_, samples_done, stopped_at_) == 0) return Status::success();
+    return backend.set_stopped(stopped_at_);
+}
+
+bool AdaptiveSampler::all_stopped() const {
+    return enabled() && std::all_of(stopped_at_.begin(), stopped_at_.end(), [](uint32_t s) { return s != 0; });
+}
+
+SppDistribution spp_distribution(const std::vector<uint32_t>& stopped_at, uint64_t pixels,
+                                 uint32_t samples_done, uint32_t spp_requested) {
+    SppDistribution d;
+    if (pixels == 0) return d;
+    std::vector<uint32_t> counts(pixels);
+    const uint32_t* stop = stopped_at.size() == pixels ? stopped_at.data() : nullptr;
+    double total = 0.0;
+    uint64_t early = 0;
+    for (size_t p = 0; p < pixels; ++p) {
+        counts[p] = pixel_sample_count(stop, p, samples_done);
+        total += counts[p];
+        early += counts[p] < spp_requested ? 1u : 0u;
+    }
+    std::sort(counts.begin(), counts.end());
+    // Quantiles by the nearest rank (the smallest count with at least q of the pixels at or below).
+    auto quantile = [&](double q) {
+        const auto rank = static_cast<size_t>(std::ceil(q * static_cast<double>(pixels)));
+        return static_cast<double>(counts[std::clamp<size_t>(rank, 1, pixels) - 1]);
+    };
+    d.min = counts.front();
+    d.max = counts.back();
+    d.mean = total / static_cast<double>(pixels);
+    d.median = quantile(0.5);
+    d.p90 = quantile(0.9);
+    d.stopped_early = static_cast<double>(early) / static_cast<double>(pixels);
+    return d;
+}
+
+} // namespace kiln::app

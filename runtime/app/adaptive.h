@@ -1,0 +1,92 @@
+#pragma once
+/// \file
+/// Adaptive sampling to a noise target (kiln-render --target-noise E --min-spp N, docs/kiln-render.md):
+/// the error estimate, the stopping rule and when it runs. Both backends keep the same state (the
+/// odd-index samples' radiance sum beside the total, and a stop word per pixel:
+/// runtime/core/adaptive.h); the rule runs here, on the host, on sums read back from the backend,
+/// so the CPU and the GPU make the same decisions from the same sums.
+///
+/// Estimator: the "two half-buffers" idea of Dammertz, Hanika, Keller and Lensch, "A Hierarchical
+/// Automatic Stopping Condition for Monte Carlo Global Illumination" (WSCG 2010), which Cycles'
+/// adaptive sampling also uses (there as |I - A| against sqrt(I), with a block filter). Samples of even and odd index are independent estimates A and B of the
+/// pixel, each of half the samples; with I = (A + B) / 2, E[(A - B)^2] = 4 Var(I), so
+/// |A - B| / (A + B) estimates the relative standard error of I. It is pooled as a root mean square
+/// over a 3x3 window (9 pairs: the estimate's own spread drops to about 1/sqrt(18) of it), with the
+/// mean floored at kDarkFloor so black pixels are judged by absolute noise.
+///
+/// Determinism: the rule runs only at fixed sample counts (decision points: --min-spp, then each
+/// point plus max(8, point / 8)), from the accumulated sums alone, never from timing; a pixel keeps
+/// every sample index it takes, so a pixel still sampling holds what a uniform render holds.
+
+#include "format/status.h"
+#include "runtime/app/backend.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace kiln::app {
+
+/// Pixel means below this (linear radiance, about 3/255 after the sRGB curve) count as this bright
+/// in the relative error: a black pixel converges on absolute noise under E * kDarkFloor.
+inline constexpr float kDarkFloor = 1e-3f;
+
+/// The default --min-spp: max(16, spp / 16), at most spp. Sixteen samples give each half eight,
+/// enough for the windowed estimate; spp / 16 bounds what a pixel that happens to see no light
+/// (a rare caustic) can lose: it gets at least a uniform render's spp / 16.
+uint32_t default_min_spp(uint32_t spp);
+
+/// The first decision point after `samples_done` (points: min_spp, then p + max(8, p / 8)).
+uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done);
+
+/// True when `samples_done` is a decision point.
+bool is_decision_point(uint32_t min_spp, uint32_t samples_done);
+
+/// The windowed relative error of every pixel (width x height), from the radiance sums, the
+/// odd-index sums and the stop words (empty: no pixel stopped) after `samples_done` samples of the
+/// pixels still sampling. A pixel with fewer than 2 samples reads +infinity.
+void relative_error_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
+                        const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
+                        uint32_t samples_done, std::vector<float>& error);
+
+/// The stopping rule at a decision point: every pixel still sampling whose error (relative_error_map)
+/// is at most `target` stops at `samples_done`. Returns how many stopped now.
+uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
+                               std::vector<uint32_t>& stopped_at);
+
+/// The checkpoint settings line of an adaptive render ("target 0.01 min-spp 16", exact digits).
+std::string adaptive_settings_text(double target, uint32_t min_spp);
+
+/// The adaptive state kiln-render's render loop drives.
+class AdaptiveSampler {
+  public:
+    /// `target` <= 0: not adaptive (every call below is a no-op).
+    AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height);
+
+    bool enabled() const { return target_ > 0.0f; }
+    uint32_t min_spp() const { return min_spp_; }
+    /// `end` clipped to the next decision point after `samples_done`.
+    uint32_t clip_pass(uint32_t samples_done, uint32_t end) const;
+    /// Runs the stopping rule when `samples_done` is a decision point and gives the backend the
+    /// new stop words.
+    Status after_pass(RenderBackend& backend, uint32_t samples_done);
+    /// Continues from a checkpoint's stop words (their size is checked by the backend).
+    void restore(const std::vector<uint32_t>& stopped_at) { stopped_at_ = stopped_at; }
+    /// True once every pixel has stopped (the render is done before --spp).
+    bool all_stopped() const;
+    /// The stop words (empty when not adaptive).
+    const std::vector<uint32_t>& stopped_at() const { return stopped_at_; }
+
+  private:
+    float target_;
+    uint32_t min_spp_;
+    uint32_t width_, height_;
+    std::vector<uint32_t> stopped_at_;
+    std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions
+};
+
+/// The distribution over `pixels` pixels of stop words `stopped_at` (empty: none stopped).
+SppDistribution spp_distribution(const std::vector<uint32_t>& stopped_at, uint64_t pixels,
+                                 uint32_t samples_done, uint32_t spp_requested);
+
+} // namespace kiln::app
