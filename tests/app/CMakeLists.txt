@@ -7,6 +7,10 @@ kiln_add_test(test_multi_device
 kiln_add_test(test_render_checks
     SOURCES test_render_checks.cpp
     LIBS kiln_render_app)
+# Adaptive sampling (runtime/app/adaptive.h): the rule, and CPU renders of small compiled scenes.
+kiln_add_test(test_adaptive
+    SOURCES test_adaptive.cpp
+    LIBS kiln_render_app)
 # kiln-render --display-server (runtime/app/display_client.h): tev's packets, the checks, and the
 # client against a local listener that decodes the protocol (tests/app/tev_listener.h).
 kiln_add_test(test_display_client

@@ -43,6 +43,13 @@ foreach(_kiln_case huge_film_refused tile_overflow stats_json_stdout outputs_ref
     set_tests_properties(Cli.Render.${_kiln_case} PROPERTIES
         PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
 endforeach()
+# kiln-render --target-noise (tests/cli/adaptive_cli.sh, one case per test).
+foreach(_kiln_case option_errors deterministic stats_and_aov resume)
+    add_test(NAME Cli.Adaptive.${_kiln_case}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/adaptive_cli.sh ${_kiln_case} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(Cli.Adaptive.${_kiln_case} PROPERTIES
+        PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
+endforeach()
 # Student scenes (issue 15): the warnings gathered before an error reach stderr with it; the mesh the
 # scene names is found through --search-path (given before the scene: it takes one folder).
 add_test(NAME Cli.WarningsBeforeAnErrorArePrinted

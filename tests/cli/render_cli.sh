@@ -93,7 +93,7 @@ number_messages) # bad numbers say what the option takes, exit 2
                 "--write-partial-images x|--write-partial-images: must be a positive number" \
                 "--samples-per-wave 0|--samples-per-wave: must be a positive integer up to 1024" \
                 "--gpus 0|--gpus: must be a positive integer up to 1024 (or all" \
-                "--aov albedo,shiny|--aov: unknown AOV 'shiny' (albedo, normal, depth, material_id, metal_rough, bvh_heat, or all)"; do
+                "--aov albedo,shiny|--aov: unknown AOV 'shiny' (albedo, normal, depth, material_id, metal_rough, bvh_heat, spp, or all)"; do
         opt=${args%%|*} message=${args#*|}
         # shellcheck disable=SC2086
         expect_exit 2 "$render" tiny.kiln -o x.png $opt
