@@ -29,25 +29,52 @@ std::vector<uint32_t> triangle_materials(const MeshSourceIR& source) {
     return out;
 }
 
-/// Instance::material for a placement of `source` of a mesh built from `mesh_source`: kNone when
-/// their triangle materials agree, the one material when `source` has one for all; false when
-/// neither (the placement cannot be an instance of that mesh).
-bool material_override(const MeshSourceIR& source, const MeshSourceIR& mesh_source, uint32_t& material) {
-    material = format::kNone;
-    if (&source == &mesh_source) return true;
-    const std::vector<uint32_t> own = triangle_materials(source);
-    if (own == triangle_materials(mesh_source)) return true;
-    if (own.empty() || std::any_of(own.begin(), own.end(), [&](uint32_t m) { return m != own[0]; })) return false;
-    material = own[0];
-    return true;
-}
+/// Decides Instance::material for the placements of one mesh: kNone where a placement's triangle
+/// materials are the mesh's own, the one material where it has one for all; no instance where
+/// neither. Each source's material list is computed once.
+class MaterialMatcher {
+  public:
+    MaterialMatcher(const SceneIR& scene, uint32_t mesh_source)
+        : scene_(scene), mesh_source_(mesh_source), mesh_(triangle_materials(scene.mesh_sources[mesh_source])),
+          mesh_uniform_(uniform(mesh_)) {}
+
+    bool match(const PlacementIR& p, uint32_t& material) {
+        material = format::kNone;
+        if (p.material != format::kNone) { // one material for all
+            if (p.material != mesh_uniform_) material = p.material;
+            return true;
+        }
+        if (p.source == mesh_source_) return true;
+        auto it = cache_.find(p.source);
+        if (it == cache_.end()) {
+            const std::vector<uint32_t> own = triangle_materials(scene_.mesh_sources[p.source]);
+            it = cache_.emplace(p.source, own == mesh_ ? kSame : uniform(own)).first;
+        }
+        if (it->second == kSame) return true;
+        material = it->second;
+        return material != format::kNone;
+    }
+
+  private:
+    static constexpr uint32_t kSame = format::kNone - 1;
+    static uint32_t uniform(const std::vector<uint32_t>& m) {
+        if (m.empty() || std::any_of(m.begin(), m.end(), [&](uint32_t x) { return x != m[0]; })) return format::kNone;
+        return m[0];
+    }
+    const SceneIR& scene_;
+    uint32_t mesh_source_;
+    std::vector<uint32_t> mesh_;
+    uint32_t mesh_uniform_;
+    std::map<uint32_t, uint32_t> cache_; ///< source -> kSame, its one material, or kNone (mixed)
+};
 
 AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
     AppendResult total;
     MeshScratch scratch;
     placement.world_begin = scene.triangle_positions.size();
     for (const MeshPartIR& part : scene.mesh_sources[placement.source].parts) {
-        const AppendResult r = append_mesh(part.data, placement.world_from_object, part.material, scratch, scene);
+        const uint32_t material = placement.material != format::kNone ? placement.material : part.material;
+        const AppendResult r = append_mesh(part.data, placement.world_from_object, material, scratch, scene);
         total.triangles += r.triangles;
         total.dropped += r.dropped;
     }
@@ -168,8 +195,10 @@ uint32_t add_mesh_source(SceneIR& scene, MeshSourceIR source) {
     return static_cast<uint32_t>(scene.mesh_sources.size() - 1);
 }
 
-PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object) {
+PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object,
+                              uint32_t material) {
     PlacementIR placement;
+    placement.material = material;
     placement.source = source;
     placement.world_from_object = world_from_object;
     placement.object = object;
@@ -215,11 +244,11 @@ Status resolve_instancing(SceneIR& scene) {
         float lo[3], hi[3];
         mesh_bounds(mesh, lo, hi);
         bool used = false;
+        MaterialMatcher materials(scene, g.mesh_source);
         for (uint32_t p : g.placements) {
             PlacementIR& placement = scene.placements[p];
             uint32_t material = format::kNone;
-            const bool same_materials =
-                material_override(scene.mesh_sources[placement.source], mesh_source, material);
+            const bool same_materials = materials.match(placement, material);
             ObjectIR& object = scene.objects[placement.object];
             if (triangles == 0 || !same_materials) { // stays (or becomes) world triangles
                 if (!placement.flattened) {

@@ -34,8 +34,9 @@ struct PlaceResult {
 /// Places source `source` at `world_from_object` for object `object` (the index its ObjectIR has
 /// or is about to get). The first placement of a source, and every one when scene.instancing is
 /// off, appends the world triangles at once (exactly what importing did before instancing); later
-/// ones are deferred.
-PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object);
+/// ones are deferred. `material` != kNone replaces the parts' own materials (PlacementIR::material).
+PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& world_from_object, uint32_t object,
+                              uint32_t material = format::kNone);
 
 /// After every front end ran: groups placements by content hash; a group of two or more becomes a
 /// MeshIR in scene.meshes and Instances in scene.instances (its flattened triangles removed from

@@ -89,9 +89,11 @@ uint32_t add_file_mesh_source(const std::string& path, uint32_t material_overrid
                               uint32_t material, MeshData&& md, SceneIR& out);
 
 /// Places mesh source `source` of the OBJ or PLY file `path` and records its object (add_file_object's
-/// name and warning; a deferred instance's counts are set later by resolve_instancing).
+/// name and warning; a deferred instance's counts are set later by resolve_instancing). `material`
+/// != kNone: the material of all its triangles (a PLY file placed again with another MATERIAL).
 void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const std::string& path,
-                     const std::string& object_name, const char* format_name, SceneIR& out);
+                     const std::string& object_name, const char* format_name, SceneIR& out,
+                     uint32_t material = format::kNone);
 
 /// Format-specific importers behind import_mesh; same contract.
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,

@@ -298,7 +298,10 @@ MeshFormat mesh_format_from_path(const std::string& path) {
 }
 
 std::string file_mesh_key(const std::string& path, uint32_t material_override) {
-    return "file:" + path + "|" + std::to_string(material_override);
+    // A PLY file's parse does not depend on the material (its one material is applied when
+    // placed); an OBJ's does (its .mtl materials are read only without an override).
+    if (mesh_format_from_path(path) == MeshFormat::Ply) return "ply:" + path;
+    return "obj:" + path + "|" + std::to_string(material_override);
 }
 
 uint32_t add_file_mesh_source(const std::string& path, uint32_t material_override, const std::string& part,
@@ -313,10 +316,11 @@ uint32_t add_file_mesh_source(const std::string& path, uint32_t material_overrid
 }
 
 void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const std::string& path,
-                     const std::string& object_name, const char* format_name, SceneIR& out) {
+                     const std::string& object_name, const char* format_name, SceneIR& out, uint32_t material) {
     const std::string part = out.mesh_sources[source].part_name;
-    const uint32_t material = out.mesh_sources[source].object_material;
-    const PlaceResult placed = place_mesh_source(out, source, world_from_object, static_cast<uint32_t>(out.objects.size()));
+    const PlaceResult placed =
+        place_mesh_source(out, source, world_from_object, static_cast<uint32_t>(out.objects.size()), material);
+    if (material == format::kNone) material = out.mesh_sources[source].object_material;
     if (placed.deferred) {
         ObjectIR obj;
         obj.kind = format::ObjectKind::Mesh;
@@ -358,7 +362,13 @@ Status import_mesh(const std::string& path, const glm::mat4& world_from_object, 
         // Read once per (file, material): a file named again is placed from the parsed mesh.
         const uint32_t source = find_mesh_source(out, file_mesh_key(path, material_override));
         if (source != format::kNone) {
-            place_file_mesh(source, world_from_object, path, object_name, format == MeshFormat::Obj ? "OBJ" : "PLY", out);
+            if (format == MeshFormat::Obj) {
+                place_file_mesh(source, world_from_object, path, object_name, "OBJ", out);
+            } else {
+                const uint32_t material =
+                    material_override != format::kNone ? material_override : default_diffuse_material(out);
+                place_file_mesh(source, world_from_object, path, object_name, "PLY", out, material);
+            }
             return Status::success();
         }
     }

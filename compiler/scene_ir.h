@@ -87,6 +87,9 @@ struct PlacementIR {
     uint32_t source = 0;
     glm::mat4 world_from_object{1.0f};
     uint32_t object = format::kNone; ///< index into SceneIR::objects
+    /// The material of its triangles in place of each part's `material` (a PLY file read once and
+    /// placed with another MATERIAL), or kNone.
+    uint32_t material = format::kNone;
     bool flattened = false;          ///< its triangles are in the world arrays
     size_t world_begin = 0, world_end = 0;
 };

@@ -131,6 +131,13 @@ struct MeshRequest {
     MeshFormat required = MeshFormat::Unknown;
 };
 
+/// Where an object (or one entry of its INSTANCES list) goes.
+struct ObjectPlacement {
+    std::string name;     ///< "Objects/3", or "Objects/3/INSTANCES/k"
+    glm::mat4 world_from_object;
+    uint32_t material;
+};
+
 struct Loader {
     Context ctx;
     SceneIR& out;
@@ -143,6 +150,8 @@ struct Loader {
     Status materials(const Json& v, const std::string& ptr);
     Status camera(const Json& v, const std::string& ptr);
     Status transform(ObjectReader& r, glm::mat4& m);
+    Status placements(ObjectReader& r, const std::string& name, const glm::mat4& m, uint32_t material,
+                      std::vector<ObjectPlacement>& out);
     Status meshes(const Json& v, const std::string& ptr);
     Status mesh_path(ObjectReader& r, const MeshRequest& req, std::string& path, std::string& path_p);
     Status mesh(ObjectReader& r, const MeshRequest& req);
@@ -150,6 +159,7 @@ struct Loader {
     Status objects(const Json& v, const std::string& ptr);
     Status analytic(ObjectReader& r, const std::string& op, const std::string& name, format::AnalyticType shape,
                     uint32_t material);
+    Status add_analytic(const std::string& op, const ObjectPlacement& at, format::AnalyticType shape);
     Status unit_square(ObjectReader& r, const std::string& name, bool xz_plane, uint32_t material);
     Status add_square(const MeshData& md, const glm::mat4& m, const std::string& name, const std::string& ptr,
                       uint32_t material);
@@ -269,6 +279,37 @@ Status Loader::transform(ObjectReader& r, glm::mat4& m) {
     return Status::success();
 }
 
+/// Kiln's INSTANCES extension: the object once per entry, at the object's transform composed with
+/// the entry's (world_from_object = object M * entry M: an entry places a copy in the object's
+/// frame), with the entry's MATERIAL or else the object's. Without the key, the object itself.
+Status Loader::placements(ObjectReader& r, const std::string& name, const glm::mat4& m, uint32_t material,
+                          std::vector<ObjectPlacement>& result) {
+    result.clear();
+    const Json* f;
+    std::string p;
+    KILN_TRY(r.find({"INSTANCES"}, f, p));
+    if (!f) {
+        result.push_back({name, m, material});
+        return Status::success();
+    }
+    if (!f->is_array() || f->empty())
+        return ctx.error(p, "expected a non-empty array of {TRANS, ROTAT, SCALE, MATERIAL} objects, got " +
+                                (f->is_array() ? std::string("an empty array") : json::type_name(*f)));
+    for (size_t k = 0; k < f->size(); ++k) {
+        const std::string ep = child_pointer(p, k);
+        if (!(*f)[k].is_object()) return ctx.error(ep, "expected an object, got " + json::type_name((*f)[k]));
+        ObjectReader entry(ctx, (*f)[k], ep);
+        glm::mat4 local;
+        KILN_TRY(transform(entry, local));
+        const std::string entry_name = name + "/INSTANCES/" + std::to_string(k);
+        uint32_t entry_material = format::kNone;
+        KILN_TRY(object_material(entry, entry_name, false, entry_material));
+        entry.warn_unknown();
+        result.push_back({entry_name, m * local, entry_material != format::kNone ? entry_material : material});
+    }
+    return Status::success();
+}
+
 
 Status Loader::meshes(const Json& v, const std::string& ptr) {
     if (!v.is_object()) return ctx.error(ptr, "expected an object of named mesh files, got " + json::type_name(v));
@@ -383,10 +424,14 @@ Status Loader::mesh(ObjectReader& r, const MeshRequest& req) {
     if (f) KILN_TRY(json::read_bool(ctx, *f, p, node_transforms));
     glm::mat4 m;
     KILN_TRY(transform(r, m));
+    std::vector<ObjectPlacement> at;
+    KILN_TRY(placements(r, req.object_name, m, material, at));
     r.warn_unknown();
-    const Status s = import_mesh(path, m, material, req.object_name, out,
-                                 node_transforms ? GltfNodes::Hierarchy : GltfNodes::MeshesOnly);
-    if (!s.ok()) return ctx.error(path_p, s.message());
+    for (const ObjectPlacement& a : at) {
+        const Status s = import_mesh(path, a.world_from_object, a.material, a.name, out,
+                                     node_transforms ? GltfNodes::Hierarchy : GltfNodes::MeshesOnly);
+        if (!s.ok()) return ctx.error(path_p, s.message());
+    }
     return Status::success();
 }
 
@@ -405,8 +450,18 @@ Status Loader::analytic(ObjectReader& r, const std::string& op, const std::strin
                         uint32_t material) {
     glm::mat4 m;
     KILN_TRY(transform(r, m));
+    std::vector<ObjectPlacement> at;
+    KILN_TRY(placements(r, name, m, material, at));
     r.warn_unknown();
+    // INSTANCES of a sphere or cube are more analytic primitives (each is its own instance already).
+    for (const ObjectPlacement& a : at) KILN_TRY(add_analytic(op, a, shape));
+    return Status::success();
+}
 
+Status Loader::add_analytic(const std::string& op, const ObjectPlacement& at, format::AnalyticType shape) {
+    const glm::mat4& m = at.world_from_object;
+    const std::string& name = at.name;
+    const uint32_t material = at.material;
     format::AnalyticPrimitive prim{};
     to_affine_3x4(m, prim.world_from_object);
     to_affine_3x4(glm::inverse(m), prim.object_from_world);

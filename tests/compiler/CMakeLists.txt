@@ -28,3 +28,8 @@ kiln_add_test(test_compile_environment
 kiln_add_test(test_scene_txt
     SOURCES test_scene_txt.cpp
     LIBS kiln_compiler)
+# Instancing in the compiler (issue 16): Blas + Instances from repeated meshes, glTF nodes and
+# EXT_mesh_gpu_instancing, the INSTANCES extension, --instancing off, lights per instance.
+kiln_add_test(test_compile_instancing
+    SOURCES test_compile_instancing.cpp
+    LIBS kiln_compiler)

@@ -1,0 +1,396 @@
+/// Instancing in the compiler (issue 16): which placements become Blas + Instances, what the
+/// file then holds (instance leaves, absolute node and triangle ranges, lights per instance), and
+/// that --instancing off gives the same world-space triangles. Small meshes written per test.
+
+#include "compiler/compile.h"
+#include "format/reader.h"
+#include "tests/test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace kiln {
+namespace {
+
+namespace fs = std::filesystem;
+using format::SectionKind;
+
+/// A unit right-corner tetrahedron: object-space area 1.5 + sqrt(3)/2.
+constexpr const char* kTetraPly = R"(ply
+format ascii 1.0
+element vertex 4
+property float x
+property float y
+property float z
+element face 4
+property list uchar int vertex_indices
+end_header
+0 0 0
+1 0 0
+0 1 0
+0 0 1
+3 0 2 1
+3 0 1 3
+3 0 3 2
+3 1 2 3
+)";
+const float kTetraArea = 1.5f + std::sqrt(3.0f) / 2.0f;
+
+constexpr const char* kCamera =
+    R"("Camera": {"RES": [32, 32], "FOVY": 30, "ITERATIONS": 1, "DEPTH": 2, "FILE": "t",
+                  "EYE": [0, 0, 10], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]})";
+
+constexpr const char* kMaterials =
+    R"("Materials": {"white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]},
+                     "red": {"TYPE": "Diffuse", "RGB": [0.8, 0.1, 0.1]},
+                     "lamp": {"TYPE": "Emitting", "RGB": [1, 1, 1], "EMITTANCE": 2}})";
+
+void write_text(const fs::path& path, const std::string& text) {
+    std::ofstream(path, std::ios::binary) << text;
+}
+
+/// A scene JSON with the test materials, a camera and `objects` (the Objects array's contents).
+std::string scene_json(const std::string& objects) {
+    return std::string("{") + kMaterials + ",\n" + kCamera + ",\n\"Objects\": [" + objects + "]}";
+}
+
+std::string mesh_object(const std::string& file, const std::string& material, const std::string& trans,
+                        const std::string& extra = "") {
+    return R"({"TYPE": "mesh", "FILE": ")" + file + R"(", "MATERIAL": ")" + material + R"(", "TRANS": )" + trans +
+           extra + "}";
+}
+
+struct Compiled {
+    compiler::CompileReport report;
+    format::KilnFile file;
+};
+
+/// Compiles `json` (written as scene.json in `dir`) into out.file; fails the test on any error.
+void compile(const fs::path& dir, const std::string& json, bool instancing, Compiled& out,
+             const std::string& name = "scene") {
+    write_text(dir / (name + ".json"), json);
+    compiler::CompileOptions o;
+    o.input = (dir / (name + ".json")).string();
+    o.output = (dir / (name + (instancing ? ".kiln" : "_flat.kiln"))).string();
+    o.instancing = instancing;
+    o.threads = 2;
+    const Status s = compiler::compile_scene(o, out.report);
+    ASSERT_TRUE(s.ok()) << s.message();
+    const Status r = format::KilnFile::open(o.output, out.file);
+    ASSERT_TRUE(r.ok()) << r.message();
+}
+
+fs::path dir_with_tetra(const std::string& test) {
+    const fs::path dir = test::temp_dir("instancing-" + test);
+    write_text(dir / "tetra.ply", kTetraPly);
+    return dir;
+}
+
+std::array<float, 3> apply(const float* m, const float* p) {
+    std::array<float, 3> out{};
+    for (int r = 0; r < 3; ++r) out[r] = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
+    return out;
+}
+
+/// A triangle as its three corners rounded to 1e-4 and sorted (winding and corner order ignored).
+using TriangleKey = std::array<std::array<long, 3>, 3>;
+TriangleKey key(const std::array<std::array<float, 3>, 3>& corners) {
+    TriangleKey k{};
+    for (int c = 0; c < 3; ++c)
+        for (int a = 0; a < 3; ++a) k[c][a] = std::lround(corners[c][a] * 1e4f);
+    std::sort(k.begin(), k.end());
+    return k;
+}
+
+/// Every triangle the file shows, in world space: its world triangles, then each instance's Blas
+/// triangles transformed (SBVH copies are absent with the default builder).
+std::vector<TriangleKey> world_triangles(const format::KilnFile& f) {
+    const auto tris = f.section<format::TrianglePositions>(SectionKind::TrianglePositions);
+    const auto blas = f.section<format::Blas>(SectionKind::Blas);
+    const auto instances = f.section<format::Instance>(SectionKind::Instances);
+    uint32_t world = static_cast<uint32_t>(tris.size());
+    for (const format::Blas& b : blas) world = std::min(world, b.first_triangle);
+    std::vector<TriangleKey> out;
+    for (uint32_t t = 0; t < world; ++t)
+        out.push_back(key({{{tris[t].p0[0], tris[t].p0[1], tris[t].p0[2]},
+                            {tris[t].p1[0], tris[t].p1[1], tris[t].p1[2]},
+                            {tris[t].p2[0], tris[t].p2[1], tris[t].p2[2]}}}));
+    for (const format::Instance& inst : instances) {
+        const format::Blas& b = blas[inst.blas];
+        for (uint32_t t = b.first_triangle; t < b.first_triangle + b.triangle_count; ++t) {
+            const float* m = inst.world_from_object;
+            out.push_back(key({apply(m, tris[t].p0), apply(m, tris[t].p1), apply(m, tris[t].p2)}));
+        }
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+uint32_t instance_leaves(const format::KilnFile& f) {
+    uint32_t leaves = 0;
+    const auto nodes = f.section<format::BvhNode>(SectionKind::BvhNodes);
+    const auto blas = f.section<format::Blas>(SectionKind::Blas);
+    const uint32_t world_nodes = blas.empty() ? static_cast<uint32_t>(nodes.size()) : blas[0].node_root;
+    for (uint32_t i = 0; i < world_nodes; ++i)
+        if (i != 1 && (nodes[i].count & format::kLeafInstanceBit) != 0) leaves += nodes[i].count & format::kLeafCountMask;
+    return leaves;
+}
+
+TEST(CompileInstancing, SameFileNamedThreeTimesIsOneBlasAndThreeInstances) {
+    const fs::path dir = dir_with_tetra("same-file");
+    Compiled c;
+    compile(dir,
+            scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]") + "," +
+                       mesh_object("tetra.ply", "red", "[3, 0, 0]") + "," +
+                       mesh_object("tetra.ply", "white", "[6, 0, 0]", R"(, "ROTAT": [0, 45, 0])")),
+            true, c);
+    const auto blas = c.file.section<format::Blas>(SectionKind::Blas);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(blas.size(), 1u);
+    ASSERT_EQ(instances.size(), 3u);
+    EXPECT_EQ(blas[0].triangle_count, 4u);
+    EXPECT_EQ(blas[0].node_root % 2, 0u);
+    EXPECT_EQ(instance_leaves(c.file), 3u); // every instance in one world-tree leaf
+    EXPECT_EQ(c.report.instances, 3u);
+    EXPECT_EQ(c.report.unique_meshes, 1u);
+    EXPECT_EQ(c.report.stored_triangles, 4u);
+    EXPECT_EQ(c.report.effective_triangles, 12u);
+    // The Blas triangles carry the first placement's material; the red one overrides it.
+    uint32_t overrides = 0;
+    for (const format::Instance& inst : instances) {
+        EXPECT_EQ(inst.blas, 0u);
+        if (inst.material != format::kNone) {
+            ++overrides;
+            EXPECT_EQ(inst.material, 1u); // "red"
+        }
+    }
+    EXPECT_EQ(overrides, 1u);
+}
+
+TEST(CompileInstancing, TwoFilesOfIdenticalContentShareOneBlas) {
+    const fs::path dir = dir_with_tetra("same-content");
+    write_text(dir / "copy.ply", kTetraPly);
+    Compiled c;
+    compile(dir, scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]") + "," + mesh_object("copy.ply", "white", "[3, 0, 0]")),
+            true, c);
+    EXPECT_EQ(c.file.section<format::Blas>(SectionKind::Blas).size(), 1u);
+    EXPECT_EQ(c.file.section<format::Instance>(SectionKind::Instances).size(), 2u);
+    EXPECT_EQ(c.report.stored_triangles, 4u);
+}
+
+TEST(CompileInstancing, MeshPlacedOnceStaysSingleLevel) {
+    const fs::path dir = dir_with_tetra("once");
+    Compiled c;
+    compile(dir, scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]") +
+                            R"(, {"TYPE": "sphere", "MATERIAL": "white", "TRANS": [3, 0, 0]})"),
+            true, c);
+    EXPECT_EQ(c.file.find(SectionKind::Instances), nullptr);
+    EXPECT_EQ(c.file.find(SectionKind::Blas), nullptr);
+    EXPECT_EQ(c.report.stored_triangles, 4u);
+    EXPECT_EQ(c.report.effective_triangles, 4u);
+}
+
+TEST(CompileInstancing, OffFlattensToTheSameWorldTriangles) {
+    const fs::path dir = dir_with_tetra("off");
+    const std::string json = scene_json(
+        mesh_object("tetra.ply", "white", "[0, 0, 0]", R"(, "SCALE": [2, 1, 0.5])") + "," +
+        mesh_object("tetra.ply", "red", "[3, 1, 0]", R"(, "ROTAT": [10, 20, 30])") + "," +
+        mesh_object("tetra.ply", "white", "[-3, 0, 0]", R"(, "SCALE": [-1, 1, 1])") +
+        R"(, {"TYPE": "rect", "MATERIAL": "white", "TRANS": [0, -2, 0], "SCALE": [10, 10, 1]})");
+    Compiled on, off;
+    compile(dir, json, true, on);
+    compile(dir, json, false, off);
+    EXPECT_EQ(on.file.section<format::Instance>(SectionKind::Instances).size(), 3u);
+    EXPECT_EQ(off.file.find(SectionKind::Instances), nullptr);
+    EXPECT_EQ(off.file.find(SectionKind::Blas), nullptr);
+    EXPECT_EQ(off.report.stored_triangles, 14u);
+    EXPECT_EQ(on.report.effective_triangles, off.report.effective_triangles);
+    EXPECT_EQ(world_triangles(on.file), world_triangles(off.file));
+}
+
+TEST(CompileInstancing, MirroredPlacementIsFlagged) {
+    const fs::path dir = dir_with_tetra("mirrored");
+    Compiled c;
+    compile(dir, scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]") + "," +
+                            mesh_object("tetra.ply", "white", "[3, 0, 0]", R"(, "SCALE": [1, -1, 1])")),
+            true, c);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 2u);
+    uint32_t mirrored = 0;
+    for (const format::Instance& inst : instances) {
+        const bool flagged = (inst.flags & format::kInstanceMirrored) != 0;
+        EXPECT_EQ(flagged, inst.world_from_object[5] < 0.0f); // the one with SCALE y = -1
+        mirrored += flagged ? 1u : 0u;
+    }
+    EXPECT_EQ(mirrored, 1u);
+}
+
+TEST(CompileInstancing, InstancesExtensionComposesWithTheObjectTransform) {
+    const fs::path dir = dir_with_tetra("extension");
+    Compiled c;
+    compile(dir,
+            scene_json(mesh_object("tetra.ply", "white", "[10, 0, 0]",
+                                   R"(, "SCALE": [2, 2, 2], "INSTANCES": [{"TRANS": [1, 0, 0]},
+                                      {"TRANS": [0, 1, 0], "MATERIAL": "red"}, {"ROTAT": [0, 90, 0]}])") +
+                       R"(, {"TYPE": "sphere", "MATERIAL": "white", "TRANS": [0, 5, 0],
+                            "INSTANCES": [{"TRANS": [1, 0, 0]}, {"TRANS": [-1, 0, 0]}]})"),
+            true, c);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 3u);
+    EXPECT_EQ(c.file.section<format::AnalyticPrimitive>(SectionKind::AnalyticPrimitives).size(), 2u);
+    // world = object M * entry M: the entry's translation is scaled by the object's SCALE 2.
+    std::vector<std::array<float, 3>> origins;
+    for (const format::Instance& inst : instances)
+        origins.push_back({inst.world_from_object[3], inst.world_from_object[7], inst.world_from_object[11]});
+    std::sort(origins.begin(), origins.end());
+    const std::vector<std::array<float, 3>> expected = {{10, 0, 0}, {10, 2, 0}, {12, 0, 0}};
+    EXPECT_EQ(origins, expected);
+    // The entry's MATERIAL overrides the object's.
+    uint32_t red = 0;
+    for (const format::Instance& inst : instances) red += inst.material == 1u ? 1u : 0u;
+    EXPECT_EQ(red, 1u);
+    EXPECT_EQ(c.file.section<format::ObjectInfo>(SectionKind::Objects).size(), 5u);
+}
+
+TEST(CompileInstancing, InstancesExtensionMustBeANonEmptyArray) {
+    const fs::path dir = dir_with_tetra("extension-bad");
+    write_text(dir / "scene.json", scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]", R"(, "INSTANCES": [])")));
+    compiler::CompileOptions o;
+    o.input = (dir / "scene.json").string();
+    compiler::CompileReport report;
+    const Status s = compiler::compile_scene(o, report);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("/Objects/0/INSTANCES"), std::string::npos) << s.message();
+    EXPECT_FALSE(fs::exists(dir / "scene.kiln"));
+}
+
+TEST(CompileInstancing, EmissiveInstancesAreLightsInWorldSpace) {
+    const fs::path dir = dir_with_tetra("lights");
+    Compiled c;
+    compile(dir, scene_json(mesh_object("tetra.ply", "lamp", "[0, 0, 0]") + "," +
+                            mesh_object("tetra.ply", "lamp", "[4, 0, 0]", R"(, "SCALE": [3, 3, 3])") +
+                            R"(, {"TYPE": "sphere", "MATERIAL": "lamp", "TRANS": [0, 5, 0]})"),
+            true, c);
+    const auto lights = c.file.section<format::Light>(SectionKind::Lights);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 2u);
+    ASSERT_EQ(lights.size(), 1u + 2u * 4u); // the sphere, and each instance's four triangles
+    float area[2] = {0.0f, 0.0f};
+    for (const format::Light& l : lights) {
+        if ((l.kind & format::kLightKindMask) != static_cast<uint32_t>(format::LightKind::InstanceTriangle)) continue;
+        const uint32_t i = l.kind >> format::kLightInstanceShift;
+        ASSERT_LT(i, 2u);
+        area[i] += l.area;
+    }
+    const float scale2[2] = {instances[0].world_from_object[0] * instances[0].world_from_object[0],
+                             instances[1].world_from_object[0] * instances[1].world_from_object[0]};
+    for (int i = 0; i < 2; ++i) EXPECT_NEAR(area[i], kTetraArea * scale2[i], 1e-4f * scale2[i]);
+    for (size_t i = 1; i < lights.size(); ++i) {
+        const bool ordered = lights[i - 1].kind < lights[i].kind ||
+                             (lights[i - 1].kind == lights[i].kind && lights[i - 1].index < lights[i].index);
+        EXPECT_TRUE(ordered) << "light " << i;
+    }
+}
+
+// ---- glTF ------------------------------------------------------------------------------------
+
+std::string base64(const std::vector<uint8_t>& bytes) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    for (size_t i = 0; i < bytes.size(); i += 3) {
+        const uint32_t n = (uint32_t{bytes[i]} << 16) | (i + 1 < bytes.size() ? uint32_t{bytes[i + 1]} << 8 : 0u) |
+                           (i + 2 < bytes.size() ? uint32_t{bytes[i + 2]} : 0u);
+        out += k[n >> 18 & 63];
+        out += k[n >> 12 & 63];
+        out += i + 1 < bytes.size() ? k[n >> 6 & 63] : '=';
+        out += i + 2 < bytes.size() ? k[n & 63] : '=';
+    }
+    return out;
+}
+
+template <class T> void append_bytes(std::vector<uint8_t>& out, const std::vector<T>& v) {
+    const auto* p = reinterpret_cast<const uint8_t*>(v.data());
+    out.insert(out.end(), p, p + v.size() * sizeof(T));
+}
+
+/// A glTF with one triangle mesh (one triangle) placed by `nodes` (the JSON of the nodes array,
+/// whose entries name mesh 0) and, when `instance_translations` is not empty, those
+/// EXT_mesh_gpu_instancing translations as accessor 1.
+std::string gltf_scene(const std::string& nodes, const std::string& scene_nodes,
+                       const std::vector<float>& instance_translations = {}) {
+    const std::vector<float> positions = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    std::vector<uint8_t> buffer;
+    append_bytes(buffer, positions);
+    append_bytes(buffer, instance_translations);
+    const size_t n = instance_translations.size() / 3;
+    std::string json = R"({"asset": {"version": "2.0"},)";
+    if (n != 0) json += R"("extensionsUsed": ["EXT_mesh_gpu_instancing"],)";
+    json += R"("buffers": [{"byteLength": )" + std::to_string(buffer.size()) +
+            R"(, "uri": "data:application/octet-stream;base64,)" + base64(buffer) + R"("}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36})";
+    if (n != 0) json += R"(, {"buffer": 0, "byteOffset": 36, "byteLength": )" + std::to_string(n * 12) + "}";
+    json += R"(], "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                                 "min": [0, 0, 0], "max": [1, 1, 0]})";
+    if (n != 0) json += R"(, {"bufferView": 1, "componentType": 5126, "count": )" + std::to_string(n) + R"(, "type": "VEC3"})";
+    json += R"(], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": )" + nodes + R"(, "scenes": [{"nodes": )" + scene_nodes + R"(}], "scene": 0})";
+    return json;
+}
+
+std::string gltf_object(const std::string& file) {
+    return scene_json(R"({"TYPE": "gltf", "FILE": ")" + file + R"("})");
+}
+
+TEST(CompileInstancing, GltfMeshOfSeveralNodesIsStoredOnce) {
+    const fs::path dir = test::temp_dir("instancing-gltf-nodes");
+    write_text(dir / "nodes.gltf", gltf_scene(R"([{"mesh": 0}, {"mesh": 0, "translation": [2, 0, 0]},
+                                                  {"mesh": 0, "translation": [4, 0, 0], "scale": [1, 1, -1]}])",
+                                              "[0, 1, 2]"));
+    Compiled c;
+    compile(dir, gltf_object("nodes.gltf"), true, c);
+    EXPECT_EQ(c.file.section<format::Blas>(SectionKind::Blas).size(), 1u);
+    EXPECT_EQ(c.file.section<format::Instance>(SectionKind::Instances).size(), 3u);
+    EXPECT_EQ(c.report.stored_triangles, 1u);
+    EXPECT_EQ(c.report.effective_triangles, 3u);
+    Compiled flat;
+    compile(dir, gltf_object("nodes.gltf"), false, flat);
+    EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
+}
+
+TEST(CompileInstancing, GltfGpuInstancingGivesEveryInstance) {
+    const fs::path dir = test::temp_dir("instancing-gltf-gpu");
+    std::vector<float> translations;
+    for (int i = 0; i < 5; ++i) translations.insert(translations.end(), {static_cast<float>(2 * i), 0.0f, 1.0f});
+    write_text(dir / "gpu.gltf",
+               gltf_scene(R"([{"mesh": 0, "translation": [0, 10, 0],
+                               "extensions": {"EXT_mesh_gpu_instancing": {"attributes": {"TRANSLATION": 1}}}}])",
+                          "[0]", translations));
+    Compiled c;
+    compile(dir, gltf_object("gpu.gltf"), true, c);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 5u);
+    EXPECT_EQ(c.report.effective_triangles, 5u);
+    // Each instance's transform applied in the node's space, before the node's own translation.
+    std::vector<float> xs;
+    for (const format::Instance& inst : instances) {
+        EXPECT_FLOAT_EQ(inst.world_from_object[7], 10.0f);
+        EXPECT_FLOAT_EQ(inst.world_from_object[11], 1.0f);
+        xs.push_back(inst.world_from_object[3]);
+    }
+    std::sort(xs.begin(), xs.end());
+    EXPECT_EQ(xs, (std::vector<float>{0, 2, 4, 6, 8}));
+    // Flattened, the same five triangles.
+    Compiled flat;
+    compile(dir, gltf_object("gpu.gltf"), false, flat);
+    EXPECT_EQ(flat.report.stored_triangles, 5u);
+    EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
+}
+
+} // namespace
+} // namespace kiln
