@@ -31,6 +31,11 @@ namespace kiln::app {
 /// in the relative error: a black pixel converges on absolute noise under E * kDarkFloor.
 inline constexpr float kDarkFloor = 1e-3f;
 
+/// Host words per pixel adaptive sampling adds (counted by kiln-render's memory check): the CPU
+/// film's odd sums (3) and stop word (1), and the rule's copies of the sums (3), odd sums (3),
+/// error (1) and stop words (1).
+inline constexpr uint32_t kAdaptiveHostFloats = 12;
+
 /// The default --min-spp: max(16, spp / 16), at most spp. Sixteen samples give each half eight,
 /// enough for the windowed estimate; spp / 16 bounds what a pixel that happens to see no light
 /// (a rare caustic) can lose: it gets at least a uniform render's spp / 16.

@@ -121,9 +121,10 @@ Status check_memory(const app::RenderOptions& opt, const RenderSettings& rs, uin
     const bool cpu_film = app::backend_resolves_to_cpu(opt.backend) && opt.gpus.empty();
     const uint32_t state_copies =
         (opt.checkpoint.empty() ? 0u : 1u) + (opt.resume.empty() ? 0u : 2u);
+    const uint32_t adaptive_floats = opt.target_noise > 0.0 ? app::kAdaptiveHostFloats : 0u;
     const app::HostMemoryNeed need =
-        app::host_memory_need(rs.width, rs.height, aov_floats(aov_mask), cpu_film,
-                              app::is_exr_path(output), state_copies);
+        app::host_memory_need(rs.width, rs.height, aov_floats(aov_mask) + adaptive_floats,
+                              cpu_film, app::is_exr_path(output), state_copies);
     std::string source;
     const uint64_t available = app::available_host_memory(source);
     const std::string what =
