@@ -229,7 +229,7 @@ Status check_binary_tree(const Checker& c, std::span<const BvhNode> nodes, const
         if (!leaf_kind_of((n.count & kLeafAnalyticBit) != 0, (n.count & kLeafInstanceBit) != 0, kind)) {
             return c.fail(where(), "leaf flagged both analytic and instance");
         }
-        KILN_TRY(leaves.mark(c, tree, where(), kind, n.first, n.count & kLeafCountMask));
+        KILN_TRY(leaves.mark(c, tree, where, kind, n.first, n.count & kLeafCountMask));
         deepest = std::max(deepest, it.depth);
     }
     const uint64_t size = tree.node_end - tree.root;

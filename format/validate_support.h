@@ -81,12 +81,20 @@ Status plan_trees(const Checker& c, const SectionViews& views, TreeLayout& out);
 class LeafCoverage {
   public:
     LeafCoverage(const char* section, size_t triangles, size_t analytics, size_t instances);
-    /// Marks leaf [first, first + count) of `kind` of tree `tree`; `where` names the node.
-    Status mark(const Checker& c, const TreeScope& tree, const std::string& where, LeafKind kind, uint64_t first,
-                uint64_t count);
+    /// Marks leaf [first, first + count) of `kind` of tree `tree`; `where()` names the node, and
+    /// is only called for a message (no string is built per leaf of a valid file).
+    template <class Where>
+    Status mark(const Checker& c, const TreeScope& tree, const Where& where, LeafKind kind, uint64_t first,
+                uint64_t count) {
+        const std::string problem = mark_or_explain(tree, kind, first, count);
+        return problem.empty() ? Status::success() : c.fail(where(), problem);
+    }
     Status check_complete(const Checker& c) const;
 
   private:
+    /// Marks the leaf and returns "", or returns what is wrong with it.
+    std::string mark_or_explain(const TreeScope& tree, LeafKind kind, uint64_t first, uint64_t count);
+
     const char* section_;
     std::vector<uint8_t> triangles_, analytics_, instances_;
 };

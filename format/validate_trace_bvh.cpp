@@ -67,7 +67,7 @@ Status check_trace_child(const Checker& c, const TraceNode& n, uint32_t node, in
     if (!leaf_kind_of((n.count[s] & kLeafAnalyticBit) != 0, (n.count[s] & kLeafInstanceBit) != 0, kind)) {
         return c.fail(slot(), "leaf flagged both analytic and instance");
     }
-    return leaves.mark(c, tree, slot(), kind, index, n.count[s] & kLeafCountMask);
+    return leaves.mark(c, tree, slot, kind, index, n.count[s] & kLeafCountMask);
 }
 
 } // namespace

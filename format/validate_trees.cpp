@@ -149,47 +149,34 @@ Status plan_trees(const Checker& c, const SectionViews& views, TreeLayout& out) 
 LeafCoverage::LeafCoverage(const char* section, size_t triangles, size_t analytics, size_t instances)
     : section_(section), triangles_(triangles, 0), analytics_(analytics, 0), instances_(instances, 0) {}
 
-Status LeafCoverage::mark(const Checker& c, const TreeScope& tree, const std::string& where, LeafKind kind,
-                          uint64_t first, uint64_t count) {
+std::string LeafCoverage::mark_or_explain(const TreeScope& tree, LeafKind kind, uint64_t first, uint64_t count) {
     if (tree.bottom_level && kind != LeafKind::Triangle) {
-        return c.fail(where, std::string(kind == LeafKind::Instance ? "instance" : "analytic") + " leaf in " + tree.label +
-                                 "'s tree (a Blas holds only its own triangles)");
+        return std::string(kind == LeafKind::Instance ? "instance" : "analytic") + " leaf in " + tree.label +
+               "'s tree (a Blas holds only its own triangles)";
     }
-    if (kind == LeafKind::Instance && instances_.empty()) return c.fail(where, "instance leaf in a file without Instances");
-    uint64_t begin = 0, end = 0;
-    std::vector<uint8_t>* seen = &triangles_;
-    std::string what;
-    switch (kind) {
-    case LeafKind::Triangle:
-        begin = tree.triangle_begin;
-        end = tree.triangle_end;
-        // A single-level file keeps its message ("the 2 triangles"); two levels name the range.
-        what = !tree.bottom_level && end == triangles_.size() ? "the " + std::to_string(end) + " triangles"
-                                                              : (tree.bottom_level ? "" : "the ") + tree.label +
-                                                                    "'s triangles " + range_text(begin, end);
-        break;
-    case LeafKind::Analytic:
-        end = tree.analytic_count;
-        seen = &analytics_;
-        what = "the " + std::to_string(end) + " analytic primitives";
-        break;
-    case LeafKind::Instance:
-        end = tree.instance_count;
-        seen = &instances_;
-        what = "the " + std::to_string(end) + " instances";
-        break;
-    }
+    if (kind == LeafKind::Instance && instances_.empty()) return "instance leaf in a file without Instances";
+    const bool triangle = kind == LeafKind::Triangle;
+    const uint64_t begin = triangle ? tree.triangle_begin : 0;
+    const uint64_t end = triangle ? tree.triangle_end
+                                  : kind == LeafKind::Analytic ? tree.analytic_count : tree.instance_count;
+    std::vector<uint8_t>& seen = triangle ? triangles_ : kind == LeafKind::Analytic ? analytics_ : instances_;
     if (count == 0 || first < begin || first + count > end) {
-        return c.fail(where, "leaf range " + range_text(first, first + count) + " outside " + what);
+        // A single-level file keeps its message ("the 2 triangles"); two levels name the range.
+        std::string what = "the " + std::to_string(end) +
+                           (kind == LeafKind::Analytic ? " analytic primitives" : triangle ? " triangles" : " instances");
+        if (triangle && (tree.bottom_level || end != triangles_.size())) {
+            what = (tree.bottom_level ? "" : "the ") + tree.label + "'s triangles " + range_text(begin, end);
+        }
+        return "leaf range " + range_text(first, first + count) + " outside " + what;
     }
     for (uint64_t p = first; p < first + count; ++p) {
-        if ((*seen)[p] != 0) {
-            return c.fail(where, std::string(kind == LeafKind::Instance ? "instance " : "primitive ") + std::to_string(p) +
-                                     " in more than one leaf");
+        if (seen[p] != 0) {
+            return std::string(kind == LeafKind::Instance ? "instance " : "primitive ") + std::to_string(p) +
+                   " in more than one leaf";
         }
-        (*seen)[p] = 1;
+        seen[p] = 1;
     }
-    return Status::success();
+    return {};
 }
 
 Status LeafCoverage::check_complete(const Checker& c) const {

@@ -84,8 +84,8 @@ Status check_wide_tree(const Checker& c, std::span<const WideBvhNode> nodes, con
                 queue.push_back(static_cast<uint32_t>(child));
                 continue;
             }
-            KILN_TRY(leaves.mark(c, tree, where() + ": slot " + std::to_string(s), kind, base + (n.meta[s] & 31u),
-                                 n.meta[s] >> 5));
+            const auto slot = [&] { return where() + ": slot " + std::to_string(s); };
+            KILN_TRY(leaves.mark(c, tree, slot, kind, base + (n.meta[s] & 31u), n.meta[s] >> 5));
         }
     }
     if (queue.size() != tree.node_end - tree.root) return c.fail("WideBvhNodes" + suffix, "unreachable nodes");
