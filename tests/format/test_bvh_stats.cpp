@@ -1,6 +1,7 @@
 /// tools/bvh_stats: counts, depths, histogram and SAH cost of hand-made node arrays whose answers
 /// are worked out in the comments.
 
+#include "tests/format/instanced_scene.h"
 #include "tests/format/tiny_scene.h"
 #include "format/bvh_stats.h"
 
@@ -71,6 +72,36 @@ TEST(BvhStats, MalformedTreesReturnAnErrorNotACrash) {
     EXPECT_FALSE(compute_bvh_stats(nodes, 1.0f, 1.0f, st).ok());
     EXPECT_EQ(bvh_sah_cost(nodes, 1.0f, 1.0f), 0.0);
     EXPECT_FALSE(compute_bvh_stats({}, 1.0f, 1.0f, st).ok());
+}
+
+/// The two-level scene (tests/format/instanced_scene.h): the world tree at node 0 counts its
+/// instance leaf and stops there; each Blas tree is measured from its own root.
+TEST(BvhStats, TwoLevelTreesFromTheirRoots) {
+    const InstancedScene s = make_instanced_scene();
+    BvhStats world;
+    ASSERT_TRUE(compute_bvh_stats(s.base.nodes, 1.0f, 2.0f, world).ok());
+    EXPECT_EQ(world.reachable_nodes, 5u); // 0, 2, 3, 4, 5: no Blas node
+    EXPECT_EQ(world.triangle_leaves, 1u);
+    EXPECT_EQ(world.analytic_leaves, 1u);
+    EXPECT_EQ(world.instance_leaves, 1u);
+    EXPECT_EQ(world.instance_refs, 3u);
+    EXPECT_EQ(world.triangle_refs, 2u); // the world triangles only
+    EXPECT_EQ(world.max_depth, 2u);
+
+    BvhStats quad;
+    ASSERT_TRUE(compute_bvh_stats(s.base.nodes, 6, 1.0f, 2.0f, quad).ok());
+    EXPECT_EQ(quad.reachable_nodes, 3u);
+    EXPECT_EQ(quad.leaf_nodes, 2u);
+    EXPECT_EQ(quad.triangle_refs, 2u);
+    EXPECT_EQ(quad.max_depth, s.blases[0].depth);
+    // Root and both leaves share the flat unit box (area 2): 1 + 2 * (1 + 1) with C_t 1, C_i 2.
+    EXPECT_NEAR(quad.sah_cost, 5.0, kRel * 5.0);
+
+    BvhStats tri;
+    ASSERT_TRUE(compute_bvh_stats(s.base.nodes, 10, 1.0f, 2.0f, tri).ok());
+    EXPECT_EQ(tri.reachable_nodes, 1u);
+    EXPECT_EQ(tri.max_depth, 0u);
+    EXPECT_FALSE(compute_bvh_stats(s.base.nodes, 12, 1.0f, 2.0f, tri).ok()); // past the array
 }
 
 } // namespace
