@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <netdb.h>
 #include <poll.h>
 #include <span>
@@ -18,6 +19,17 @@ constexpr int kPollSliceMs = 100;
 /// Floats per UpdateImage packet (about 1 MiB): big enough to keep the link busy, small enough
 /// that tev shows a large image filling in band by band.
 constexpr size_t kPacketFloats = size_t{1} << 18;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// The calling thread's CPU seconds.
+double thread_cpu_seconds() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+}
 
 /// strerror in the lower case of Kiln's messages ("connection refused").
 std::string error_text(int err) {
@@ -162,6 +174,18 @@ uint32_t DisplayClient::connections() const {
     return connections_;
 }
 
+std::string DisplayClient::summary() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "%llu update%s (%.1f MiB) over %u connection%s; %.3f s on the render thread, "
+                  "%.3f s of sender CPU",
+                  static_cast<unsigned long long>(updates_), updates_ == 1 ? "" : "s",
+                  static_cast<double>(bytes_sent_.load()) / (1024.0 * 1024.0), connections_,
+                  connections_ == 1 ? "" : "s", fill_seconds_, sender_cpu_seconds_);
+    return "display server " + config_.address.text() + ": " + text;
+}
+
 void DisplayClient::log(const std::string& line) const {
     if (config_.log)
         config_.log(line);
@@ -179,7 +203,9 @@ Status DisplayClient::offer(const Fill& fill) {
             return Status::success();
         state_ = Snapshot::Filling; // the sender leaves the snapshot alone until Ready
     }
+    const Clock::time_point t0 = Clock::now();
     const Status s = fill(snapshot_);
+    fill_seconds_ += seconds_since(t0);
     {
         std::lock_guard<std::mutex> lock(mutex_);
         state_ = s.ok() ? Snapshot::Ready : Snapshot::Idle;
@@ -199,7 +225,9 @@ Status DisplayClient::finish(const Fill& fill) {
         return Status::success(); // the viewer is too slow; the outputs are written already
     state_ = Snapshot::Filling;
     lock.unlock();
+    const Clock::time_point t0 = Clock::now();
     const Status s = fill(snapshot_);
+    fill_seconds_ += seconds_since(t0);
     lock.lock();
     if (!s.ok()) {
         state_ = Snapshot::Idle;
@@ -229,6 +257,11 @@ void DisplayClient::failed(const std::string& reason) {
 
 void DisplayClient::run() {
     std::unique_lock<std::mutex> lock(mutex_);
+    serve(lock);
+    sender_cpu_seconds_ = thread_cpu_seconds();
+}
+
+void DisplayClient::serve(std::unique_lock<std::mutex>& lock) {
     while (!stop_) {
         if (!connected_) {
             // The final snapshot gets one more try at once, whatever the back-off says.
@@ -359,6 +392,7 @@ bool DisplayClient::send_all(const std::vector<uint8_t>& bytes, std::string& rea
         const ssize_t n = send(fd_, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
         if (n > 0) {
             sent += static_cast<size_t>(n);
+            bytes_sent_ += static_cast<uint64_t>(n);
             continue;
         }
         if (n < 0 && errno == EINTR)

@@ -81,6 +81,9 @@ class DisplayClient {
     /// Updates sent whole, and connections made (for tests and messages).
     uint64_t updates_sent() const;
     uint32_t connections() const;
+    /// After finish(): "display server HOST:PORT: 12 updates (88.0 MiB) over 1 connection; 0.012 s
+    /// on the render thread, 0.150 s of sender CPU" (what the live view cost).
+    std::string summary() const;
 
   private:
     using Clock = std::chrono::steady_clock;
@@ -89,6 +92,8 @@ class DisplayClient {
     enum class Snapshot { Idle, Filling, Ready };
 
     void run();
+    /// The sender's loop, holding `lock` except while it connects or sends.
+    void serve(std::unique_lock<std::mutex>& lock);
     /// Connects and sends CreateImage; false (and the reason) on failure.
     bool connect_and_announce(std::string& reason);
     /// Sends the snapshot as bands of rows, layer by layer.
@@ -119,6 +124,9 @@ class DisplayClient {
     Clock::time_point last_offer_{};
     uint64_t updates_ = 0;
     uint32_t connections_ = 0;
+    std::atomic<uint64_t> bytes_sent_{0};
+    double fill_seconds_ = 0.0;       ///< the render thread's time in fill (its only cost)
+    double sender_cpu_seconds_ = 0.0; ///< the sender thread's CPU time, set when it ends
     std::atomic<bool> stop_{false};
     std::thread sender_;
 };

@@ -496,6 +496,8 @@ int run(int argc, char** argv) {
     if (display) {
         if (Status s = display->finish(display_fill); !s.ok()) // after the files: they come first
             return fail(s.message());
+        if (progress_on)
+            std::fprintf(stderr, "kiln-render: %s\n", display->summary().c_str());
     }
     stats.total_s = seconds_since(start);
 
