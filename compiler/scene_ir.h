@@ -126,9 +126,11 @@ struct SceneIR {
     /// The scene's EnvironmentMap first (if any), then the maps of `kiln-compile --env`.
     std::vector<EnvironmentIR> environments;
 
-    /// Instancing (compiler/instancing.h). `instancing` false (`kiln-compile --instancing off`)
-    /// flattens every placement into the world triangles.
-    bool instancing = true;
+    /// Instancing (compiler/instancing.h). `instancing` false flattens every placement into the
+    /// world triangles as it is imported: the default for callers of the loaders and importers
+    /// alone; compile_scene sets it from CompileOptions::instancing (`--instancing`, default auto)
+    /// and runs resolve_instancing.
+    bool instancing = false;
     std::vector<MeshSourceIR> mesh_sources;
     std::vector<PlacementIR> placements;
     /// After resolve_instancing: the meshes stored once, and their placements with matrices,
