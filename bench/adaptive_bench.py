@@ -1,0 +1,293 @@
+#!/usr/bin/env python3
+"""Adaptive sampling against uniform sampling (kiln-render --target-noise, issue 18 part 1).
+
+For each scene: a reference render at REF_SPP (another seed), uniform renders at a ladder of spp and
+adaptive renders at a ladder of --target-noise values (--spp as the upper bound); for each, the render
+time (--stats-json stage_seconds.render) and the mean relative error against the reference,
+mean over pixels and channels of |I - R| / (R + 0.01), computed by oiiotool. The speed-up at equal
+error is the uniform time interpolated (log-log) at the adaptive render's error, over its time; also
+for the root mean square of the same relative error (which weighs the worst pixels more).
+
+Writes bench/results/adaptive/<date>-<backend>.md (table), .json (every point) and one error-vs-time
+PNG chart per scene (pure Python: no plotting library on the build machine).
+
+Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 2048] [--threads 0]
+       [--scenes a.json,b.json | --kiln-dir DIR] [--phase all|render|analyze] [--work DIR]
+--phase render writes only the images and stats (for a GPU machine without oiiotool: carry
+kiln-render and compiled scenes there with --kiln-dir); --phase analyze reads them back from --work.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import os
+import re
+import struct
+import subprocess
+import sys
+import zlib
+
+ARGS = None
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DEFAULT_SCENES = [
+    "scenes/cornell.json",                                # small-light Cornell box
+    "scenes/env/glossy_env.json",                         # glossy, environment-lit
+    "scenes/env/rough_glass.json",                        # glass
+    "../shared/assets/seed-scenes/scenes/DoFtest.json",   # depth of field
+]
+UNIFORM_SPP = [16, 32, 64, 128, 256]
+TARGETS = [0.2, 0.1, 0.05, 0.03]
+
+
+def run(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit("failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), r.stderr))
+    return r.stdout
+
+
+def render(args, kiln, out, spp, seed, extra=()):
+    stats = out + ".json"
+    if args.phase == "analyze":  # rendered elsewhere: read the stats back
+        with open(stats) as f:
+            return json.load(f)
+    run([args.render, kiln, "--backend", args.backend, "--res", args.res, "--spp", str(spp),
+         "--seed", str(seed), "--threads", str(args.threads), "-q", "--stats-json", stats, "-o", out]
+        + list(extra))
+    with open(stats) as f:
+        return json.load(f)
+
+
+def relative_error(image, reference):
+    """(mean, root mean square) over pixels and channels of |I - R| / (R + 0.01)."""
+    if ARGS.phase == "render":
+        return float("nan"), float("nan")
+    rel = [image, reference, "--absdiff", reference, "--addc", "0.01", "--div"]
+    means = []
+    for square in (False, True):
+        text = run(["oiiotool"] + rel + (["--dup", "--mul"] if square else []) + ["--printstats"])
+        m = re.search(r"Stats Avg: ([0-9.eE+-]+) ([0-9.eE+-]+) ([0-9.eE+-]+)", text)
+        if not m:
+            sys.exit("no stats from oiiotool:\n" + text)
+        means.append(sum(float(v) for v in m.groups()) / 3.0)
+    return means[0], math.sqrt(means[1])
+
+
+def interpolate_time(uniform, error, key="error"):
+    """Uniform render time at `error` (of metric `key`), log-log between the ladder points around it."""
+    pts = sorted(uniform, key=lambda p: -p[key])  # error falls as time grows
+    for a, b in zip(pts, pts[1:]):
+        if b[key] <= error <= a[key]:
+            t = (math.log(error) - math.log(a[key])) / (math.log(b[key]) - math.log(a[key]))
+            return math.exp(math.log(a["seconds"]) + t * (math.log(b["seconds"]) - math.log(a["seconds"])))
+    # Outside the ladder: extend the nearest segment.
+    a, b = (pts[-2], pts[-1]) if error < pts[-1][key] else (pts[0], pts[1])
+    slope = (math.log(b["seconds"]) - math.log(a["seconds"])) / (math.log(b[key]) - math.log(a[key]))
+    return math.exp(math.log(b["seconds"]) + slope * (math.log(error) - math.log(b[key])))
+
+
+# --- A small PNG line chart (3x5 pixel font) ---------------------------------------------------
+FONT = {
+    "0": "111101101101111", "1": "010110010010111", "2": "111001111100111", "3": "111001111001111",
+    "4": "101101111001001", "5": "111100111001111", "6": "111100111101111", "7": "111001001001001",
+    "8": "111101111101111", "9": "111101111001111", ".": "000000000000010", "-": "000000111000000",
+    "_": "000000000000111", " ": "000000000000000", "/": "001001010100100", "%": "101001010100101",
+    "A": "010101111101101", "B": "110101110101110", "C": "111100100100111", "D": "110101101101110",
+    "E": "111100110100111", "F": "111100110100100", "G": "111100101101111", "H": "101101111101101",
+    "I": "111010010010111", "J": "001001001101111", "K": "101101110101101", "L": "100100100100111",
+    "M": "101111111101101", "N": "110101101101101", "O": "111101101101111", "P": "111101111100100",
+    "Q": "111101101111001", "R": "110101110101101", "S": "111100111001111", "T": "111010010010010",
+    "U": "101101101101111", "V": "101101101101010", "W": "101101111111101", "X": "101101010101101",
+    "Y": "101101010010010", "Z": "111001010100111", "(": "010100100100010", ")": "010001001001010",
+    ":": "000010000010000", "=": "000111000111000",
+}
+
+
+class Canvas:
+    def __init__(self, w, h):
+        self.w, self.h = w, h
+        self.px = bytearray([255] * (w * h * 3))
+
+    def dot(self, x, y, c):
+        if 0 <= x < self.w and 0 <= y < self.h:
+            i = 3 * (y * self.w + x)
+            self.px[i:i + 3] = bytes(c)
+
+    def line(self, x0, y0, x1, y1, c, width=1):
+        n = max(abs(x1 - x0), abs(y1 - y0), 1)
+        for k in range(n + 1):
+            x = round(x0 + (x1 - x0) * k / n)
+            y = round(y0 + (y1 - y0) * k / n)
+            for dx in range(width):
+                for dy in range(width):
+                    self.dot(x + dx, y + dy, c)
+
+    def text(self, x, y, s, c=(0, 0, 0), scale=2):
+        for ch in s.upper():
+            glyph = FONT.get(ch, FONT[" "])
+            for r in range(5):
+                for col in range(3):
+                    if glyph[r * 3 + col] == "1":
+                        for dx in range(scale):
+                            for dy in range(scale):
+                                self.dot(x + col * scale + dx, y + r * scale + dy, c)
+            x += 4 * scale
+
+    def png(self, path):
+        raw = b"".join(b"\x00" + bytes(self.px[3 * self.w * y:3 * self.w * (y + 1)]) for y in range(self.h))
+
+        def chunk(kind, data):
+            return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        with open(path, "wb") as f:
+            f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", self.w, self.h, 8, 2, 0, 0, 0))
+                    + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def chart(path, title, series, y_label):
+    """Log-log error (y) against render seconds (x); `series`: (name, colour, [(t, e)...])."""
+    W, H, L, R, T, B = 640, 420, 80, 20, 40, 50
+    c = Canvas(W, H)
+    ts = [t for _, _, pts in series for t, _ in pts]
+    es = [e for _, _, pts in series for _, e in pts]
+    lt0, lt1 = math.floor(math.log10(min(ts))), math.ceil(math.log10(max(ts)))
+    le0, le1 = math.floor(math.log10(min(es)) * 2) / 2, math.ceil(math.log10(max(es)) * 2) / 2
+    lt1 = max(lt1, lt0 + 1)
+    le1 = max(le1, le0 + 0.5)
+
+    def xy(t, e):
+        x = L + (math.log10(t) - lt0) / (lt1 - lt0) * (W - L - R)
+        y = H - B - (math.log10(e) - le0) / (le1 - le0) * (H - T - B)
+        return round(x), round(y)
+    c.line(L, H - B, W - R, H - B, (0, 0, 0))
+    c.line(L, T, L, H - B, (0, 0, 0))
+    for k in range(lt0, lt1 + 1):
+        x, _ = xy(10 ** k, 10 ** le0)
+        c.line(x, H - B, x, H - B + 5, (0, 0, 0))
+        c.text(x - 10, H - B + 10, "%g" % (10 ** k))
+    e = le0
+    while e <= le1 + 1e-9:
+        _, y = xy(10 ** lt0, 10 ** e)
+        c.line(L - 5, y, L, y, (0, 0, 0))
+        c.text(4, y - 5, "%.3g" % (10 ** e))
+        e += 0.5
+    c.text(L, 10, title)
+    c.text(W // 2 - 60, H - 18, "RENDER SECONDS")
+    for i, (name, colour, pts) in enumerate(series):
+        pts = sorted(pts)
+        for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+            c.line(*xy(t0, e0), *xy(t1, e1), colour, 2)
+        for t, e in pts:
+            x, y = xy(t, e)
+            for d in range(-3, 4):
+                c.dot(x + d, y, colour)
+                c.dot(x, y + d, colour)
+        c.text(W - 200, T + 10 + 16 * i, name, colour)
+    c.text(W - 200, T + 10 + 16 * len(series), "Y: " + y_label)
+    c.png(path)
+
+
+def main():
+    global ARGS, UNIFORM_SPP, TARGETS
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build")
+    ap.add_argument("--backend", default="cpu")
+    ap.add_argument("--res", default="64x64")
+    ap.add_argument("--ref-spp", type=int, default=2048)
+    ap.add_argument("--max-spp", type=int, default=512, help="adaptive --spp upper bound")
+    ap.add_argument("--min-spp", type=int, default=16)
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
+    ap.add_argument("--uniform-spp", default=",".join(str(v) for v in UNIFORM_SPP))
+    ap.add_argument("--targets", default=",".join("%g" % v for v in TARGETS))
+    ap.add_argument("--kiln-dir", default="", help="compiled scenes NAME.kiln here (no compile)")
+    ap.add_argument("--phase", default="all", choices=["all", "render", "analyze"])
+    ap.add_argument("--work", default="", help="where the images go (default BUILD_DIR/adaptive_bench)")
+    args = ap.parse_args()
+    ARGS = args
+    UNIFORM_SPP = [int(v) for v in args.uniform_spp.split(",")]
+    TARGETS = [float(v) for v in args.targets.split(",")]
+    args.render = os.path.join(args.build, "runtime/app/kiln-render")
+    compile_tool = os.path.join(args.build, "compiler/kiln-compile")
+    date = datetime.date.today().isoformat()
+    out_dir = os.path.join(ROOT, "bench/results/adaptive")
+    work = args.work or os.path.join(args.build, "adaptive_bench")
+    os.makedirs(out_dir, exist_ok=True)
+    os.makedirs(work, exist_ok=True)
+    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip() or "unknown"
+    results = []
+    for scene in args.scenes.split(","):
+        name = os.path.splitext(os.path.basename(scene))[0]
+        kiln = os.path.join(args.kiln_dir or work, name + ".kiln")
+        if not args.kiln_dir and args.phase != "analyze":
+            run([compile_tool, os.path.join(ROOT, scene), "-o", kiln])
+        ref = os.path.join(work, name + "-ref.exr")
+        ref_stats = render(args, kiln, ref, args.ref_spp, 1000)
+        uniform, adaptive = [], []
+        for spp in UNIFORM_SPP:
+            img = os.path.join(work, "%s-u%d.exr" % (name, spp))
+            s = render(args, kiln, img, spp, 1)
+            err, rms = relative_error(img, ref)
+            uniform.append({"spp": spp, "seconds": s["stage_seconds"]["render"], "error": err, "rms": rms})
+        for target in TARGETS:
+            img = os.path.join(work, "%s-a%g.exr" % (name, target))
+            s = render(args, kiln, img, args.max_spp, 1,
+                       ["--target-noise", str(target), "--min-spp", str(args.min_spp)])
+            err, rms = relative_error(img, ref)
+            t = s["stage_seconds"]["render"]
+            rendered_only = args.phase == "render"
+            speedup = float("nan") if rendered_only else interpolate_time(uniform, err) / t
+            speedup_rms = float("nan") if rendered_only else interpolate_time(uniform, rms, "rms") / t
+            adaptive.append({"target": target, "seconds": t, "error": err, "rms": rms,
+                             "spp_mean": s["adaptive"]["spp_mean"], "stopped_early": s["adaptive"]["stopped_early"],
+                             "speedup": speedup, "speedup_rms": speedup_rms})
+            print("%s target %g: %.3f s, error %.4f (rms %.4f), mean spp %.1f, speed-up %.2fx (rms %.2fx)" %
+                  (name, target, t, err, rms, adaptive[-1]["spp_mean"], speedup, speedup_rms), flush=True)
+        if args.phase == "render":
+            continue
+        results.append({"scene": scene, "ref_seconds": ref_stats["stage_seconds"]["render"],
+                        "uniform": uniform, "adaptive": adaptive})
+        for key, label in (("error", "MEAN REL ERROR"), ("rms", "RMS REL ERROR")):
+            chart(os.path.join(out_dir, "%s-%s-%s%s.png" % (date, args.backend, name, "" if key == "error" else "-rms")),
+                  name.replace("_", " ") + " " + args.backend,
+                  [("UNIFORM", (40, 90, 200), [(p["seconds"], p[key]) for p in uniform]),
+                   ("ADAPTIVE", (220, 110, 20), [(p["seconds"], p[key]) for p in adaptive])], label)
+    if args.phase == "render":
+        return
+    device = ""
+    if args.backend == "cuda":
+        with open(os.path.join(work, os.path.splitext(os.path.basename(args.scenes.split(",")[0]))[0] + "-ref.exr.json")) as f:
+            device = json.load(f).get("cuda", {}).get("device", "")
+    meta = {"date": date, "device": device, "commit": commit, "backend": args.backend, "res": args.res, "ref_spp": args.ref_spp,
+            "max_spp": args.max_spp, "min_spp": args.min_spp, "threads": args.threads, "host": os.uname().nodename,
+            "cpus": os.cpu_count(), "results": results}
+    base = os.path.join(out_dir, "%s-%s" % (date, args.backend))
+    with open(base + ".json", "w") as f:
+        json.dump(meta, f, indent=1)
+    lines = ["# Adaptive vs uniform sampling, %s backend (%s, commit %s)" % (args.backend, date, commit), "",
+             "Resolution %s; reference %d spp (seed 1000); uniform %s spp; adaptive --target-noise %s with "
+             "--spp %d --min-spp %d (seed 1). Error: mean over pixels and channels of |I - R| / (R + 0.01). "
+             "Speed-up: uniform render time interpolated (log-log) at the adaptive error / adaptive time. "
+             "Host %s, %d CPUs%s." % (args.res, args.ref_spp, UNIFORM_SPP, TARGETS, args.max_spp, args.min_spp,
+                                       meta["host"], meta["cpus"], ", device " + device if device else
+                                       " (shared with other jobs)"),
+             "", "| scene | target | adaptive s | mean spp | stopped early | mean error | speed-up (mean) | RMS error | speed-up (RMS) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        for a in r["adaptive"]:
+            lines.append("| %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.2fx | %.4f | %.2fx |" % (
+                os.path.basename(r["scene"]), a["target"], a["seconds"], a["spp_mean"], 100 * a["stopped_early"],
+                a["error"], a["speedup"], a["rms"], a["speedup_rms"]))
+    lines += ["", "| scene | uniform spp | s | mean error | RMS error |", "|---|---|---|---|---|"]
+    for r in results:
+        for u in r["uniform"]:
+            lines.append("| %s | %d | %.2f | %.4f | %.4f |" % (os.path.basename(r["scene"]), u["spp"], u["seconds"],
+                                                             u["error"], u["rms"]))
+    with open(base + ".md", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("wrote " + base + ".md")
+
+
+if __name__ == "__main__":
+    main()

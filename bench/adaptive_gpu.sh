@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# One device call for adaptive sampling on CUDA (kiln-render --target-noise; docs/kiln-render.md):
+#  1. CPU vs CUDA (megakernel, wavefront; --gpu-textures software) adaptive renders of the test scenes:
+#     per-pixel counts and pixels, compared later on the development machine (idiff);
+#  2. the same CUDA render twice, and with --path-regen off: identical;
+#  3. a CUDA render checkpointed at 64 spp and resumed to 256 against the uninterrupted 256;
+#  4. the render phase of bench/adaptive_bench.py on the CUDA backend.
+# Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln;
+# everything goes into $OUT/adaptive_gpu.tgz (analyse with adaptive_bench.py --phase analyze).
+set -uo pipefail
+CARRY=${CARRY:-build-ad-cuda/carry}
+B=$CARRY/runtime/app/kiln-render
+S=$CARRY/scenes
+W=/tmp/adaptive_gpu
+OUT=${OUT:-out/adaptive_gpu}
+rm -rf "$W" && mkdir -p "$W/check" "$W/bench" "$OUT"
+{
+    echo "date: $(date -u +%FT%TZ)"
+    echo "commit: $(cat "$CARRY/COMMIT" 2> /dev/null || echo unknown)"
+    nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
+    echo "host cores: $(nproc)"
+} > "$W/machine.txt" 2>&1
+cat "$W/machine.txt"
+A=(--spp 256 --target-noise 0.05 --min-spp 16 --aov spp,albedo --seed 3 -q)
+for s in boxes flat_noisy; do
+    $B "$S/$s.kiln" "${A[@]}" --backend cpu -o "$W/check/$s-cpu.exr" || echo "FAIL $s cpu"
+    for p in megakernel wavefront; do
+        $B "$S/$s.kiln" "${A[@]}" --backend cuda --pipeline $p --gpu-textures software \
+            --stats-json "$W/check/$s-$p.json" -o "$W/check/$s-$p.exr" || echo "FAIL $s $p"
+    done
+    $B "$S/$s.kiln" "${A[@]}" --backend cuda --gpu-textures software -o "$W/check/$s-again.exr"
+    $B "$S/$s.kiln" "${A[@]}" --backend cuda --gpu-textures software --path-regen off -o "$W/check/$s-noregen.exr"
+    $B "$S/$s.kiln" "${A[@]/256/64}" --backend cuda --gpu-textures software --checkpoint "$W/check/$s.ckpt" \
+        -o "$W/check/$s-part.exr"
+    $B "$S/$s.kiln" "${A[@]}" --backend cuda --gpu-textures software --resume "$W/check/$s.ckpt" \
+        -o "$W/check/$s-resumed.exr" || echo "FAIL $s resume"
+    rm -f "$W/check/$s.ckpt"
+done
+if command -v python3 > /dev/null; then
+    python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
+        --scenes cornell,glossy_env,rough_glass,DoFtest ${BENCH_ARGS:-} 2>&1 | tail -3
+else
+    echo "no python3: bench phase skipped"
+fi
+tar czf "$OUT/adaptive_gpu.tgz" -C "$W" .
+ls -la "$OUT"
