@@ -84,3 +84,8 @@ set_tests_properties(Cli.MpiRanksGiveTheSingleProcessImage PROPERTIES
 add_test(NAME Cli.LegacyTxtScenesCompileWithFrameToJsonAndLocatedErrors
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/legacy_txt.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Cli.LegacyTxtScenesCompileWithFrameToJsonAndLocatedErrors PROPERTIES TIMEOUT 120)
+# kiln-compile --instancing (issue 16): auto gives Blas + Instances kiln-dump accepts, off the
+# single-level file, a bad value exit 2 (tests/cli/instancing_cli.sh).
+add_test(NAME Cli.Instancing
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/instancing_cli.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.Instancing PROPERTIES PASS_REGULAR_EXPRESSION "instancing_cli: OK" TIMEOUT 60)
