@@ -62,6 +62,8 @@ Status GpuTracer::init(const SceneView& host) {
     KILN_TRY(m.upload(host.wide_nodes, host.wide_node_count, d.wide_nodes));
     KILN_TRY(m.upload(host.triangle_positions, host.triangle_count, d.triangle_positions));
     KILN_TRY(m.upload(host.analytics, host.analytic_count, d.analytics));
+    KILN_TRY(m.upload(host.instances, host.instance_count, d.instances));
+    KILN_TRY(m.upload(host.blases, host.blas_count, d.blases));
     // Alpha coverage reads materials, uvs, colours and base-colour textures (software sampling).
     const bool alpha = (host.flags & kSceneAlphaTested) != 0u;
     KILN_TRY(m.upload(host.triangle_attributes, alpha ? host.triangle_count : 0, d.triangle_attributes));

@@ -34,6 +34,7 @@ Hit unpack(const TraceHit& h) {
     hit.primitive = h.primitive & ~kTraceHitAnalytic;
     hit.u = h.u;
     hit.v = h.v;
+    hit.instance = h.instance;
     return hit;
 }
 
@@ -265,7 +266,7 @@ HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const T
             continue;
         }
         g.max_relative_t = std::max(g.max_relative_t, rel);
-        if (oracle[i].primitive == got[i].primitive) {
+        if (oracle[i].primitive == got[i].primitive && oracle[i].instance == got[i].instance) {
             ++g.same;
         } else {
             ++g.ties;

@@ -7,6 +7,7 @@
 
 #include "format/kiln_format.h"
 #include "format/platform.h"
+#include "runtime/core/instance.h"
 #include "runtime/core/math.h"
 #include "runtime/core/rng.h"
 #include "runtime/core/scene_view.h"
@@ -20,12 +21,14 @@ namespace kiln {
 /// then match what the base-colour texture shows up close).
 inline constexpr float kCoverageLod = -64.0f;
 
-/// Whether triangle `prim` is hit at barycentrics (u, v) by a ray with `alpha_seed`.
+/// Whether triangle `prim`, placed by `instance` (kNoInstance: a world triangle), is hit at
+/// barycentrics (u, v) by a ray with `alpha_seed`. Each placement draws its own blend coverage.
 KILN_HD KILN_INLINE bool triangle_covers(const SceneView& scene, uint32_t prim, float u, float v,
-                                         uint32_t alpha_seed) {
+                                         uint32_t alpha_seed, uint32_t instance = kNoInstance) {
     const format::TriangleAttributes& at = scene.triangle_attributes[prim];
-    if (at.material >= scene.material_count) return true;
-    const format::Material& m = scene.materials[at.material];
+    const uint32_t material = placed_material(scene, instance, at.material);
+    if (material >= scene.material_count) return true;
+    const format::Material& m = scene.materials[material];
     const auto mode = static_cast<format::AlphaMode>(m.alpha_mode);
     if (mode == format::AlphaMode::Opaque) return true;
     const float b0 = 1.0f - u - v;
@@ -42,7 +45,8 @@ KILN_HD KILN_INLINE bool triangle_covers(const SceneView& scene, uint32_t prim, 
     }
     const float alpha = material_alpha(scene.textures, m, uv, vertex_alpha, kCoverageLod);
     if (mode == format::AlphaMode::Mask) return alpha >= m.alpha_cutoff;
-    return bits_to_unit_float(hash4(alpha_seed, prim, 0x61706861u, 0u)) < alpha;
+    // instance + 1 is 0 for world triangles (kNoInstance wraps), their draw of earlier formats.
+    return bits_to_unit_float(hash4(alpha_seed, prim, 0x61706861u, instance + 1u)) < alpha;
 }
 
 } // namespace kiln

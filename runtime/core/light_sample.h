@@ -11,6 +11,7 @@
 #include "format/kiln_format.h"
 #include "format/platform.h"
 #include "runtime/core/environment.h"
+#include "runtime/core/instance.h"
 #include "runtime/core/math.h"
 #include "runtime/core/sampling.h"
 #include "runtime/core/scene_view.h"
@@ -126,9 +127,9 @@ KILN_HD KILN_INLINE float area_to_solid_angle(float pdf_area, Vec3 ref, Vec3 p, 
 KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const format::Light& light, Vec3 ref,
                                              float u0, float u1) {
     LightPoint s;
-    if (light.kind == static_cast<uint32_t>(format::LightKind::Triangle)) {
-        const format::TrianglePositions& t = scene.triangle_positions[light.index];
-        const Vec3 p0 = make_vec3(t.p0), p1 = make_vec3(t.p1), p2 = make_vec3(t.p2);
+    if (light_is_triangle(light)) {
+        Vec3 p0, p1, p2;
+        placed_triangle(scene, light_instance(light), light.index, p0, p1, p2);
         const Vec3 c = cross(p1 - p0, p2 - p0);
         const float area = 0.5f * length(c);
         if (!(area > 0.0f)) return s;
@@ -137,6 +138,8 @@ KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const forma
         s.u = r * (1.0f - u1);
         s.v = r * u1;
         s.position = p0 * (1.0f - r) + p1 * s.u + p2 * s.v;
+        // A mirrored placement reverses the winding; the pdf uses |cos| and the emission counts on
+        // both faces, so the normal's sign does not matter here.
         s.normal = c * (1.0f / (2.0f * area));
         s.pdf = area_to_solid_angle(1.0f / area, ref, s.position, s.normal);
         s.valid = s.pdf > 0.0f;
@@ -209,9 +212,10 @@ KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const forma
 /// Solid-angle density at `ref` with which light_sample_point returns the point `p` (normal `n`)
 /// of light `light`: the density an emitter found by BSDF sampling gets in the MIS weight.
 KILN_HD inline float light_point_pdf(const SceneView& scene, const format::Light& light, Vec3 ref, Vec3 p, Vec3 n) {
-    if (light.kind == static_cast<uint32_t>(format::LightKind::Triangle)) {
-        const format::TrianglePositions& t = scene.triangle_positions[light.index];
-        const float area = 0.5f * length(cross(make_vec3(t.p1) - make_vec3(t.p0), make_vec3(t.p2) - make_vec3(t.p0)));
+    if (light_is_triangle(light)) {
+        Vec3 p0, p1, p2;
+        placed_triangle(scene, light_instance(light), light.index, p0, p1, p2);
+        const float area = 0.5f * length(cross(p1 - p0, p2 - p0));
         return area > 0.0f ? area_to_solid_angle(1.0f / area, ref, p, n) : 0.0f;
     }
     const format::AnalyticPrimitive& prim = scene.analytics[light.index];

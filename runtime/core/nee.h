@@ -41,7 +41,8 @@ KILN_HD inline float nee_emitter_pdf(const SceneView& scene, const LightSelectio
     if (!sel.lights) return 0.0f;
     const uint32_t kind = sp.hit_kind == static_cast<uint32_t>(HitKind::Analytic)
                               ? static_cast<uint32_t>(format::LightKind::Analytic)
-                              : static_cast<uint32_t>(format::LightKind::Triangle);
+                          : sp.instance != kNoInstance ? format::instance_light_kind(sp.instance)
+                                                       : static_cast<uint32_t>(format::LightKind::Triangle);
     const uint32_t i = light_find(scene, kind, sp.primitive);
     if (i == format::kNone) return 0.0f;
     const float pmf = (1.0f - sel.env_probability) * scene.light_alias[i].pmf;
@@ -63,14 +64,15 @@ KILN_HD KILN_INLINE float nee_environment_pdf(const SceneView& scene, const Ligh
 /// not even its mean over the covered area), so reading another level biases the combination.
 KILN_HD inline Vec3 light_emission(const SceneView& scene, const format::Light& light, const LightPoint& lp,
                                    Vec3 origin, RayCone cone) {
-    if (light.kind != static_cast<uint32_t>(format::LightKind::Triangle)) {
-        return make_vec3(scene.materials[scene.analytics[light.index].material].emission);
-    }
-    const format::Material& m = scene.materials[scene.triangle_attributes[light.index].material];
+    if (!light_is_triangle(light)) return make_vec3(scene.materials[scene.analytics[light.index].material].emission);
+    const uint32_t instance = light_instance(light);
+    const format::Material& m =
+        scene.materials[placed_material(scene, instance, scene.triangle_attributes[light.index].material)];
     if (m.emission_texture >= scene.textures.count) return make_vec3(m.emission);
     Hit hit;
     hit.kind = static_cast<uint32_t>(HitKind::Triangle);
     hit.primitive = light.index;
+    hit.instance = instance;
     hit.u = lp.u;
     hit.v = lp.v;
     const SurfacePoint sp = triangle_surface_point(scene, hit);
@@ -135,8 +137,9 @@ KILN_HD inline Vec3 nee_sample(const SceneView& scene, const LightSelection& sel
         const LightPoint lp = light_sample_point(scene, light, origin, u.u0, u.u1);
         if (!lp.valid || !(pmf > 0.0f)) return {};
         // An alpha-masked emitter emits only where it is covered (where a ray would hit it).
-        if (light.kind == static_cast<uint32_t>(format::LightKind::Triangle) && (scene.flags & kSceneAlphaTested) != 0u &&
-            !triangle_covers(scene, light.index, lp.u, lp.v, hash4(alpha_seed, light.index, 0x6c696768u, 1u)))
+        if (light_is_triangle(light) && (scene.flags & kSceneAlphaTested) != 0u &&
+            !triangle_covers(scene, light.index, lp.u, lp.v, hash4(alpha_seed, light.index, 0x6c696768u, 1u),
+                             light_instance(light)))
             return {};
         const Vec3 to_light = lp.position - origin;
         const float d2 = length_squared(to_light);

@@ -5,6 +5,7 @@
 
 #include "format/kiln_format.h"
 #include "format/platform.h"
+#include "runtime/core/instance.h"
 #include "runtime/core/math.h"
 #include "runtime/core/ray.h"
 #include "runtime/core/scene_view.h"
@@ -34,9 +35,10 @@ struct SurfacePoint {
     float lod_uv = 0.0f;
     /// lod_uv of the second uv set (equals lod_uv without TriangleUvSet1).
     float lod_uv1 = 0.0f;
-    /// The primitive hit (Hit::kind and Hit::primitive): finds the light of an emissive hit.
+    /// The primitive hit (Hit::kind, Hit::primitive and Hit::instance): finds the light of an emissive hit.
     uint32_t hit_kind = 0;
     uint32_t primitive = 0;
+    uint32_t instance = kNoInstance;
 };
 
 /// Normalises `n`, or returns `fallback` when `n` has no usable direction.
@@ -54,7 +56,8 @@ KILN_HD KILN_INLINE float triangle_lod_uv(const float* a, const float* b, const 
     return uv_area > 0.0f && world_area > 0.0f ? 0.5f * log2f(uv_area / world_area) : -64.0f;
 }
 
-KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, const Hit& hit) {
+/// Shading data of a triangle hit in the triangle's stored space (object space for an instanced one).
+KILN_HD KILN_INLINE SurfacePoint stored_triangle_surface_point(const SceneView& scene, const Hit& hit) {
     const format::TrianglePositions& tri = scene.triangle_positions[hit.primitive];
     const Vec3 p0 = make_vec3(tri.p0), p1 = make_vec3(tri.p1), p2 = make_vec3(tri.p2);
     const float b0 = 1.0f - hit.u - hit.v;
@@ -97,6 +100,39 @@ KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, 
     return sp;
 }
 
+/// Takes the shading data of a triangle of instance `instance` from object to world space:
+/// positions by world_from_object, normals by its inverse transpose (so a mirrored placement keeps
+/// them outward), the tangent as a vector with the bitangent sign flipped under a mirror, and the
+/// texture level of detail corrected by the change of the triangle's area.
+KILN_HD KILN_INLINE void place_surface_point(const SceneView& scene, uint32_t instance, uint32_t prim, SurfacePoint& sp) {
+    const format::Instance& inst = scene.instances[instance];
+    sp.position = transform_point(inst.world_from_object, sp.position);
+    sp.geometric_normal = normalize_or(transform_normal(inst.object_from_world, sp.geometric_normal), sp.geometric_normal);
+    sp.shading_normal = normalize_or(transform_normal(inst.object_from_world, sp.shading_normal), sp.geometric_normal);
+    sp.tangent = transform_vector(inst.world_from_object, sp.tangent);
+    if ((inst.flags & format::kInstanceMirrored) != 0u) sp.tangent_sign = -sp.tangent_sign;
+    sp.material = placed_material(scene, instance, sp.material);
+    if (scene.textures.count > 0u) {
+        const format::TrianglePositions& t = scene.triangle_positions[prim];
+        const Vec3 e1 = make_vec3(t.p1) - make_vec3(t.p0), e2 = make_vec3(t.p2) - make_vec3(t.p0);
+        const float object_area = length(cross(e1, e2));
+        const float world_area = length(cross(transform_vector(inst.world_from_object, e1),
+                                              transform_vector(inst.world_from_object, e2)));
+        if (object_area > 0.0f && world_area > 0.0f) {
+            const float shift = 0.5f * log2f(world_area / object_area);
+            sp.lod_uv -= shift;
+            sp.lod_uv1 -= shift;
+        }
+    }
+}
+
+/// Shading data of a triangle hit, in world space.
+KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, const Hit& hit) {
+    SurfacePoint sp = stored_triangle_surface_point(scene, hit);
+    if (hit.instance != kNoInstance) place_surface_point(scene, hit.instance, hit.primitive, sp);
+    return sp;
+}
+
 /// Spheres: the object-space radial direction; uv = (phi / 2pi, theta / pi) with the polar axis
 /// +y (the scenes are y-up), theta measured from +y and phi = atan2(z, x) in [0, 2pi).
 /// Boxes: the normal of the face the object-space point lies on (largest |coordinate|); uv are the
@@ -133,7 +169,7 @@ KILN_HD KILN_INLINE SurfacePoint analytic_surface_point(const SceneView& scene, 
 /// The material of a hit without the rest of its shading data (wavefront material sorting).
 KILN_HD KILN_INLINE uint32_t hit_material(const SceneView& scene, const Hit& hit) {
     return hit.kind == static_cast<uint32_t>(HitKind::Triangle)
-               ? scene.triangle_attributes[hit.primitive].material
+               ? placed_material(scene, hit.instance, scene.triangle_attributes[hit.primitive].material)
                : scene.analytics[hit.primitive].material;
 }
 
@@ -143,6 +179,7 @@ KILN_HD KILN_INLINE SurfacePoint surface_point(const SceneView& scene, const Ray
                                                                             : triangle_surface_point(scene, hit);
     sp.hit_kind = hit.kind;
     sp.primitive = hit.primitive;
+    sp.instance = hit.instance;
     return sp;
 }
 

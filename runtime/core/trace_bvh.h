@@ -13,6 +13,7 @@
 
 #include "format/kiln_format.h"
 #include "format/platform.h"
+#include "runtime/core/instance.h"
 #include "runtime/core/intersect.h"
 #include "runtime/core/math.h"
 #include "runtime/core/ray.h"
@@ -146,17 +147,61 @@ KILN_HD KILN_INLINE float trace_bits_float(uint32_t u) {
     return f;
 }
 
-/// Closest hit with t in (0, ray.t_max) over `scene.trace_nodes` (present, validated). kStack: the
-/// stack entries (>= trace_stack_size of the tree's depth); kStats: count nodes and primitives.
-/// A stack entry is one 8-byte TraceRef whose count word holds, for an interior child, the bits
-/// of its entry distance (its count is 0 anyway), so a pop skips subtrees beyond the closest hit.
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_closest_tree(const SceneView& scene, const Ray& ray, uint32_t root, uint32_t instance,
+                                            float& closest, Hit& hit, TraversalStats* stats);
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_any_tree(const SceneView& scene, const Ray& ray, uint32_t root, uint32_t instance,
+                                        TraversalStats* stats);
+
+/// One bottom-level traversal of the trace layout (instance.h's Bottom), with the world tree's
+/// stack size (BvhInfo::depth bounds every tree).
 template <uint32_t kStack, bool kStats>
-KILN_HD KILN_INLINE bool trace_closest(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) {
+struct TraceBottom {
+    KILN_HD static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                                float& closest, Hit& hit, TraversalStats* stats) {
+        return trace_closest_tree<kStack, kStats, false>(scene, ray, blas.trace_root, instance, closest, hit, stats);
+    }
+    KILN_HD static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                            TraversalStats* stats) {
+        return trace_any_tree<kStack, kStats, false>(scene, ray, blas.trace_root, instance, stats);
+    }
+};
+
+/// Tests one leaf reached by the trace traversal: primitives, or (world tree) instances.
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_leaf_closest(const SceneView& scene, const PreparedRay& r, const TraceRef& ref,
+                                            uint32_t instance, float& closest, Hit& hit, TraversalStats* stats) {
+    if constexpr (kTop) {
+        if ((ref.count & format::kLeafInstanceBit) != 0u)
+            return intersect_instances_closest<TraceBottom<kStack, kStats>>(scene, r, ref.as_leaf(), closest, hit, stats);
+    }
+    return intersect_leaf_closest(scene, r, ref.as_leaf(), closest, hit, kStats ? stats : nullptr, instance);
+}
+
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_leaf_any(const SceneView& scene, const PreparedRay& r, const TraceRef& ref,
+                                        uint32_t instance, float t_max, TraversalStats* stats) {
+    if constexpr (kTop) {
+        if ((ref.count & format::kLeafInstanceBit) != 0u)
+            return intersect_instances_any<TraceBottom<kStack, kStats>>(scene, r, ref.as_leaf(), t_max, stats);
+    }
+    return intersect_leaf_any(scene, r, ref.as_leaf(), t_max, kStats ? stats : nullptr, instance);
+}
+
+/// Closest hit with t in (0, closest) in the trace-layout tree rooted at interior node `root`
+/// (present, validated): the world tree (kTop; instance leaves descend into their meshes) or a
+/// Blas's, the ray then in its object space and `instance` its placement. kStack: the stack
+/// entries (>= trace_stack_size of the tree's depth); kStats: count nodes and primitives. A stack
+/// entry is one 8-byte TraceRef whose count word holds, for an interior child, the bits of its
+/// entry distance (its count is 0 anyway), so a pop skips subtrees beyond the closest hit.
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_closest_tree(const SceneView& scene, const Ray& ray, uint32_t root, uint32_t instance,
+                                            float& closest, Hit& hit, TraversalStats* stats) {
     const TraceRay r = prepare_trace_ray(ray);
-    float closest = ray.t_max;
     TraceRef stack[kStack];
     uint32_t size = 0;
-    TraceRef ref{0u, 0u}; // the root, an interior node
+    TraceRef ref{root, 0u}; // an interior node
     bool found = false;
     for (;;) {
         // Descend interior nodes to a leaf; the farther child of each waits on the stack.
@@ -184,7 +229,7 @@ KILN_HD KILN_INLINE bool trace_closest(const SceneView& scene, const Ray& ray, H
         }
         if (ref.child != format::kNone) {
             if (kStats) ++stats->nodes_visited;
-            found |= intersect_leaf_closest(scene, r.prepared, ref.as_leaf(), closest, hit, kStats ? stats : nullptr);
+            found |= trace_leaf_closest<kStack, kStats, kTop>(scene, r.prepared, ref, instance, closest, hit, stats);
         }
         // Pop the next leaf, or interior subtree that can still hold a closer hit.
         bool popped = false;
@@ -205,14 +250,16 @@ KILN_HD KILN_INLINE bool trace_closest(const SceneView& scene, const Ray& ray, H
     }
 }
 
-/// Whether anything is hit with t in (0, ray.t_max) (shadow rays); stops at the first hit.
-template <uint32_t kStack, bool kStats>
-KILN_HD KILN_INLINE bool trace_any(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
+/// Whether anything is hit with t in (0, ray.t_max) in the trace-layout tree rooted at `root` (see
+/// trace_closest_tree); stops at the first hit.
+template <uint32_t kStack, bool kStats, bool kTop>
+KILN_HD KILN_INLINE bool trace_any_tree(const SceneView& scene, const Ray& ray, uint32_t root, uint32_t instance,
+                                        TraversalStats* stats) {
     const TraceRay r = prepare_trace_ray(ray);
     const float t_max = ray.t_max;
     TraceRef stack[kStack];
     uint32_t size = 0;
-    TraceRef ref{0u, 0u};
+    TraceRef ref{root, 0u};
     for (;;) {
         while (!ref.leaf()) {
             if (kStats) ++stats->nodes_visited;
@@ -234,27 +281,41 @@ KILN_HD KILN_INLINE bool trace_any(const SceneView& scene, const Ray& ray, Trave
         }
         if (ref.child != format::kNone) {
             if (kStats) ++stats->nodes_visited;
-            if (intersect_leaf_any(scene, r.prepared, ref.as_leaf(), t_max, kStats ? stats : nullptr)) return true;
+            if (trace_leaf_any<kStack, kStats, kTop>(scene, r.prepared, ref, instance, t_max, stats)) return true;
         }
         if (size == 0) return false;
         ref = stack[--size];
     }
 }
 
-/// A closest hit in 16 bytes, as trace kernels write it: `primitive` is kNone on a miss, else the
-/// primitive index with kTraceHitAnalytic set for analytic primitives.
+/// Closest hit with t in (0, ray.t_max) over `scene.trace_nodes`, instances included.
+template <uint32_t kStack, bool kStats>
+KILN_HD KILN_INLINE bool trace_closest(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) {
+    float closest = ray.t_max;
+    return trace_closest_tree<kStack, kStats, true>(scene, ray, 0u, kNoInstance, closest, hit, stats);
+}
+
+/// Whether anything is hit with t in (0, ray.t_max) (shadow rays); stops at the first hit.
+template <uint32_t kStack, bool kStats>
+KILN_HD KILN_INLINE bool trace_any(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
+    return trace_any_tree<kStack, kStats, true>(scene, ray, 0u, kNoInstance, stats);
+}
+
+/// A closest hit as trace kernels write it: `primitive` is kNone on a miss, else the primitive
+/// index with kTraceHitAnalytic set for analytic primitives; `instance` is Hit::instance.
 struct TraceHit {
     float t;
     uint32_t primitive;
     float u;
     float v;
+    uint32_t instance;
 };
 inline constexpr uint32_t kTraceHitAnalytic = 0x80000000u;
 
 KILN_HD KILN_INLINE TraceHit pack_hit(bool found, const Hit& hit) {
-    if (!found) return {kInfinity, format::kNone, 0.0f, 0.0f};
+    if (!found) return {kInfinity, format::kNone, 0.0f, 0.0f, kNoInstance};
     const bool analytic = hit.kind == static_cast<uint32_t>(HitKind::Analytic);
-    return {hit.t, hit.primitive | (analytic ? kTraceHitAnalytic : 0u), hit.u, hit.v};
+    return {hit.t, hit.primitive | (analytic ? kTraceHitAnalytic : 0u), hit.u, hit.v, hit.instance};
 }
 
 /// Stack sizes the trace traversal is instantiated with; a tree uses the smallest that holds

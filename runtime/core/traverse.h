@@ -7,6 +7,7 @@
 #include "format/kiln_format.h"
 #include "format/platform.h"
 #include "runtime/core/alpha.h"
+#include "runtime/core/instance.h"
 #include "runtime/core/intersect.h"
 #include "runtime/core/math.h"
 #include "runtime/core/ray.h"
@@ -49,10 +50,12 @@ KILN_HD KILN_INLINE format::TrianglePositions load_triangle(const format::Triang
 #endif
 }
 
-/// Tests the primitives of one leaf, shrinking `closest` and filling `hit` on every nearer hit.
+/// Tests the primitives of one leaf (triangles or analytic shapes, not instances), shrinking
+/// `closest` and filling `hit` on every nearer hit. `instance` places the leaf's triangles (a
+/// bottom-level tree's leaf, the ray in its object space) or is kNoInstance.
 KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const PreparedRay& r,
                                                 const format::BvhNode& leaf, float& closest, Hit& hit,
-                                                TraversalStats* stats) {
+                                                TraversalStats* stats, uint32_t instance = kNoInstance) {
     const uint32_t count = leaf.count & format::kLeafCountMask;
     bool found = false;
     if (stats != nullptr) stats->primitives_tested += count;
@@ -66,6 +69,7 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
                 hit.primitive = i;
                 hit.u = 0.0f;
                 hit.v = 0.0f;
+                hit.instance = kNoInstance;
                 found = true;
             }
         }
@@ -73,13 +77,15 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
         for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
             float t, u, v;
             if (intersect_triangle(r, load_triangle(scene.triangle_positions, i), closest, t, u, v)) {
-                if ((scene.flags & kSceneAlphaTested) != 0u && !triangle_covers(scene, i, u, v, r.alpha_seed)) continue;
+                if ((scene.flags & kSceneAlphaTested) != 0u && !triangle_covers(scene, i, u, v, r.alpha_seed, instance))
+                    continue;
                 closest = t;
                 hit.t = t;
                 hit.kind = static_cast<uint32_t>(HitKind::Triangle);
                 hit.primitive = i;
                 hit.u = u;
                 hit.v = v;
+                hit.instance = instance;
                 found = true;
             }
         }
@@ -87,9 +93,10 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
     return found;
 }
 
-/// True when any primitive of the leaf is hit with t in (0, t_max).
+/// True when any primitive of the leaf (not an instance leaf) is hit with t in (0, t_max).
 KILN_HD KILN_INLINE bool intersect_leaf_any(const SceneView& scene, const PreparedRay& r,
-                                            const format::BvhNode& leaf, float t_max, TraversalStats* stats) {
+                                            const format::BvhNode& leaf, float t_max, TraversalStats* stats,
+                                            uint32_t instance = kNoInstance) {
     const uint32_t count = leaf.count & format::kLeafCountMask;
     const bool analytic = (leaf.count & format::kLeafAnalyticBit) != 0;
     for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
@@ -98,29 +105,50 @@ KILN_HD KILN_INLINE bool intersect_leaf_any(const SceneView& scene, const Prepar
         if (analytic) {
             if (intersect_analytic(r, scene.analytics[i], t_max, t)) return true;
         } else if (intersect_triangle(r, load_triangle(scene.triangle_positions, i), t_max, t, u, v)) {
-            if ((scene.flags & kSceneAlphaTested) == 0u || triangle_covers(scene, i, u, v, r.alpha_seed)) return true;
+            if ((scene.flags & kSceneAlphaTested) == 0u || triangle_covers(scene, i, u, v, r.alpha_seed, instance))
+                return true;
         }
     }
     return false;
 }
 
-/// Closest hit with t in (0, ray.t_max). Children are visited nearer entry distance first; the
-/// farther one waits on the stack with its entry distance and is skipped when a closer hit has
-/// been found meanwhile. Counts the nodes visited (and primitives tested) in `stats`.
-KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hit& hit,
-                                      TraversalStats* stats = nullptr) {
-    if (scene.node_count == 0) return false;
+template <bool kTop>
+KILN_HD inline bool bvh_closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                                float& closest, Hit& hit, TraversalStats* stats);
+template <bool kTop>
+KILN_HD inline bool bvh_any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                            TraversalStats* stats);
+
+/// One bottom-level traversal of the reference tree (instance.h's Bottom).
+struct BvhBottom {
+    KILN_HD static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                                float& closest, Hit& hit, TraversalStats* stats) {
+        return bvh_closest<false>(scene, blas.node_root, ray, instance, closest, hit, stats);
+    }
+    KILN_HD static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                            TraversalStats* stats) {
+        return bvh_any<false>(scene, blas.node_root, ray, instance, stats);
+    }
+};
+
+/// Closest hit with t in (0, closest) in the tree rooted at node `root`: the world tree (root 0,
+/// kTop: instance leaves descend into their meshes) or a Blas's (the ray in its object space,
+/// `instance` the placement). Children are visited nearer entry distance first; the farther one
+/// waits on the stack with its entry distance and is skipped when a closer hit has been found
+/// meanwhile. Counts the nodes visited (and primitives tested) in `stats`.
+template <bool kTop>
+KILN_HD inline bool bvh_closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                                float& closest, Hit& hit, TraversalStats* stats) {
     const PreparedRay r = prepare_ray(ray);
-    float closest = ray.t_max;
     float t_entry;
-    if (!intersect_aabb(r, scene.nodes[0].bounds_min, scene.nodes[0].bounds_max, closest, t_entry)) {
+    if (!intersect_aabb(r, scene.nodes[root].bounds_min, scene.nodes[root].bounds_max, closest, t_entry)) {
         if (stats != nullptr) ++stats->nodes_visited;
         return false;
     }
     uint32_t stack[format::kMaxBvhDepth];
     float stack_entry[format::kMaxBvhDepth];
     uint32_t size = 0;
-    uint32_t node = 0;
+    uint32_t node = root;
     bool found = false;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
@@ -145,8 +173,10 @@ KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hi
                 node = hit0 ? n.first : n.first + 1;
                 continue;
             }
+        } else if (kTop && (n.count & format::kLeafInstanceBit) != 0u) {
+            if constexpr (kTop) found |= intersect_instances_closest<BvhBottom>(scene, r, n, closest, hit, stats);
         } else {
-            found |= intersect_leaf_closest(scene, r, n, closest, hit, stats);
+            found |= intersect_leaf_closest(scene, r, n, closest, hit, stats, instance);
         }
         // Pop the next subtree that can still hold a closer hit.
         bool popped = false;
@@ -163,17 +193,19 @@ KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hi
     return found;
 }
 
-/// Whether anything is hit with t in (0, ray.t_max) (shadow rays). Stops at the first hit.
-KILN_HD inline bool intersect_any(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
-    if (scene.node_count == 0) return false;
+/// Whether anything is hit with t in (0, ray.t_max) in the tree rooted at `root` (see
+/// bvh_closest); stops at the first hit.
+template <bool kTop>
+KILN_HD inline bool bvh_any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                            TraversalStats* stats) {
     const PreparedRay r = prepare_ray(ray);
     const float t_max = ray.t_max;
     float t_entry;
     if (stats != nullptr) ++stats->nodes_visited;
-    if (!intersect_aabb(r, scene.nodes[0].bounds_min, scene.nodes[0].bounds_max, t_max, t_entry)) return false;
+    if (!intersect_aabb(r, scene.nodes[root].bounds_min, scene.nodes[root].bounds_max, t_max, t_entry)) return false;
     uint32_t stack[format::kMaxBvhDepth];
     uint32_t size = 0;
-    uint32_t node = 0;
+    uint32_t node = root;
     for (;;) {
         const format::BvhNode n = load_node(scene.nodes, node);
         if (n.count == 0) {
@@ -188,13 +220,31 @@ KILN_HD inline bool intersect_any(const SceneView& scene, const Ray& ray, Traver
                 if (stats != nullptr) ++stats->nodes_visited;
                 continue;
             }
-        } else if (intersect_leaf_any(scene, r, n, t_max, stats)) {
+        } else if (kTop && (n.count & format::kLeafInstanceBit) != 0u) {
+            if constexpr (kTop) {
+                if (intersect_instances_any<BvhBottom>(scene, r, n, t_max, stats)) return true;
+            }
+        } else if (intersect_leaf_any(scene, r, n, t_max, stats, instance)) {
             return true;
         }
         if (size == 0) return false;
         node = stack[--size];
         if (stats != nullptr) ++stats->nodes_visited;
     }
+}
+
+/// Closest hit with t in (0, ray.t_max) over the reference tree, instances included.
+KILN_HD inline bool intersect_closest(const SceneView& scene, const Ray& ray, Hit& hit,
+                                      TraversalStats* stats = nullptr) {
+    if (scene.node_count == 0) return false;
+    float closest = ray.t_max;
+    return bvh_closest<true>(scene, 0u, ray, kNoInstance, closest, hit, stats);
+}
+
+/// Whether anything is hit with t in (0, ray.t_max) (shadow rays). Stops at the first hit.
+KILN_HD inline bool intersect_any(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
+    if (scene.node_count == 0) return false;
+    return bvh_any<true>(scene, 0u, ray, kNoInstance, stats);
 }
 
 } // namespace kiln

@@ -148,16 +148,19 @@ KILN_HD KILN_INLINE format::BvhNode wide_leaf(const WideNodeWords& n, uint32_t s
     const uint32_t meta = wide_slot_byte(n, 6, s);
     format::BvhNode leaf{};
     leaf.first = (n.w[5] & format::kWidePrimitiveBaseMask) + (meta & 31u);
-    leaf.count = (meta >> 5) | ((n.w[5] & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u);
+    leaf.count = (meta >> 5) | ((n.w[5] & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u) |
+                 ((n.w[5] & format::kWideLeafInstanceBit) != 0 ? format::kLeafInstanceBit : 0u);
     return leaf;
 }
 
-/// Slot `s` of `n` as a binary leaf (first, count | kLeafAnalyticBit) for traverse.h's leaf tests.
+/// Slot `s` of `n` as a binary leaf (first, count | kLeafAnalyticBit or kLeafInstanceBit) for
+/// traverse.h's leaf tests.
 KILN_HD KILN_INLINE format::BvhNode wide_leaf(const format::WideBvhNode& n, uint32_t s) {
     format::BvhNode leaf{};
     leaf.first = (n.primitive_base & format::kWidePrimitiveBaseMask) + (n.meta[s] & 31u);
     leaf.count = static_cast<uint32_t>(n.meta[s] >> 5) |
-                 ((n.primitive_base & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u);
+                 ((n.primitive_base & format::kWideLeafAnalyticBit) != 0 ? format::kLeafAnalyticBit : 0u) |
+                 ((n.primitive_base & format::kWideLeafInstanceBit) != 0 ? format::kLeafInstanceBit : 0u);
     return leaf;
 }
 
@@ -176,19 +179,64 @@ KILN_HD KILN_INLINE uint32_t wide_group_next(WideGroup& g, uint32_t order) {
     return g.base + wide_popcount(g.imask & ((1u << s) - 1u));
 }
 
-/// Closest hit with t in (0, ray.t_max) through scene.wide_nodes; the same hit as
-/// intersect_closest over the binary tree (up to primitives hit at exactly the same t).
-KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ray, Hit& hit,
-                                           TraversalStats* stats = nullptr) {
-    if (scene.wide_node_count == 0) return false;
+template <bool kTop>
+KILN_HD inline bool wide_closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                                 float& closest, Hit& hit, TraversalStats* stats);
+template <bool kTop>
+KILN_HD inline bool wide_any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                             TraversalStats* stats);
+
+/// One bottom-level traversal through the wide tree (instance.h's Bottom); a Blas without one
+/// (wide_root kNone) is traversed in the reference tree.
+struct WideBottom {
+    KILN_HD static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                                float& closest, Hit& hit, TraversalStats* stats) {
+        if (blas.wide_root == format::kNone)
+            return bvh_closest<false>(scene, blas.node_root, ray, instance, closest, hit, stats);
+        return wide_closest<false>(scene, blas.wide_root, ray, instance, closest, hit, stats);
+    }
+    KILN_HD static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
+                            TraversalStats* stats) {
+        if (blas.wide_root == format::kNone) return bvh_any<false>(scene, blas.node_root, ray, instance, stats);
+        return wide_any<false>(scene, blas.wide_root, ray, instance, stats);
+    }
+};
+
+/// Tests one leaf slot of a wide node: primitives, or (world tree) instances.
+template <bool kTop>
+KILN_HD KILN_INLINE bool wide_leaf_closest(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
+                                           uint32_t instance, float& closest, Hit& hit, TraversalStats* stats) {
+    if constexpr (kTop) {
+        if ((leaf.count & format::kLeafInstanceBit) != 0u)
+            return intersect_instances_closest<WideBottom>(scene, r, leaf, closest, hit, stats);
+    }
+    return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
+}
+
+template <bool kTop>
+KILN_HD KILN_INLINE bool wide_leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
+                                       uint32_t instance, float t_max, TraversalStats* stats) {
+    if constexpr (kTop) {
+        if ((leaf.count & format::kLeafInstanceBit) != 0u)
+            return intersect_instances_any<WideBottom>(scene, r, leaf, t_max, stats);
+    }
+    return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
+}
+
+/// Closest hit with t in (0, closest) in the wide tree rooted at `root`: the world tree (kTop;
+/// instance leaves descend into their meshes) or a Blas's (the ray in its object space, `instance`
+/// its placement). The same hit as bvh_closest over the binary tree (up to primitives hit at
+/// exactly the same t).
+template <bool kTop>
+KILN_HD inline bool wide_closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                                 float& closest, Hit& hit, TraversalStats* stats) {
     const PreparedRay r = prepare_ray(ray);
     const uint32_t order = wide_ray_order(scene, ray);
-    float closest = ray.t_max;
     bool found = false;
     WideGroup stack[format::kMaxBvhDepth];
     uint32_t size = 0;
     WideGroup g;
-    uint32_t node = 0;
+    uint32_t node = root;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
         const WideNodeWords n = load_wide_node(scene.wide_nodes, node);
@@ -197,7 +245,7 @@ KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ra
         while (leaves != 0u) {
             const uint32_t s = wide_lowest_bit(leaves) ^ order;
             leaves &= leaves - 1u;
-            found |= intersect_leaf_closest(scene, r, wide_leaf(n, s), closest, hit, stats);
+            found |= wide_leaf_closest<kTop>(scene, r, wide_leaf(n, s), instance, closest, hit, stats);
         }
         if (interior != 0u) {
             if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
@@ -213,16 +261,18 @@ KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ra
     }
 }
 
-/// Whether anything is hit with t in (0, ray.t_max) through scene.wide_nodes; stops at the first hit.
-KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
-    if (scene.wide_node_count == 0) return false;
+/// Whether anything is hit with t in (0, ray.t_max) in the wide tree rooted at `root` (see
+/// wide_closest); stops at the first hit.
+template <bool kTop>
+KILN_HD inline bool wide_any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                             TraversalStats* stats) {
     const PreparedRay r = prepare_ray(ray);
     const uint32_t order = wide_ray_order(scene, ray);
     const float t_max = ray.t_max;
     WideGroup stack[format::kMaxBvhDepth];
     uint32_t size = 0;
     WideGroup g;
-    uint32_t node = 0;
+    uint32_t node = root;
     for (;;) {
         if (stats != nullptr) ++stats->nodes_visited;
         const WideNodeWords n = load_wide_node(scene.wide_nodes, node);
@@ -231,7 +281,7 @@ KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, T
         while (leaves != 0u) {
             const uint32_t s = wide_lowest_bit(leaves) ^ order;
             leaves &= leaves - 1u;
-            if (intersect_leaf_any(scene, r, wide_leaf(n, s), t_max, stats)) return true;
+            if (wide_leaf_any<kTop>(scene, r, wide_leaf(n, s), instance, t_max, stats)) return true;
         }
         if (interior != 0u) {
             if (g.hits != 0u && size < format::kMaxBvhDepth) stack[size++] = g;
@@ -245,6 +295,20 @@ KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, T
         }
         node = wide_group_next(g, order);
     }
+}
+
+/// Closest hit with t in (0, ray.t_max) through scene.wide_nodes, instances included.
+KILN_HD inline bool intersect_closest_wide(const SceneView& scene, const Ray& ray, Hit& hit,
+                                           TraversalStats* stats = nullptr) {
+    if (scene.wide_node_count == 0) return false;
+    float closest = ray.t_max;
+    return wide_closest<true>(scene, 0u, ray, kNoInstance, closest, hit, stats);
+}
+
+/// Whether anything is hit with t in (0, ray.t_max) through scene.wide_nodes; stops at the first hit.
+KILN_HD inline bool intersect_any_wide(const SceneView& scene, const Ray& ray, TraversalStats* stats = nullptr) {
+    if (scene.wide_node_count == 0) return false;
+    return wide_any<true>(scene, 0u, ray, kNoInstance, stats);
 }
 
 } // namespace kiln

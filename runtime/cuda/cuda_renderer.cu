@@ -187,7 +187,8 @@ uint64_t device_scene_bytes(const SceneView& s) {
            uint64_t{sizeof(format::TextureInfo)} * s.textures.count + s.textures.pixel_bytes +
            (s.triangle_tangents ? uint64_t{sizeof(format::TriangleTangents)} * s.triangle_count : 0) +
            (s.triangle_colors ? uint64_t{sizeof(format::TriangleColors)} * s.triangle_count : 0) +
-           (s.triangle_uv1 ? uint64_t{sizeof(format::TriangleUvSet1)} * s.triangle_count : 0);
+           (s.triangle_uv1 ? uint64_t{sizeof(format::TriangleUvSet1)} * s.triangle_count : 0) +
+           uint64_t{sizeof(format::Instance)} * s.instance_count + uint64_t{sizeof(format::Blas)} * s.blas_count;
 }
 
 /// Device bytes of the accumulation buffers init allocates.
@@ -317,6 +318,8 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
                       d.triangle_tangents));
     KILN_TRY(m.upload(up, host.triangle_colors, host.triangle_colors ? host.triangle_count : 0u, d.triangle_colors));
     KILN_TRY(m.upload(up, host.triangle_uv1, host.triangle_uv1 ? host.triangle_count : 0u, d.triangle_uv1));
+    KILN_TRY(m.upload(up, host.instances, host.instance_count, d.instances));
+    KILN_TRY(m.upload(up, host.blases, host.blas_count, d.blases));
     KILN_TRY(up.finish());
     if (options.inject_fault) { // the allocations stay in m.allocations and are freed as usual
         const auto unmapped = uintptr_t{256};

@@ -25,8 +25,7 @@ __global__ void __launch_bounds__(kTraceBlock, kMinBlocks)
     if (i >= rays.count) return;
     Hit hit;
     const bool found = trace_closest_query<kLayout, kStack>(scene, load_ray(rays, i), hit);
-    const TraceHit out = pack_hit(found, hit);
-    reinterpret_cast<float4*>(hits)[i] = make_float4(out.t, __uint_as_float(out.primitive), out.u, out.v);
+    hits[i] = pack_hit(found, hit);
 }
 
 template <TraceLayout kLayout, uint32_t kStack, int kMinBlocks>

@@ -83,6 +83,8 @@ Status make_scene_view(const format::KilnFile& file, SceneView& out) {
     KILN_TRY(get_section(file, SectionKind::TriangleColors, false, v.triangle_colors, color_count));
     uint32_t uv1_count = 0;
     KILN_TRY(get_section(file, SectionKind::TriangleUvSet1, false, v.triangle_uv1, uv1_count));
+    KILN_TRY(get_section(file, SectionKind::Instances, false, v.instances, v.instance_count));
+    KILN_TRY(get_section(file, SectionKind::Blas, false, v.blases, v.blas_count));
     v.flags = scene_view_flags(v);
     out = v;
     return Status::success();
@@ -103,7 +105,8 @@ uint64_t scene_view_bytes(const SceneView& v) {
            uint64_t{v.textures.count} * sizeof(format::TextureInfo) + v.textures.pixel_bytes +
            (v.triangle_tangents ? uint64_t{v.triangle_count} * sizeof(format::TriangleTangents) : 0) +
            (v.triangle_colors ? uint64_t{v.triangle_count} * sizeof(format::TriangleColors) : 0) +
-           (v.triangle_uv1 ? uint64_t{v.triangle_count} * sizeof(format::TriangleUvSet1) : 0);
+           (v.triangle_uv1 ? uint64_t{v.triangle_count} * sizeof(format::TriangleUvSet1) : 0) +
+           uint64_t{v.instance_count} * sizeof(format::Instance) + uint64_t{v.blas_count} * sizeof(format::Blas);
 }
 
 } // namespace kiln::host

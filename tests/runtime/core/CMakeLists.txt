@@ -9,5 +9,5 @@ kiln_add_test(test_environment
 # The wide compressed BVH and the GPU trace layout: built by the compiler, traversed by runtime/core,
 # against the binary tree and brute force; and the megakernel's path-regeneration loop.
 kiln_add_test(test_traverse_wide
-    SOURCES test_traverse_wide.cpp test_trace_bvh.cpp test_path_regeneration.cpp
+    SOURCES test_traverse_wide.cpp test_trace_bvh.cpp test_path_regeneration.cpp test_instancing.cpp
     LIBS kiln_runtime_core kiln_runtime_host kiln_compiler)
