@@ -5,6 +5,7 @@ reader would, without drawing anything. Prints one summary line when stopped (SI
 
     tev_sink.py PORT
 """
+import resource
 import selectors
 import signal
 import socket
@@ -61,6 +62,8 @@ def main():
                 counts["create"] += kind == 4
                 counts["update"] += kind == 6
                 del buf[:length]
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    counts["cpu_s"] = round(usage.ru_utime + usage.ru_stime, 3)  # the viewer's own cost
     print(" ".join(f"{k}={v}" for k, v in counts.items()), flush=True)
 
 
