@@ -2,6 +2,7 @@
 /// file then holds (instance leaves, absolute node and triangle ranges, lights per instance), and
 /// that --instancing off gives the same world-space triangles. Small meshes written per test.
 
+#include "compiler/bvh_builder.h"
 #include "compiler/compile.h"
 #include "format/reader.h"
 #include "tests/test_support.h"
@@ -295,6 +296,77 @@ TEST(CompileInstancing, EmissiveInstancesAreLightsInWorldSpace) {
         const bool ordered = lights[i - 1].kind < lights[i].kind ||
                              (lights[i - 1].kind == lights[i].kind && lights[i - 1].index < lights[i].index);
         EXPECT_TRUE(ordered) << "light " << i;
+    }
+}
+
+// ---- the world tree's third leaf kind ----------------------------------------------------------
+
+/// Triangles, analytic primitives and instances crowded in one small region (so that leaves would
+/// mix kinds): every leaf holds one kind, every primitive of each kind is in exactly one leaf, and
+/// the orders are permutations.
+TEST(CompileInstancing, WorldTreeLeavesNeverMixKinds) {
+    std::vector<format::TrianglePositions> tris;
+    std::vector<format::AnalyticPrimitive> analytics;
+    std::vector<format::Instance> instances;
+    for (int i = 0; i < 60; ++i) {
+        const float x = static_cast<float>(i % 7) * 0.1f, y = static_cast<float>(i % 5) * 0.1f;
+        if (i % 3 == 0) {
+            format::TrianglePositions t{};
+            const float p[3][3] = {{x, y, 0}, {x + 0.1f, y, 0}, {x, y + 0.1f, 0}};
+            std::copy(p[0], p[0] + 3, t.p0);
+            std::copy(p[1], p[1] + 3, t.p1);
+            std::copy(p[2], p[2] + 3, t.p2);
+            tris.push_back(t);
+        }
+        float lo[3] = {x, y, 0}, hi[3] = {x + 0.1f, y + 0.1f, 0.1f};
+        if (i % 3 == 1) {
+            format::AnalyticPrimitive a{};
+            std::copy(lo, lo + 3, a.bounds_min);
+            std::copy(hi, hi + 3, a.bounds_max);
+            analytics.push_back(a);
+        } else if (i % 3 == 2) {
+            format::Instance inst{};
+            std::copy(lo, lo + 3, inst.bounds_min);
+            std::copy(hi, hi + 3, inst.bounds_max);
+            instances.push_back(inst);
+        }
+    }
+    for (const compiler::BvhBuilder builder : {compiler::BvhBuilder::Binned, compiler::BvhBuilder::Sbvh}) {
+        compiler::BvhBuildConfig config;
+        config.builder = builder;
+        config.max_leaf_size = 8;
+        compiler::BvhBuildResult out;
+        ASSERT_TRUE(compiler::build_bvh(tris, analytics, instances, config, out).ok());
+        std::vector<uint32_t> seen_analytic(analytics.size(), 0), seen_instance(instances.size(), 0);
+        uint32_t instance_leaves_seen = 0;
+        for (size_t i = 0; i < out.nodes.size(); ++i) {
+            const format::BvhNode& n = out.nodes[i];
+            if (i == 1 || n.count == 0) continue;
+            const bool analytic = (n.count & format::kLeafAnalyticBit) != 0;
+            const bool instance = (n.count & format::kLeafInstanceBit) != 0;
+            ASSERT_FALSE(analytic && instance) << "node " << i;
+            const uint32_t count = n.count & format::kLeafCountMask;
+            for (uint32_t k = n.first; k < n.first + count; ++k) {
+                if (analytic) ++seen_analytic[out.analytic_order.at(k)];
+                if (instance) ++seen_instance[out.instance_order.at(k)];
+            }
+            instance_leaves_seen += instance ? 1u : 0u;
+        }
+        EXPECT_GT(instance_leaves_seen, 0u);
+        // The crowding made make_leaf split mixed ranges: sibling leaves of different kinds.
+        uint32_t kind_splits = 0;
+        for (size_t i = 0; i < out.nodes.size(); ++i) {
+            const format::BvhNode& n = out.nodes[i];
+            if (i == 1 || n.count != 0) continue;
+            const uint32_t a = out.nodes[n.first].count, b = out.nodes[n.first + 1].count;
+            const uint32_t kind_bits = format::kLeafAnalyticBit | format::kLeafInstanceBit;
+            kind_splits += a != 0 && b != 0 && (a & kind_bits) != (b & kind_bits) ? 1u : 0u;
+        }
+        EXPECT_GT(kind_splits, 0u);
+        EXPECT_EQ(std::count(seen_analytic.begin(), seen_analytic.end(), 1u), static_cast<long>(analytics.size()));
+        EXPECT_EQ(std::count(seen_instance.begin(), seen_instance.end(), 1u), static_cast<long>(instances.size()));
+        EXPECT_EQ(out.instance_order.size(), instances.size());
+        EXPECT_EQ(out.analytic_order.size(), analytics.size());
     }
 }
 
