@@ -123,7 +123,9 @@ s = json.load(open(sys.argv[1]))
 assert s["schema"] == "kiln-compile/1" and s["ok"] is True, s
 assert s["output"]["path"] == "out.kiln" and s["output"]["bytes"] == os.path.getsize("out.kiln"), s["output"]
 c = s["counts"]
-assert set(c) == {"triangles", "dropped_triangles", "analytic", "materials", "lights", "environments", "textures"}, c
+assert set(c) == {"triangles", "dropped_triangles", "analytic", "materials", "lights", "environments", "textures",
+                  "instances", "unique_meshes", "stored_triangles", "effective_triangles"}, c
+assert c["instances"] == 0 and c["unique_meshes"] == 0 and c["stored_triangles"] == c["effective_triangles"] == 4, c
 assert c["triangles"] == 4 and c["analytic"] == 2 and c["materials"] == 3 and c["environments"] == 1, c
 b = s["bvh"]
 assert b["builder"] == "binned" and b["nodes"] > 0 and b["depth"] > 0 and b["sah_cost"] > 0, b
