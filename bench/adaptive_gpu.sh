@@ -6,7 +6,7 @@
 #  3. a CUDA render checkpointed at 64 spp and resumed to 256 against the uninterrupted 256;
 #  4. the render phase of bench/adaptive_bench.py on the CUDA backend.
 # Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln;
-# everything goes into $OUT/adaptive_gpu.tgz (analyse with adaptive_bench.py --phase analyze).
+# everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
 B=$CARRY/runtime/app/kiln-render
@@ -42,5 +42,9 @@ if command -v python3 > /dev/null; then
 else
     echo "no python3: bench phase skipped"
 fi
-tar czf "$OUT/adaptive_gpu.tgz" -C "$W" .
+# One archive per part (each file that comes back is at most 16 MiB).
+tar czf "$OUT/check.tgz" -C "$W" machine.txt check
+for s in cornell glossy_env rough_glass DoFtest; do
+    (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
+done
 ls -la "$OUT"
