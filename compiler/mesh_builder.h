@@ -33,9 +33,10 @@ struct AppendResult {
 
 /// Transforms `mesh` by world_from_object and appends its triangles to out.triangle_positions /
 /// triangle_attributes. A negative-determinant transform flips the winding so the geometric normal
-/// stays outward. Missing normals are computed as angle-weighted vertex normals in world space
-/// (G. Thuermer and C. A. Wuethrich, "Computing Vertex Normals from Polygonal Facets", 1998).
-/// Given normals go through the inverse transpose and are renormalised. Tangents (given, or
+/// stays outward. Missing normals are computed as angle-weighted vertex normals of the object-space
+/// mesh (G. Thuermer and C. A. Wuethrich, "Computing Vertex Normals from Polygonal Facets", 1998)
+/// and, like given normals, go through the inverse transpose and are renormalised; generated
+/// tangents are summed in object space too. A mesh thus shades the same flattened and instanced. Tangents (given, or
 /// generated when `mesh.want_tangents`), colours and second uvs go to out.triangle_tangents /
 /// triangle_colors / triangle_uv1, which are kept either empty or parallel to the triangles
 /// (earlier triangles get the defaults: no tangent frame, white, zero uvs). Indices must already

@@ -37,14 +37,14 @@ float angle_between(const glm::vec3& a, const glm::vec3& b) {
     return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
 }
 
-void compute_vertex_normals(const std::vector<glm::vec3>& wp, const std::vector<uint32_t>& indices, bool flip,
+/// Angle-weighted vertex normals of the mesh at `positions` (its own winding, outward).
+void compute_vertex_normals(const std::vector<glm::vec3>& positions, const std::vector<uint32_t>& indices,
                             std::vector<glm::vec3>& normals) {
-    normals.assign(wp.size(), glm::vec3(0.0f));
+    normals.assign(positions.size(), glm::vec3(0.0f));
     const size_t tris = indices.size() / 3;
     for (size_t t = 0; t < tris; ++t) {
-        uint32_t i0 = indices[3 * t], i1 = indices[3 * t + 1], i2 = indices[3 * t + 2];
-        if (flip) std::swap(i1, i2);
-        const glm::vec3 &a = wp[i0], &b = wp[i1], &c = wp[i2];
+        const uint32_t i0 = indices[3 * t], i1 = indices[3 * t + 1], i2 = indices[3 * t + 2];
+        const glm::vec3 &a = positions[i0], &b = positions[i1], &c = positions[i2];
         const glm::vec3 n = glm::cross(b - a, c - a);
         const float len2 = glm::dot(n, n);
         if (!(len2 > 0.0f) || !std::isfinite(len2)) continue;
@@ -107,8 +107,8 @@ enum class TangentSource { None, Given, Generated };
 /// World-space per-vertex tangent data of `mesh` into `scratch`: the given tangents transformed
 /// (signs kept, flipped by a mirroring transform), or angle-weighted tangent and bitangent sums
 /// when tangents are wanted but missing.
-TangentSource world_tangents(const MeshData& mesh, const std::vector<glm::vec3>& wp, const glm::mat3& linear,
-                             bool flip, const std::vector<glm::vec2>* vertex_uvs, MeshScratch& scratch) {
+TangentSource world_tangents(const MeshData& mesh, const glm::mat3& linear, bool flip,
+                             const std::vector<glm::vec2>* vertex_uvs, MeshScratch& scratch) {
     if (!mesh.tangents.empty()) {
         scratch.world_tangents.resize(mesh.tangents.size());
         scratch.tangent_signs.resize(mesh.tangents.size());
@@ -121,8 +121,12 @@ TangentSource world_tangents(const MeshData& mesh, const std::vector<glm::vec3>&
         return TangentSource::Given;
     }
     if (!mesh.want_tangents || vertex_uvs == nullptr) return TangentSource::None;
+    // Summed over the object-space mesh and then transformed, so a mesh gets the same frames
+    // flattened as placed by an instance (whose triangles stay in object space).
     TangentSums sums;
-    accumulate_tangents(wp, *vertex_uvs, mesh.indices, sums);
+    accumulate_tangents(mesh.positions, *vertex_uvs, mesh.indices, sums);
+    for (glm::vec3& t : sums.tangent) t = linear * t;
+    for (glm::vec3& b : sums.bitangent) b = linear * b;
     scratch.world_tangents = std::move(sums.tangent);
     scratch.world_bitangents = std::move(sums.bitangent);
     return TangentSource::Generated;
@@ -171,7 +175,12 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
     if (!need_computed && !mesh.normal_indices.empty())
         need_computed = std::find(mesh.normal_indices.begin(), mesh.normal_indices.end(), format::kNone) !=
                         mesh.normal_indices.end();
-    if (need_computed) compute_vertex_normals(wp, mesh.indices, flip, scratch.computed_normals);
+    // Computed on the object-space mesh and transformed like given normals: the same normals
+    // flattened as placed by an instance, whatever the scale.
+    if (need_computed) {
+        compute_vertex_normals(mesh.positions, mesh.indices, scratch.computed_normals);
+        for (glm::vec3& n : scratch.computed_normals) n = nmat * n;
+    }
 
     const bool has_uvs = !mesh.uvs.empty();
     const bool vertex_uvs = has_uvs && mesh.uv_indices.empty();
@@ -180,7 +189,7 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
     const bool set1_vertex_uvs = !mesh.uvs1.empty() && mesh.uvs1.size() == mesh.positions.size();
     const std::vector<glm::vec2>* tangent_uvs =
         tangent_set1 ? (set1_vertex_uvs ? &mesh.uvs1 : nullptr) : (vertex_uvs ? &mesh.uvs : nullptr);
-    const TangentSource tangents = world_tangents(mesh, wp, linear, flip, tangent_uvs, scratch);
+    const TangentSource tangents = world_tangents(mesh, linear, flip, tangent_uvs, scratch);
     // Once any triangle has a tangent frame (a colour), every triangle gets a row, earlier ones included.
     const bool keep_tangents = tangents != TangentSource::None || !out.tangents.empty();
     const bool keep_colors = !mesh.colors.empty() || !out.colors.empty();

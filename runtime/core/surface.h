@@ -100,24 +100,51 @@ KILN_HD KILN_INLINE SurfacePoint stored_triangle_surface_point(const SceneView& 
     return sp;
 }
 
-/// Takes the shading data of a triangle of instance `instance` from object to world space:
-/// positions by world_from_object, normals by its inverse transpose (so a mirrored placement keeps
-/// them outward), the tangent as a vector with the bitangent sign flipped under a mirror, and the
-/// texture level of detail corrected by the change of the triangle's area.
-KILN_HD KILN_INLINE void place_surface_point(const SceneView& scene, uint32_t instance, uint32_t prim, SurfacePoint& sp) {
-    const format::Instance& inst = scene.instances[instance];
-    sp.position = transform_point(inst.world_from_object, sp.position);
-    sp.geometric_normal = normalize_or(transform_normal(inst.object_from_world, sp.geometric_normal), sp.geometric_normal);
-    sp.shading_normal = normalize_or(transform_normal(inst.object_from_world, sp.shading_normal), sp.geometric_normal);
-    sp.tangent = transform_vector(inst.world_from_object, sp.tangent);
-    if ((inst.flags & format::kInstanceMirrored) != 0u) sp.tangent_sign = -sp.tangent_sign;
-    sp.material = placed_material(scene, instance, sp.material);
+/// `sum b_i normalize(M x_i)` over a triangle's three corner vectors `x` (barycentrics b0, u, v),
+/// with M the linear part of `m`, or its inverse transpose when `m` is the inverse and `normals`:
+/// what the flattened file holds at the hit, its per-corner vectors unit length in world space.
+KILN_HD KILN_INLINE Vec3 placed_corner_blend(const float* x0, const float* x1, const float* x2, float b0, float u,
+                                             float v, const float* m, bool normals) {
+    const float* x[3] = {x0, x1, x2};
+    const float w[3] = {b0, u, v};
+    Vec3 sum{};
+    for (int k = 0; k < 3; ++k) {
+        const Vec3 y = normals ? transform_normal(m, make_vec3(x[k])) : transform_vector(m, make_vec3(x[k]));
+        sum = sum + normalize_or(y, Vec3{}) * w[k];
+    }
+    return sum;
+}
+
+/// Takes the shading data of a triangle hit in an instance from object to world space: positions
+/// by world_from_object; the geometric normal and each corner's normal by its inverse transpose
+/// (so a mirrored placement keeps them outward) and each corner's tangent by it, renormalised per
+/// corner before interpolation exactly as the compiler stores a flattened mesh (an instance and
+/// the same mesh flattened shade alike, whatever the scale); the bitangent sign flipped under a
+/// mirror; the texture level of detail corrected by the change of the triangle's area.
+KILN_HD KILN_INLINE void place_surface_point(const SceneView& scene, const Hit& hit, SurfacePoint& sp) {
+    const format::Instance& inst = scene.instances[hit.instance];
+    const float* m = inst.world_from_object;
+    const float* inv = inst.object_from_world;
+    const float b0 = 1.0f - hit.u - hit.v;
+    sp.position = transform_point(m, sp.position);
+    sp.geometric_normal = normalize_or(transform_normal(inv, sp.geometric_normal), sp.geometric_normal);
+    sp.shading_normal = sp.geometric_normal;
+    if (scene.triangle_attributes != nullptr) {
+        const format::TriangleAttributes& at = scene.triangle_attributes[hit.primitive];
+        const Vec3 n = placed_corner_blend(at.n0, at.n1, at.n2, b0, hit.u, hit.v, inv, true);
+        sp.shading_normal = normalize_or(n, sp.geometric_normal);
+        sp.material = placed_material(scene, hit.instance, at.material);
+    }
+    if (scene.triangle_tangents != nullptr) {
+        const format::TriangleTangents& t = scene.triangle_tangents[hit.primitive];
+        sp.tangent = placed_corner_blend(t.t0, t.t1, t.t2, b0, hit.u, hit.v, m, false);
+        if ((inst.flags & format::kInstanceMirrored) != 0u) sp.tangent_sign = -sp.tangent_sign;
+    }
     if (scene.textures.count > 0u) {
-        const format::TrianglePositions& t = scene.triangle_positions[prim];
+        const format::TrianglePositions& t = scene.triangle_positions[hit.primitive];
         const Vec3 e1 = make_vec3(t.p1) - make_vec3(t.p0), e2 = make_vec3(t.p2) - make_vec3(t.p0);
         const float object_area = length(cross(e1, e2));
-        const float world_area = length(cross(transform_vector(inst.world_from_object, e1),
-                                              transform_vector(inst.world_from_object, e2)));
+        const float world_area = length(cross(transform_vector(m, e1), transform_vector(m, e2)));
         if (object_area > 0.0f && world_area > 0.0f) {
             const float shift = 0.5f * log2f(world_area / object_area);
             sp.lod_uv -= shift;
@@ -129,7 +156,7 @@ KILN_HD KILN_INLINE void place_surface_point(const SceneView& scene, uint32_t in
 /// Shading data of a triangle hit, in world space.
 KILN_HD KILN_INLINE SurfacePoint triangle_surface_point(const SceneView& scene, const Hit& hit) {
     SurfacePoint sp = stored_triangle_surface_point(scene, hit);
-    if (hit.instance != kNoInstance) place_surface_point(scene, hit.instance, hit.primitive, sp);
+    if (hit.instance != kNoInstance) place_surface_point(scene, hit, sp);
     return sp;
 }
 

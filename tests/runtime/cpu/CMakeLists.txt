@@ -15,3 +15,7 @@ kiln_add_test(test_nee
 kiln_add_test(test_checkpoint
     SOURCES test_checkpoint.cpp
     LIBS kiln_render_app)
+# Instancing end to end: an instanced scene against the same scene flattened (first hits, means).
+kiln_add_test(test_instanced_render
+    SOURCES test_instanced_render.cpp
+    LIBS kiln_runtime_core kiln_runtime_cpu kiln_runtime_host kiln_compiler kiln_image)

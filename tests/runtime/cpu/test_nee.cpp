@@ -6,6 +6,7 @@
 #include "runtime/core/integrator.h"
 #include "runtime/image/image_writer.h"
 #include "tests/runtime/core/stat_test_support.h"
+#include "tests/runtime/cpu/mean_test_support.h"
 #include "tests/runtime/cpu/render_test_support.h"
 #include "tests/runtime/env_test_support.h"
 
@@ -21,62 +22,7 @@
 namespace kiln::test {
 namespace {
 
-constexpr uint32_t kRes = 16;
-
-/// Per-pixel estimators of the luminance of one render at kRes x kRes.
-std::vector<MeanEstimator> render_stats(const LoadedScene& scene, IntegratorMode mode, uint32_t spp, uint32_t depth,
-                                        uint32_t seed) {
-    RenderSettings rs;
-    rs.width = kRes;
-    rs.height = kRes;
-    rs.max_depth = depth;
-    rs.seed = seed;
-    rs.integrator = static_cast<uint32_t>(mode);
-    const Camera camera = make_camera(*scene.view.settings, kRes, kRes);
-    std::vector<MeanEstimator> px(kRes * kRes);
-    for (uint32_t y = 0; y < kRes; ++y)
-        for (uint32_t x = 0; x < kRes; ++x)
-            for (uint32_t s = 0; s < spp; ++s) {
-                const PixelSample p = render_pixel_sample(scene.view, camera, rs, x, y, s);
-                px[y * kRes + x].add(double(luminance(p.radiance)));
-            }
-    return px;
-}
-
-/// z-score of the difference of the means over pixels [x0, x1) x [y0, y1).
-double block_z(const std::vector<MeanEstimator>& a, const std::vector<MeanEstimator>& b, uint32_t x0, uint32_t x1,
-               uint32_t y0, uint32_t y1, double& mean_a, double& mean_b) {
-    double ma = 0.0, mb = 0.0, va = 0.0, vb = 0.0;
-    double n = 0.0;
-    for (uint32_t y = y0; y < y1; ++y)
-        for (uint32_t x = x0; x < x1; ++x) {
-            const MeanEstimator& pa = a[y * kRes + x];
-            const MeanEstimator& pb = b[y * kRes + x];
-            ma += pa.mean();
-            mb += pb.mean();
-            va += pa.variance() / double(pa.count());
-            vb += pb.variance() / double(pb.count());
-            n += 1.0;
-        }
-    mean_a = ma / n;
-    mean_b = mb / n;
-    const double se = std::sqrt(va + vb) / n;
-    return se > 0.0 ? (mean_a - mean_b) / se : (mean_a == mean_b ? 0.0 : 1e9);
-}
-
-/// 16 blocks of 4 x 4 pixels and the whole image: 17 comparisons, each at |z| < 4.5 (two-sided
-/// p = 7e-6, so about 1e-4 for the set). `ma` and `mb` receive the whole-image means.
-void expect_means_agree(const std::vector<MeanEstimator>& nee, const std::vector<MeanEstimator>& bsdf,
-                        const std::string& name, double& ma, double& mb) {
-    for (uint32_t by = 0; by < 4; ++by)
-        for (uint32_t bx = 0; bx < 4; ++bx) {
-            const double z = block_z(nee, bsdf, bx * 4, bx * 4 + 4, by * 4, by * 4 + 4, ma, mb);
-            EXPECT_LT(std::fabs(z), 4.5) << name << " block (" << bx << ", " << by << "): NEE " << ma << " BSDF " << mb;
-        }
-    const double z = block_z(nee, bsdf, 0, kRes, 0, kRes, ma, mb);
-    EXPECT_LT(std::fabs(z), 4.5) << name << ": NEE mean " << ma << ", BSDF mean " << mb;
-    EXPECT_GT(ma, 0.0);
-}
+constexpr uint32_t kRes = kStatRes;
 
 struct NeeCase {
     std::string name;
