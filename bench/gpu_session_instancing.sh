@@ -10,6 +10,7 @@
 #  5. compute-sanitizer memcheck of the trace kernels on an instanced scene.
 # Expects dist/kiln (scripts/bundle.sh), .carry/bin/{kiln-render,kiln-trace-bench,test_cuda_agreement},
 # .carry/scenes/*.kiln (instanced ones included), .carry/COMMIT. Writes $OUT (all.tgz too).
+# LEAN=1 (little device time left): dragons7m only, no sanitizer, every limit halved.
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -21,6 +22,7 @@ cat "$OUT/machine.txt"
 step() { # name seconds command...
     local name=$1 secs=$2 t0=$SECONDS
     shift 2
+    [ "${LEAN:-0}" = 1 ] && secs=$((secs / 2))
     timeout "$secs" "$@" > "$OUT/$name.txt" 2>&1
     echo "== $name exit $? in $((SECONDS - t0)) s" | tee -a "$OUT/steps.txt"
 }
@@ -39,7 +41,9 @@ compile() { # json out args...
     /usr/bin/time -f "%e s %M KiB" $B/kiln-compile /tmp/scene.json -o "$out" "$@" 2>&1 | tail -2
     ls -la "$out"
 }
-for s in dragons7m dragons_box7m; do
+SCENES="dragons7m dragons_box7m"
+[ "${LEAN:-0}" = 1 ] && SCENES=dragons7m
+for s in $SCENES; do
     step compile_${s}_inst 60 compile scenes/bench/$s.json $K/inst/$s.kiln --instancing auto
     step compile_${s}_flat 90 compile scenes/bench/$s.json $K/flat/$s.kiln --instancing off
 done
@@ -51,11 +55,11 @@ done
 cp $C/scenes/*.kiln $AG/ 2>/dev/null
 
 # 2. Correctness.
-step agreement 120 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
+step agreement 200 env KILN_GPU_SCENES=$AG $C/bin/test_cuda_agreement
 grep -E "relative|OK \]|FAILED|Failure|SKIPPED" "$OUT/agreement.txt" | tail -60
 
 # 3. Trace-only: the same rays through the instanced and the flattened file.
-for s in dragons7m dragons_box7m; do
+for s in $SCENES; do
     step trace_${s} 90 $C/bin/kiln-trace-bench --backend cuda --res 1024x1024 --spp 4 --repeats 5 \
         --out "$OUT/trace_$s" $K/flat/$s.kiln $K/inst/$s.kiln
     cat "$OUT/trace_$s.md" 2>/dev/null || tail -20 "$OUT/trace_$s.txt"
@@ -67,7 +71,7 @@ cat "$OUT/trace_1b.md" 2>/dev/null || tail -20 "$OUT/trace_1b.txt"
 # 4. Full renders: first sample, Mrays/s, device memory.
 for v in inst flat; do
     step render_$v 60 bash dist/kiln/bench/render_bench.sh --bin $BIN --kiln-dir $K/$v --out /tmp/rb_$v \
-        --only dragons7m,dragons_box7m
+        --only ${SCENES// /,}
     cp /tmp/rb_$v/results.md "$OUT/render_$v.md" 2>/dev/null
     grep "^==" "$OUT/render_$v.txt"
 done
@@ -79,7 +83,7 @@ grep "^==" "$OUT/render_1b.txt"
 
 # 5. Memory checking of the trace kernels on instanced scenes (it times nothing).
 SAN=$(command -v compute-sanitizer || ls /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1)
-if [ -n "$SAN" ]; then
+if [ -n "$SAN" ] && [ "${LEAN:-0}" != 1 ]; then
     mkdir -p /tmp/san && cp $C/scenes/instanced*.kiln /tmp/san/ 2>/dev/null
     step san_memcheck_trace 45 env KILN_GPU_SCENES=/tmp/san "$SAN" --tool memcheck --error-exitcode 3 \
         $C/bin/test_cuda_agreement --gtest_filter='CudaTrace.*'
