@@ -47,7 +47,7 @@ for s in $SCENES; do
     step compile_${s}_inst 60 compile scenes/bench/$s.json $K/inst/$s.kiln --instancing auto
     step compile_${s}_flat 90 compile scenes/bench/$s.json $K/flat/$s.kiln --instancing off
 done
-step compile_igea_field_1b 120 compile scenes/bench/igea_field_1b.json $K/inst/igea_field_1b.kiln --instancing auto
+step compile_igea_field_1b 120 compile $C/scenes/igea_field_1b.json $K/inst/igea_field_1b.kiln --instancing auto
 tail -n 3 "$OUT"/compile_*.txt
 for s in cornell microfacets mats; do
     $B/kiln-compile dist/kiln/assets/seed-scenes/scenes/$s.json -o $AG/$s.kiln > /dev/null 2>> "$OUT/compile.txt"
