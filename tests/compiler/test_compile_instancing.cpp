@@ -7,12 +7,15 @@
 #include "format/reader.h"
 #include "tests/test_support.h"
 
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -391,26 +394,43 @@ template <class T> void append_bytes(std::vector<uint8_t>& out, const std::vecto
     out.insert(out.end(), p, p + v.size() * sizeof(T));
 }
 
+/// EXT_mesh_gpu_instancing attributes of one node: TRANSLATION / ROTATION (xyzw) / SCALE per
+/// instance, each empty when the node does not give it.
+struct GpuInstances {
+    std::vector<float> translations;
+    std::vector<float> rotations;
+    std::vector<float> scales;
+};
+
 /// A glTF with one triangle mesh (one triangle) placed by `nodes` (the JSON of the nodes array,
-/// whose entries name mesh 0) and, when `instance_translations` is not empty, those
-/// EXT_mesh_gpu_instancing translations as accessor 1.
-std::string gltf_scene(const std::string& nodes, const std::string& scene_nodes,
-                       const std::vector<float>& instance_translations = {}) {
+/// whose entries name mesh 0) and the EXT_mesh_gpu_instancing attributes of `gpu` as accessors 1,
+/// 2, ... in the order translations, rotations, scales (those given).
+std::string gltf_scene(const std::string& nodes, const std::string& scene_nodes, const GpuInstances& gpu = {}) {
     const std::vector<float> positions = {0, 0, 0, 1, 0, 0, 0, 1, 0};
     std::vector<uint8_t> buffer;
     append_bytes(buffer, positions);
-    append_bytes(buffer, instance_translations);
-    const size_t n = instance_translations.size() / 3;
+    std::string views = R"({"buffer": 0, "byteOffset": 0, "byteLength": 36})";
+    std::string accessors = R"({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                                "min": [0, 0, 0], "max": [1, 1, 0]})";
+    uint32_t view = 0; // bufferView (= accessor) of the last attribute added
+    const auto add = [&](const std::vector<float>& v, int width) {
+        if (v.empty()) return;
+        ++view;
+        views += R"(, {"buffer": 0, "byteOffset": )" + std::to_string(buffer.size()) + R"(, "byteLength": )" +
+                 std::to_string(v.size() * 4) + "}";
+        append_bytes(buffer, v);
+        accessors += R"(, {"bufferView": )" + std::to_string(view) + R"(, "componentType": 5126, "count": )" +
+                     std::to_string(v.size() / width) + R"(, "type": ")" + (width == 4 ? "VEC4" : "VEC3") + R"("})";
+    };
+    add(gpu.translations, 3);
+    add(gpu.rotations, 4);
+    add(gpu.scales, 3);
     std::string json = R"({"asset": {"version": "2.0"},)";
-    if (n != 0) json += R"("extensionsUsed": ["EXT_mesh_gpu_instancing"],)";
+    if (view != 0) json += R"("extensionsUsed": ["EXT_mesh_gpu_instancing"],)";
     json += R"("buffers": [{"byteLength": )" + std::to_string(buffer.size()) +
             R"(, "uri": "data:application/octet-stream;base64,)" + base64(buffer) + R"("}],
-        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36})";
-    if (n != 0) json += R"(, {"buffer": 0, "byteOffset": 36, "byteLength": )" + std::to_string(n * 12) + "}";
-    json += R"(], "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                                 "min": [0, 0, 0], "max": [1, 1, 0]})";
-    if (n != 0) json += R"(, {"bufferView": 1, "componentType": 5126, "count": )" + std::to_string(n) + R"(, "type": "VEC3"})";
-    json += R"(], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "bufferViews": [)" + views + R"(], "accessors": [)" + accessors + R"(],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
         "nodes": )" + nodes + R"(, "scenes": [{"nodes": )" + scene_nodes + R"(}], "scene": 0})";
     return json;
 }
@@ -442,7 +462,7 @@ TEST(CompileInstancing, GltfGpuInstancingGivesEveryInstance) {
     write_text(dir / "gpu.gltf",
                gltf_scene(R"([{"mesh": 0, "translation": [0, 10, 0],
                                "extensions": {"EXT_mesh_gpu_instancing": {"attributes": {"TRANSLATION": 1}}}}])",
-                          "[0]", translations));
+                          "[0]", {translations, {}, {}}));
     Compiled c;
     compile(dir, gltf_object("gpu.gltf"), true, c);
     const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
@@ -461,6 +481,60 @@ TEST(CompileInstancing, GltfGpuInstancingGivesEveryInstance) {
     Compiled flat;
     compile(dir, gltf_object("gpu.gltf"), false, flat);
     EXPECT_EQ(flat.report.stored_triangles, 5u);
+    EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
+}
+
+/// The layout of Khronos' SimpleInstancing sample (its .bin is not in the shared assets): one node
+/// whose EXT_mesh_gpu_instancing places the mesh 125 times on a 5 x 5 x 5 grid with TRANSLATION,
+/// ROTATION and SCALE. Every instance is stored, each transform is the node's times T * R * S of
+/// its entry (glm computes the expected matrix), and flattening gives the same 125 triangles.
+TEST(CompileInstancing, GltfGpuInstancingWithRotationAndScaleGivesAll125) {
+    const fs::path dir = test::temp_dir("instancing-gltf-125");
+    GpuInstances gpu;
+    std::vector<glm::mat4> expected;
+    const glm::mat4 node = glm::translate(glm::mat4(1.0f), glm::vec3(1.0f, 2.0f, 3.0f));
+    for (int i = 0; i < 125; ++i) {
+        const glm::vec3 t(2.5f * (i % 5), 2.5f * (i / 5 % 5), 2.5f * (i / 25));
+        const glm::quat q = glm::angleAxis(glm::radians(9.0f * i), glm::normalize(glm::vec3(1.0f, 0.5f + i % 3, 0.25f)));
+        const glm::vec3 sc(1.0f + 0.008f * i, 1.0f + 0.004f * (124 - i), 1.5f);
+        gpu.translations.insert(gpu.translations.end(), {t.x, t.y, t.z});
+        gpu.rotations.insert(gpu.rotations.end(), {q.x, q.y, q.z, q.w});
+        gpu.scales.insert(gpu.scales.end(), {sc.x, sc.y, sc.z});
+        expected.push_back(node * glm::translate(glm::mat4(1.0f), t) * glm::mat4_cast(q) * glm::scale(glm::mat4(1.0f), sc));
+    }
+    write_text(dir / "grid.gltf",
+               gltf_scene(R"([{"mesh": 0, "translation": [1, 2, 3], "extensions": {"EXT_mesh_gpu_instancing":
+                               {"attributes": {"TRANSLATION": 1, "ROTATION": 2, "SCALE": 3}}}}])",
+                          "[0]", gpu));
+    Compiled c;
+    compile(dir, gltf_object("grid.gltf"), true, c);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 125u);
+    EXPECT_EQ(c.report.effective_triangles, 125u);
+    // Instances are in world-tree order: match each to its entry by the translation column.
+    std::vector<bool> matched(expected.size(), false);
+    for (const format::Instance& inst : instances) {
+        size_t best = 0;
+        float best_d = std::numeric_limits<float>::max();
+        for (size_t k = 0; k < expected.size(); ++k) {
+            const glm::vec4& col = expected[k][3];
+            const float d = std::fabs(inst.world_from_object[3] - col.x) + std::fabs(inst.world_from_object[7] - col.y) +
+                            std::fabs(inst.world_from_object[11] - col.z);
+            if (d < best_d) {
+                best_d = d;
+                best = k;
+            }
+        }
+        ASSERT_LT(best_d, 1e-4f);
+        EXPECT_FALSE(matched[best]) << "two instances with entry " << best << "'s transform";
+        matched[best] = true;
+        for (int r = 0; r < 3; ++r)
+            for (int col = 0; col < 4; ++col)
+                EXPECT_NEAR(inst.world_from_object[4 * r + col], expected[best][col][r], 1e-5f) << "entry " << best;
+    }
+    Compiled flat;
+    compile(dir, gltf_object("grid.gltf"), false, flat);
+    EXPECT_EQ(flat.report.stored_triangles, 125u);
     EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
 }
 
