@@ -92,6 +92,9 @@ void render_instancing_text(std::ostream& o, const Json& r) {
     if (!r.contains("instancing") || r["instancing"].is_null()) return;
     const Json& b = r["instancing"];
     const auto n = [](const Json& v) { return std::to_string(v.get<uint64_t>()); };
+    const auto count = [&](const Json& v, const char* noun) { // "1 triangle", "2 triangles"
+        return n(v) + ' ' + noun + (v.get<uint64_t>() == 1 ? "" : "s");
+    };
     const auto line = [&](const std::string& label, const std::string& value) {
         o << "  " << label << std::string(label.size() < 22 ? 22 - label.size() : 0, ' ') << value << '\n';
     };
@@ -109,8 +112,8 @@ void render_instancing_text(std::ostream& o, const Json& r) {
         char sah[32];
         std::snprintf(sah, sizeof(sah), "%.7g", row["sah"].get<double>());
         o << "    [" << n(row["index"]) << "] " << (row["name"].is_null() ? "-" : row["name"].get<std::string>()) << ": "
-          << n(row["triangles"]) << " triangles, " << n(row["instances"]) << " instances, " << n(row["nodes"])
-          << " nodes, depth " << n(row["depth"]) << ", SAH " << sah << '\n';
+          << count(row["triangles"], "triangle") << ", " << count(row["instances"], "instance") << ", "
+          << count(row["nodes"], "node") << ", depth " << n(row["depth"]) << ", SAH " << sah << '\n';
     }
 }
 

@@ -21,7 +21,7 @@ set_tests_properties(kiln_dump.sections PROPERTIES PASS_REGULAR_EXPRESSION "Sect
 set(KILN_GOLDEN_INSTANCED ${PROJECT_SOURCE_DIR}/tests/data/golden_instanced.kiln)
 add_test(NAME kiln_dump.instanced_text COMMAND kiln-dump ${KILN_GOLDEN_INSTANCED})
 set_tests_properties(kiln_dump.instanced_text PROPERTIES PASS_REGULAR_EXPRESSION
-    "BVH \\(world tree[^\n]*\n.*leaves +3 \\(1 triangle, 1 analytic, 1 instance\\).*Instancing\n +instances +3 \\(1 mirrored\\)\n +unique meshes +2 \\(Blas\\)\n +triangles +5 stored \\(2 world, 3 in Blas\\), 7 effective.*\\[0\\] quad\\.obj: 2 triangles, 2 instances, 3 nodes, depth 1, SAH 5\n +\\[1\\] triangle\\.ply: 1 triangles.*\\[1\\] inst 0 ")
+    "BVH \\(world tree[^\n]*\n.*leaves +3 \\(1 triangle, 1 analytic, 1 instance\\).*Instancing\n +instances +3 \\(1 mirrored\\)\n +unique meshes +2 \\(Blas\\)\n +triangles +5 stored \\(2 world, 3 in Blas\\), 7 effective.*\\[0\\] quad\\.obj: 2 triangles, 2 instances, 3 nodes, depth 1, SAH 5\n +\\[1\\] triangle\\.ply: 1 triangle, 1 instance, 1 node, depth 0.*\\[1\\] inst 0 ")
 add_test(NAME kiln_dump.instanced_json COMMAND kiln-dump ${KILN_GOLDEN_INSTANCED} --json)
 set_tests_properties(kiln_dump.instanced_json PROPERTIES PASS_REGULAR_EXPRESSION
     "\"instance_leaves\": 1,.*\"instancing\": {\n +\"instances\": 3,.*\"effective_triangles\": 7,.*\"kind\": \"instance_triangle\",\n +\"primitive\": 2,.*\"instance\": 0")
