@@ -30,6 +30,8 @@ set(KILN_COMPILER_SOURCES
     bvh_trace_layout.cpp
     bvh_wide.cpp
     compile.cpp
+    compile_cache.cpp
+    compile_cache_products.cpp
     emit.cpp
     emit_instances.cpp
     environment_import.cpp

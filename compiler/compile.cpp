@@ -1,6 +1,7 @@
 #include "compiler/compile.h"
 
 #include "compiler/bvh_builder.h"
+#include "compiler/compile_cache_products.h"
 #include "compiler/emit.h"
 #include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
@@ -12,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 
@@ -23,6 +25,16 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point start) {
     return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// The compile cache of `options`, or null (none asked for, or the folder is not usable: then a
+/// warning says so and the compile goes on without it).
+std::unique_ptr<CompileCache> open_cache(const CompileOptions& options, std::vector<std::string>& warnings) {
+    if (options.cache_dir.empty()) return nullptr;
+    std::string why;
+    std::unique_ptr<CompileCache> cache = CompileCache::open(options.cache_dir, options.cache_size_limit, why);
+    if (cache == nullptr) warnings.push_back(why);
+    return cache;
 }
 
 } // namespace
@@ -78,11 +90,20 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     }
     Clock::time_point t = Clock::now();
     SceneIR scene;
-    // Every return hands over the warnings gathered so far: on failure they often explain the error.
+    const std::unique_ptr<CompileCache> cache = open_cache(options, scene.warnings);
+    scene.cache = cache.get();
+    // Every return hands over the warnings gathered so far (on failure they often explain the
+    // error) and the cache's counts, after evicting what no longer fits.
     struct WarningsOut {
         SceneIR& scene;
         CompileReport& report;
         ~WarningsOut() {
+            if (scene.cache != nullptr) {
+                if (scene.cache->stats().total().stored > 0) scene.cache->evict();
+                report.cache_dir = scene.cache->dir();
+                report.cache = scene.cache->stats();
+                for (std::string& w : scene.cache->take_warnings()) scene.warnings.push_back(std::move(w));
+            }
             if (report.warnings.empty()) report.warnings = std::move(scene.warnings);
         }
     } warnings_out{scene, report};
@@ -93,7 +114,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     KILN_TRY(resolve_instancing(scene));
     for (const std::string& path : options.environments) {
         EnvironmentIR env;
-        KILN_TRY(load_environment_image(path, env, &scene.warnings));
+        KILN_TRY(cached_environment_image(scene.cache, path, env, &scene.warnings));
         scene.environments.push_back(std::move(env));
     }
     report.stage_seconds.emplace_back("parse + import", seconds_since(t));
@@ -117,12 +138,15 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
         return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
     }
     BvhBuildResult bvh;
-    KILN_TRY(build_bvh(scene.triangle_positions, scene.analytics, scene.instances, config, bvh));
+    KILN_TRY(cached_build_bvh(scene.cache, scene.triangle_positions, scene.analytics, scene.instances, config, bvh));
+    // The build time is the one field two compiles of the same scene differ in: reproducible
+    // builds (https://reproducible-builds.org/specs/source-date-epoch/) get 0 (format/SPEC.md).
+    if (std::getenv("SOURCE_DATE_EPOCH") != nullptr) bvh.info.build_seconds = 0.0f;
     report.stage_seconds.emplace_back("bvh build", seconds_since(t));
     std::vector<BvhBuildResult> blas_trees;
     if (!scene.meshes.empty()) {
         t = Clock::now();
-        KILN_TRY(build_blas_trees(scene, config, blas_trees));
+        KILN_TRY(cached_build_blas_trees(scene.cache, scene, config, blas_trees));
         report.stage_seconds.emplace_back("blas build", seconds_since(t));
     }
     if (options.bvh_epo) {
@@ -166,8 +190,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.bvh_triangle_refs = bvh.info.triangle_refs;
     report.bvh_build_seconds = bvh.info.build_seconds;
     report.file_bytes = file_bytes;
-    report.warnings = std::move(scene.warnings);
-    return Status::success();
+    return Status::success(); // warnings_out hands over the warnings and the cache's counts
 }
 
 } // namespace kiln::compiler

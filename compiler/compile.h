@@ -2,6 +2,7 @@
 /// \file
 /// The whole compile: read a scene, build the BVH, write the `.kiln`.
 
+#include "compiler/compile_cache.h"
 #include "format/status.h"
 
 #include <cstdint>
@@ -32,6 +33,10 @@ struct CompileOptions {
     /// `--instancing auto|off`: auto stores a mesh placed twice or more once (Blas + Instances);
     /// off flattens every placement into world-space triangles (compiler/instancing.h).
     bool instancing = true;
+    /// The compile cache folder (compiler/compile_cache.h); empty = no cache. kiln-compile fills
+    /// it from `--cache DIR`, else default_cache_dir(), and clears it for `--no-cache`.
+    std::string cache_dir;
+    uint64_t cache_size_limit = kDefaultCacheSizeLimit; ///< `--cache-size`, bytes
 };
 
 /// What a compile did, for `-v`.
@@ -57,6 +62,8 @@ struct CompileReport {
     uint64_t unique_meshes = 0;     ///< Blas entries: meshes stored once for their instances
     uint64_t stored_triangles = 0;  ///< triangle rows in the file (world + every Blas)
     uint64_t effective_triangles = 0; ///< triangles the scene shows: world + each instance's mesh
+    std::string cache_dir;           ///< the cache used, empty when none (off or not usable)
+    CacheStats cache;                ///< what the compile found in and stored to it
     std::vector<std::string> warnings;
     /// (stage name, seconds) in order.
     std::vector<std::pair<std::string, double>> stage_seconds;

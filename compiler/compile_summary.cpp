@@ -35,6 +35,26 @@ double build_rate_millions(const CompileReport& report) {
                          : 0.0;
 }
 
+double mib(uint64_t bytes) { return static_cast<double>(bytes) / (1024.0 * 1024.0); }
+
+/// The `cache` object of the --json summary: totals and the counts of each entry kind; null
+/// when the compile used no cache.
+nlohmann::ordered_json cache_json(const CompileReport& report) {
+    if (report.cache_dir.empty()) return nullptr;
+    const auto counts = [](const CacheCounts& c) {
+        return nlohmann::ordered_json{{"hits", c.hits},       {"misses", c.misses},         {"stored", c.stored},
+                                      {"rebuilt", c.rebuilt}, {"bytes_read", c.bytes_read}, {"bytes_written", c.bytes_written}};
+    };
+    nlohmann::ordered_json kinds = nlohmann::ordered_json::object();
+    for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k)
+        kinds[cache_kind_name(static_cast<CacheKind>(k))] = counts(report.cache.kinds[k]);
+    nlohmann::ordered_json out = {{"dir", report.cache_dir}};
+    out.update(counts(report.cache.total()));
+    out["evicted"] = report.cache.evicted;
+    out["kinds"] = kinds;
+    return out;
+}
+
 } // namespace
 
 double peak_rss_mib() {
@@ -78,6 +98,18 @@ void print_compile_details(const CompileOptions& options, const CompileReport& r
                  static_cast<unsigned long long>(report.unique_meshes),
                  static_cast<unsigned long long>(report.stored_triangles),
                  static_cast<unsigned long long>(report.effective_triangles));
+    if (report.cache_dir.empty()) {
+        std::fprintf(out, "  cache: none\n");
+    } else {
+        const CacheCounts c = report.cache.total();
+        std::fprintf(out,
+                     "  cache: %llu hits, %llu misses (%llu rebuilt), %llu stored (%.1f MiB), %.1f MiB read, "
+                     "%llu evicted, in %s\n",
+                     static_cast<unsigned long long>(c.hits), static_cast<unsigned long long>(c.misses),
+                     static_cast<unsigned long long>(c.rebuilt), static_cast<unsigned long long>(c.stored),
+                     mib(c.bytes_written), mib(c.bytes_read),
+                     static_cast<unsigned long long>(report.cache.evicted), report.cache_dir.c_str());
+    }
     std::fprintf(out, "  peak RSS %.1f MiB\n",
                  peak_rss_mib()); // the compiler's host memory high-water mark
 }
@@ -124,6 +156,7 @@ nlohmann::ordered_json compile_summary_json(const CompileOptions& options,
         {"stages", stages},
         {"total_seconds", total_seconds(report)},
         {"peak_rss_mib", peak_rss_mib()},
+        {"cache", cache_json(report)},
         {"warnings", report.warnings},
     };
 }

@@ -1,6 +1,7 @@
 #include "compiler/emit.h"
 
 #include "compiler/bvh_trace_layout.h"
+#include "compiler/compile_cache_products.h"
 #include "compiler/bvh_wide.h"
 #include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
@@ -289,7 +290,7 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     std::vector<uint8_t> environment_data;
     for (const EnvironmentIR& e : scene.environments) {
         BakedEnvironment baked;
-        KILN_TRY(bake_environment(e, baked));
+        KILN_TRY(cached_bake_environment(scene.cache, e, baked));
         format::EnvironmentMap map = baked.map;
         const uint64_t base = environment_data.size();
         for (uint32_t l = 0; l < map.mip_count; ++l) map.mip_offsets[l] += base;

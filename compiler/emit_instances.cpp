@@ -42,18 +42,23 @@ void transform_point(const float* m, const float* p, float* out) {
 
 } // namespace
 
-Status build_blas_trees(const SceneIR& scene, const BvhBuildConfig& config, std::vector<BvhBuildResult>& trees) {
+Status build_blas_trees(const SceneIR& scene, const BvhBuildConfig& config, std::vector<BvhBuildResult>& trees,
+                        const std::vector<uint8_t>* have) {
     const size_t n = scene.meshes.size();
-    trees.assign(n, BvhBuildResult{});
-    if (n == 1) return build_bvh(scene.meshes[0].triangles.positions, {}, config, trees[0]);
+    std::vector<size_t> todo;
+    for (size_t i = 0; i < n; ++i)
+        if (have == nullptr || (*have)[i] == 0) todo.push_back(i);
+    if (have == nullptr) trees.assign(n, BvhBuildResult{});
+    if (todo.size() == 1) return build_bvh(scene.meshes[todo[0]].triangles.positions, {}, config, trees[todo[0]]);
     uint32_t threads = config.threads != 0 ? config.threads : std::thread::hardware_concurrency();
-    threads = std::clamp<uint32_t>(threads, 1u, static_cast<uint32_t>(std::max<size_t>(n, 1)));
+    threads = std::clamp<uint32_t>(threads, 1u, static_cast<uint32_t>(std::max<size_t>(todo.size(), 1)));
     std::vector<std::string> errors(n);
     std::atomic<size_t> next{0};
     auto work = [&] {
         BvhBuildConfig one = config;
         one.threads = 1; // meshes in parallel, each on one thread
-        for (size_t i = next++; i < n; i = next++) {
+        for (size_t j = next++; j < todo.size(); j = next++) {
+            const size_t i = todo[j];
             const Status s = build_bvh(scene.meshes[i].triangles.positions, {}, one, trees[i]);
             if (!s.ok()) errors[i] = s.message();
         }

@@ -17,8 +17,11 @@
 namespace kiln::compiler {
 
 /// One tree per scene.meshes entry, with `config` (SBVH may duplicate triangles inside a Blas).
-/// Several meshes build at once, one thread each; a single mesh gets every thread.
-Status build_blas_trees(const SceneIR& scene, const BvhBuildConfig& config, std::vector<BvhBuildResult>& trees);
+/// Several meshes build at once, one thread each; a single mesh gets every thread. With `have`,
+/// the trees of meshes where (*have)[i] != 0 are already in `trees` (from the compile cache) and
+/// only the others are built.
+Status build_blas_trees(const SceneIR& scene, const BvhBuildConfig& config, std::vector<BvhBuildResult>& trees,
+                        const std::vector<uint8_t>* have = nullptr);
 
 /// Appends every mesh's triangles (in its tree's leaf order) after the world's in scene's arrays,
 /// and fills `blas` with each one's range, bounds and depth (tree roots and names are set by

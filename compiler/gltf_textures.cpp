@@ -1,5 +1,6 @@
 #include "compiler/gltf_textures.h"
 
+#include "compiler/compile_cache_products.h"
 #include "compiler/mesh_builder.h"
 
 #include <algorithm>
@@ -91,8 +92,9 @@ bool capture_image(tinygltf::Image*, const int image_index, std::string*, std::s
     return true;
 }
 
-TextureImporter::TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images)
-    : path_(path), model_(model), images_(images), decoded_(model.images.size()),
+TextureImporter::TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images,
+                                 CompileCache* cache)
+    : path_(path), model_(model), images_(images), cache_(cache), decoded_(model.images.size()),
       decoded_done_(model.images.size(), 0) {}
 
 Status TextureImporter::decoded(int image, const std::string& where, const DecodedImage*& out) {
@@ -106,7 +108,7 @@ Status TextureImporter::decoded(int image, const std::string& where, const Decod
                                          : (std::filesystem::path(path_).parent_path() / img.uri).string();
             return Status::error(at + ": cannot read image file '" + file + "' (used by " + where + ")");
         }
-        KILN_TRY(decode_image(images_.bytes[i], name_hint(img, image), at, decoded_[i]));
+        KILN_TRY(cached_decode_image(cache_, images_.bytes[i], name_hint(img, image), at, decoded_[i]));
         decoded_done_[i] = 1;
     }
     out = &decoded_[i];

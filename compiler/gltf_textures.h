@@ -35,7 +35,9 @@ Status texture_transform(const tinygltf::ExtensionMap& extensions, const std::st
 /// Resolves a glTF file's material textures into SceneIR textures.
 class TextureImporter {
   public:
-    TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images);
+    /// Images are decoded through `cache` when it is not null (compiler/compile_cache_products.h).
+    TextureImporter(const std::string& path, const tinygltf::Model& model, const ImageBytes& images,
+                    CompileCache* cache = nullptr);
 
     /// Sets the texture ids, their uv sets (`uv_sets`) and normal_scale of `material` from glTF
     /// material `index`.
@@ -58,6 +60,7 @@ class TextureImporter {
     const std::string& path_;
     const tinygltf::Model& model_;
     const ImageBytes& images_;
+    CompileCache* cache_;
     std::vector<DecodedImage> decoded_;
     std::vector<uint8_t> decoded_done_;
 };

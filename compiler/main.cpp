@@ -1,6 +1,7 @@
 /// kiln-compile: course-dialect JSON scene (+ glTF/OBJ/PLY meshes) -> one packed .kiln file.
 
 #include "compiler/compile.h"
+#include "compiler/compile_cache.h"
 #include "compiler/compile_summary.h"
 #include "format/file_kind.h"
 #include "format/kiln_format.h"
@@ -13,6 +14,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -93,6 +95,41 @@ kiln::Status check_paths(const kiln::compiler::CompileOptions& options) {
     return kiln::Status::success();
 }
 
+/// `--cache-info`: the cache folder's entries by kind, sizes and limit, on `out`.
+int print_cache_info(const std::string& dir, uint64_t size_limit, std::FILE* out) {
+    using namespace kiln::compiler;
+    if (dir.empty()) {
+        std::fprintf(stderr, "kiln-compile: --cache-info: no cache folder (set --cache DIR, KILN_CACHE_DIR or HOME)\n");
+        return 1;
+    }
+    CacheInfo info;
+    if (const kiln::Status s = read_cache_info(dir, info); !s.ok()) {
+        std::fprintf(stderr, "error: %s\n", s.message().c_str());
+        return 1;
+    }
+    const auto mib = [](uint64_t b) { return static_cast<double>(b) / (1024.0 * 1024.0); };
+    std::fprintf(out, "compile cache %s (format v%u)\n", dir.c_str(), kCacheFormatVersion);
+    std::fprintf(out, "  %llu entries, %.1f MiB of a %.1f MiB limit\n",
+                 static_cast<unsigned long long>(info.total_entries), mib(info.total_bytes), mib(size_limit));
+    for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k)
+        std::fprintf(out, "  %-14s %6llu entries %10.1f MiB\n", cache_kind_name(static_cast<CacheKind>(k)),
+                     static_cast<unsigned long long>(info.entries[k]), mib(info.bytes[k]));
+    if (info.total_entries > 0) {
+        const auto age = [](int64_t unix_seconds) {
+            return static_cast<double>(std::time(nullptr) - unix_seconds) / 3600.0;
+        };
+        std::fprintf(out, "  last used %.1f h ago (newest) to %.1f h ago (oldest)\n", age(info.newest_unix),
+                     age(info.oldest_unix));
+    }
+    if (info.temporary_files > 0)
+        std::fprintf(out, "  %llu temporary files (compiles running, or killed ones: removed after an hour)\n",
+                     static_cast<unsigned long long>(info.temporary_files));
+    if (info.other_versions > 0)
+        std::fprintf(out, "  %llu folders of other cache format versions (not used; safe to delete)\n",
+                     static_cast<unsigned long long>(info.other_versions));
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -134,6 +171,17 @@ int main(int argc, char** argv) {
     std::string max_memory;
     app.add_option("--max-memory", max_memory,
                    "host memory bound, e.g. 4G or 512M (RLIMIT_DATA): past it the compile fails cleanly");
+    std::string cache_dir;
+    bool no_cache = false;
+    bool cache_info = false;
+    std::string cache_size;
+    app.add_option("--cache", cache_dir,
+                   "compile cache folder: imported images, mip chains, environment tables and BVH trees are "
+                   "reused from it (default: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else ~/.cache/kiln)");
+    app.add_flag("--no-cache", no_cache, "compute everything; read and write no compile cache");
+    app.add_option("--cache-size", cache_size,
+                   "compile cache size limit, e.g. 4G (default) or 500M: least recently used entries go first");
+    app.add_flag("--cache-info", cache_info, "print what the compile cache folder holds, compile nothing");
     app.add_flag("-v,--verbose", verbose, "print stage timings and counts");
     app.add_flag("--json", json,
                  "print a JSON summary (schema kiln-compile/1, docs/kiln-compile.md) on stdout, also on failure");
@@ -147,6 +195,26 @@ int main(int argc, char** argv) {
     }
     options.wide_bvh = !no_wide_bvh;
     options.instancing = instancing == "auto";
+    if (!cache_size.empty()) {
+        options.cache_size_limit = parse_size(cache_size);
+        if (options.cache_size_limit == 0) {
+            std::fprintf(stderr, "kiln-compile: --cache-size %s: not a size (e.g. 4G, 500M, 1000000)\n",
+                         cache_size.c_str());
+            return 2;
+        }
+    }
+    if (no_cache && (!cache_dir.empty() || cache_info)) {
+        std::fprintf(stderr, "kiln-compile: --no-cache contradicts --cache and --cache-info\n");
+        return 2;
+    }
+    options.cache_dir = no_cache ? std::string() : !cache_dir.empty() ? cache_dir : kiln::compiler::default_cache_dir();
+    if (cache_info) {
+        if (!options.input.empty()) {
+            std::fprintf(stderr, "kiln-compile: --cache-info compiles nothing; give no scene\n");
+            return 2;
+        }
+        return print_cache_info(options.cache_dir, options.cache_size_limit, stdout);
+    }
     if (options.input.empty()) {
         std::fprintf(stderr, "kiln-compile: no scene given (see --help)\n");
         return 2;

@@ -476,7 +476,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     out.triangle_positions.reserve(out.triangle_positions.size() + expected / 3 + 1);
     out.triangle_attributes.reserve(out.triangle_attributes.size() + expected / 3 + 1);
 
-    gltf::TextureImporter textures(path, model, image_bytes);
+    gltf::TextureImporter textures(path, model, image_bytes, out.cache);
     std::vector<uint32_t> material_map(model.materials.size(), format::kNone);
     uint32_t default_material = format::kNone;
     uint32_t skipped_primitives = 0;

@@ -15,6 +15,8 @@
 
 namespace kiln::compiler {
 
+class CompileCache;
+
 struct MaterialIR {
     std::string name;
     format::Material material{}; ///< string ids and texture ids are filled in by the emitter
@@ -137,6 +139,10 @@ struct SceneIR {
     /// world bounds, flags, material override and object set; `blas` indexes `meshes`.
     std::vector<MeshIR> meshes;
     std::vector<format::Instance> instances;
+
+    /// The compile cache (compiler/compile_cache.h) the importers and the emitter go through, or
+    /// null: every product is computed.
+    CompileCache* cache = nullptr;
 
     std::vector<std::string> warnings;
 };

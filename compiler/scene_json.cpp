@@ -3,6 +3,7 @@
 
 #include "compiler/scene_json.h"
 
+#include "compiler/compile_cache_products.h"
 #include "compiler/environment_import.h"
 #include "compiler/json_reader.h"
 #include "compiler/mesh_builder.h"
@@ -710,7 +711,7 @@ Status Loader::environment(const Json& v, const std::string& ptr) {
     }
     std::string path;
     KILN_TRY(resolve(rel, path_p, "environment map", {".hdr", ".exr"}, path));
-    if (const Status s = load_environment_image(path, env, &out.warnings); !s.ok())
+    if (const Status s = cached_environment_image(out.cache, path, env, &out.warnings); !s.ok())
         return ctx.error(path_p, s.message());
     env.scene_default = true;
     out.environments.insert(out.environments.begin(), std::move(env));

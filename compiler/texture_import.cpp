@@ -1,6 +1,6 @@
 #include "compiler/texture_import.h"
 
-#include "compiler/texture_mips.h"
+#include "compiler/compile_cache_products.h"
 #include "format/checksum.h"
 
 #include <algorithm>
@@ -27,7 +27,8 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
     t.name = request.name;
     t.source_file = request.source_file;
     t.hash = hash;
-    if (const Status s = build_mip_chain(image.rgba, image.width, image.height, request.format, t); !s.ok())
+    if (const Status s = cached_mip_chain(scene.cache, image.rgba, image.width, image.height, request.format, t);
+        !s.ok())
         return Status::error(request.name + ": " + s.message());
     t.info.wrap_s = key[3];
     t.info.wrap_t = key[4];

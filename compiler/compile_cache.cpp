@@ -1,0 +1,391 @@
+#include "compiler/compile_cache.h"
+
+#include "format/checksum.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace kiln::compiler {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'C', 'H', '1'};
+constexpr const char* kKindNames[] = {"world-tree", "blas-tree", "texture-image", "texture-mips", "env-image",
+                                      "env-tables"};
+static_assert(std::size(kKindNames) == static_cast<size_t>(CacheKind::Count));
+/// Temporary files older than this belong to a compile that was killed: evict() removes them.
+constexpr auto kStaleTemporary = std::chrono::hours(1);
+
+/// The fixed header in front of every entry's payload.
+struct EntryHeader {
+    char magic[8];
+    uint32_t format_version;
+    uint32_t kind;
+    uint64_t key_lo, key_hi;
+    uint64_t payload_size;
+    uint64_t payload_hash; ///< xxHash64 of the payload
+    uint64_t header_hash;  ///< xxHash64 of the fields above
+};
+static_assert(sizeof(EntryHeader) == 56);
+
+uint64_t header_hash(const EntryHeader& h) { return format::xxhash64(&h, offsetof(EntryHeader, header_hash)); }
+
+std::string version_folder() {
+    std::string name = std::to_string(kCacheFormatVersion);
+    name.insert(name.begin(), 'v'); // not "v" + ...: g++ 12 warns falsely (-Wrestrict) on that
+    return name;
+}
+
+/// The compiler's build id: a hash of the running executable's bytes, so any rebuild (a changed
+/// builder, importer or filter) gets fresh keys even when KILN_VERSION stays the same.
+uint64_t build_id() {
+    static const uint64_t id = [] {
+        std::ifstream exe("/proc/self/exe", std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(exe)), std::istreambuf_iterator<char>());
+        const std::string fallback = std::string(KILN_VERSION) + " " + __DATE__ + " " + __TIME__;
+        return bytes.empty() ? format::xxhash64(fallback.data(), fallback.size())
+                             : format::xxhash64(bytes.data(), bytes.size());
+    }();
+    return id;
+}
+
+/// A name no other process or thread uses for its temporary file.
+std::string temporary_name(const CacheKey& key) {
+    static std::atomic<uint64_t> counter{0};
+    return key.hex() + "." + std::to_string(::getpid()) + "." + std::to_string(counter++) + ".tmp";
+}
+
+bool write_all(int fd, const void* data, size_t size) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    while (size > 0) {
+        const ssize_t n = ::write(fd, p, size);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        p += n;
+        size -= static_cast<size_t>(n);
+    }
+    return true;
+}
+
+/// Reads the whole of `path`; false when it cannot be opened (a miss).
+bool read_file(const std::string& path, std::vector<uint8_t>& out) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    struct stat st {};
+    bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+    if (ok) {
+        out.resize(static_cast<size_t>(st.st_size));
+        size_t done = 0;
+        while (done < out.size()) {
+            const ssize_t n = ::read(fd, out.data() + done, out.size() - done);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) break;
+            done += static_cast<size_t>(n);
+        }
+        out.resize(done); // shorter than stat said: the header check reports the truncation
+    }
+    ::close(fd);
+    return ok;
+}
+
+int64_t mtime_of(const fs::directory_entry& e) {
+    struct stat st {};
+    return ::stat(e.path().c_str(), &st) == 0 ? static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec
+                                               : 0;
+}
+
+} // namespace
+
+const char* cache_kind_name(CacheKind kind) {
+    const size_t k = static_cast<size_t>(kind);
+    return k < std::size(kKindNames) ? kKindNames[k] : "unknown";
+}
+
+std::string default_cache_dir() {
+    const auto env = [](const char* name) {
+        const char* v = std::getenv(name);
+        return v != nullptr ? std::string(v) : std::string();
+    };
+    if (std::string d = env("KILN_CACHE_DIR"); !d.empty()) return d;
+    if (std::string d = env("XDG_CACHE_HOME"); !d.empty()) return (fs::path(d) / "kiln").string();
+    if (std::string d = env("HOME"); !d.empty()) return (fs::path(d) / ".cache" / "kiln").string();
+    return {};
+}
+
+std::string CacheKey::hex() const {
+    char text[33];
+    std::snprintf(text, sizeof(text), "%016llx%016llx", static_cast<unsigned long long>(hi),
+                  static_cast<unsigned long long>(lo));
+    return text;
+}
+
+CacheKeyBuilder::CacheKeyBuilder(CacheKind kind) {
+    value(kCacheFormatVersion);
+    text(KILN_VERSION);
+    value(build_id());
+    value(kind);
+}
+
+CacheKeyBuilder& CacheKeyBuilder::raw(const void* data, size_t size) {
+    material_.append(static_cast<const char*>(data), size);
+    return *this;
+}
+
+CacheKeyBuilder& CacheKeyBuilder::text(std::string_view s) {
+    value(uint64_t{s.size()});
+    return raw(s.data(), s.size());
+}
+
+CacheKeyBuilder& CacheKeyBuilder::bytes(const void* data, size_t size) {
+    value(uint64_t{size});
+    return value(format::xxhash64(data, size));
+}
+
+CacheKey CacheKeyBuilder::key() const {
+    // Two independently seeded hashes of the same material: a 128-bit name.
+    return {format::xxhash64(material_.data(), material_.size(), 0x6b696c6e),
+            format::xxhash64(material_.data(), material_.size(), 0x63616368)};
+}
+
+void PayloadWriter::append(const void* data, size_t size) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    bytes_.insert(bytes_.end(), p, p + size);
+}
+
+bool PayloadReader::take(void* out, size_t size) {
+    if (size > bytes_.size() - offset_) return false;
+    if (size != 0) std::memcpy(out, bytes_.data() + offset_, size);
+    offset_ += size;
+    return true;
+}
+
+CacheCounts CacheStats::total() const {
+    CacheCounts t;
+    for (const CacheCounts& c : kinds) {
+        t.hits += c.hits;
+        t.misses += c.misses;
+        t.stored += c.stored;
+        t.rebuilt += c.rebuilt;
+        t.bytes_read += c.bytes_read;
+        t.bytes_written += c.bytes_written;
+    }
+    return t;
+}
+
+std::unique_ptr<CompileCache> CompileCache::open(const std::string& dir, uint64_t size_limit, std::string& why) {
+    std::error_code ec;
+    const fs::path root = fs::path(dir) / version_folder();
+    for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
+        fs::create_directories(root / kKindNames[k], ec);
+        if (ec) {
+            why = "cannot use the compile cache " + dir + " (" + ec.message() + "); compiling without it";
+            return nullptr;
+        }
+    }
+    fs::create_directories(root / "tmp", ec);
+    if (ec || ::access(root.c_str(), W_OK) != 0) {
+        why = "cannot write to the compile cache " + dir + "; compiling without it";
+        return nullptr;
+    }
+    return std::unique_ptr<CompileCache>(new CompileCache(dir, size_limit));
+}
+
+std::string CompileCache::entry_path(CacheKind kind, const CacheKey& key) const {
+    return (fs::path(dir_) / version_folder() / cache_kind_name(kind) / (key.hex() + ".entry")).string();
+}
+
+void CompileCache::warn_once(const std::string& message) {
+    if (write_warned_) return;
+    write_warned_ = true;
+    warnings_.push_back(message);
+}
+
+void CompileCache::bad_entry(CacheKind kind, const CacheKey& key, const std::string& why) {
+    const std::string path = entry_path(kind, key);
+    ::unlink(path.c_str()); // another compile may have removed or replaced it already
+    std::lock_guard lock(mutex_);
+    CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
+    ++c.rebuilt;
+    warnings_.push_back("compile cache entry " + path + " is " + why + "; removed and rebuilt");
+}
+
+bool CompileCache::load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload) {
+    const std::string path = entry_path(kind, key);
+    std::vector<uint8_t> file;
+    const bool found = read_file(path, file);
+    {
+        std::lock_guard lock(mutex_);
+        ++stats_.kinds[static_cast<size_t>(kind)].misses; // undone below on a hit
+    }
+    if (!found) return false;
+    EntryHeader h{};
+    std::string why;
+    if (file.size() < sizeof(EntryHeader)) {
+        why = "truncated (" + std::to_string(file.size()) + " bytes, shorter than its header)";
+    } else {
+        std::memcpy(&h, file.data(), sizeof(h));
+        if (std::memcmp(h.magic, kMagic, sizeof(kMagic)) != 0 || h.header_hash != header_hash(h))
+            why = "corrupt (bad header)";
+        else if (h.format_version != kCacheFormatVersion || h.kind != static_cast<uint32_t>(kind) || h.key_lo != key.lo ||
+                 h.key_hi != key.hi)
+            why = "another entry's (its header names another key, kind or version)";
+        else if (h.payload_size != file.size() - sizeof(EntryHeader))
+            why = "truncated (" + std::to_string(file.size() - sizeof(EntryHeader)) + " of " +
+                  std::to_string(h.payload_size) + " payload bytes)";
+        else if (format::xxhash64(file.data() + sizeof(EntryHeader), h.payload_size) != h.payload_hash)
+            why = "corrupt (its payload checksum does not match)";
+    }
+    if (!why.empty()) {
+        bad_entry(kind, key, why);
+        return false;
+    }
+    payload.assign(file.begin() + sizeof(EntryHeader), file.end());
+    ::utimensat(AT_FDCWD, path.c_str(), nullptr, 0); // least recently used: a hit is a use
+    std::lock_guard lock(mutex_);
+    CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
+    --c.misses;
+    ++c.hits;
+    c.bytes_read += file.size();
+    return true;
+}
+
+void CompileCache::reject(CacheKind kind, const CacheKey& key, const std::string& why) {
+    {
+        std::lock_guard lock(mutex_);
+        CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
+        --c.hits;
+        ++c.misses;
+    }
+    bad_entry(kind, key, why);
+}
+
+void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const uint8_t> payload) {
+    if (payload.size() + sizeof(EntryHeader) > size_limit_) return; // it would evict everything, itself too
+    EntryHeader h{};
+    std::memcpy(h.magic, kMagic, sizeof(kMagic));
+    h.format_version = kCacheFormatVersion;
+    h.kind = static_cast<uint32_t>(kind);
+    h.key_lo = key.lo;
+    h.key_hi = key.hi;
+    h.payload_size = payload.size();
+    h.payload_hash = format::xxhash64(payload.data(), payload.size());
+    h.header_hash = header_hash(h);
+    // The temporary file is in the cache folder, on the entry's file system, so the rename is
+    // atomic: readers see the old entry, no entry or the whole new one, never a partial file.
+    // No fsync: an entry torn by a crash fails its checksum and is rebuilt.
+    const std::string temp = (fs::path(dir_) / version_folder() / "tmp" / temporary_name(key)).string();
+    const std::string path = entry_path(kind, key);
+    const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    bool ok = fd >= 0;
+    if (ok) {
+        ok = write_all(fd, &h, sizeof(h)) && write_all(fd, payload.data(), payload.size());
+        ok = ::close(fd) == 0 && ok;
+        ok = ok && ::rename(temp.c_str(), path.c_str()) == 0;
+        if (!ok) ::unlink(temp.c_str());
+    }
+    std::lock_guard lock(mutex_);
+    if (!ok) {
+        warn_once("cannot write to the compile cache " + dir_ + " (" + std::strerror(errno) +
+                  "); this compile's products are not cached");
+        return;
+    }
+    CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
+    ++c.stored;
+    c.bytes_written += sizeof(h) + payload.size();
+}
+
+void CompileCache::evict() {
+    struct Entry {
+        int64_t mtime;
+        uint64_t size;
+        fs::path path;
+    };
+    std::vector<Entry> entries;
+    uint64_t total = 0;
+    std::error_code ec;
+    const fs::path root = fs::path(dir_) / version_folder();
+    for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
+        for (const fs::directory_entry& e : fs::directory_iterator(root / kKindNames[k], ec)) {
+            std::error_code size_ec;
+            const uint64_t size = e.file_size(size_ec);
+            if (size_ec) continue; // removed meanwhile by another compile
+            entries.push_back({mtime_of(e), size, e.path()});
+            total += size;
+        }
+    }
+    const auto now = std::chrono::system_clock::now();
+    for (const fs::directory_entry& e : fs::directory_iterator(root / "tmp", ec)) {
+        const int64_t age_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count() -
+                               mtime_of(e);
+        if (age_ns > std::chrono::duration_cast<std::chrono::nanoseconds>(kStaleTemporary).count())
+            fs::remove(e.path(), ec);
+    }
+    if (total <= size_limit_) return;
+    std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.mtime < b.mtime; });
+    uint64_t removed = 0;
+    for (const Entry& e : entries) {
+        if (total <= size_limit_) break;
+        fs::remove(e.path, ec); // ENOENT: another compile evicted it first; the size is gone all the same
+        total -= e.size;
+        ++removed;
+    }
+    std::lock_guard lock(mutex_);
+    stats_.evicted += removed;
+}
+
+CacheStats CompileCache::stats() const {
+    std::lock_guard lock(mutex_);
+    return stats_;
+}
+
+std::vector<std::string> CompileCache::take_warnings() {
+    std::lock_guard lock(mutex_);
+    return std::exchange(warnings_, {});
+}
+
+Status read_cache_info(const std::string& dir, CacheInfo& out) {
+    out = CacheInfo{};
+    out.dir = dir;
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) return Status::success();
+    if (!fs::is_directory(dir, ec)) return Status::error(dir + ": the compile cache is not a folder");
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+        const std::string name = e.path().filename().string();
+        if (e.is_directory(ec) && name.size() > 1 && name[0] == 'v' && name != version_folder()) ++out.other_versions;
+    }
+    const fs::path root = fs::path(dir) / version_folder();
+    for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
+        for (const fs::directory_entry& e : fs::directory_iterator(root / kKindNames[k], ec)) {
+            std::error_code size_ec;
+            const uint64_t size = e.file_size(size_ec);
+            if (size_ec) continue;
+            ++out.entries[k];
+            out.bytes[k] += size;
+            const int64_t seconds = mtime_of(e) / 1000000000;
+            out.oldest_unix = out.total_entries == 0 ? seconds : std::min(out.oldest_unix, seconds);
+            out.newest_unix = std::max(out.newest_unix, seconds);
+            ++out.total_entries;
+            out.total_bytes += size;
+        }
+    }
+    for (const fs::directory_entry& e : fs::directory_iterator(root / "tmp", ec)) {
+        (void)e;
+        ++out.temporary_files;
+    }
+    return Status::success();
+}
+
+} // namespace kiln::compiler

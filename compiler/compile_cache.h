@@ -1,0 +1,196 @@
+#pragma once
+/// \file
+/// The compile cache (issue 18, incremental recompile): the expensive products of a compile (a BVH
+/// tree, a decoded image, a texture's mip chain, an environment map's texels and sampling tables)
+/// stored on disk under a 128-bit hash of everything they depend on, and reused when a later
+/// compile asks for the same key. docs/kiln-compile.md ("Compile cache") describes the layout.
+///
+/// Safety: an entry is written to a temporary file in the cache folder and renamed into place, so
+/// readers see a whole entry or none; every entry starts with a header (magic, cache format
+/// version, kind, key, payload size, payload hash, header hash) checked before its payload is
+/// used. A bad entry is removed and rebuilt with a warning. Concurrent compiles on one folder only
+/// ever rename whole files over each other (same key, same bytes). The folder is kept under a
+/// size limit by removing the least recently used entries (a hit refreshes an entry's mtime).
+
+#include "format/status.h"
+
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <vector>
+
+namespace kiln::compiler {
+
+/// Bumped whenever an entry's payload layout changes: part of every key and of the folder name.
+inline constexpr uint32_t kCacheFormatVersion = 1;
+
+/// `--cache-size` default: 4 GiB.
+inline constexpr uint64_t kDefaultCacheSizeLimit = uint64_t{4} << 30;
+
+/// What a cache entry holds (its subfolder under the cache's version folder).
+enum class CacheKind : uint32_t {
+    WorldTree = 0,         ///< the world BVH (BvhBuildResult) over the world geometry
+    BlasTree = 1,          ///< one unique mesh's BVH (BvhBuildResult)
+    TextureImage = 2,      ///< an encoded image decoded to RGBA8
+    TextureMips = 3,       ///< the mip levels below level 0 of an RGBA8 texture
+    EnvironmentImage = 4,  ///< an HDR file decoded to RGB float texels
+    EnvironmentTables = 5, ///< an environment's mip chain and sampling CDFs (BakedEnvironment)
+    Count = 6,
+};
+
+/// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables".
+const char* cache_kind_name(CacheKind kind);
+
+/// The folder used when `--cache` is not given: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else
+/// $HOME/.cache/kiln; empty when none of them is set.
+std::string default_cache_dir();
+
+struct CacheKey {
+    uint64_t lo = 0, hi = 0;
+    std::string hex() const; ///< 32 hex digits, the entry's file name
+};
+
+/// Gathers what an entry depends on. Every key starts with the cache format version, the
+/// compiler's version and its build id (a hash of the running executable), so an upgraded or
+/// rebuilt compiler never reads entries of another one. Large inputs go in by hash (`bytes`).
+class CacheKeyBuilder {
+  public:
+    explicit CacheKeyBuilder(CacheKind kind);
+    /// Appends `size` bytes verbatim (small settings).
+    CacheKeyBuilder& raw(const void* data, size_t size);
+    template <class T> CacheKeyBuilder& value(const T& v) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        return raw(&v, sizeof(T));
+    }
+    CacheKeyBuilder& text(std::string_view s);
+    /// Appends the size and the xxHash64 of `size` bytes (file contents, geometry arrays).
+    CacheKeyBuilder& bytes(const void* data, size_t size);
+    template <class T> CacheKeyBuilder& array(std::span<const T> a) { return bytes(a.data(), a.size_bytes()); }
+    CacheKey key() const;
+
+  private:
+    std::string material_;
+};
+
+/// An entry's payload: trivially copyable values and arrays, each array prefixed by its count.
+class PayloadWriter {
+  public:
+    template <class T> void value(const T& v) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        append(&v, sizeof(T));
+    }
+    template <class T> void array(std::span<const T> a) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        value(uint64_t{a.size()});
+        append(a.data(), a.size_bytes());
+    }
+    template <class T> void array(const std::vector<T>& a) { array(std::span<const T>(a)); }
+    const std::vector<uint8_t>& bytes() const { return bytes_; }
+
+  private:
+    void append(const void* data, size_t size);
+    std::vector<uint8_t> bytes_;
+};
+
+/// Reads what PayloadWriter wrote, in the same order; every read checks the remaining size, and
+/// false means the payload does not have the expected shape (the caller rebuilds).
+class PayloadReader {
+  public:
+    explicit PayloadReader(std::span<const uint8_t> bytes) : bytes_(bytes) {}
+    template <class T> bool value(T& v) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        return take(&v, sizeof(T));
+    }
+    template <class T> bool array(std::vector<T>& a, uint64_t max_count = UINT64_MAX) {
+        uint64_t n = 0;
+        if (!value(n) || n > max_count || n > (bytes_.size() - offset_) / sizeof(T)) return false;
+        a.resize(static_cast<size_t>(n));
+        return take(a.data(), static_cast<size_t>(n) * sizeof(T));
+    }
+    /// The whole payload was read.
+    bool done() const { return offset_ == bytes_.size(); }
+
+  private:
+    bool take(void* out, size_t size);
+    std::span<const uint8_t> bytes_;
+    size_t offset_ = 0;
+};
+
+/// Per kind: what one compile did with the cache.
+struct CacheCounts {
+    uint64_t hits = 0;
+    uint64_t misses = 0;
+    uint64_t stored = 0;
+    uint64_t rebuilt = 0; ///< misses where a bad entry was found and removed
+    uint64_t bytes_read = 0;
+    uint64_t bytes_written = 0;
+};
+
+struct CacheStats {
+    CacheCounts kinds[static_cast<size_t>(CacheKind::Count)];
+    uint64_t evicted = 0; ///< entries removed to stay under the size limit
+    CacheCounts total() const;
+};
+
+/// One compile's handle on the cache folder. Thread-safe.
+class CompileCache {
+  public:
+    /// Opens `dir` (created when missing) with a size limit in bytes. On failure returns null and
+    /// sets `why`: the compile then goes on without a cache.
+    static std::unique_ptr<CompileCache> open(const std::string& dir, uint64_t size_limit, std::string& why);
+
+    /// The payload stored under `key`, after checking the entry's header and payload hash. A
+    /// missing entry is a miss; a bad one is removed, counted as rebuilt and warned about.
+    bool load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload);
+
+    /// The caller found a payload that passed the checks but did not parse: removed and warned
+    /// about like a bad entry (the hit becomes a rebuild).
+    void reject(CacheKind kind, const CacheKey& key, const std::string& why);
+
+    /// Stores `payload` under `key` atomically (temporary file + rename). Failures warn once and
+    /// leave the compile alone.
+    void store(CacheKind kind, const CacheKey& key, std::span<const uint8_t> payload);
+
+    /// Removes the least recently used entries (oldest mtime first) until the folder is under
+    /// the size limit, and temporary files left by killed compiles. Run at the end of a compile.
+    void evict();
+
+    CacheStats stats() const;
+    /// The warnings so far (bad entries, failed writes), emptied.
+    std::vector<std::string> take_warnings();
+    const std::string& dir() const { return dir_; }
+
+  private:
+    CompileCache(std::string dir, uint64_t size_limit) : dir_(std::move(dir)), size_limit_(size_limit) {}
+    std::string entry_path(CacheKind kind, const CacheKey& key) const;
+    void bad_entry(CacheKind kind, const CacheKey& key, const std::string& why);
+    void warn_once(const std::string& message);
+
+    std::string dir_;      ///< the cache folder as given
+    uint64_t size_limit_;
+    mutable std::mutex mutex_;
+    CacheStats stats_;
+    std::vector<std::string> warnings_;
+    bool write_warned_ = false;
+};
+
+/// What `kiln-compile --cache-info` prints: the entries of the current cache format by kind.
+struct CacheInfo {
+    std::string dir;
+    uint64_t entries[static_cast<size_t>(CacheKind::Count)] = {};
+    uint64_t bytes[static_cast<size_t>(CacheKind::Count)] = {};
+    uint64_t total_entries = 0, total_bytes = 0;
+    uint64_t temporary_files = 0;
+    uint64_t other_versions = 0; ///< folders of other cache format versions (not counted above)
+    int64_t oldest_unix = 0, newest_unix = 0; ///< entry mtimes (0 without entries)
+};
+
+/// Scans `dir` (a missing folder is an empty cache).
+Status read_cache_info(const std::string& dir, CacheInfo& out);
+
+} // namespace kiln::compiler

@@ -1,0 +1,229 @@
+#include "compiler/compile_cache_products.h"
+
+#include "compiler/emit_instances.h"
+#include "compiler/texture_mips.h"
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+namespace kiln::compiler {
+
+namespace {
+
+/// Every BvhBuildConfig field that shapes the tree (threads does not).
+void add_config(CacheKeyBuilder& k, const BvhBuildConfig& c) {
+    k.value(c.builder).value(c.bin_count).value(c.max_leaf_size).value(c.traversal_cost).value(c.intersection_cost);
+    k.value(c.sbvh_alpha).value(c.sbvh_max_duplication);
+}
+
+/// The world bounds of each primitive, all the builder reads of analytics and instances.
+template <class T> std::vector<float> world_bounds(std::span<const T> prims) {
+    std::vector<float> out;
+    out.reserve(prims.size() * 6);
+    for (const T& p : prims) {
+        out.insert(out.end(), p.bounds_min, p.bounds_min + 3);
+        out.insert(out.end(), p.bounds_max, p.bounds_max + 3);
+    }
+    return out;
+}
+
+std::vector<uint8_t> tree_payload(const BvhBuildResult& t) {
+    PayloadWriter w;
+    w.value(t.info);
+    w.array(t.nodes);
+    w.array(t.triangle_order);
+    w.array(t.analytic_order);
+    w.array(t.instance_order);
+    return w.bytes();
+}
+
+bool parse_tree(std::span<const uint8_t> payload, BvhBuildResult& t) {
+    PayloadReader r(payload);
+    return r.value(t.info) && r.array(t.nodes) && r.array(t.triangle_order) && r.array(t.analytic_order) &&
+           r.array(t.instance_order) && !t.nodes.empty() && r.done();
+}
+
+/// The cached tree under `key`, or false (a payload of the wrong shape is rejected).
+bool load_tree(CompileCache& cache, CacheKind kind, const CacheKey& key, BvhBuildResult& out) {
+    std::vector<uint8_t> payload;
+    if (!cache.load(kind, key, payload)) return false;
+    if (parse_tree(payload, out)) return true;
+    out = BvhBuildResult{};
+    cache.reject(kind, key, "not a BVH tree of the expected layout");
+    return false;
+}
+
+CacheKey blas_key(const MeshIR& mesh, const BvhBuildConfig& config) {
+    CacheKeyBuilder k(CacheKind::BlasTree);
+    add_config(k, config);
+    k.array(std::span<const format::TrianglePositions>(mesh.triangles.positions));
+    return k.key();
+}
+
+bool read_whole_file(const std::string& path, std::vector<uint8_t>& out) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) return false;
+    out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    return !f.bad();
+}
+
+} // namespace
+
+Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePositions> triangles,
+                        std::span<const format::AnalyticPrimitive> analytics,
+                        std::span<const format::Instance> instances, const BvhBuildConfig& config, BvhBuildResult& out) {
+    if (cache == nullptr) return build_bvh(triangles, analytics, instances, config, out);
+    CacheKeyBuilder k(CacheKind::WorldTree);
+    add_config(k, config);
+    k.array(triangles);
+    k.array(std::span<const float>(world_bounds(analytics)));
+    k.array(std::span<const float>(world_bounds(instances)));
+    const CacheKey key = k.key();
+    if (load_tree(*cache, CacheKind::WorldTree, key, out)) return Status::success();
+    KILN_TRY(build_bvh(triangles, analytics, instances, config, out));
+    cache->store(CacheKind::WorldTree, key, tree_payload(out));
+    return Status::success();
+}
+
+Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const BvhBuildConfig& config,
+                               std::vector<BvhBuildResult>& trees) {
+    if (cache == nullptr) return build_blas_trees(scene, config, trees);
+    const size_t n = scene.meshes.size();
+    trees.assign(n, BvhBuildResult{});
+    std::vector<CacheKey> keys(n);
+    std::vector<uint8_t> have(n, 0);
+    for (size_t i = 0; i < n; ++i) {
+        keys[i] = blas_key(scene.meshes[i], config);
+        have[i] = load_tree(*cache, CacheKind::BlasTree, keys[i], trees[i]) ? 1 : 0;
+    }
+    KILN_TRY(build_blas_trees(scene, config, trees, &have));
+    for (size_t i = 0; i < n; ++i)
+        if (have[i] == 0) cache->store(CacheKind::BlasTree, keys[i], tree_payload(trees[i]));
+    return Status::success();
+}
+
+Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
+                           const std::string& where, DecodedImage& out) {
+    if (cache == nullptr) return decode_image(encoded, name_hint, where, out);
+    CacheKeyBuilder k(CacheKind::TextureImage);
+    k.value(uint64_t{kMaxTextureTexels});
+    k.array(encoded);
+    const CacheKey key = k.key();
+    std::vector<uint8_t> payload;
+    if (cache->load(CacheKind::TextureImage, key, payload)) {
+        PayloadReader r(payload);
+        if (r.value(out.width) && r.value(out.height) && r.array(out.rgba) && r.done() &&
+            out.rgba.size() == uint64_t{out.width} * out.height * 4u)
+            return Status::success();
+        out = DecodedImage{};
+        cache->reject(CacheKind::TextureImage, key, "not a decoded image of the expected layout");
+    }
+    KILN_TRY(decode_image(encoded, name_hint, where, out));
+    PayloadWriter w;
+    w.value(out.width);
+    w.value(out.height);
+    w.array(out.rgba);
+    cache->store(CacheKind::TextureImage, key, w.bytes());
+    return Status::success();
+}
+
+Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint32_t width, uint32_t height,
+                        format::TextureFormat texture_format, TextureIR& out) {
+    if (cache == nullptr) return build_mip_chain(rgba8, width, height, texture_format, out);
+    CacheKeyBuilder k(CacheKind::TextureMips);
+    k.value(width).value(height).value(texture_format);
+    k.array(rgba8);
+    const CacheKey key = k.key();
+    std::vector<uint8_t> payload;
+    if (cache->load(CacheKind::TextureMips, key, payload)) {
+        PayloadReader r(payload);
+        format::TextureInfo info{};
+        uint64_t total = 0, level1 = 0;
+        std::vector<uint8_t> below;
+        if (r.value(info) && r.value(total) && r.value(level1) && r.array(below) && r.done() &&
+            level1 >= rgba8.size() && level1 + below.size() == total) {
+            out.info = info;
+            out.pixels.assign(level1, 0); // level 0 and its alignment padding
+            std::copy(rgba8.begin(), rgba8.end(), out.pixels.begin());
+            out.pixels.insert(out.pixels.end(), below.begin(), below.end());
+            return Status::success();
+        }
+        cache->reject(CacheKind::TextureMips, key, "not a mip chain of the expected layout");
+    }
+    KILN_TRY(build_mip_chain(rgba8, width, height, texture_format, out));
+    const uint64_t level1 = out.info.mip_count > 1 ? out.info.mip_offsets[1] : out.pixels.size();
+    PayloadWriter w;
+    w.value(out.info);
+    w.value(uint64_t{out.pixels.size()});
+    w.value(level1);
+    w.array(std::span<const uint8_t>(out.pixels).subspan(static_cast<size_t>(level1)));
+    cache->store(CacheKind::TextureMips, key, w.bytes());
+    return Status::success();
+}
+
+Status cached_environment_image(CompileCache* cache, const std::string& path, EnvironmentIR& out,
+                                std::vector<std::string>* warnings) {
+    std::vector<uint8_t> file;
+    if (cache == nullptr || !read_whole_file(path, file)) return load_environment_image(path, out, warnings);
+    // The path is in the key because the entry keeps the warnings, which name it.
+    CacheKeyBuilder k(CacheKind::EnvironmentImage);
+    k.text(path);
+    k.array(std::span<const uint8_t>(file));
+    const CacheKey key = k.key();
+    std::vector<uint8_t> payload;
+    std::vector<std::string> own;
+    if (cache->load(CacheKind::EnvironmentImage, key, payload)) {
+        PayloadReader r(payload);
+        uint64_t warning_count = 0;
+        bool ok = r.value(out.width) && r.value(out.height) && r.array(out.texels) && r.value(warning_count) &&
+                  warning_count < 16;
+        for (uint64_t i = 0; ok && i < warning_count; ++i) {
+            std::vector<char> text;
+            ok = r.array(text);
+            own.emplace_back(text.begin(), text.end());
+        }
+        if (ok && r.done() && out.texels.size() == uint64_t{out.width} * out.height * 3u) {
+            out.name = std::filesystem::path(path).stem().string();
+            out.source_file = path;
+            if (warnings != nullptr) warnings->insert(warnings->end(), own.begin(), own.end());
+            return Status::success();
+        }
+        own.clear();
+        cache->reject(CacheKind::EnvironmentImage, key, "not an environment image of the expected layout");
+    }
+    KILN_TRY(load_environment_image(path, out, &own));
+    PayloadWriter w;
+    w.value(out.width);
+    w.value(out.height);
+    w.array(out.texels);
+    w.value(uint64_t{own.size()});
+    for (const std::string& s : own) w.array(std::span<const char>(s.data(), s.size()));
+    cache->store(CacheKind::EnvironmentImage, key, w.bytes());
+    if (warnings != nullptr) warnings->insert(warnings->end(), own.begin(), own.end());
+    return Status::success();
+}
+
+Status cached_bake_environment(CompileCache* cache, const EnvironmentIR& env, BakedEnvironment& out) {
+    if (cache == nullptr) return bake_environment(env, out);
+    CacheKeyBuilder k(CacheKind::EnvironmentTables);
+    k.value(env.width).value(env.height).value(env.intensity).value(env.world_from_env).value(env.scene_default);
+    k.array(std::span<const float>(env.texels));
+    const CacheKey key = k.key();
+    std::vector<uint8_t> payload;
+    if (cache->load(CacheKind::EnvironmentTables, key, payload)) {
+        PayloadReader r(payload);
+        if (r.value(out.map) && r.array(out.bytes) && r.done()) return Status::success();
+        out = BakedEnvironment{};
+        cache->reject(CacheKind::EnvironmentTables, key, "not environment tables of the expected layout");
+    }
+    KILN_TRY(bake_environment(env, out));
+    PayloadWriter w;
+    w.value(out.map);
+    w.array(out.bytes);
+    cache->store(CacheKind::EnvironmentTables, key, w.bytes());
+    return Status::success();
+}
+
+} // namespace kiln::compiler

@@ -1,0 +1,53 @@
+#pragma once
+/// \file
+/// The compile's expensive steps through the compile cache (compiler/compile_cache.h): each
+/// function computes the key of its product from the inputs and settings it depends on, returns
+/// the cached product on a hit, and otherwise runs the plain step and stores its result. With a
+/// null cache each is exactly the plain step. What goes into each key: docs/kiln-compile.md
+/// ("Compile cache").
+
+#include "compiler/bvh_builder.h"
+#include "compiler/compile_cache.h"
+#include "compiler/environment_import.h"
+#include "compiler/scene_ir.h"
+#include "compiler/texture_import.h"
+#include "format/status.h"
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace kiln::compiler {
+
+/// build_bvh (world tree). Keyed on the triangles' positions, the analytic primitives' and
+/// instances' world bounds (what the builder reads: not their materials) and the builder
+/// settings (not the thread count, which does not change the tree). A hit carries the original
+/// BvhInfo, build_seconds included, so the output stays byte-identical.
+Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePositions> triangles,
+                        std::span<const format::AnalyticPrimitive> analytics,
+                        std::span<const format::Instance> instances, const BvhBuildConfig& config, BvhBuildResult& out);
+
+/// build_blas_trees: each unique mesh's tree keyed on its object-space positions and the builder
+/// settings; only the meshes missing from the cache are built (in parallel, as before).
+Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const BvhBuildConfig& config,
+                               std::vector<BvhBuildResult>& trees);
+
+/// decode_image keyed on the encoded bytes (and the texel limit).
+Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
+                           const std::string& where, DecodedImage& out);
+
+/// build_mip_chain keyed on level 0's bytes, size and format; the entry holds the levels below
+/// level 0 (level 0 is the input).
+Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint32_t width, uint32_t height,
+                        format::TextureFormat texture_format, TextureIR& out);
+
+/// load_environment_image keyed on the file's bytes: texels, size and the count of texels set
+/// to 0 (its warning is given again on a hit).
+Status cached_environment_image(CompileCache* cache, const std::string& path, EnvironmentIR& out,
+                                std::vector<std::string>* warnings);
+
+/// bake_environment keyed on the texels, size, intensity, rotation and default flag.
+Status cached_bake_environment(CompileCache* cache, const EnvironmentIR& env, BakedEnvironment& out);
+
+} // namespace kiln::compiler
