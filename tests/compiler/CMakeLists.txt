@@ -33,3 +33,8 @@ kiln_add_test(test_scene_txt
 kiln_add_test(test_compile_instancing
     SOURCES test_compile_instancing.cpp
     LIBS kiln_compiler)
+# The compile cache (issue 18 part 2): checked entries, LRU eviction, byte-identical output with and
+# without it, and edits that reuse what they did not touch.
+kiln_add_test(test_compile_cache
+    SOURCES test_compile_cache.cpp
+    LIBS kiln_compiler)

@@ -1,0 +1,404 @@
+// The compile cache (issue 18 part 2): entries checked and rebuilt, eviction, and compiles whose
+// output is byte-identical with and without the cache while edits reuse what they did not touch.
+
+#include "compiler/compile.h"
+#include "compiler/compile_cache.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+using kiln::compiler::CacheInfo;
+using kiln::compiler::CacheKey;
+using kiln::compiler::CacheKeyBuilder;
+using kiln::compiler::CacheKind;
+using kiln::compiler::CompileCache;
+using kiln::compiler::CompileOptions;
+using kiln::compiler::CompileReport;
+
+namespace {
+
+/// A fresh folder per test under the system temporary folder, removed afterwards.
+class TempDir {
+  public:
+    TempDir() {
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        path_ = fs::temp_directory_path() / ("kiln_cache_test_" + std::to_string(::getpid()) + "_" + info->name());
+        fs::remove_all(path_);
+        fs::create_directories(path_);
+    }
+    ~TempDir() { fs::remove_all(path_); }
+    const fs::path& path() const { return path_; }
+
+  private:
+    fs::path path_;
+};
+
+std::string read_bytes(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+    std::ofstream f(p, std::ios::binary);
+    f << text;
+}
+
+CacheKey key_of(int n) { return CacheKeyBuilder(CacheKind::WorldTree).value(n).key(); }
+
+std::vector<uint8_t> bytes_of(size_t n, uint8_t seed) {
+    std::vector<uint8_t> v(n);
+    for (size_t i = 0; i < n; ++i) v[i] = static_cast<uint8_t>(seed + i * 7);
+    return v;
+}
+
+std::unique_ptr<CompileCache> open_cache(const fs::path& dir, uint64_t limit = kiln::compiler::kDefaultCacheSizeLimit) {
+    std::string why;
+    auto cache = CompileCache::open(dir.string(), limit, why);
+    EXPECT_NE(cache, nullptr) << why;
+    return cache;
+}
+
+/// The only entry file of `kind` under `dir`.
+fs::path only_entry(const fs::path& dir, CacheKind kind) {
+    std::vector<fs::path> found;
+    for (const auto& e : fs::directory_iterator(dir / "v1" / kiln::compiler::cache_kind_name(kind))) found.push_back(e.path());
+    EXPECT_EQ(found.size(), 1u);
+    return found.empty() ? fs::path() : found[0];
+}
+
+// --- entries ---
+
+TEST(CompileCache, StoredEntryLoadsBackExactly) {
+    TempDir dir;
+    auto cache = open_cache(dir.path());
+    const std::vector<uint8_t> payload = bytes_of(1000, 3);
+    cache->store(CacheKind::WorldTree, key_of(1), payload);
+    std::vector<uint8_t> back;
+    ASSERT_TRUE(cache->load(CacheKind::WorldTree, key_of(1), back));
+    EXPECT_EQ(back, payload);
+    EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(2), back)); // another key: a miss
+    EXPECT_FALSE(cache->load(CacheKind::BlasTree, key_of(1), back));  // another kind: a miss
+    const auto c = cache->stats().total();
+    EXPECT_EQ(c.hits, 1u);
+    EXPECT_EQ(c.misses, 2u);
+    EXPECT_EQ(c.stored, 1u);
+    EXPECT_EQ(c.rebuilt, 0u);
+    EXPECT_TRUE(cache->take_warnings().empty());
+}
+
+TEST(CompileCache, KeysDependOnEveryInput) {
+    const uint32_t a = 1, b = 2;
+    EXPECT_NE(CacheKeyBuilder(CacheKind::WorldTree).value(a).key().hex(), CacheKeyBuilder(CacheKind::WorldTree).value(b).key().hex());
+    EXPECT_NE(CacheKeyBuilder(CacheKind::WorldTree).value(a).key().hex(), CacheKeyBuilder(CacheKind::BlasTree).value(a).key().hex());
+    const std::vector<uint8_t> x = bytes_of(64, 1), y = bytes_of(64, 2);
+    EXPECT_NE(CacheKeyBuilder(CacheKind::TextureImage).bytes(x.data(), x.size()).key().hex(),
+              CacheKeyBuilder(CacheKind::TextureImage).bytes(y.data(), y.size()).key().hex());
+    EXPECT_EQ(CacheKeyBuilder(CacheKind::TextureImage).bytes(x.data(), x.size()).key().hex(),
+              CacheKeyBuilder(CacheKind::TextureImage).bytes(x.data(), x.size()).key().hex());
+}
+
+/// Damages the only world-tree entry with `damage`, then expects a miss, a rebuilt count, a
+/// warning naming the entry and the file gone.
+void expect_bad_entry_rebuilt(void (*damage)(const fs::path&), const char* why) {
+    TempDir dir;
+    auto cache = open_cache(dir.path());
+    cache->store(CacheKind::WorldTree, key_of(7), bytes_of(4096, 9));
+    const fs::path entry = only_entry(dir.path(), CacheKind::WorldTree);
+    damage(entry);
+    std::vector<uint8_t> back;
+    EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(7), back)) << why;
+    EXPECT_EQ(cache->stats().total().rebuilt, 1u) << why;
+    const auto warnings = cache->take_warnings();
+    ASSERT_EQ(warnings.size(), 1u) << why;
+    EXPECT_NE(warnings[0].find(entry.filename().string()), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("rebuilt"), std::string::npos) << warnings[0];
+    EXPECT_FALSE(fs::exists(entry)) << why;
+}
+
+TEST(CompileCache, FlippedPayloadByteIsRebuilt) {
+    expect_bad_entry_rebuilt(
+        [](const fs::path& p) {
+            std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+            f.seekp(1000);
+            f.put('\x5a');
+        },
+        "flipped byte");
+}
+
+TEST(CompileCache, TruncatedEntryIsRebuilt) {
+    expect_bad_entry_rebuilt([](const fs::path& p) { fs::resize_file(p, fs::file_size(p) - 100); }, "truncated");
+    expect_bad_entry_rebuilt([](const fs::path& p) { fs::resize_file(p, 20); }, "shorter than the header");
+    expect_bad_entry_rebuilt([](const fs::path& p) { fs::resize_file(p, 0); }, "empty");
+}
+
+TEST(CompileCache, DamagedHeaderIsRebuilt) {
+    expect_bad_entry_rebuilt(
+        [](const fs::path& p) {
+            std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+            f.seekp(30); // inside the payload size
+            f.put('\x01');
+        },
+        "header");
+}
+
+TEST(CompileCache, EvictionRemovesLeastRecentlyUsedFirst) {
+    TempDir dir;
+    const uint64_t entry_bytes = 1000 + 56; // payload + header
+    auto cache = open_cache(dir.path(), 3 * entry_bytes);
+    for (int i = 0; i < 5; ++i) cache->store(CacheKind::WorldTree, key_of(i), bytes_of(1000, static_cast<uint8_t>(i)));
+    // Distinct ages, entry 0 the oldest; then a hit on entry 1 makes it the most recent.
+    const fs::path folder = dir.path() / "v1" / "world-tree";
+    for (int i = 0; i < 5; ++i) {
+        const std::string p = (folder / (key_of(i).hex() + ".entry")).string();
+        const timespec times[2] = {{1000000 + i * 10, 0}, {1000000 + i * 10, 0}};
+        ASSERT_EQ(::utimensat(AT_FDCWD, p.c_str(), times, 0), 0);
+    }
+    std::vector<uint8_t> back;
+    ASSERT_TRUE(cache->load(CacheKind::WorldTree, key_of(1), back));
+    cache->evict();
+    CacheInfo info;
+    ASSERT_TRUE(kiln::compiler::read_cache_info(dir.path().string(), info).ok());
+    EXPECT_LE(info.total_bytes, 3 * entry_bytes);
+    EXPECT_EQ(info.total_entries, 3u);
+    EXPECT_EQ(cache->stats().evicted, 2u);
+    // Entries 0 and 2 were the least recently used.
+    EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(0), back));
+    EXPECT_TRUE(cache->load(CacheKind::WorldTree, key_of(1), back));
+    EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(2), back));
+    EXPECT_TRUE(cache->load(CacheKind::WorldTree, key_of(3), back));
+    EXPECT_TRUE(cache->load(CacheKind::WorldTree, key_of(4), back));
+}
+
+TEST(CompileCache, UnusableFolderIsRefusedWithAReason) {
+    TempDir dir;
+    write_text(dir.path() / "file", "not a folder");
+    std::string why;
+    EXPECT_EQ(CompileCache::open((dir.path() / "file" / "cache").string(), 1 << 20, why), nullptr);
+    EXPECT_NE(why.find("compiling without it"), std::string::npos) << why;
+}
+
+TEST(CompileCache, DefaultFolderFollowsTheEnvironment) {
+    const char* saved[3] = {std::getenv("KILN_CACHE_DIR"), std::getenv("XDG_CACHE_HOME"), std::getenv("HOME")};
+    const std::string keep[3] = {saved[0] ? saved[0] : "", saved[1] ? saved[1] : "", saved[2] ? saved[2] : ""};
+    ::setenv("KILN_CACHE_DIR", "/a/kiln-cache", 1);
+    ::setenv("XDG_CACHE_HOME", "/b/xdg", 1);
+    ::setenv("HOME", "/c/home", 1);
+    EXPECT_EQ(kiln::compiler::default_cache_dir(), "/a/kiln-cache");
+    ::unsetenv("KILN_CACHE_DIR");
+    EXPECT_EQ(kiln::compiler::default_cache_dir(), "/b/xdg/kiln");
+    ::unsetenv("XDG_CACHE_HOME");
+    EXPECT_EQ(kiln::compiler::default_cache_dir(), "/c/home/.cache/kiln");
+    ::unsetenv("HOME");
+    EXPECT_EQ(kiln::compiler::default_cache_dir(), "");
+    const char* names[3] = {"KILN_CACHE_DIR", "XDG_CACHE_HOME", "HOME"};
+    for (int i = 0; i < 3; ++i)
+        if (saved[i] != nullptr) ::setenv(names[i], keep[i].c_str(), 1);
+}
+
+// --- compiles ---
+
+const std::string kSource = KILN_SOURCE_DIR;
+
+/// A scene with a PLY placed once (world triangles), an OBJ placed twice and another placed
+/// twice (two Blas), analytic shapes and an environment map; the parameters are the edits.
+struct SceneEdit {
+    float eye_x = 0.0f;
+    float red = 0.85f;
+    float tetra_x = -3.0f;
+    std::string quad = kSource + "/scenes/instancing/quad.obj";
+};
+
+std::string scene_text(const SceneEdit& e) {
+    const std::string tetra = kSource + "/scenes/instancing/tetra.obj";
+    const std::string ply = kSource + "/tests/data/scenes/meshes/tetra.ply";
+    const std::string hdr = kSource + "/tests/data/scenes/env_placeholder.hdr";
+    return R"({"Materials": {
+  "light": {"TYPE": "Emitting", "RGB": [1, 0.9, 0.8], "EMITTANCE": 12.0},
+  "white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]},
+  "red": {"TYPE": "Diffuse", "RGB": [)" + std::to_string(e.red) + R"(, 0.3, 0.3]}},
+ "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "cache_scene",
+            "EYE": [)" + std::to_string(e.eye_x) + R"(, 5, 11], "LOOKAT": [0, 3.5, 0], "UP": [0, 1, 0]},
+ "Objects": [
+  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": "light", "TRANS": [-2, 9.9, 0], "ROTAT": [0, 0, 0], "SCALE": [2.5, 1, 2.5]},
+  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": "light", "TRANS": [2.5, 9.9, -1], "ROTAT": [0, 30, 0], "SCALE": [2, 1, 3]},
+  {"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [12, 0.01, 12]},
+  {"TYPE": "sphere", "MATERIAL": "red", "TRANS": [3, 1, 3], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
+  {"TYPE": "mesh", "FILE": ")" + tetra + R"(", "MATERIAL": "white", "TRANS": [)" + std::to_string(e.tetra_x) + R"(, 0.01, 1], "ROTAT": [0, 20, 0], "SCALE": [2, 2, 2]},
+  {"TYPE": "mesh", "FILE": ")" + tetra + R"(", "MATERIAL": "red", "TRANS": [3, 0.01, 1], "ROTAT": [0, -20, 0], "SCALE": [-2, 2, 2]},
+  {"TYPE": "mesh", "FILE": ")" + ply + R"(", "MATERIAL": "red", "TRANS": [0, 2, -2], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]}
+ ],
+ "EnvironmentMap": {"FILE": ")" + hdr + R"(", "INTENSITY": 0.5}}
+)";
+}
+
+/// Compiles `scene` (text) to `out` with the cache at `cache` (empty: none); returns the report.
+CompileReport compile(const TempDir& dir, const std::string& scene, const std::string& out, const std::string& cache) {
+    const fs::path json = dir.path() / "scene.json";
+    write_text(json, scene);
+    CompileOptions options;
+    options.input = json.string();
+    options.output = (dir.path() / out).string();
+    options.cache_dir = cache;
+    options.threads = 2;
+    CompileReport report;
+    const kiln::Status s = kiln::compiler::compile_scene(options, report);
+    EXPECT_TRUE(s.ok()) << s.message();
+    return report;
+}
+
+const kiln::compiler::CacheCounts& counts(const CompileReport& r, CacheKind k) { return r.cache.kinds[static_cast<size_t>(k)]; }
+
+/// SOURCE_DATE_EPOCH set for the scope: BvhInfo::build_seconds is written as 0, so compiles with
+/// and without the cache can be compared byte for byte.
+struct ReproducibleScope {
+    ReproducibleScope() { ::setenv("SOURCE_DATE_EPOCH", "0", 1); }
+    ~ReproducibleScope() { ::unsetenv("SOURCE_DATE_EPOCH"); }
+};
+
+TEST(CompileWithCache, OutputIsByteIdenticalColdWarmAndWithout) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    const std::string scene = scene_text({});
+    {
+        // Cold and warm with the cache: identical, build_seconds included (a hit keeps the
+        // stored build time).
+        const CompileReport cold = compile(dir, scene, "cold.kiln", cache);
+        EXPECT_GT(cold.cache.total().stored, 0u);
+        EXPECT_EQ(cold.cache.total().hits, 0u);
+        EXPECT_EQ(cold.unique_meshes, 2u);
+        EXPECT_EQ(cold.environments, 1u);
+        const CompileReport warm = compile(dir, scene, "warm.kiln", cache);
+        EXPECT_EQ(warm.cache.total().misses, 0u);
+        EXPECT_EQ(warm.cache.total().hits, cold.cache.total().stored);
+        EXPECT_EQ(warm.cache.total().stored, 0u);
+        EXPECT_TRUE(warm.warnings.empty());
+        EXPECT_EQ(read_bytes(dir.path() / "cold.kiln"), read_bytes(dir.path() / "warm.kiln"));
+    }
+    ReproducibleScope reproducible;
+    compile(dir, scene, "none.kiln", "");
+    compile(dir, scene, "cold2.kiln", (dir.path() / "cache2").string());
+    compile(dir, scene, "warm2.kiln", (dir.path() / "cache2").string());
+    const std::string none = read_bytes(dir.path() / "none.kiln");
+    EXPECT_GT(none.size(), 1000u);
+    EXPECT_EQ(none, read_bytes(dir.path() / "cold2.kiln"));
+    EXPECT_EQ(none, read_bytes(dir.path() / "warm2.kiln"));
+}
+
+TEST(CompileWithCache, CameraAndMaterialEditsReuseEverything) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    const CompileReport cold = compile(dir, scene_text({}), "a.kiln", cache);
+    SceneEdit camera;
+    camera.eye_x = 2.0f;
+    const CompileReport after_camera = compile(dir, scene_text(camera), "b.kiln", cache);
+    EXPECT_EQ(after_camera.cache.total().misses, 0u);
+    EXPECT_EQ(after_camera.cache.total().hits, cold.cache.total().stored);
+    SceneEdit material;
+    material.red = 0.5f;
+    const CompileReport after_material = compile(dir, scene_text(material), "c.kiln", cache);
+    EXPECT_EQ(after_material.cache.total().misses, 0u);
+    EXPECT_EQ(after_material.cache.total().hits, cold.cache.total().stored);
+    EXPECT_NE(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "c.kiln"));
+}
+
+TEST(CompileWithCache, MovedObjectRebuildsOnlyTheWorldTree) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    compile(dir, scene_text({}), "a.kiln", cache);
+    SceneEdit moved;
+    moved.tetra_x = -2.0f;
+    const CompileReport r = compile(dir, scene_text(moved), "b.kiln", cache);
+    EXPECT_EQ(counts(r, CacheKind::WorldTree).misses, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 2u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).misses, 0u);
+    EXPECT_EQ(counts(r, CacheKind::EnvironmentTables).hits, 1u);
+}
+
+TEST(CompileWithCache, ChangedMeshMissesOnlyThatMesh) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    compile(dir, scene_text({}), "a.kiln", cache);
+    SceneEdit mesh;
+    mesh.quad = (dir.path() / "quad2.obj").string();
+    write_text(mesh.quad, "v -0.5 0 -0.5\nv 0.5 0 -0.5\nv 0.5 0 0.6\nv -0.5 0 0.5\nf 1 2 3\nf 1 3 4\n");
+    const CompileReport r = compile(dir, scene_text(mesh), "b.kiln", cache);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).misses, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 1u);
+    EXPECT_EQ(counts(r, CacheKind::EnvironmentImage).hits, 1u);
+}
+
+TEST(CompileWithCache, CorruptedEntryWarnsRebuildsAndGivesTheSameFile) {
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    const std::string scene = scene_text({});
+    compile(dir, scene, "a.kiln", cache.string());
+    // Damage every Blas entry: one truncated, the other with a flipped byte.
+    std::vector<fs::path> entries;
+    for (const auto& e : fs::directory_iterator(cache / "v1" / "blas-tree")) entries.push_back(e.path());
+    ASSERT_EQ(entries.size(), 2u);
+    fs::resize_file(entries[0], fs::file_size(entries[0]) / 2);
+    {
+        std::fstream f(entries[1], std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(static_cast<std::streamoff>(fs::file_size(entries[1]) - 3));
+        f.put('\x7f');
+    }
+    const CompileReport r = compile(dir, scene, "b.kiln", cache.string());
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).rebuilt, 2u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).stored, 2u);
+    ASSERT_EQ(r.warnings.size(), 2u);
+    for (const std::string& w : r.warnings) EXPECT_NE(w.find("removed and rebuilt"), std::string::npos) << w;
+    EXPECT_EQ(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
+    const CompileReport again = compile(dir, scene, "c.kiln", cache.string());
+    EXPECT_EQ(again.cache.total().misses, 0u);
+    EXPECT_TRUE(again.warnings.empty());
+}
+
+TEST(CompileWithCache, UnusableCacheWarnsAndCompiles) {
+    TempDir dir;
+    write_text(dir.path() / "file", "x");
+    ReproducibleScope reproducible;
+    const CompileReport r = compile(dir, scene_text({}), "a.kiln", (dir.path() / "file" / "cache").string());
+    ASSERT_EQ(r.warnings.size(), 1u);
+    EXPECT_NE(r.warnings[0].find("compiling without it"), std::string::npos) << r.warnings[0];
+    EXPECT_TRUE(r.cache_dir.empty());
+    compile(dir, scene_text({}), "b.kiln", "");
+    EXPECT_EQ(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
+}
+
+TEST(CompileWithCache, TexturedGltfIsByteIdentical) {
+    const fs::path gltf = fs::path(KILN_SHARED_ASSETS_DIR) / "gltf/BoxTextured/BoxTextured.gltf";
+    if (!fs::exists(gltf)) GTEST_SKIP() << "SKIP: " << gltf << " missing (shared assets)";
+    TempDir dir;
+    const std::string scene = R"({"Materials": {"white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]}},
+ "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "box",
+            "EYE": [0, 1, 4], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]},
+ "Objects": [{"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, -1, 0], "ROTAT": [0, 0, 0], "SCALE": [5, 0.1, 5]}],
+ "GLTF": [{"PATH": ")" + gltf.string() + R"("}]})";
+    const std::string cache = (dir.path() / "cache").string();
+    ReproducibleScope reproducible;
+    const CompileReport cold = compile(dir, scene, "cold.kiln", cache);
+    EXPECT_GE(cold.textures, 1u);
+    EXPECT_GE(counts(cold, CacheKind::TextureImage).stored, 1u);
+    EXPECT_GE(counts(cold, CacheKind::TextureMips).stored, 1u);
+    const CompileReport warm = compile(dir, scene, "warm.kiln", cache);
+    EXPECT_EQ(warm.cache.total().misses, 0u);
+    EXPECT_EQ(counts(warm, CacheKind::TextureMips).hits, counts(cold, CacheKind::TextureMips).stored);
+    compile(dir, scene, "none.kiln", "");
+    const std::string none = read_bytes(dir.path() / "none.kiln");
+    EXPECT_EQ(none, read_bytes(dir.path() / "cold.kiln"));
+    EXPECT_EQ(none, read_bytes(dir.path() / "warm.kiln"));
+}
+
+} // namespace
