@@ -89,3 +89,12 @@ set_tests_properties(Cli.LegacyTxtScenesCompileWithFrameToJsonAndLocatedErrors P
 add_test(NAME Cli.Instancing
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/instancing_cli.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(Cli.Instancing PROPERTIES PASS_REGULAR_EXPRESSION "instancing_cli: OK" TIMEOUT 60)
+# The compile cache (issue 18 part 2; tests/cli/compile_cache_cli.sh, one case per test): parallel
+# compiles on one folder, eviction under --cache-size, --cache-info and the options, an unusable
+# default folder.
+foreach(_kiln_case parallel eviction info_and_options unusable_default)
+    add_test(NAME Cli.CompileCache.${_kiln_case}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/compile_cache_cli.sh ${_kiln_case} ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(Cli.CompileCache.${_kiln_case} PROPERTIES
+        PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
+endforeach()
