@@ -21,6 +21,20 @@ struct TextureSet {
     const unsigned long long* objects = nullptr;
 };
 
+struct Ray;
+struct Hit;
+struct TraversalStats;
+struct SceneView;
+
+/// A host-only traversal a CPU backend installs in SceneView::host_traversal (runtime/cpu/cpu_bvh.h:
+/// the wide tree derived at load time). Plain function pointers, so runtime/core does not depend
+/// on the backend; never read in device code (scene_query.h).
+struct HostTraversal {
+    bool (*closest)(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) = nullptr;
+    bool (*any)(const SceneView& scene, const Ray& ray, TraversalStats* stats) = nullptr;
+    const void* context = nullptr; ///< the backend's tree, read back by the two functions
+};
+
 /// SceneView::flags bits.
 enum SceneViewFlags : uint32_t {
     kSceneAlphaTested = 1u << 0, ///< some material has alpha_mode Mask or Blend: traversal tests coverage
@@ -72,6 +86,9 @@ struct SceneView {
     uint32_t instance_count = 0;
     const format::Blas* blases = nullptr;
     uint32_t blas_count = 0;
+    /// Set by the CPU backend: host queries go to this traversal instead of the trees above. Null
+    /// on the GPU and for the reference traversal.
+    const HostTraversal* host_traversal = nullptr;
 };
 
 } // namespace kiln

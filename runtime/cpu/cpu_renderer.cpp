@@ -1,6 +1,7 @@
 #include "runtime/cpu/cpu_renderer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <string>
 #include <thread>
 
@@ -17,6 +18,15 @@ Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
         return Status::error("CPU renderer: unknown AOV bits in the mask");
     }
     scene_ = &scene;
+    bvh_build_seconds_ = 0.0;
+    if (options.bvh == CpuBvh::Wide) {
+        const auto start = std::chrono::steady_clock::now();
+        wide_view_ = scene;
+        KILN_TRY(wide_.build(wide_view_));
+        KILN_TRY(wide_.attach(wide_view_, options.isa));
+        bvh_build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        scene_ = &wide_view_;
+    }
     settings_ = settings;
     camera_ = make_camera(*scene.settings, settings.width, settings.height);
     threads_ = options.threads != 0 ? options.threads

@@ -12,6 +12,7 @@
 #include "runtime/core/film.h"
 #include "runtime/core/integrator.h"
 #include "runtime/core/scene_view.h"
+#include "runtime/cpu/cpu_bvh.h"
 #include "runtime/host/aov.h"
 
 #include <atomic>
@@ -19,6 +20,12 @@
 #include <vector>
 
 namespace kiln::cpu {
+
+/// The tree the CPU backend's rays traverse (kiln-render --cpu-bvh).
+enum class CpuBvh : uint32_t {
+    Wide,      ///< the 8-wide tree derived at init (cpu_bvh.h), SIMD over the children
+    Reference, ///< the file's binary BvhNodes, scalar (runtime/core/traverse.h)
+};
 
 /// How the CPU backend spreads work.
 struct CpuRenderOptions {
@@ -28,6 +35,8 @@ struct CpuRenderOptions {
     /// Keep the adaptive-sampling state (runtime/core/adaptive.h): the odd samples' radiance sum
     /// and a stop word per pixel; stopped pixels (set_stopped) take no more samples.
     bool adaptive = false;
+    CpuBvh bvh = CpuBvh::Wide;
+    CpuIsa isa = CpuIsa::Auto; ///< the wide tree's child-box test (Scalar: tests force it)
 };
 
 /// Counters of one render_samples call.
@@ -58,6 +67,12 @@ class CpuRenderer {
     uint32_t aov_mask() const { return aov_mask_; }
     const RenderSettings& settings() const { return settings_; }
     const Camera& camera() const { return camera_; }
+    /// The scene the rays traverse: init's, with the wide tree's hook when CpuBvh::Wide.
+    const SceneView& scene() const { return *scene_; }
+    /// Seconds init spent deriving the wide tree (0 for CpuBvh::Reference).
+    double bvh_build_seconds() const { return bvh_build_seconds_; }
+    /// The wide tree's child-box test after init (CpuIsa::Scalar for CpuBvh::Reference).
+    CpuIsa isa() const { return wide_.isa(); }
 
     /// Totals over every pass so far.
     const PassStats& totals() const { return totals_; }
@@ -91,6 +106,9 @@ class CpuRenderer {
     void worker(uint32_t first, uint32_t end, PassStats& stats);
 
     const SceneView* scene_ = nullptr;
+    SceneView wide_view_; ///< init's scene with host_traversal pointing at wide_
+    CpuWideBvh wide_;
+    double bvh_build_seconds_ = 0.0;
     RenderSettings settings_;
     Camera camera_;
     uint32_t threads_ = 1;

@@ -19,3 +19,8 @@ kiln_add_test(test_checkpoint
 kiln_add_test(test_instanced_render
     SOURCES test_instanced_render.cpp
     LIBS kiln_runtime_core kiln_runtime_cpu kiln_runtime_host kiln_compiler kiln_image)
+# The CPU wide BVH (runtime/cpu/cpu_bvh.h): scalar and AVX2 traversal against the reference, and
+# the rendered image against the reference traversal's.
+kiln_add_test(test_cpu_wide_bvh
+    SOURCES test_cpu_wide_bvh.cpp
+    LIBS kiln_runtime_core kiln_runtime_cpu kiln_runtime_host kiln_compiler kiln_image)

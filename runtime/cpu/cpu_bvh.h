@@ -1,0 +1,83 @@
+#pragma once
+/// \file
+/// The CPU backend's wide BVH: an 8-wide tree with SoA float child boxes (one 8-float row per box
+/// plane, so one AVX2 register tests a plane of all eight children), derived at load time by
+/// collapsing the file's binary BvhNodes. The leaves are the binary tree's own leaves, unchanged,
+/// so the primitives, their order and the triangle test are those of the reference traversal
+/// (runtime/core/traverse.h). docs/bvh.md ("The CPU wide BVH") gives the layout and the measured
+/// load cost.
+
+#include "format/kiln_format.h"
+#include "format/status.h"
+#include "runtime/core/ray.h"
+#include "runtime/core/scene_view.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace kiln::cpu {
+
+inline constexpr uint32_t kCpuWideWidth = 8;
+
+/// CpuWideNode::box rows: the lower planes x, y, z, then the upper planes x, y, z.
+inline constexpr uint32_t kBoxLoX = 0, kBoxHiX = 3;
+
+/// One node: up to 8 children. A child is interior (count 0: `child` is a CpuWideNode index) or a
+/// leaf (`child`, `count` are the binary leaf's BvhNode::first and BvhNode::count, the kind bits
+/// included). Empty slots have the inverted box [+inf, -inf], which no ray enters.
+struct alignas(32) CpuWideNode {
+    float box[6][kCpuWideWidth];
+    uint32_t child[kCpuWideWidth];
+    uint32_t count[kCpuWideWidth];
+};
+static_assert(sizeof(CpuWideNode) == 256);
+
+/// Which child-box test the traversal runs.
+enum class CpuIsa : uint32_t {
+    Auto,   ///< AVX2 + FMA when the CPU has them, else Scalar
+    Scalar, ///< one child at a time, any x86-64 or other CPU
+    Avx2,   ///< eight children per instruction
+};
+
+/// Whether this CPU runs the AVX2 + FMA traversal (and this build has it).
+bool cpu_has_avx2();
+
+/// The tree and the hook that routes a SceneView's host queries to it.
+class CpuWideBvh {
+  public:
+    /// Collapses `scene.nodes` (the world tree from node 0 and every Blas's tree) into wide nodes.
+    /// An empty scene gives an empty tree (every query misses). Fails when the binary tree is
+    /// malformed (a child index out of range, deeper than format::kMaxBvhDepth).
+    Status build(const SceneView& scene);
+
+    /// Points `view.host_traversal` at this tree with the given child-box test; `view` must be
+    /// the scene build() saw and this object must outlive its use. Fails for CpuIsa::Avx2 on a
+    /// CPU without AVX2 + FMA.
+    Status attach(SceneView& view, CpuIsa isa);
+
+    const std::vector<CpuWideNode>& nodes() const { return nodes_; }
+    /// The wide node of the world tree's root (0) or of Blas `b`'s root.
+    uint32_t world_root() const { return 0; }
+    uint32_t blas_root(uint32_t b) const { return blas_roots_[b]; }
+    bool empty() const { return nodes_.empty(); }
+    /// The ISA attach() picked.
+    CpuIsa isa() const { return isa_; }
+
+  private:
+    Status collapse(const SceneView& scene, uint32_t binary_root, uint32_t& wide_root);
+
+    std::vector<CpuWideNode> nodes_;
+    std::vector<uint32_t> blas_roots_;
+    HostTraversal hook_;
+    CpuIsa isa_ = CpuIsa::Scalar;
+};
+
+/// The traversals behind the hook (cpu_traverse_scalar.cpp, cpu_traverse_avx2.cpp): closest hit
+/// with t in (0, ray.t_max) and any hit, over the CpuWideBvh that scene.host_traversal->context
+/// points to.
+bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats);
+bool cpu_wide_any_scalar(const SceneView& scene, const Ray& ray, TraversalStats* stats);
+bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats);
+bool cpu_wide_any_avx2(const SceneView& scene, const Ray& ray, TraversalStats* stats);
+
+} // namespace kiln::cpu

@@ -1,0 +1,290 @@
+// The CPU backend's wide BVH (runtime/cpu/cpu_bvh.h): the collapse keeps every binary leaf exactly
+// once, and both child-box tests (AVX2 when this CPU has it, and the scalar one the tests force)
+// return the reference traversal's hits, closest (same t, same primitive and instance or a tie at
+// that t) and any, on random, camera and diffuse rays over random, analytic, real-mesh, course,
+// alpha-tested and instanced scenes; a CPU render with the wide tree equals the reference
+// traversal's image bit for bit.
+
+#include "compiler/bvh_builder.h"
+#include "runtime/core/instance.h"
+#include "runtime/core/sampling.h"
+#include "runtime/core/scene_query.h"
+#include "runtime/core/traverse.h"
+#include "runtime/cpu/cpu_bvh.h"
+#include "tests/compiler/bvh_test_support.h"
+#include "tests/runtime/core/traversal_test_support.h"
+#include "tests/runtime/cpu/render_test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <random>
+#include <tuple>
+#include <vector>
+
+namespace kiln {
+namespace {
+
+using test::OrderedScene;
+using test::TestScene;
+
+std::unique_ptr<OrderedScene> build(const TestScene& scene) {
+    compiler::BvhBuildConfig config;
+    compiler::BvhBuildResult bvh;
+    const Status s = compiler::build_bvh(scene.triangles, scene.analytics, config, bvh);
+    EXPECT_TRUE(s.ok()) << s.message();
+    return std::make_unique<OrderedScene>(scene, bvh);
+}
+
+/// t of `hit`'s primitive (in its instance) along `ray`, or -1 when the ray misses it.
+float primitive_t(const SceneView& view, const Ray& ray, const Hit& hit) {
+    PreparedRay r = prepare_ray(ray);
+    float t = -1.0f, u, v;
+    if (hit.kind == static_cast<uint32_t>(HitKind::Analytic))
+        return intersect_analytic(r, view.analytics[hit.primitive], kInfinity, t) ? t : -1.0f;
+    if (hit.instance != kNoInstance) r = prepare_ray(instance_ray(view.instances[hit.instance], r, kInfinity));
+    return intersect_triangle(r, view.triangle_positions[hit.primitive], kInfinity, t, u, v) ? t : -1.0f;
+}
+
+/// How many rays hit, how many of those hit an instanced triangle, and how many another primitive
+/// at the same t (ties).
+struct Agreement {
+    uint32_t hits = 0, instanced = 0, ties = 0;
+};
+
+/// The wide tree (with `isa`) against the reference traversal on every ray: closest hit and any
+/// hit with t_max at infinity, at the hit and at fractions of it.
+Agreement expect_reference_hits(const SceneView& reference, cpu::CpuIsa isa, const std::vector<Ray>& rays) {
+    cpu::CpuWideBvh tree;
+    SceneView wide = reference;
+    Status s = tree.build(wide);
+    EXPECT_TRUE(s.ok()) << s.message();
+    s = tree.attach(wide, isa);
+    EXPECT_TRUE(s.ok()) << s.message();
+    EXPECT_EQ(tree.isa(), isa);
+    Agreement a;
+    for (size_t i = 0; i < rays.size(); ++i) {
+        const Ray& ray = rays[i];
+        Hit expected, got;
+        const bool e = intersect_closest(reference, ray, expected);
+        const bool g = scene_intersect_closest(wide, ray, got);
+        EXPECT_EQ(e, g) << "ray " << i;
+        if (e != g) return a;
+        if (e) {
+            ++a.hits;
+            if (got.instance != kNoInstance) ++a.instanced;
+            EXPECT_EQ(expected.t, got.t) << "ray " << i;
+            EXPECT_EQ(expected.kind, got.kind) << "ray " << i;
+            if (expected.primitive == got.primitive && expected.instance == got.instance) {
+                EXPECT_EQ(expected.u, got.u) << "ray " << i;
+                EXPECT_EQ(expected.v, got.v) << "ray " << i;
+            } else {
+                ++a.ties;
+                EXPECT_EQ(primitive_t(reference, ray, got), expected.t) << "ray " << i << ": not a tie";
+            }
+        }
+        for (const float fraction : {2.0f, 1.0f, 0.999f, 0.5f}) {
+            Ray shadow = ray;
+            shadow.t_max = e && fraction < 2.0f ? expected.t * fraction : kInfinity;
+            EXPECT_EQ(intersect_any(reference, shadow), scene_intersect_any(wide, shadow))
+                << "ray " << i << " t_max " << shadow.t_max;
+        }
+    }
+    return a;
+}
+
+/// Rays through each pixel centre of a w x h image of the scene's camera, and one
+/// cosine-distributed bounce off each hit (the reference traversal's), leaving on the side the
+/// camera ray came from.
+std::vector<Ray> camera_and_diffuse_rays(const SceneView& view, uint32_t w, uint32_t h) {
+    const Camera camera = make_camera(*view.settings, w, h);
+    std::vector<Ray> rays;
+    std::mt19937 rng(5u);
+    std::uniform_real_distribution<float> u01(0.0f, 1.0f);
+    for (uint32_t y = 0; y < h; ++y) {
+        for (uint32_t x = 0; x < w; ++x) {
+            Ray ray = camera_ray(camera, x, y, 0.5f, 0.5f, 0.5f, 0.5f);
+            ray.alpha_seed = y * w + x;
+            rays.push_back(ray);
+            Hit hit;
+            if (!intersect_closest(view, ray, hit) || hit.kind != static_cast<uint32_t>(HitKind::Triangle)) continue;
+            Vec3 p0, p1, p2;
+            placed_triangle(view, hit.instance, hit.primitive, p0, p1, p2);
+            Vec3 n = normalize(cross(p1 - p0, p2 - p0));
+            if (dot(n, ray.direction) > 0.0f) n = -n;
+            const Vec3 p = p0 * (1.0f - hit.u - hit.v) + p1 * hit.u + p2 * hit.v;
+            const Vec3 local = sample_cosine_hemisphere(u01(rng), u01(rng));
+            const Frame frame = Frame::from_normal(n);
+            Ray bounce;
+            bounce.origin = offset_ray_origin(p, n);
+            bounce.direction = frame.to_world(local);
+            bounce.alpha_seed = static_cast<uint32_t>(rng());
+            rays.push_back(bounce);
+        }
+    }
+    return rays;
+}
+
+class CpuWideTraversal : public ::testing::TestWithParam<cpu::CpuIsa> {
+  protected:
+    void SetUp() override {
+        if (GetParam() == cpu::CpuIsa::Avx2 && !cpu::cpu_has_avx2()) GTEST_SKIP() << "this CPU has no AVX2 + FMA";
+    }
+};
+
+TEST(CpuWideBvh, EveryBinaryLeafExactlyOnce) {
+    TestScene scene;
+    test::add_random_triangles(scene, 5000, 0.05f, 3u);
+    test::add_random_analytics(scene, 500, 4u);
+    const auto s = build(scene);
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    using Leaf = std::tuple<uint32_t, uint32_t>;
+    std::vector<Leaf> binary, wide;
+    for (uint32_t i = 0; i < s->view.node_count; ++i) {
+        const format::BvhNode& n = s->nodes[i];
+        if (n.count != 0 && i != 1) binary.emplace_back(n.first, n.count); // node 1 is padding
+    }
+    for (const cpu::CpuWideNode& n : tree.nodes())
+        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k)
+            if (n.count[k] != 0) wide.emplace_back(n.child[k], n.count[k]);
+    std::sort(binary.begin(), binary.end());
+    std::sort(wide.begin(), wide.end());
+    EXPECT_EQ(binary, wide);
+    EXPECT_LT(tree.nodes().size() * 4, size_t{s->view.node_count}) << "8-wide nodes: far fewer than binary ones";
+}
+
+TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
+    SceneView empty;
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(empty).ok());
+    ASSERT_TRUE(tree.attach(empty, cpu::CpuIsa::Scalar).ok());
+    Ray ray;
+    ray.direction = {0.0f, 0.0f, 1.0f};
+    Hit hit;
+    EXPECT_FALSE(scene_intersect_closest(empty, ray, hit));
+    EXPECT_FALSE(scene_intersect_any(empty, ray));
+    format::BvhNode nodes[2] = {};
+    nodes[0].first = 6; // children 6 and 7 of a 2-node array
+    SceneView bad;
+    bad.nodes = nodes;
+    bad.node_count = 2;
+    EXPECT_FALSE(tree.build(bad).ok());
+}
+
+TEST_P(CpuWideTraversal, RandomTrianglesMatchReference) {
+    TestScene scene;
+    test::add_random_triangles(scene, 20000, 0.05f, 7u);
+    const auto s = build(scene);
+    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 1u));
+    EXPECT_GT(a.hits, 2000u);
+}
+
+TEST_P(CpuWideTraversal, AnalyticHeavyMatchesReference) {
+    TestScene scene;
+    test::add_random_analytics(scene, 3000, 11u);
+    test::add_random_triangles(scene, 500, 0.2f, 12u);
+    const auto s = build(scene);
+    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 2u));
+    EXPECT_GT(a.hits, 2000u);
+}
+
+TEST_P(CpuWideTraversal, RealMeshMatchesReference) {
+    KILN_REQUIRE_ASSETS(assets);
+    TestScene scene;
+    std::string error;
+    ASSERT_TRUE(test::load_mesh((assets / "meshes/stanford-bunny/bun_zipper.ply").string(), scene, error)) << error;
+    const auto s = build(scene);
+    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 3u));
+    EXPECT_GT(a.hits, 2000u);
+}
+
+/// `json` compiled and opened once for the whole program (both ISAs and the render tests use it).
+const test::LoadedScene& compiled(const std::filesystem::path& json) {
+    static std::map<std::string, std::unique_ptr<test::LoadedScene>> scenes;
+    std::unique_ptr<test::LoadedScene>& scene = scenes[json.string()];
+    if (scene == nullptr) {
+        scene = std::make_unique<test::LoadedScene>();
+        const Status s = test::load_scene(json, test::temp_dir("cpu-wide-" + json.stem().string()), *scene);
+        EXPECT_TRUE(s.ok()) << s.message();
+    }
+    return *scene;
+}
+
+/// Compiled course, alpha-tested and instanced scenes: camera rays, their diffuse bounces and
+/// random rays.
+void expect_compiled_scene_matches(const std::filesystem::path& json, cpu::CpuIsa isa, uint32_t min_hits,
+                                   uint32_t min_instances = 0) {
+    const test::LoadedScene& scene = compiled(json);
+    ASSERT_NE(scene.view.settings, nullptr);
+    ASSERT_GE(scene.view.instance_count, min_instances);
+    std::vector<Ray> rays = camera_and_diffuse_rays(scene.view, 64, 64);
+    const std::vector<Ray> random = test::make_rays(scene.view, 4000, 9u);
+    rays.insert(rays.end(), random.begin(), random.end());
+    const Agreement a = expect_reference_hits(scene.view, isa, rays);
+    EXPECT_GT(a.hits, min_hits);
+    if (min_instances > 0) EXPECT_GT(a.instanced, min_hits / 10) << "instanced hits";
+}
+
+TEST_P(CpuWideTraversal, CornellMatchesReference) {
+    KILN_REQUIRE_ASSETS(assets);
+    expect_compiled_scene_matches(assets / "seed-scenes/scenes/cornell.json", GetParam(), 6000);
+}
+
+TEST_P(CpuWideTraversal, InstancedSceneMatchesReference) {
+    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/tetra_room.json", GetParam(), 4000, 7);
+}
+
+TEST_P(CpuWideTraversal, AlphaInstancedSceneMatchesReference) {
+    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/alpha_pair.json", GetParam(), 1000, 2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Isa, CpuWideTraversal, ::testing::Values(cpu::CpuIsa::Scalar, cpu::CpuIsa::Avx2),
+                         [](const ::testing::TestParamInfo<cpu::CpuIsa>& param) {
+                             return param.param == cpu::CpuIsa::Scalar ? std::string("Scalar") : std::string("Avx2");
+                         });
+
+/// A CPU render with each child-box test equals the reference traversal's image (same seed) bit
+/// for bit: the hits are the same, and a tie would have to change a sample to break it.
+void expect_same_image(const std::filesystem::path& json) {
+    const test::LoadedScene& scene = compiled(json);
+    ASSERT_NE(scene.view.settings, nullptr);
+    RenderSettings rs;
+    rs.width = 48;
+    rs.height = 48;
+    rs.max_depth = scene.view.settings->max_depth;
+    rs.seed = 3;
+    cpu::CpuRenderOptions reference;
+    reference.threads = 2;
+    reference.bvh = cpu::CpuBvh::Reference;
+    std::unique_ptr<cpu::CpuRenderer> base;
+    ASSERT_TRUE(test::render(scene.view, rs, reference, 4, base).ok());
+    for (const cpu::CpuIsa isa : {cpu::CpuIsa::Scalar, cpu::CpuIsa::Auto}) {
+        cpu::CpuRenderOptions wide = reference;
+        wide.bvh = cpu::CpuBvh::Wide;
+        wide.isa = isa;
+        std::unique_ptr<cpu::CpuRenderer> r;
+        ASSERT_TRUE(test::render(scene.view, rs, wide, 4, r).ok());
+        EXPECT_EQ(r->scene().host_traversal != nullptr, true);
+        const std::vector<float>& a = base->radiance_sum();
+        const std::vector<float>& b = r->radiance_sum();
+        ASSERT_EQ(a.size(), b.size());
+        EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << "isa " << static_cast<int>(r->isa());
+        EXPECT_EQ(base->totals().rays, r->totals().rays);
+    }
+}
+
+TEST(CpuWideRender, CornellImageEqualsReferenceTraversal) {
+    KILN_REQUIRE_ASSETS(assets);
+    expect_same_image(assets / "seed-scenes/scenes/cornell.json");
+}
+
+TEST(CpuWideRender, InstancedImageEqualsReferenceTraversal) {
+    expect_same_image(test::source_dir() / "scenes/instancing/tetra_room.json");
+}
+
+} // namespace
+} // namespace kiln
