@@ -161,6 +161,11 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     EmitOptions emit_options{options.compress};
     emit_options.wide_bvh = options.wide_bvh;
     emit_options.blas_trees = &blas_trees;
+    std::vector<TreeLayouts> layouts; // through the cache; without one, emit_sections computes them
+    if (scene.cache != nullptr) {
+        KILN_TRY(cached_tree_layouts(scene.cache, bvh, blas_trees, wide_bvh_config(bvh.info), options.wide_bvh, layouts));
+        emit_options.layouts = &layouts;
+    }
     KILN_TRY(emit_sections(scene, bvh, emit_options, writer, summary));
     if (!summary.wide_bvh_skipped.empty()) scene.warnings.push_back("no wide BVH: " + summary.wide_bvh_skipped);
     report.stage_seconds.emplace_back("emit", seconds_since(t));

@@ -24,7 +24,7 @@ namespace {
 
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'C', 'H', '1'};
 constexpr const char* kKindNames[] = {"world-tree", "blas-tree", "texture-image", "texture-mips", "env-image",
-                                      "env-tables"};
+                                      "env-tables", "tree-layouts"};
 static_assert(std::size(kKindNames) == static_cast<size_t>(CacheKind::Count));
 /// Temporary files older than this belong to a compile that was killed: evict() removes them.
 constexpr auto kStaleTemporary = std::chrono::hours(1);

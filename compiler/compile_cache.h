@@ -40,10 +40,12 @@ enum class CacheKind : uint32_t {
     TextureMips = 3,       ///< the mip levels below level 0 of an RGBA8 texture
     EnvironmentImage = 4,  ///< an HDR file decoded to RGB float texels
     EnvironmentTables = 5, ///< an environment's mip chain and sampling CDFs (BakedEnvironment)
-    Count = 6,
+    TreeLayouts = 6,       ///< a tree's TraceBvhNodes and WideBvhNodes (TreeLayouts)
+    Count = 7,
 };
 
-/// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables".
+/// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables",
+/// "tree-layouts".
 const char* cache_kind_name(CacheKind kind);
 
 /// The folder used when `--cache` is not given: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else

@@ -1,6 +1,5 @@
 #include "compiler/compile_cache_products.h"
 
-#include "compiler/emit_instances.h"
 #include "compiler/texture_mips.h"
 
 #include <cstring>
@@ -69,7 +68,59 @@ bool read_whole_file(const std::string& path, std::vector<uint8_t>& out) {
     return !f.bad();
 }
 
+std::vector<uint8_t> layouts_payload(const TreeLayouts& l) {
+    PayloadWriter w;
+    w.array(l.trace);
+    w.array(l.wide.nodes);
+    w.value(l.wide.sah_cost);
+    w.value(l.wide.wrapper_nodes);
+    w.value(l.wide.leaves);
+    w.value(l.wide.depth);
+    w.array(std::span<const char>(l.wide_error.data(), l.wide_error.size()));
+    return w.bytes();
+}
+
+bool parse_layouts(std::span<const uint8_t> payload, TreeLayouts& l) {
+    PayloadReader r(payload);
+    std::vector<char> error;
+    const bool ok = r.array(l.trace) && r.array(l.wide.nodes) && r.value(l.wide.sah_cost) &&
+                    r.value(l.wide.wrapper_nodes) && r.value(l.wide.leaves) && r.value(l.wide.depth) && r.array(error) &&
+                    r.done();
+    l.wide_error.assign(error.begin(), error.end());
+    return ok;
+}
+
+TreeLayouts one_tree_layouts(CompileCache& cache, const BvhBuildResult& tree, const WideBvhConfig& config, bool wide) {
+    if (tree.nodes.size() < kCachedLayoutMinNodes) return tree_layouts(tree, config, wide);
+    CacheKeyBuilder k(CacheKind::TreeLayouts);
+    k.value(config.collapse).value(config.traversal_cost).value(config.intersection_cost).value(wide);
+    k.array(std::span<const format::BvhNode>(tree.nodes));
+    const CacheKey key = k.key();
+    std::vector<uint8_t> payload;
+    TreeLayouts out;
+    if (cache.load(CacheKind::TreeLayouts, key, payload)) {
+        if (parse_layouts(payload, out)) return out;
+        cache.reject(CacheKind::TreeLayouts, key, "not traversal layouts of the expected layout");
+    }
+    out = tree_layouts(tree, config, wide);
+    cache.store(CacheKind::TreeLayouts, key, layouts_payload(out));
+    return out;
+}
+
 } // namespace
+
+Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, const std::vector<BvhBuildResult>& blas_trees,
+                           const WideBvhConfig& config, bool wide, std::vector<TreeLayouts>& out) {
+    out.clear();
+    if (cache == nullptr) {
+        out.push_back(tree_layouts(world, config, wide));
+        for (const BvhBuildResult& t : blas_trees) out.push_back(tree_layouts(t, config, wide));
+        return Status::success();
+    }
+    out.push_back(one_tree_layouts(*cache, world, config, wide));
+    for (const BvhBuildResult& t : blas_trees) out.push_back(one_tree_layouts(*cache, t, config, wide));
+    return Status::success();
+}
 
 Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePositions> triangles,
                         std::span<const format::AnalyticPrimitive> analytics,

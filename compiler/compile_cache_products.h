@@ -8,6 +8,7 @@
 
 #include "compiler/bvh_builder.h"
 #include "compiler/compile_cache.h"
+#include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
 #include "compiler/scene_ir.h"
 #include "compiler/texture_import.h"
@@ -32,6 +33,13 @@ Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePos
 /// settings; only the meshes missing from the cache are built (in parallel, as before).
 Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const BvhBuildConfig& config,
                                std::vector<BvhBuildResult>& trees);
+
+/// tree_layouts of the world tree, then of each Blas tree, keyed on each tree's nodes and the wide
+/// collapse's settings; trees of fewer than kCachedLayoutMinNodes nodes are computed (cheaper than
+/// an entry).
+Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, const std::vector<BvhBuildResult>& blas_trees,
+                           const WideBvhConfig& config, bool wide, std::vector<TreeLayouts>& out);
+inline constexpr size_t kCachedLayoutMinNodes = 4096;
 
 /// decode_image keyed on the encoded bytes (and the texel limit).
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,

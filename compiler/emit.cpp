@@ -85,6 +85,13 @@ template <class T> void gather_copies(std::vector<T>& a, const std::vector<uint3
 
 } // namespace
 
+WideBvhConfig wide_bvh_config(const format::BvhInfo& info) {
+    WideBvhConfig config;
+    config.traversal_cost = info.traversal_cost;
+    config.intersection_cost = info.intersection_cost;
+    return config;
+}
+
 float analytic_area(const format::AnalyticPrimitive& prim) {
     const float* m = prim.world_from_object;
     const Vec x = column(m, 0), y = column(m, 1), z = column(m, 2);
@@ -347,16 +354,22 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     summary.depth = info.depth;
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&info, 1), 0);
     // Optional (flag 0), like the wide tree: a reader without them traverses BvhNodes, over the same leaves.
-    const std::vector<format::TraceNode> trace_nodes =
-        instanced ? combine_trace_nodes(bvh, *options.blas_trees, blas) : build_trace_nodes(bvh.nodes);
+    std::vector<TreeLayouts> own_layouts;
+    if (options.layouts == nullptr) {
+        const WideBvhConfig wide_config = wide_bvh_config(bvh.info);
+        own_layouts.push_back(tree_layouts(bvh, wide_config, options.wide_bvh));
+        if (instanced)
+            for (const BvhBuildResult& tree : *options.blas_trees)
+                own_layouts.push_back(tree_layouts(tree, wide_config, options.wide_bvh));
+    }
+    const std::vector<TreeLayouts>& layouts = options.layouts != nullptr ? *options.layouts : own_layouts;
+    if (layouts.size() != 1 + blas.size())
+        return Status::error("internal error: traversal layouts not one per tree");
+    const std::vector<format::TraceNode> trace_nodes = combine_trace_nodes(layouts, blas);
     writer.add(SectionKind::TraceBvhNodes, std::span<const format::TraceNode>(trace_nodes), 0);
     if (options.wide_bvh) {
-        WideBvhConfig wide_config;
-        wide_config.traversal_cost = bvh.info.traversal_cost;
-        wide_config.intersection_cost = bvh.info.intersection_cost;
         WideBvhResult wide;
-        const Status ws = instanced ? combine_wide_nodes(bvh, *options.blas_trees, wide_config, blas, wide)
-                                    : build_wide_bvh(bvh.nodes, wide_config, wide);
+        const Status ws = combine_wide_nodes(layouts, blas, wide);
         if (ws.ok()) {
             writer.add(SectionKind::WideBvhNodes, std::span<const format::WideBvhNode>(wide.nodes), 0);
             summary.wide_bvh_nodes = wide.nodes.size();

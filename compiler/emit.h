@@ -4,6 +4,7 @@
 /// reordered into BVH-leaf order, string ids resolved, the light list collected.
 
 #include "compiler/bvh_builder.h"
+#include "compiler/emit_instances.h"
 #include "compiler/scene_ir.h"
 #include "format/status.h"
 #include "format/writer.h"
@@ -18,7 +19,13 @@ struct EmitOptions {
     bool wide_bvh = true;  ///< also write WideBvhNodes (compiler/bvh_wide.h; `kiln-compile --no-wide-bvh` skips)
     /// Instanced scenes: one tree per scene.meshes entry (build_blas_trees), alive until the write.
     const std::vector<BvhBuildResult>* blas_trees = nullptr;
+    /// The traversal layouts of the world tree and then each Blas tree, when the compile has them
+    /// already (the compile cache); null: computed here.
+    const std::vector<TreeLayouts>* layouts = nullptr;
 };
+
+/// The wide collapse's settings for trees built with `info`'s SAH constants.
+WideBvhConfig wide_bvh_config(const format::BvhInfo& info);
 
 struct EmitSummary {
     uint64_t lights = 0;

@@ -131,12 +131,24 @@ std::vector<format::BvhNode> combine_bvh_nodes(const BvhBuildResult& world, cons
     return out;
 }
 
-std::vector<format::TraceNode> combine_trace_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
-                                                   std::vector<format::Blas>& blas) {
-    std::vector<format::TraceNode> out = build_trace_nodes(world.nodes);
-    for (size_t k = 0; k < trees.size(); ++k) {
+TreeLayouts tree_layouts(const BvhBuildResult& tree, const WideBvhConfig& config, bool wide) {
+    TreeLayouts out;
+    out.trace = build_trace_nodes(tree.nodes);
+    if (wide) {
+        const Status s = build_wide_bvh(tree.nodes, config, out.wide);
+        if (!s.ok()) {
+            out.wide = WideBvhResult{};
+            out.wide_error = s.message();
+        }
+    }
+    return out;
+}
+
+std::vector<format::TraceNode> combine_trace_nodes(std::span<const TreeLayouts> layouts, std::vector<format::Blas>& blas) {
+    std::vector<format::TraceNode> out = layouts[0].trace;
+    for (size_t k = 0; k < blas.size(); ++k) {
         const uint32_t base = static_cast<uint32_t>(out.size());
-        std::vector<format::TraceNode> local = build_trace_nodes(trees[k].nodes);
+        std::vector<format::TraceNode> local = layouts[k + 1].trace;
         blas[k].trace_root = base;
         blas[k].trace_node_count = static_cast<uint32_t>(local.size());
         for (format::TraceNode& n : local) {
@@ -150,17 +162,17 @@ std::vector<format::TraceNode> combine_trace_nodes(const BvhBuildResult& world, 
     return out;
 }
 
-Status combine_wide_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
-                          const WideBvhConfig& config, std::vector<format::Blas>& blas, WideBvhResult& out) {
+Status combine_wide_nodes(std::span<const TreeLayouts> layouts, std::vector<format::Blas>& blas, WideBvhResult& out) {
     for (format::Blas& b : blas) {
         b.wide_root = format::kNone;
         b.wide_node_count = 0;
     }
-    KILN_TRY(build_wide_bvh(world.nodes, config, out));
+    for (const TreeLayouts& l : layouts)
+        if (!l.wide_error.empty()) return Status::error(l.wide_error);
+    out = layouts[0].wide;
     std::vector<uint32_t> roots;
-    for (size_t k = 0; k < trees.size(); ++k) {
-        WideBvhResult local;
-        KILN_TRY(build_wide_bvh(trees[k].nodes, config, local));
+    for (size_t k = 0; k < blas.size(); ++k) {
+        WideBvhResult local = layouts[k + 1].wide;
         const uint32_t base = static_cast<uint32_t>(out.nodes.size());
         roots.push_back(base);
         for (format::WideBvhNode& n : local.nodes) {
@@ -174,7 +186,7 @@ Status combine_wide_nodes(const BvhBuildResult& world, const std::vector<BvhBuil
         out.leaves += local.leaves;
         out.depth = std::max(out.depth, local.depth);
     }
-    for (size_t k = 0; k < trees.size(); ++k) {
+    for (size_t k = 0; k < blas.size(); ++k) {
         blas[k].wide_root = roots[k];
         blas[k].wide_node_count =
             static_cast<uint32_t>((k + 1 < roots.size() ? roots[k + 1] : out.nodes.size()) - roots[k]);

@@ -12,6 +12,8 @@
 #include "format/status.h"
 
 #include <cstdint>
+#include <span>
+#include <string>
 #include <vector>
 
 namespace kiln::compiler {
@@ -35,14 +37,25 @@ void append_blas_triangles(SceneIR& scene, const std::vector<BvhBuildResult>& tr
 std::vector<format::BvhNode> combine_bvh_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
                                                std::vector<format::Blas>& blas);
 
-/// TraceBvhNodes of every tree, world first, indices absolute (Blas::trace_root set).
-std::vector<format::TraceNode> combine_trace_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
-                                                   std::vector<format::Blas>& blas);
+/// One tree's traversal layouts over its own nodes (indices local to the tree): what
+/// combine_trace_nodes and combine_wide_nodes put together, computed once per tree by
+/// tree_layouts or read from the compile cache (compiler/compile_cache_products.h).
+struct TreeLayouts {
+    std::vector<format::TraceNode> trace;
+    WideBvhResult wide;
+    std::string wide_error; ///< why the wide collapse failed; empty when it worked or was not asked for
+};
 
-/// WideBvhNodes of every tree, world first (Blas::wide_root set); fails when any tree cannot be
+/// The TraceBvhNodes of `tree`, and its WideBvhNodes when `wide`.
+TreeLayouts tree_layouts(const BvhBuildResult& tree, const WideBvhConfig& config, bool wide);
+
+/// TraceBvhNodes of every tree, world first, indices absolute (Blas::trace_root set). `layouts`:
+/// the world's, then each Blas's.
+std::vector<format::TraceNode> combine_trace_nodes(std::span<const TreeLayouts> layouts, std::vector<format::Blas>& blas);
+
+/// WideBvhNodes of every tree, world first (Blas::wide_root set); fails when any tree could not be
 /// collapsed (then no wide tree is written: Blas::wide_root stays kNone).
-Status combine_wide_nodes(const BvhBuildResult& world, const std::vector<BvhBuildResult>& trees,
-                          const WideBvhConfig& config, std::vector<format::Blas>& blas, WideBvhResult& out);
+Status combine_wide_nodes(std::span<const TreeLayouts> layouts, std::vector<format::Blas>& blas, WideBvhResult& out);
 
 /// World-space area of Blas triangle `t` placed by `instance`.
 float instance_triangle_area(const format::Instance& instance, const format::TrianglePositions& t);
