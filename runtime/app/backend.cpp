@@ -18,6 +18,7 @@ class CpuBackend final : public RenderBackend {
         ro.tile_size = o.tile_size;
         ro.aov_mask = o.aov_mask;
         ro.adaptive = o.adaptive;
+        ro.bvh = o.cpu_wide_bvh ? cpu::CpuBvh::Wide : cpu::CpuBvh::Reference;
         return renderer_.init(scene, settings, ro);
     }
     const char* name() const override { return "cpu"; }

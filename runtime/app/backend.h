@@ -89,6 +89,7 @@ struct BackendOptions {
     bool trace_bvh = true;     ///< CUDA: rays traverse TraceBvhNodes when the file has them (--gpu-bvh trace)
     bool path_regen = true;    ///< CUDA megakernel: path regeneration (--path-regen)
     bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
+    bool cpu_wide_bvh = true;  ///< CPU: the wide tree derived at load (else the reference traversal; --cpu-bvh)
     int device = 0;            ///< CUDA device index (--gpus, MPI local rank)
 };
 

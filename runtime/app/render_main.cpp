@@ -281,6 +281,7 @@ int run(int argc, char** argv) {
     bo.trace_bvh = opt.gpu_bvh == "trace";
     bo.path_regen = opt.path_regen == "on";
     bo.wide_ordered = opt.gpu_bvh_order == "octant";
+    bo.cpu_wide_bvh = opt.cpu_bvh == "wide";
     bo.samples_per_wave = opt.samples_per_wave;
     std::unique_ptr<app::RenderBackend> backend;
     if (Status s = group.make_backend(scene, rs, bo, opt.gpus, backend); !s.ok())

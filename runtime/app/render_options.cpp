@@ -109,6 +109,10 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
         ->check(integer(0, kMaxThreads, "CPU threads; 0 = all cores"));
     cli.add_option("--tile", opt.tile, "CPU tile edge in pixels (default 16)")
         ->check(integer(1, kMaxImageEdge, "tile edge in pixels"));
+    cli.add_option("--cpu-bvh", opt.cpu_bvh,
+                   "CPU: wide (default: the 8-wide tree derived at load, AVX2 when the CPU has it) "
+                   "or reference (the scalar traversal of the file's binary BvhNodes); the same image")
+        ->check(CLI::IsMember({"wide", "reference"}));
     cli.add_option("--time-limit", opt.time_limit,
                    "Stop after the sample pass that crosses this many seconds")
         ->check(seconds(true));

@@ -38,6 +38,7 @@ struct RenderOptions {
     std::string shade_kernels = "unified";
     std::string gpu_textures = "hardware";
     std::string gpu_bvh = "trace";
+    std::string cpu_bvh = "wide";
     std::string path_regen = "on";
     std::string gpu_bvh_order = "octant";
     std::string compact = "on";

@@ -98,3 +98,8 @@ foreach(_kiln_case parallel eviction info_and_options unusable_default)
     set_tests_properties(Cli.CompileCache.${_kiln_case} PROPERTIES
         PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
 endforeach()
+# kiln-render --cpu-bvh (issue 19): the wide tree and the reference traversal give the same image,
+# single-level and instanced; a bad value exits 2 (tests/cli/cpu_bvh_cli.sh).
+add_test(NAME Cli.CpuBvh
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cpu_bvh_cli.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.CpuBvh PROPERTIES PASS_REGULAR_EXPRESSION "cpu_bvh_cli: OK" TIMEOUT 60)
