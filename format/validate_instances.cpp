@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 namespace kiln::format {
 
@@ -120,8 +121,15 @@ Status check_instances(const Checker& c, const SectionViews& views) {
     const auto blases = typed<Blas>(views.find(SectionKind::Blas));
     const size_t materials = typed<Material>(views.find(SectionKind::Materials)).size();
     const size_t objects = typed<ObjectInfo>(views.find(SectionKind::Objects)).size();
+    std::vector<bool> placed(blases.size(), false);
     for (size_t i = 0; i < instances.size(); ++i) {
         KILN_TRY(check_instance(c, i, instances[i], blases, materials, objects));
+        placed[instances[i].blas] = true;
+    }
+    // A Blas no instance places is unreachable data: the compiler never writes one, so a file that
+    // holds one was not written by it.
+    for (size_t b = 0; b < blases.size(); ++b) {
+        if (!placed[b]) return c.fail("Blas[" + std::to_string(b) + "]", "placed by no instance");
     }
     return Status::success();
 }

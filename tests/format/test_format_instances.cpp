@@ -57,6 +57,14 @@ TEST(FormatInstances, RejectsABadBlasId) {
     expect_rejected(s, "Instances[0]: blas 0 out of range (0 Blas)");
 }
 
+TEST(FormatInstances, RejectsABlasNoInstancePlaces) {
+    InstancedScene s = make_instanced_scene();
+    s.instances[2].blas = 0; // the quad, twice its size at z = 1: Blas 1 is left unplaced
+    set3(s.instances[2].bounds_min, -1.0f, -1.0f, 1.0f);
+    set3(s.instances[2].bounds_max, 1.0f, 1.0f, 1.0f);
+    expect_rejected(s, "Blas[1]: placed by no instance");
+}
+
 TEST(FormatInstances, RejectsNonFiniteAndSingularTransforms) {
     InstancedScene s = make_instanced_scene();
     s.instances[2].world_from_object[5] = std::numeric_limits<float>::quiet_NaN();
