@@ -8,10 +8,13 @@
 ///
 /// `Boxes` provides `RayData prepare(const PreparedRay&)` and `uint32_t test(const CpuWideNode&,
 /// const RayData&, float t_max, float* t_near)`: the mask of the children whose box the ray enters
-/// before t_max, and each child's entry distance, computed exactly as intersect_aabb does.
+/// before t_max, and each child's entry distance, computed exactly as intersect_aabb does. It also
+/// provides `leaf_closest` and `leaf_any` with the signatures of intersect_leaf_closest and
+/// intersect_leaf_any (traverse.h), which they must equal hit for hit: the scalar policy forwards
+/// to them, the AVX2 one tests four triangles at a time with the same operations.
 ///
-/// Leaves are the binary tree's leaves and go to the reference traversal's leaf functions
-/// (traverse.h), instance leaves through instance.h, so a ray's closest t is the reference's.
+/// Leaves are the binary tree's leaves; instance leaves go through instance.h, so a ray's closest t
+/// is the reference traversal's.
 
 #include "runtime/core/instance.h"
 #include "runtime/core/traverse.h"
@@ -103,7 +106,7 @@ struct WideTraversal {
                 if constexpr (kTop)
                     found |= intersect_instances_closest<Bottom>(scene, r, leaf_node(cur), closest_t, hit, stats);
             } else {
-                found |= intersect_leaf_closest(scene, r, leaf_node(cur), closest_t, hit, stats, instance);
+                found |= Boxes::leaf_closest(scene, r, leaf_node(cur), closest_t, hit, stats, instance);
             }
             // The next waiting entry that can still hold a closer hit.
             for (;;) {
@@ -144,7 +147,7 @@ struct WideTraversal {
                 if constexpr (kTop) {
                     if (intersect_instances_any<Bottom>(scene, r, leaf_node(cur), t_max, stats)) return true;
                 }
-            } else if (intersect_leaf_any(scene, r, leaf_node(cur), t_max, stats, instance)) {
+            } else if (Boxes::leaf_any(scene, r, leaf_node(cur), t_max, stats, instance)) {
                 return true;
             }
             if (size == 0) return false;

@@ -45,6 +45,16 @@ struct ScalarBoxes {
         }
         return mask;
     }
+
+    static bool leaf_closest(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
+                             float& closest, Hit& hit, TraversalStats* stats, uint32_t instance) {
+        return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
+    }
+
+    static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf, float t_max,
+                         TraversalStats* stats, uint32_t instance) {
+        return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
+    }
 };
 
 using Scalar = WideTraversal<ScalarBoxes>;
