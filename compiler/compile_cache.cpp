@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
 
 #include <fcntl.h>
@@ -53,11 +52,10 @@ std::string version_folder() {
 /// builder, importer or filter) gets fresh keys even when KILN_VERSION stays the same.
 uint64_t build_id() {
     static const uint64_t id = [] {
-        std::ifstream exe("/proc/self/exe", std::ios::binary);
-        const std::string bytes((std::istreambuf_iterator<char>(exe)), std::istreambuf_iterator<char>());
+        std::vector<uint8_t> exe;
         const std::string fallback = std::string(KILN_VERSION) + " " + __DATE__ + " " + __TIME__;
-        return bytes.empty() ? format::xxhash64(fallback.data(), fallback.size())
-                             : format::xxhash64(bytes.data(), bytes.size());
+        return !read_whole_file("/proc/self/exe", exe) || exe.empty() ? format::xxhash64(fallback.data(), fallback.size())
+                                                                      : format::xxhash64(exe.data(), exe.size());
     }();
     return id;
 }
@@ -80,22 +78,43 @@ bool write_all(int fd, const void* data, size_t size) {
     return true;
 }
 
-/// Reads the whole of `path`; false when it cannot be opened (a miss).
-bool read_file(const std::string& path, std::vector<uint8_t>& out) {
+/// Reads up to `size` bytes at the start of `fd` into `out`; returns how many it got.
+size_t read_some(int fd, void* out, size_t size) {
+    auto* p = static_cast<uint8_t*>(out);
+    size_t done = 0;
+    while (done < size) {
+        const ssize_t n = ::read(fd, p + done, size - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        done += static_cast<size_t>(n);
+    }
+    return done;
+}
+
+/// An entry file as read: its header, its payload (read straight into the caller's vector, no
+/// second copy of a large entry) and its size on disk.
+struct EntryFile {
+    EntryHeader header{};
+    uint64_t file_size = 0;
+    size_t header_bytes = 0; ///< < sizeof(EntryHeader): the file is shorter than a header
+};
+
+/// Opens `path` (false: no entry, a miss) and reads its header and, when the header's payload
+/// size matches the file's, the payload into `payload`.
+bool read_entry(const std::string& path, EntryFile& entry, std::vector<uint8_t>& payload) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return false;
     struct stat st {};
-    bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+    const bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
     if (ok) {
-        out.resize(static_cast<size_t>(st.st_size));
-        size_t done = 0;
-        while (done < out.size()) {
-            const ssize_t n = ::read(fd, out.data() + done, out.size() - done);
-            if (n < 0 && errno == EINTR) continue;
-            if (n <= 0) break;
-            done += static_cast<size_t>(n);
+        entry.file_size = static_cast<uint64_t>(st.st_size);
+        entry.header_bytes = read_some(fd, &entry.header, sizeof(EntryHeader));
+        payload.clear();
+        if (entry.header_bytes == sizeof(EntryHeader) &&
+            entry.header.payload_size == entry.file_size - sizeof(EntryHeader)) {
+            payload.resize(static_cast<size_t>(entry.header.payload_size));
+            payload.resize(read_some(fd, payload.data(), payload.size())); // shorter: reported as truncated
         }
-        out.resize(done); // shorter than stat said: the header check reports the truncation
     }
     ::close(fd);
     return ok;
@@ -108,6 +127,19 @@ int64_t mtime_of(const fs::directory_entry& e) {
 }
 
 } // namespace
+
+bool read_whole_file(const std::string& path, std::vector<uint8_t>& out) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    struct stat st {};
+    bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+    if (ok) {
+        out.resize(static_cast<size_t>(st.st_size));
+        ok = read_some(fd, out.data(), out.size()) == out.size();
+    }
+    ::close(fd);
+    return ok;
+}
 
 const char* cache_kind_name(CacheKind kind) {
     const size_t k = static_cast<size_t>(kind);
@@ -224,41 +256,39 @@ void CompileCache::bad_entry(CacheKind kind, const CacheKey& key, const std::str
 
 bool CompileCache::load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload) {
     const std::string path = entry_path(kind, key);
-    std::vector<uint8_t> file;
-    const bool found = read_file(path, file);
+    EntryFile entry;
+    const bool found = read_entry(path, entry, payload);
     {
         std::lock_guard lock(mutex_);
         ++stats_.kinds[static_cast<size_t>(kind)].misses; // undone below on a hit
     }
     if (!found) return false;
-    EntryHeader h{};
+    const EntryHeader& h = entry.header;
     std::string why;
-    if (file.size() < sizeof(EntryHeader)) {
-        why = "truncated (" + std::to_string(file.size()) + " bytes, shorter than its header)";
-    } else {
-        std::memcpy(&h, file.data(), sizeof(h));
-        if (std::memcmp(h.magic, kMagic, sizeof(kMagic)) != 0 || h.header_hash != header_hash(h))
-            why = "corrupt (bad header)";
-        else if (h.format_version != kCacheFormatVersion || h.kind != static_cast<uint32_t>(kind) || h.key_lo != key.lo ||
-                 h.key_hi != key.hi)
-            why = "another entry's (its header names another key, kind or version)";
-        else if (h.payload_size != file.size() - sizeof(EntryHeader))
-            why = "truncated (" + std::to_string(file.size() - sizeof(EntryHeader)) + " of " +
-                  std::to_string(h.payload_size) + " payload bytes)";
-        else if (format::xxhash64(file.data() + sizeof(EntryHeader), h.payload_size) != h.payload_hash)
-            why = "corrupt (its payload checksum does not match)";
+    if (entry.header_bytes < sizeof(EntryHeader)) {
+        why = "truncated (" + std::to_string(entry.file_size) + " bytes, shorter than its header)";
+    } else if (std::memcmp(h.magic, kMagic, sizeof(kMagic)) != 0 || h.header_hash != header_hash(h)) {
+        why = "corrupt (bad header)";
+    } else if (h.format_version != kCacheFormatVersion || h.kind != static_cast<uint32_t>(kind) || h.key_lo != key.lo ||
+               h.key_hi != key.hi) {
+        why = "another entry's (its header names another key, kind or version)";
+    } else if (h.payload_size != entry.file_size - sizeof(EntryHeader) || payload.size() != h.payload_size) {
+        why = "truncated (" + std::to_string(entry.file_size - sizeof(EntryHeader)) + " of " +
+              std::to_string(h.payload_size) + " payload bytes)";
+    } else if (format::xxhash64(payload.data(), payload.size()) != h.payload_hash) {
+        why = "corrupt (its payload checksum does not match)";
     }
     if (!why.empty()) {
+        payload.clear();
         bad_entry(kind, key, why);
         return false;
     }
-    payload.assign(file.begin() + sizeof(EntryHeader), file.end());
     ::utimensat(AT_FDCWD, path.c_str(), nullptr, 0); // least recently used: a hit is a use
     std::lock_guard lock(mutex_);
     CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
     --c.misses;
     ++c.hits;
-    c.bytes_read += file.size();
+    c.bytes_read += entry.file_size;
     return true;
 }
 
@@ -290,15 +320,23 @@ void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const ui
     const std::string path = entry_path(kind, key);
     const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     bool ok = fd >= 0;
+    int error = ok ? 0 : errno;
     if (ok) {
         ok = write_all(fd, &h, sizeof(h)) && write_all(fd, payload.data(), payload.size());
-        ok = ::close(fd) == 0 && ok;
-        ok = ok && ::rename(temp.c_str(), path.c_str()) == 0;
+        if (!ok) error = errno;
+        if (::close(fd) != 0 && ok) {
+            ok = false;
+            error = errno;
+        }
+        if (ok && ::rename(temp.c_str(), path.c_str()) != 0) {
+            ok = false;
+            error = errno;
+        }
         if (!ok) ::unlink(temp.c_str());
     }
     std::lock_guard lock(mutex_);
     if (!ok) {
-        warn_once("cannot write to the compile cache " + dir_ + " (" + std::strerror(errno) +
+        warn_once("cannot write to the compile cache " + dir_ + " (" + std::strerror(error) +
                   "); this compile's products are not cached");
         return;
     }

@@ -192,6 +192,10 @@ struct CacheInfo {
     int64_t oldest_unix = 0, newest_unix = 0; ///< entry mtimes (0 without entries)
 };
 
+/// Reads the whole regular file at `path` into `out` (one read loop, no per-character stream):
+/// false when it cannot be opened or read.
+bool read_whole_file(const std::string& path, std::vector<uint8_t>& out);
+
 /// Scans `dir` (a missing folder is an empty cache).
 Status read_cache_info(const std::string& dir, CacheInfo& out);
 

@@ -4,8 +4,6 @@
 
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
 namespace kiln::compiler {
 
@@ -59,13 +57,6 @@ CacheKey blas_key(const MeshIR& mesh, const BvhBuildConfig& config) {
     add_config(k, config);
     k.array(std::span<const format::TrianglePositions>(mesh.triangles.positions));
     return k.key();
-}
-
-bool read_whole_file(const std::string& path, std::vector<uint8_t>& out) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) return false;
-    out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    return !f.bad();
 }
 
 std::vector<uint8_t> layouts_payload(const TreeLayouts& l) {
