@@ -87,6 +87,17 @@ def run_compile(compile_path, scene_path, out_path, cache_args):
             "bytes": summary["output"]["bytes"]}
 
 
+def startup_seconds(compile_path, repeats):
+    """Median wall time of `kiln-compile --version`: the process start (dynamic loader, static
+    initialisers of the linked libraries) that every compile pays before its first stage."""
+    walls = []
+    for _ in range(max(repeats, 5)):
+        start = time.perf_counter()
+        subprocess.run([compile_path, "--version"], capture_output=True, check=True)
+        walls.append(time.perf_counter() - start)
+    return statistics.median(walls)
+
+
 def median_run(runs):
     """The run with the median wall time (its stages and counts kept together)."""
     ordered = sorted(runs, key=lambda r: r["wall"])
@@ -152,6 +163,8 @@ def main():
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="kiln-cache-bench-")
     results = {}
+    startup = startup_seconds(args.compile, args.repeats)
+    print("kiln-compile --version: %.3f s wall (median)" % startup, flush=True)
     lines = ["| scene | run | wall s | stages s | % of cold (wall) | % of cold (stages) | hits/misses/stored | "
              "parse+import | trees | emit | write |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     try:
@@ -170,8 +183,10 @@ def main():
     finally:
         shutil.rmtree(work, ignore_errors=True)
     with open(args.out + ".json", "w") as f:
-        json.dump({"compile": args.compile, "repeats": args.repeats, "scenes": results}, f, indent=1)
+        json.dump({"compile": args.compile, "repeats": args.repeats, "startup_seconds": startup, "scenes": results},
+                  f, indent=1)
     with open(args.out + ".table.md", "w") as f:
+        f.write("kiln-compile --version: %.3f s wall (median)\n\n" % startup)
         f.write("\n".join(lines) + "\n")
     print("wrote %s.json and %s.table.md" % (args.out, args.out))
 
