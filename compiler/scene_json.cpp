@@ -494,6 +494,8 @@ Status Loader::add_analytic(const std::string& op, const ObjectPlacement& at, fo
 Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_plane, uint32_t material) {
     glm::mat4 m;
     KILN_TRY(transform(r, m));
+    std::vector<ObjectPlacement> at;
+    KILN_TRY(placements(r, name, m, material, at));
     r.warn_unknown();
     MeshData md;
     const float h = 0.5f;
@@ -504,7 +506,9 @@ Status Loader::unit_square(ObjectReader& r, const std::string& name, bool xz_pla
         md.positions = {{-h, -h, 0.0f}, {h, -h, 0.0f}, {h, h, 0.0f}, {-h, h, 0.0f}};
         md.normals.assign(4, glm::vec3(0.0f, 0.0f, 1.0f));
     }
-    return add_square(md, m, name, r.pointer(), material);
+    // INSTANCES of a square are more squares: two triangles each, cheaper flattened than placed.
+    for (const ObjectPlacement& a : at) KILN_TRY(add_square(md, a.world_from_object, a.name, r.pointer(), a.material));
+    return Status::success();
 }
 
 /// Appends the quad `md` (4 corners) as two triangles and one mesh object.

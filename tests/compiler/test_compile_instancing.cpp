@@ -262,6 +262,35 @@ TEST(CompileInstancing, InstancesExtensionComposesWithTheObjectTransform) {
     EXPECT_EQ(c.file.section<format::ObjectInfo>(SectionKind::Objects).size(), 5u);
 }
 
+TEST(CompileInstancing, InstancesOfASquareAreMoreSquares) {
+    const fs::path dir = dir_with_tetra("squares");
+    Compiled c;
+    compile(dir,
+            scene_json(R"({"TYPE": "rect", "MATERIAL": "white", "TRANS": [0, 0, 5],
+                          "INSTANCES": [{"TRANS": [1, 0, 0]}, {"TRANS": [-1, 0, 0], "MATERIAL": "red"}]},
+                          {"TYPE": "plane", "MATERIAL": "white", "INSTANCES": [{"SCALE": [4, 1, 4]}]})"),
+            true, c);
+    EXPECT_TRUE(c.file.section<format::Instance>(SectionKind::Instances).empty());
+    const auto positions = c.file.section<format::TrianglePositions>(SectionKind::TrianglePositions);
+    ASSERT_EQ(positions.size(), 6u); // three squares of two triangles
+    const auto objects = c.file.section<format::ObjectInfo>(SectionKind::Objects);
+    ASSERT_EQ(objects.size(), 3u);
+    std::vector<uint32_t> materials;
+    for (const format::ObjectInfo& o : objects) materials.push_back(o.material);
+    EXPECT_EQ(std::count(materials.begin(), materials.end(), 1u), 1) << "one copy is red (material 1)";
+    EXPECT_EQ(std::count(materials.begin(), materials.end(), materials[0]), materials[0] == 1u ? 1 : 2);
+    // The rect's copies sit at x = +-1 in its plane z = 5; the plane's spans x in [-2, 2].
+    float min_x = 1e9f, max_x = -1e9f;
+    for (const format::TrianglePositions& t : positions) {
+        for (const float* p : {t.p0, t.p1, t.p2}) {
+            min_x = std::min(min_x, p[0]);
+            max_x = std::max(max_x, p[0]);
+        }
+    }
+    EXPECT_FLOAT_EQ(min_x, -2.0f);
+    EXPECT_FLOAT_EQ(max_x, 2.0f);
+}
+
 TEST(CompileInstancing, InstancesExtensionMustBeANonEmptyArray) {
     const fs::path dir = dir_with_tetra("extension-bad");
     write_text(dir / "scene.json", scene_json(mesh_object("tetra.ply", "white", "[0, 0, 0]", R"(, "INSTANCES": [])")));
