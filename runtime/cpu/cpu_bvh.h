@@ -2,9 +2,9 @@
 /// \file
 /// The CPU backend's wide BVH: an 8-wide tree with SoA float child boxes (one 8-float row per box
 /// plane, so one AVX2 register tests a plane of all eight children), derived at load time by
-/// collapsing the file's binary BvhNodes. The leaves are the binary tree's own leaves, unchanged,
-/// so the primitives, their order and the triangle test are those of the reference traversal
-/// (runtime/core/traverse.h). docs/bvh.md ("The CPU wide BVH") gives the layout and the measured
+/// collapsing the file's binary BvhNodes. A leaf is a binary leaf or a small binary subtree whose
+/// leaves are adjacent runs of one kind (at most 8 primitives), so the primitives, their order and
+/// the triangle test are those of the reference traversal (runtime/core/traverse.h). docs/bvh.md ("The CPU wide BVH") gives the layout and the measured
 /// load cost.
 
 #include "format/kiln_format.h"
@@ -23,8 +23,8 @@ inline constexpr uint32_t kCpuWideWidth = 8;
 inline constexpr uint32_t kBoxLoX = 0, kBoxHiX = 3;
 
 /// One node: up to 8 children. A child is interior (count 0: `child` is a CpuWideNode index) or a
-/// leaf (`child`, `count` are the binary leaf's BvhNode::first and BvhNode::count, the kind bits
-/// included). Empty slots have the inverted box [+inf, -inf], which no ray enters.
+/// leaf (`child`, `count` are a BvhNode::first and BvhNode::count, the kind bits included: a binary
+/// leaf's, or the run of a small subtree's leaves). Empty slots have the inverted box [+inf, -inf], which no ray enters.
 struct alignas(32) CpuWideNode {
     float box[6][kCpuWideWidth];
     uint32_t child[kCpuWideWidth];

@@ -31,6 +31,8 @@ namespace {
 using test::OrderedScene;
 using test::TestScene;
 
+uint32_t config_max_leaf() { return compiler::BvhBuildConfig{}.max_leaf_size; }
+
 std::unique_ptr<OrderedScene> build(const TestScene& scene) {
     compiler::BvhBuildConfig config;
     compiler::BvhBuildResult bvh;
@@ -135,26 +137,37 @@ class CpuWideTraversal : public ::testing::TestWithParam<cpu::CpuIsa> {
     }
 };
 
-TEST(CpuWideBvh, EveryBinaryLeafExactlyOnce) {
+TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
     TestScene scene;
     test::add_random_triangles(scene, 5000, 0.05f, 3u);
     test::add_random_analytics(scene, 500, 4u);
     const auto s = build(scene);
     cpu::CpuWideBvh tree;
     ASSERT_TRUE(tree.build(s->view).ok());
-    using Leaf = std::tuple<uint32_t, uint32_t>;
-    std::vector<Leaf> binary, wide;
+    // (kind bits, primitive index) of every primitive each tree's leaves reference.
+    using Ref = std::tuple<uint32_t, uint32_t>;
+    std::vector<Ref> binary, wide;
+    auto add = [](std::vector<Ref>& out, uint32_t first, uint32_t count) {
+        for (uint32_t i = 0; i < (count & format::kLeafCountMask); ++i)
+            out.emplace_back(count & ~format::kLeafCountMask, first + i);
+    };
     for (uint32_t i = 0; i < s->view.node_count; ++i) {
         const format::BvhNode& n = s->nodes[i];
-        if (n.count != 0 && i != 1) binary.emplace_back(n.first, n.count); // node 1 is padding
+        if (n.count != 0 && i != 1) add(binary, n.first, n.count); // node 1 is padding
     }
-    for (const cpu::CpuWideNode& n : tree.nodes())
-        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k)
-            if (n.count[k] != 0) wide.emplace_back(n.child[k], n.count[k]);
+    uint32_t merged = 0;
+    for (const cpu::CpuWideNode& n : tree.nodes()) {
+        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
+            if (n.count[k] == 0) continue;
+            add(wide, n.child[k], n.count[k]);
+            merged += (n.count[k] & format::kLeafCountMask) > config_max_leaf() ? 1u : 0u;
+        }
+    }
     std::sort(binary.begin(), binary.end());
     std::sort(wide.begin(), wide.end());
     EXPECT_EQ(binary, wide);
-    EXPECT_LT(tree.nodes().size() * 4, size_t{s->view.node_count}) << "8-wide nodes: far fewer than binary ones";
+    EXPECT_GT(merged, 0u) << "small subtrees become one leaf";
+    EXPECT_LT(tree.nodes().size() * 6, size_t{s->view.node_count}) << "8-wide nodes: far fewer than binary ones";
 }
 
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
@@ -226,7 +239,9 @@ void expect_compiled_scene_matches(const std::filesystem::path& json, cpu::CpuIs
     rays.insert(rays.end(), random.begin(), random.end());
     const Agreement a = expect_reference_hits(scene.view, isa, rays);
     EXPECT_GT(a.hits, min_hits);
-    if (min_instances > 0) EXPECT_GT(a.instanced, min_hits / 10) << "instanced hits";
+    if (min_instances > 0) {
+        EXPECT_GT(a.instanced, min_hits / 10) << "instanced hits";
+    }
 }
 
 TEST_P(CpuWideTraversal, CornellMatchesReference) {
