@@ -27,6 +27,12 @@ inline constexpr size_t kMaxTexelsPerEncodedByte = 16384;
 /// Whether this build decodes images (false in kiln-compile-lite).
 bool image_decoding_available();
 
+/// The decoder's identity: the version of the OpenImageIO library actually loaded
+/// (OIIO::openimageio_version(), e.g. 20409), 0 in kiln-compile-lite. Part of the compile cache's
+/// keys for decoded images: a system library upgrade changes the decoder without changing
+/// kiln-compile's executable.
+uint32_t image_decoder_version();
+
 /// Reads the image file at `path` as floats (any format OpenImageIO reads; HDR and EXR keep their
 /// range): `channels` values per texel, row-major from the top-left. `what` names the use in
 /// messages ("environment map"); at most 4 channels are read (`channels` <= 4). Sizes outside

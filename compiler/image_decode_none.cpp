@@ -11,6 +11,8 @@ const char* const kNoImages = "this kiln-compile-lite was built without OpenImag
 
 bool image_decoding_available() { return false; }
 
+uint32_t image_decoder_version() { return 0; }
+
 Status decode_image(std::span<const uint8_t>, const std::string& name_hint, const std::string& where, DecodedImage&,
                     size_t) {
     return Status::error(where + ": cannot decode image '" + name_hint + "': " + kNoImages);

@@ -13,6 +13,8 @@ namespace kiln::compiler {
 
 bool image_decoding_available() { return true; }
 
+uint32_t image_decoder_version() { return static_cast<uint32_t>(OIIO::openimageio_version()); }
+
 namespace {
 
 /// Whether `spec` is a 2D image Kiln decodes: [1, 65536] per side, at most `max_texels` texels,
