@@ -1,4 +1,16 @@
 # End-to-end tests through the command-line tools.
+
+# kiln-compile's compile cache is on by default: these tests keep it in the build folder, never in
+# the user's ~/.cache/kiln. Deferred to the end of this file, so it covers every test added below
+# (a test that sets KILN_CACHE_DIR itself overrides it).
+function(kiln_cli_tests_cache_in_build_folder)
+    get_property(_kiln_tests DIRECTORY PROPERTY TESTS)
+    if(_kiln_tests)
+        set_property(TEST ${_kiln_tests} APPEND PROPERTY ENVIRONMENT "KILN_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/compile-cache")
+    endif()
+endfunction()
+cmake_language(DEFER CALL kiln_cli_tests_cache_in_build_folder)
+
 add_test(NAME Cli.EverySeedSceneCompilesDumpsAndRenders
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/seed_scenes.sh ${PROJECT_BINARY_DIR} ${KILN_SHARED_ASSETS_DIR})
 set_tests_properties(Cli.EverySeedSceneCompilesDumpsAndRenders PROPERTIES
