@@ -35,7 +35,7 @@ void set_slot_box(CpuWideNode& node, uint32_t slot, const format::BvhNode& n) {
 constexpr uint32_t kMergedLeafMax = 8;
 
 /// Whether binary node `i`'s subtree is one run of primitives: a leaf, or an interior node whose
-/// leaves are of one kind, contiguous (the builder's depth-first order makes sibling leaves
+/// leaves are triangles, contiguous (the builder's depth-first order makes sibling leaves
 /// adjacent) and at most kMergedLeafMax primitives together. `leaf` is then that run as one leaf
 /// with the node's box. Wide nodes of two leaf children were half the tree before; as one leaf
 /// slot they cost a few more triangle tests and no node visit.
@@ -48,9 +48,10 @@ bool merged_leaf(const SceneView& scene, uint32_t i, format::BvhNode& leaf, uint
     if (depth >= kMergedLeafMax || n.first + 1 >= scene.node_count || n.first <= i) return false;
     format::BvhNode a, b;
     if (!merged_leaf(scene, n.first, a, depth + 1)) return false;
+    // Triangles only: an analytic primitive costs more than the box that would have culled it.
     const uint32_t kind = a.count & ~format::kLeafCountMask;
     const uint32_t ca = a.count & format::kLeafCountMask;
-    if (ca >= kMergedLeafMax || !merged_leaf(scene, n.first + 1, b, depth + 1)) return false;
+    if (kind != 0u || ca >= kMergedLeafMax || !merged_leaf(scene, n.first + 1, b, depth + 1)) return false;
     const uint32_t cb = b.count & format::kLeafCountMask;
     if ((b.count & ~format::kLeafCountMask) != kind || b.first != a.first + ca || ca + cb > kMergedLeafMax) return false;
     leaf = n;

@@ -3,7 +3,7 @@
 /// The CPU backend's wide BVH: an 8-wide tree with SoA float child boxes (one 8-float row per box
 /// plane, so one AVX2 register tests a plane of all eight children), derived at load time by
 /// collapsing the file's binary BvhNodes. A leaf is a binary leaf or a small binary subtree whose
-/// leaves are adjacent runs of one kind (at most 8 primitives), so the primitives, their order and
+/// leaves are adjacent runs of triangles (at most 8), so the primitives, their order and
 /// the triangle test are those of the reference traversal (runtime/core/traverse.h). docs/bvh.md ("The CPU wide BVH") gives the layout and the measured
 /// load cost.
 
