@@ -14,5 +14,5 @@ if(KILN_BUILD_BENCH_EMBREE)
     set(_kiln_bench_exclude "")
 endif()
 add_executable(bvh_embree_bench ${_kiln_bench_exclude} main.cpp embree_peer.cpp rays.cpp report.cpp chart.cpp)
-target_link_libraries(bvh_embree_bench PRIVATE kiln_compiler kiln_runtime_core kiln_image kiln_options embree
+target_link_libraries(bvh_embree_bench PRIVATE kiln_compiler kiln_runtime_core kiln_runtime_cpu kiln_image kiln_options embree
                                                nlohmann_json::nlohmann_json Threads::Threads)

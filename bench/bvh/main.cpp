@@ -21,10 +21,12 @@
 #include "compiler/scene_ir.h"
 #include "compiler/scene_json.h"
 #include "format/bvh_stats.h"
+#include "runtime/cpu/cpu_bvh.h"
 
 #include <glm/glm.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -77,11 +79,57 @@ kiln::bench::BenchCamera frame_bounds(const std::vector<kiln::format::TrianglePo
     return {{c[0], c[1] + 0.3f * diag, c[2] + 1.6f * diag}, {c[0], c[1], c[2]}, {0.0f, 1.0f, 0.0f}, 22.0f};
 }
 
+/// Best of two runs of `rays` through `view`: rays per second, and the hits.
+double rays_per_second(const kiln::SceneView& view, const std::vector<uint32_t>& order, const std::vector<kiln::Ray>& rays,
+                       uint32_t threads, std::vector<BenchHit>& hits) {
+    double best = 1e30;
+    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, rays, threads, hits));
+    return static_cast<double>(rays.size()) / best;
+}
+
+/// Rays whose closest t differs between two Kiln traversals of the same tree (must be 0).
+uint64_t t_differences(const std::vector<BenchHit>& a, const std::vector<BenchHit>& b) {
+    uint64_t n = 0;
+    for (size_t i = 0; i < a.size(); ++i) n += a[i].t == b[i].t ? 0u : 1u;
+    return n;
+}
+
+/// The CPU backend's wide BVH (runtime/cpu/cpu_bvh.h) derived from `view`'s binary tree, on the
+/// same rays: "build" is the collapse at load time; hits are checked against Embree and, exactly,
+/// against the reference traversal's (`ref_*_kiln`).
+BenchRow measure_cpu_wide(const std::string& name, const kiln::SceneView& binary, const std::vector<uint32_t>& order,
+                          size_t triangles, const std::vector<kiln::Ray>& primary, const std::vector<BenchHit>& ref_primary,
+                          const std::vector<BenchHit>& kiln_primary, const std::vector<kiln::Ray>& diffuse,
+                          const std::vector<BenchHit>& ref_diffuse, const std::vector<BenchHit>& kiln_diffuse,
+                          uint32_t threads) {
+    BenchRow row;
+    row.builder = name + "+cpu-wide-" + (kiln::cpu::cpu_has_avx2() ? "avx2" : "scalar");
+    row.triangles = triangles;
+    kiln::SceneView view = binary;
+    kiln::cpu::CpuWideBvh wide;
+    const auto start = std::chrono::steady_clock::now();
+    if (!wide.build(view).ok() || !wide.attach(view, kiln::cpu::CpuIsa::Auto).ok()) return row;
+    row.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::vector<BenchHit> hits;
+    row.primary_rays_per_s = rays_per_second(view, order, primary, threads, hits);
+    row.primary = kiln::bench::compare_hits(hits, ref_primary, kHitTolerance);
+    const uint64_t primary_diff = t_differences(hits, kiln_primary);
+    row.diffuse_rays_per_s = rays_per_second(view, order, diffuse, threads, hits);
+    row.diffuse = kiln::bench::compare_hits(hits, ref_diffuse, kHitTolerance);
+    std::fprintf(stderr, "  %s: %zu wide nodes (%.1f MB), collapse %.1f ms, t differs from the reference traversal on %llu primary / %llu diffuse rays\n",
+                 row.builder.c_str(), wide.nodes().size(), wide.nodes().size() * sizeof(kiln::cpu::CpuWideNode) / 1e6,
+                 row.build_seconds * 1e3, static_cast<unsigned long long>(primary_diff),
+                 static_cast<unsigned long long>(t_differences(hits, kiln_diffuse)));
+    row.has_traversal = true;
+    return row;
+}
+
 /// Stats, EPO and traversal of one tree in Kiln's layout.
 BenchRow measure_tree(const std::string& name, const std::vector<kiln::format::BvhNode>& nodes,
                       const std::vector<uint32_t>& order, std::span<const kiln::format::TrianglePositions> tris,
                       double build_seconds, const std::vector<kiln::Ray>& primary, const std::vector<BenchHit>& ref_primary,
-                      const std::vector<kiln::Ray>& diffuse, const std::vector<BenchHit>& ref_diffuse, uint32_t threads) {
+                      const std::vector<kiln::Ray>& diffuse, const std::vector<BenchHit>& ref_diffuse, uint32_t threads,
+                      BenchRow& wide_out) {
     BenchRow row;
     row.builder = name;
     row.build_seconds = build_seconds;
@@ -109,16 +157,14 @@ BenchRow measure_tree(const std::string& name, const std::vector<kiln::format::B
     view.node_count = static_cast<uint32_t>(nodes.size());
     view.triangle_positions = leaf_tris.data();
     view.triangle_count = static_cast<uint32_t>(leaf_tris.size());
-    std::vector<BenchHit> hits;
-    double best = 1e30;
-    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, primary, threads, hits));
-    row.primary_rays_per_s = static_cast<double>(primary.size()) / best;
-    row.primary = kiln::bench::compare_hits(hits, ref_primary, kHitTolerance);
-    best = 1e30;
-    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, diffuse, threads, hits));
-    row.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
-    row.diffuse = kiln::bench::compare_hits(hits, ref_diffuse, kHitTolerance);
+    std::vector<BenchHit> kiln_primary, kiln_diffuse;
+    row.primary_rays_per_s = rays_per_second(view, order, primary, threads, kiln_primary);
+    row.primary = kiln::bench::compare_hits(kiln_primary, ref_primary, kHitTolerance);
+    row.diffuse_rays_per_s = rays_per_second(view, order, diffuse, threads, kiln_diffuse);
+    row.diffuse = kiln::bench::compare_hits(kiln_diffuse, ref_diffuse, kHitTolerance);
     row.has_traversal = true;
+    wide_out = measure_cpu_wide(name, view, order, tris.size(), primary, ref_primary, kiln_primary, diffuse,
+                                ref_diffuse, kiln_diffuse, threads);
     return row;
 }
 
@@ -209,8 +255,10 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
             std::fprintf(stderr, "  %s: %s\n", kb.name, bs.message().c_str());
             continue;
         }
+        BenchRow wide;
         rows.push_back(measure_tree(kb.name, built.nodes, built.triangle_order, tris, built.info.build_seconds,
-                                    primary, ref_primary, diffuse, ref_diffuse, opt.threads));
+                                    primary, ref_primary, diffuse, ref_diffuse, opt.threads, wide));
+        rows.push_back(wide);
         std::fprintf(stderr, "  %s done\n", kb.name);
     }
     // Embree's builder API: binary trees converted into Kiln's layout.
@@ -224,8 +272,10 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
             std::fprintf(stderr, "  %s: %s\n", tname, es.message().c_str());
             continue;
         }
+        BenchRow wide;
         rows.push_back(measure_tree(tname, tree.nodes, tree.triangle_order, tris, tree.build_seconds, primary,
-                                    ref_primary, diffuse, ref_diffuse, opt.threads));
+                                    ref_primary, diffuse, ref_diffuse, opt.threads, wide));
+        rows.push_back(wide);
         std::fprintf(stderr, "  %s done\n", tname);
     }
     rows.push_back(eh);

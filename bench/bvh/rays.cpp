@@ -1,7 +1,7 @@
 #include "bench/bvh/rays.h"
 
 #include "runtime/core/math.h"
-#include "runtime/core/traverse.h"
+#include "runtime/core/scene_query.h"
 
 #include <atomic>
 #include <chrono>
@@ -107,7 +107,7 @@ double trace_kiln(const SceneView& scene, std::span<const uint32_t> leaf_to_inpu
     return parallel_for(rays.size(), threads, [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
             Hit h;
-            if (intersect_closest(scene, rays[i], h)) hits[i] = BenchHit{h.t, leaf_to_input[h.primitive]};
+            if (scene_intersect_closest(scene, rays[i], h)) hits[i] = BenchHit{h.t, leaf_to_input[h.primitive]};
         }
     });
 }

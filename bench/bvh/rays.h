@@ -39,7 +39,8 @@ std::vector<Ray> make_primary_rays(const BenchCamera& camera, uint32_t width, ui
 std::vector<Ray> make_diffuse_rays(std::span<const Ray> primary, std::span<const BenchHit> hits,
                                    std::span<const format::TrianglePositions> triangles);
 
-/// Traces `rays` with kiln::intersect_closest on `threads` threads; `leaf_to_input` maps the
+/// Traces `rays` with kiln::scene_intersect_closest (the reference traversal, or the CPU wide BVH
+/// when `scene.host_traversal` is set) on `threads` threads; `leaf_to_input` maps the
 /// leaf-order primitive of a hit to its input triangle. Returns wall seconds.
 double trace_kiln(const SceneView& scene, std::span<const uint32_t> leaf_to_input, std::span<const Ray> rays,
                   uint32_t threads, std::vector<BenchHit>& hits);

@@ -2,6 +2,7 @@
 # Runs bench/bvh (Kiln's builders against Embree) over the shared meshes, the large glTF models and
 # the bench scenes, one input per process, and writes bench/results/<date>-bvh-vs-embree.{md,json}
 # and the chart docs/bvh-vs-embree.png. Not a test. Usage: bench/bvh/run.sh [build-dir] [extra args]
+# (e.g. --threads 1 --only kiln-binned). KILN_BVH_TAG=-1t names the results <date>-bvh-vs-embree-1t.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build="${1:-build}"
@@ -31,7 +32,7 @@ for in in "${inputs[@]}"; do
     i=$((i + 1))
     "$bench" --commit "$commit" --json "$parts/$(printf %02d $i).json" --md "$parts/$(printf %02d $i).md" "$@" "$in" >/dev/null
 done
-out="bench/results/$date-bvh-vs-embree"
+out="bench/results/$date-bvh-vs-embree${KILN_BVH_TAG:-}"
 python3 - "$parts" "$out" <<'PY'
 import glob, json, sys
 parts, out = sys.argv[1], sys.argv[2]
@@ -47,5 +48,6 @@ head = head.replace(docs[0]["machine"]["load_average_at_end"], docs[-1]["machine
 tables = ["## " + m.split("\n## ", 1)[1] for m in mds]
 open(out + ".md", "w").write(head.rstrip() + "\n\n" + "\n".join(t.rstrip() + "\n" for t in tables))
 PY
-"$bench" --chart "$out.json" docs/bvh/bvh-vs-embree.png
-echo "wrote $out.md $out.json docs/bvh/bvh-vs-embree.png"
+chart="docs/bvh/bvh-vs-embree${KILN_BVH_TAG:-}.png"
+"$bench" --chart "$out.json" "$chart"
+echo "wrote $out.md $out.json $chart"
