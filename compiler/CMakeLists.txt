@@ -57,16 +57,39 @@ set(KILN_COMPILER_SOURCES
 set(KILN_COMPILER_DEPS nlohmann_json::nlohmann_json glm::glm tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF
     Threads::Threads)
 
-add_library(kiln_compiler STATIC ${KILN_COMPILER_SOURCES} image_decode_oiio.cpp)
-target_link_libraries(kiln_compiler PUBLIC kiln_format_io kiln_format
-    PRIVATE ${KILN_COMPILER_DEPS} OpenImageIO::OpenImageIO)
+# The compiler's code once, as objects, then three libraries that differ only in the image decoder
+# (compiler/image_decode.h): kiln_compiler links OpenImageIO (tests, tools, fuzz targets),
+# kiln_compiler_plugin loads it from libkiln_image_oiio.so on first use (kiln-compile), and
+# kiln_compiler_lite has none (kiln-compile-lite).
+add_library(kiln_compiler_objects OBJECT ${KILN_COMPILER_SOURCES})
+target_link_libraries(kiln_compiler_objects PUBLIC kiln_format_io kiln_format PRIVATE ${KILN_COMPILER_DEPS})
+function(kiln_compiler_variant name decoder)
+    add_library(${name} STATIC ${ARGN} $<TARGET_OBJECTS:kiln_compiler_objects> ${decoder})
+    target_link_libraries(${name} PUBLIC kiln_format_io kiln_format PRIVATE ${KILN_COMPILER_DEPS})
+endfunction()
+kiln_compiler_variant(kiln_compiler image_decode_oiio.cpp)
+target_link_libraries(kiln_compiler PRIVATE OpenImageIO::OpenImageIO)
+kiln_compiler_variant(kiln_compiler_plugin image_decode_plugin.cpp)
+target_link_libraries(kiln_compiler_plugin PRIVATE ${CMAKE_DL_LIBS})
+# The OpenImageIO library the plugin is built against, by its soname (what the loader resolves):
+# its resolved file's identity is part of the decoder's id in the compile cache's keys.
+target_compile_definitions(kiln_compiler_plugin PRIVATE
+    KILN_OIIO_LIBRARY="$<TARGET_FILE_DIR:OpenImageIO::OpenImageIO>/$<TARGET_SONAME_FILE_NAME:OpenImageIO::OpenImageIO>")
+kiln_compiler_variant(kiln_compiler_lite image_decode_none.cpp EXCLUDE_FROM_ALL)
 
+# libkiln_image_oiio.so: the OpenImageIO decoder as a module kiln-compile dlopen()s
+# (compiler/image_plugin_abi.h). Hidden visibility: only the entry is exported, and the plugin's
+# decode_image never binds to the executable's.
+add_library(kiln_image_oiio MODULE image_plugin_oiio.cpp image_decode_oiio.cpp image_bytes.cpp)
+set_target_properties(kiln_image_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_libraries(kiln_image_oiio PRIVATE kiln_format OpenImageIO::OpenImageIO)
+
+# kiln-compile does not link OpenImageIO (its ~260 libraries took 0.43 s to load on every run).
 add_executable(kiln-compile main.cpp compile_summary.cpp)
-target_link_libraries(kiln-compile PRIVATE kiln_compiler CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(kiln-compile PRIVATE kiln_compiler_plugin CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_dependencies(kiln-compile kiln_image_oiio)
 
-# kiln-compile-lite: the same compiler without OpenImageIO (geometry-only scenes), small enough to
-# bundle for a bare GPU machine (scripts/bundle.sh). Built on request only.
-add_library(kiln_compiler_lite STATIC EXCLUDE_FROM_ALL ${KILN_COMPILER_SOURCES} image_decode_none.cpp)
-target_link_libraries(kiln_compiler_lite PUBLIC kiln_format_io kiln_format PRIVATE ${KILN_COMPILER_DEPS})
+# kiln-compile-lite: the same compiler without any image decoder (geometry-only scenes), whose
+# closure is small enough to bundle for a bare GPU machine (scripts/bundle.sh). Built on request.
 add_executable(kiln-compile-lite EXCLUDE_FROM_ALL main.cpp compile_summary.cpp)
 target_link_libraries(kiln-compile-lite PRIVATE kiln_compiler_lite CLI11::CLI11 nlohmann_json::nlohmann_json)

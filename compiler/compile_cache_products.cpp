@@ -151,7 +151,7 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
                            const std::string& where, DecodedImage& out) {
     if (cache == nullptr) return decode_image(encoded, name_hint, where, out);
     CacheKeyBuilder k(CacheKind::TextureImage);
-    k.value(uint64_t{kMaxTextureTexels}).value(image_decoder_version());
+    k.value(uint64_t{kMaxTextureTexels}).value(image_decoder_id());
     k.array(encoded);
     const CacheKey key = k.key();
     std::vector<uint8_t> payload;
@@ -212,7 +212,7 @@ Status cached_environment_image(CompileCache* cache, const std::string& path, En
     if (cache == nullptr || !read_whole_file(path, file)) return load_environment_image(path, out, warnings);
     // The path is in the key because the entry keeps the warnings, which name it.
     CacheKeyBuilder k(CacheKind::EnvironmentImage);
-    k.value(image_decoder_version());
+    k.value(image_decoder_id());
     k.text(path);
     k.array(std::span<const uint8_t>(file));
     const CacheKey key = k.key();

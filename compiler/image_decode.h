@@ -1,9 +1,10 @@
 #pragma once
 /// \file
-/// The compiler's two image decoders, the only code that touches OpenImageIO
-/// (image_decode_oiio.cpp). kiln-compile-lite (a bundle build for machines without OpenImageIO's
-/// ~340 MiB runtime closure) links image_decode_none.cpp instead: geometry-only scenes compile the
-/// same, textures and environment maps are refused with a message.
+/// The compiler's image decoders, the only code that touches OpenImageIO (image_decode_oiio.cpp),
+/// in three builds: kiln-compile loads them from its plugin libkiln_image_oiio.so on first use
+/// (image_decode_plugin.cpp, image_plugin_abi.h), the kiln_compiler library used by tests and
+/// tools links them directly, and kiln-compile-lite (image_decode_none.cpp) refuses textures and
+/// environment maps with a message.
 
 #include "compiler/texture_import.h"
 #include "format/status.h"
@@ -24,14 +25,12 @@ inline constexpr size_t kMaxFloatImageTexels = size_t{1} << 27;
 /// formats less; JPEG a few hundred); a header past it is corrupt or hostile.
 inline constexpr size_t kMaxTexelsPerEncodedByte = 16384;
 
-/// Whether this build decodes images (false in kiln-compile-lite).
-bool image_decoding_available();
-
-/// The decoder's identity: the version of the OpenImageIO library actually loaded
-/// (OIIO::openimageio_version(), e.g. 20409), 0 in kiln-compile-lite. Part of the compile cache's
-/// keys for decoded images: a system library upgrade changes the decoder without changing
-/// kiln-compile's executable.
-uint32_t image_decoder_version();
+/// The decoder's identity, part of the compile cache's keys for decoded images (a system library
+/// upgrade changes the decoder without changing kiln-compile's executable). Linked: the version of
+/// the OpenImageIO library loaded (OIIO::openimageio_version(), e.g. 20407). Plugin: a hash of the
+/// plugin file and of the OpenImageIO library file it was built against, read without loading
+/// either (a warm compile must not pay for OpenImageIO); 0 when the plugin is missing. Lite: 0.
+uint64_t image_decoder_id();
 
 /// Reads the image file at `path` as floats (any format OpenImageIO reads; HDR and EXR keep their
 /// range): `channels` values per texel, row-major from the top-left. `what` names the use in

@@ -9,9 +9,7 @@ const char* const kNoImages = "this kiln-compile-lite was built without OpenImag
 
 } // namespace
 
-bool image_decoding_available() { return false; }
-
-uint32_t image_decoder_version() { return 0; }
+uint64_t image_decoder_id() { return 0; }
 
 Status decode_image(std::span<const uint8_t>, const std::string& name_hint, const std::string& where, DecodedImage&,
                     size_t) {

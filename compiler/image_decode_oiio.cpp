@@ -11,9 +11,7 @@
 
 namespace kiln::compiler {
 
-bool image_decoding_available() { return true; }
-
-uint32_t image_decoder_version() { return static_cast<uint32_t>(OIIO::openimageio_version()); }
+uint64_t image_decoder_id() { return static_cast<uint64_t>(OIIO::openimageio_version()); }
 
 namespace {
 

@@ -110,6 +110,11 @@ foreach(_kiln_case parallel eviction info_and_options unusable_default)
     set_tests_properties(Cli.CompileCache.${_kiln_case} PROPERTIES
         PASS_REGULAR_EXPRESSION ": OK" SKIP_REGULAR_EXPRESSION "SKIP:" TIMEOUT 60)
 endforeach()
+# kiln-compile's OpenImageIO plugin (tests/cli/image_plugin_cli.sh): not linked, loaded only for an
+# image the cache lacks, found in the bundle layout, and a missing or foreign plugin names the image.
+add_test(NAME Cli.ImagePlugin
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/image_plugin_cli.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(Cli.ImagePlugin PROPERTIES PASS_REGULAR_EXPRESSION "image_plugin_cli: OK" TIMEOUT 60)
 # kiln-render --cpu-bvh (issue 19): the wide tree and the reference traversal give the same image,
 # single-level and instanced; a bad value exits 2 (tests/cli/cpu_bvh_cli.sh).
 add_test(NAME Cli.CpuBvh
