@@ -152,9 +152,10 @@ Status AtomicFile::fail(const char* what) {
     return Status::error(path_ + ": " + what + ": " + std::strerror(err));
 }
 
-Status AtomicFile::open(const std::string& path) {
+Status AtomicFile::open(const std::string& path, Durability durability) {
     discard();
     path_ = path;
+    durability_ = durability;
     OutputTarget target;
     KILN_TRY(resolve_output(path, target));
     direct_ = target.kind != OutputTarget::Kind::File;
@@ -227,7 +228,8 @@ Status AtomicFile::commit() {
             return Status::error(path_ + ": close failed: " + std::strerror(errno));
         return Status::success();
     }
-    if (::fsync(fd_) != 0)
+    const bool synced = durability_ == Durability::Synced;
+    if (synced && ::fsync(fd_) != 0)
         return fail("fsync failed");
     if (::fchmod(fd_, static_cast<mode_t>(mode_)) != 0)
         return fail("chmod failed");
@@ -244,7 +246,7 @@ Status AtomicFile::commit() {
         return Status::error(path_ + ": rename failed: " + std::strerror(err));
     }
     // Make the rename durable.
-    const int dfd = ::open(folder_of(target_).c_str(), O_RDONLY | O_DIRECTORY);
+    const int dfd = synced ? ::open(folder_of(target_).c_str(), O_RDONLY | O_DIRECTORY) : -1;
     if (dfd >= 0) {
         ::fsync(dfd);
         ::close(dfd);

@@ -3,7 +3,7 @@
 /// How every Kiln tool writes an output file (a .kiln, an image, a checkpoint, a stats report).
 ///
 /// A regular file is replaced atomically: the bytes go to a temporary file beside it, which is
-/// fsynced and renamed onto it, so a reader sees the old file or the new one and a failed write
+/// renamed onto it (fsynced first, unless the writer asks otherwise), so a reader sees the old file or the new one and a failed write
 /// leaves nothing behind. The path is resolved first: symbolic links are followed to their final
 /// target (a link stays a link; a dangling link creates the file it names), and what cannot be
 /// replaced by a rename -- a pipe, a character device such as /dev/null or a terminal, this
@@ -40,11 +40,20 @@ Status resolve_output(const std::string& path, OutputTarget& out);
 /// link), so a mistyped `-o` can neither land in a folder nor overwrite what is being read.
 Status check_output_path(const std::string& output, const std::string& input);
 
+/// Whether committing a regular file also waits for its bytes to reach the disk.
+enum class Durability {
+    Synced,     ///< fsync the file before the rename and the folder after: a render, a checkpoint
+    RenameOnly, ///< rename without fsync, as linkers and compilers do: a rebuildable .kiln,
+                ///< whose fsync cost a fifth of a large compile; the rename is still atomic for
+                ///< readers, only a power loss right after it may lose the new file's bytes
+};
+
 /// An output file written as resolve_output says: for a regular file, bytes go to a temporary
-/// file beside the final target and commit() fsyncs and renames it onto the target (keeping an
-/// existing target's permissions); destroyed uncommitted, it removes the temporary file, so a
-/// failed write leaves nothing behind. For a stream or descriptor the bytes go straight out and
-/// what was written before a failure cannot be taken back.
+/// file beside the final target and commit() renames it onto the target (keeping an existing
+/// target's permissions), fsyncing first unless opened Durability::RenameOnly; destroyed
+/// uncommitted, it removes the temporary file, so a failed write leaves nothing behind. For a
+/// stream or descriptor the bytes go straight out and what was written before a failure cannot
+/// be taken back.
 class AtomicFile {
   public:
     AtomicFile() = default;
@@ -52,7 +61,7 @@ class AtomicFile {
     AtomicFile(const AtomicFile&) = delete;
     AtomicFile& operator=(const AtomicFile&) = delete;
 
-    Status open(const std::string& path);
+    Status open(const std::string& path, Durability durability = Durability::Synced);
     Status write(std::span<const uint8_t> bytes);
     /// Writes `count` zero bytes.
     Status write_zeros(uint64_t count);
@@ -66,6 +75,7 @@ class AtomicFile {
     std::string target_; ///< the final target (File)
     std::string temp_;   ///< the temporary file beside target_ (File)
     bool direct_ = false;
+    Durability durability_ = Durability::Synced;
     unsigned mode_ = 0644; ///< permissions of the committed file
     int fd_ = -1;
 };

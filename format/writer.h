@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// Lays out and writes `.kiln` files. Writing goes through AtomicFile (format/output_file.h): a
-/// temporary file beside the target, fsync, rename; a failed write leaves no file behind.
+/// temporary file beside the target, renamed onto it without fsync (Durability::RenameOnly: a .kiln
+/// is rebuilt from its scene, as a linker's output is); a failed write leaves no file behind.
 
 #include "format/kiln_format.h"
 #include "format/output_file.h"

@@ -77,6 +77,26 @@ TEST(OutputFile, FollowsARelativeChainAndPutsTheTemporaryBesideTheTarget) {
     EXPECT_EQ(entry_count(dir / "b"), 1u);
 }
 
+TEST(OutputFile, RenameOnlyStillReplacesAtomicallyAndKeepsPermissions) {
+    // What the .kiln writer uses (no fsync): the old file stays whole until the rename, the mode
+    // of the replaced file is kept and no temporary file is left.
+    const fs::path dir = temp_dir("output-rename-only");
+    write_text(dir / "scene.kiln", "old");
+    fs::permissions(dir / "scene.kiln", fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+    {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "scene.kiln").string(), format::Durability::RenameOnly).ok());
+        ASSERT_TRUE(f.write({reinterpret_cast<const uint8_t*>("new"), 3}).ok());
+        EXPECT_EQ(read_text(dir / "scene.kiln"), "old");
+        EXPECT_EQ(entry_count(dir), 2u);
+        ASSERT_TRUE(f.commit().ok());
+    }
+    EXPECT_EQ(read_text(dir / "scene.kiln"), "new");
+    EXPECT_EQ(fs::status(dir / "scene.kiln").permissions() & fs::perms::all,
+              fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+    EXPECT_EQ(entry_count(dir), 1u);
+}
+
 TEST(OutputFile, DanglingLinkCreatesTheFileItNames) {
     const fs::path dir = temp_dir("output-dangling");
     fs::create_symlink("made.exr", dir / "link.exr");
