@@ -45,15 +45,20 @@ bool merged_leaf(const SceneView& scene, uint32_t i, format::BvhNode& leaf, uint
         leaf = n;
         return true;
     }
-    if (depth >= kMergedLeafMax || n.first + 1 >= scene.node_count || n.first <= i) return false;
+    if (depth >= kMergedLeafMax || n.first + 1 >= scene.node_count || n.first <= i)
+        return false;
     format::BvhNode a, b;
-    if (!merged_leaf(scene, n.first, a, depth + 1)) return false;
+    if (!merged_leaf(scene, n.first, a, depth + 1))
+        return false;
     // Triangles only: an analytic primitive costs more than the box that would have culled it.
     const uint32_t kind = a.count & ~format::kLeafCountMask;
     const uint32_t ca = a.count & format::kLeafCountMask;
-    if (kind != 0u || ca >= kMergedLeafMax || !merged_leaf(scene, n.first + 1, b, depth + 1)) return false;
+    if (kind != 0u || ca >= kMergedLeafMax || !merged_leaf(scene, n.first + 1, b, depth + 1))
+        return false;
     const uint32_t cb = b.count & format::kLeafCountMask;
-    if ((b.count & ~format::kLeafCountMask) != kind || b.first != a.first + ca || ca + cb > kMergedLeafMax) return false;
+    if ((b.count & ~format::kLeafCountMask) != kind || b.first != a.first + ca ||
+        ca + cb > kMergedLeafMax)
+        return false;
     leaf = n;
     leaf.first = a.first;
     leaf.count = kind | (ca + cb);
@@ -80,7 +85,8 @@ Gathered gathered(const SceneView& scene, uint32_t i) {
 /// small subtrees counting as leaves. Returns the count, 0 when a child index is out of range.
 uint32_t gather_children(const SceneView& scene, uint32_t parent, Gathered (&out)[kCpuWideWidth]) {
     const format::BvhNode& p = scene.nodes[parent];
-    if (p.first + 1 >= scene.node_count || p.first <= parent) return 0;
+    if (p.first + 1 >= scene.node_count || p.first <= parent)
+        return 0;
     uint32_t size = 2;
     out[0] = gathered(scene, p.first);
     out[1] = gathered(scene, p.first + 1);
@@ -94,10 +100,12 @@ uint32_t gather_children(const SceneView& scene, uint32_t parent, Gathered (&out
                 widest_area = surface_area(c);
             }
         }
-        if (widest < 0) break;
+        if (widest < 0)
+            break;
         const uint32_t opened = out[widest].binary;
         const format::BvhNode& c = scene.nodes[opened];
-        if (c.first + 1 >= scene.node_count || c.first <= opened) return 0;
+        if (c.first + 1 >= scene.node_count || c.first <= opened)
+            return 0;
         out[widest] = gathered(scene, c.first);
         out[size++] = gathered(scene, c.first + 1);
     }
@@ -106,7 +114,8 @@ uint32_t gather_children(const SceneView& scene, uint32_t parent, Gathered (&out
 
 uint32_t used_slots(const CpuWideNode& node) {
     uint32_t n = 0;
-    while (n < kCpuWideWidth && !(node.box[kBoxLoX][n] > node.box[kBoxHiX][n])) ++n;
+    while (n < kCpuWideWidth && !(node.box[kBoxLoX][n] > node.box[kBoxHiX][n]))
+        ++n;
     return n;
 }
 
@@ -118,7 +127,8 @@ float slot_area(const CpuWideNode& node, uint32_t s) {
 }
 
 void copy_slot(const CpuWideNode& from, uint32_t fs, CpuWideNode& to, uint32_t ts) {
-    for (uint32_t r = 0; r < 6; ++r) to.box[r][ts] = from.box[r][fs];
+    for (uint32_t r = 0; r < 6; ++r)
+        to.box[r][ts] = from.box[r][fs];
     to.child[ts] = from.child[fs];
     to.count[ts] = from.count[fs];
 }
@@ -135,27 +145,32 @@ void merge_small_children(std::vector<CpuWideNode>& nodes) {
             int best = -1;
             float best_area = -1.0f;
             for (uint32_t s = 0; s < n; ++s) {
-                if (node.count[s] != 0 || n - 1 + used_slots(nodes[node.child[s]]) > kCpuWideWidth) continue;
+                if (node.count[s] != 0 || n - 1 + used_slots(nodes[node.child[s]]) > kCpuWideWidth)
+                    continue;
                 if (slot_area(node, s) > best_area) {
                     best = static_cast<int>(s);
                     best_area = slot_area(node, s);
                 }
             }
-            if (best < 0) break;
+            if (best < 0)
+                break;
             const CpuWideNode absorbed = nodes[node.child[best]];
             const uint32_t m = used_slots(absorbed);
             copy_slot(absorbed, 0, node, static_cast<uint32_t>(best));
-            for (uint32_t k = 1; k < m; ++k) copy_slot(absorbed, k, node, n++);
+            for (uint32_t k = 1; k < m; ++k)
+                copy_slot(absorbed, k, node, n++);
         }
     }
 }
 
 /// The nodes reachable from `roots`, renumbered depth first (each root's index is updated).
-std::vector<CpuWideNode> compact(const std::vector<CpuWideNode>& nodes, std::vector<uint32_t*> roots) {
+std::vector<CpuWideNode> compact(const std::vector<CpuWideNode>& nodes,
+                                 std::vector<uint32_t*> roots) {
     std::vector<CpuWideNode> out;
     out.reserve(nodes.size());
     for (uint32_t* root : roots) {
-        std::vector<std::pair<uint32_t, uint32_t>> work{{*root, 0}}; // (old node, slot of the parent to fix)
+        std::vector<std::pair<uint32_t, uint32_t>> work{
+            {*root, 0}}; // (old node, slot of the parent to fix)
         std::vector<uint32_t> parents{UINT32_MAX};
         *root = static_cast<uint32_t>(out.size());
         while (!work.empty()) {
@@ -165,10 +180,12 @@ std::vector<CpuWideNode> compact(const std::vector<CpuWideNode>& nodes, std::vec
             parents.pop_back();
             const uint32_t index = static_cast<uint32_t>(out.size());
             out.push_back(nodes[old]);
-            if (parent != UINT32_MAX) out[parent].child[slot] = index;
+            if (parent != UINT32_MAX)
+                out[parent].child[slot] = index;
             const uint32_t n = used_slots(nodes[old]);
             for (uint32_t s = n; s-- > 0;) {
-                if (nodes[old].count[s] != 0) continue;
+                if (nodes[old].count[s] != 0)
+                    continue;
                 work.emplace_back(nodes[old].child[s], s);
                 parents.push_back(index);
             }
@@ -192,7 +209,8 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
     nodes_.emplace_back();
     format::BvhNode root;
     if (merged_leaf(scene, binary_root, root)) { // the whole tree is one leaf: one slot holds it
-        for (uint32_t s = 0; s < kCpuWideWidth; ++s) clear_slot(nodes_[wide_root], s);
+        for (uint32_t s = 0; s < kCpuWideWidth; ++s)
+            clear_slot(nodes_[wide_root], s);
         set_slot_box(nodes_[wide_root], 0, root);
         nodes_[wide_root].child[0] = root.first;
         nodes_[wide_root].count[0] = root.count;
@@ -205,7 +223,8 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
     while (!work.empty()) {
         const Work w = work.back();
         work.pop_back();
-        if (w.depth > format::kMaxBvhDepth) return Status::error("CPU wide BVH: the tree is deeper than 64 levels");
+        if (w.depth > format::kMaxBvhDepth)
+            return Status::error("CPU wide BVH: the tree is deeper than 64 levels");
         Gathered children[kCpuWideWidth];
         const uint32_t n = gather_children(scene, w.binary, children);
         if (n == 0) {
@@ -214,7 +233,8 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
         }
         for (uint32_t s = 0; s < kCpuWideWidth; ++s) {
             clear_slot(nodes_[w.wide], s);
-            if (s >= n) continue;
+            if (s >= n)
+                continue;
             set_slot_box(nodes_[w.wide], s, scene.nodes[children[s].binary]);
             if (children[s].is_leaf) {
                 nodes_[w.wide].child[s] = children[s].leaf.first;
@@ -233,14 +253,16 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
 Status CpuWideBvh::build(const SceneView& scene) {
     nodes_.clear();
     blas_roots_.clear();
-    if (scene.node_count == 0) return Status::success();
+    if (scene.node_count == 0)
+        return Status::success();
     // Interior binary nodes are at least (leaves - 1) and each wide node takes at least one.
     nodes_.reserve(scene.node_count / 4 + 1);
     uint32_t root = 0;
     KILN_TRY(collapse(scene, 0, root));
     for (uint32_t b = 0; b < scene.blas_count; ++b) {
         if (scene.blases[b].node_root >= scene.node_count) {
-            return Status::error("CPU wide BVH: Blas " + std::to_string(b) + " has a root outside BvhNodes");
+            return Status::error("CPU wide BVH: Blas " + std::to_string(b) +
+                                 " has a root outside BvhNodes");
         }
         KILN_TRY(collapse(scene, scene.blases[b].node_root, root));
         blas_roots_.push_back(root);
@@ -248,14 +270,16 @@ Status CpuWideBvh::build(const SceneView& scene) {
     merge_small_children(nodes_);
     uint32_t world = 0;
     std::vector<uint32_t*> roots{&world};
-    for (uint32_t& r : blas_roots_) roots.push_back(&r);
+    for (uint32_t& r : blas_roots_)
+        roots.push_back(&r);
     nodes_ = compact(nodes_, roots);
     return Status::success();
 }
 
 Status CpuWideBvh::attach(SceneView& view, CpuIsa isa) {
     if (isa == CpuIsa::Avx2 && !cpu_has_avx2()) {
-        return Status::error("CPU wide BVH: AVX2 + FMA traversal requested but this CPU or build lacks it");
+        return Status::error(
+            "CPU wide BVH: AVX2 + FMA traversal requested but this CPU or build lacks it");
     }
     isa_ = isa == CpuIsa::Auto ? (cpu_has_avx2() ? CpuIsa::Avx2 : CpuIsa::Scalar) : isa;
 #if defined(KILN_CPU_HAVE_AVX2)

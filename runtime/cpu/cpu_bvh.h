@@ -4,8 +4,8 @@
 /// plane, so one AVX2 register tests a plane of all eight children), derived at load time by
 /// collapsing the file's binary BvhNodes. A leaf is a binary leaf or a small binary subtree whose
 /// leaves are adjacent runs of triangles (at most 8), so the primitives, their order and
-/// the triangle test are those of the reference traversal (runtime/core/traverse.h). docs/bvh.md ("The CPU wide BVH") gives the layout and the measured
-/// load cost.
+/// the triangle test are those of the reference traversal (runtime/core/traverse.h). docs/bvh.md
+/// ("The CPU wide BVH") gives the layout and the measured load cost.
 
 #include "format/kiln_format.h"
 #include "format/status.h"
@@ -24,7 +24,8 @@ inline constexpr uint32_t kBoxLoX = 0, kBoxHiX = 3;
 
 /// One node: up to 8 children. A child is interior (count 0: `child` is a CpuWideNode index) or a
 /// leaf (`child`, `count` are a BvhNode::first and BvhNode::count, the kind bits included: a binary
-/// leaf's, or the run of a small subtree's leaves). Empty slots have the inverted box [+inf, -inf], which no ray enters.
+/// leaf's, or the run of a small subtree's leaves). Empty slots have the inverted box [+inf, -inf],
+/// which no ray enters.
 struct alignas(32) CpuWideNode {
     float box[6][kCpuWideWidth];
     uint32_t child[kCpuWideWidth];
@@ -75,7 +76,8 @@ class CpuWideBvh {
 /// The traversals behind the hook (cpu_traverse_scalar.cpp, cpu_traverse_avx2.cpp): closest hit
 /// with t in (0, ray.t_max) and any hit, over the CpuWideBvh that scene.host_traversal->context
 /// points to.
-bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats);
+bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit,
+                             TraversalStats* stats);
 bool cpu_wide_any_scalar(const SceneView& scene, const Ray& ray, TraversalStats* stats);
 bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats);
 bool cpu_wide_any_avx2(const SceneView& scene, const Ray& ray, TraversalStats* stats);

@@ -24,8 +24,7 @@
 
 namespace kiln::cpu {
 
-template <class Boxes>
-struct WideTraversal {
+template <class Boxes> struct WideTraversal {
     struct Entry {
         uint32_t child;
         uint32_t count; ///< 0: `child` is a wide node, else the leaf's BvhNode::count
@@ -47,38 +46,41 @@ struct WideTraversal {
 
     /// One bottom-level traversal (instance.h's Bottom).
     struct Bottom {
-        static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
-                            float& closest_t, Hit& hit, TraversalStats* stats) {
-            const uint32_t root = tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
+        static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray,
+                            uint32_t instance, float& closest_t, Hit& hit, TraversalStats* stats) {
+            const uint32_t root =
+                tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
             return WideTraversal::closest<false>(scene, root, ray, instance, closest_t, hit, stats);
         }
-        static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray, uint32_t instance,
-                        TraversalStats* stats) {
-            const uint32_t root = tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
+        static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray,
+                        uint32_t instance, TraversalStats* stats) {
+            const uint32_t root =
+                tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
             return WideTraversal::any<false>(scene, root, ray, instance, stats);
         }
     };
 
     /// Pushes the children in `mask` so that the nearest is on top (insertion by entry distance).
-    static void push_sorted(const CpuWideNode& node, uint32_t mask, const float* t_near, Entry* stack,
-                            uint32_t& size) {
+    static void push_sorted(const CpuWideNode& node, uint32_t mask, const float* t_near,
+                            Entry* stack, uint32_t& size) {
         const uint32_t base = size;
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t s = static_cast<uint32_t>(__builtin_ctz(mask));
             const Entry e{node.child[s], node.count[s], t_near[s]};
             uint32_t j = size++;
-            for (; j > base && stack[j - 1].t < e.t; --j) stack[j] = stack[j - 1];
+            for (; j > base && stack[j - 1].t < e.t; --j)
+                stack[j] = stack[j - 1];
             stack[j] = e;
         }
     }
 
-    /// Closest hit with t in (0, closest_t) in the tree from wide node `root` (kTop: the world tree,
-    /// whose instance leaves descend into Blas trees). Children are visited nearest entry first; a
-    /// waiting entry is skipped once a hit nearer than its box (with the slab test's margin) is
-    /// found, as in the reference traversal.
+    /// Closest hit with t in (0, closest_t) in the tree from wide node `root` (kTop: the world
+    /// tree, whose instance leaves descend into Blas trees). Children are visited nearest entry
+    /// first; a waiting entry is skipped once a hit nearer than its box (with the slab test's
+    /// margin) is found, as in the reference traversal.
     template <bool kTop>
-    static bool closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance, float& closest_t,
-                        Hit& hit, TraversalStats* stats) {
+    static bool closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                        float& closest_t, Hit& hit, TraversalStats* stats) {
         const PreparedRay r = prepare_ray(ray);
         const typename Boxes::RayData rd = Boxes::prepare(r);
         const CpuWideNode* nodes = tree(scene).nodes().data();
@@ -87,7 +89,8 @@ struct WideTraversal {
         Entry cur{root, 0u, 0.0f};
         bool found = false;
         for (;;) {
-            if (stats != nullptr) ++stats->nodes_visited;
+            if (stats != nullptr)
+                ++stats->nodes_visited;
             if (cur.count == 0) {
                 const CpuWideNode& node = nodes[cur.child];
                 alignas(32) float t_near[kCpuWideWidth];
@@ -104,15 +107,19 @@ struct WideTraversal {
                 }
             } else if (kTop && (cur.count & format::kLeafInstanceBit) != 0u) {
                 if constexpr (kTop)
-                    found |= intersect_instances_closest<Bottom>(scene, r, leaf_node(cur), closest_t, hit, stats);
+                    found |= intersect_instances_closest<Bottom>(scene, r, leaf_node(cur),
+                                                                 closest_t, hit, stats);
             } else {
-                found |= Boxes::leaf_closest(scene, r, leaf_node(cur), closest_t, hit, stats, instance);
+                found |=
+                    Boxes::leaf_closest(scene, r, leaf_node(cur), closest_t, hit, stats, instance);
             }
             // The next waiting entry that can still hold a closer hit.
             for (;;) {
-                if (size == 0) return found;
+                if (size == 0)
+                    return found;
                 cur = stack[--size];
-                if (cur.t <= closest_t * kSlabRobustScale) break;
+                if (cur.t <= closest_t * kSlabRobustScale)
+                    break;
             }
         }
     }
@@ -120,7 +127,8 @@ struct WideTraversal {
     /// Whether anything is hit with t in (0, ray.t_max) in the tree from wide node `root`; stops at
     /// the first hit, children in stored order.
     template <bool kTop>
-    static bool any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance, TraversalStats* stats) {
+    static bool any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
+                    TraversalStats* stats) {
         const PreparedRay r = prepare_ray(ray);
         const typename Boxes::RayData rd = Boxes::prepare(r);
         const float t_max = ray.t_max;
@@ -129,7 +137,8 @@ struct WideTraversal {
         uint32_t size = 0;
         Entry cur{root, 0u, 0.0f};
         for (;;) {
-            if (stats != nullptr) ++stats->nodes_visited;
+            if (stats != nullptr)
+                ++stats->nodes_visited;
             if (cur.count == 0) {
                 const CpuWideNode& node = nodes[cur.child];
                 alignas(32) float t_near[kCpuWideWidth];
@@ -145,24 +154,30 @@ struct WideTraversal {
                 }
             } else if (kTop && (cur.count & format::kLeafInstanceBit) != 0u) {
                 if constexpr (kTop) {
-                    if (intersect_instances_any<Bottom>(scene, r, leaf_node(cur), t_max, stats)) return true;
+                    if (intersect_instances_any<Bottom>(scene, r, leaf_node(cur), t_max, stats))
+                        return true;
                 }
             } else if (Boxes::leaf_any(scene, r, leaf_node(cur), t_max, stats, instance)) {
                 return true;
             }
-            if (size == 0) return false;
+            if (size == 0)
+                return false;
             cur = stack[--size];
         }
     }
 
-    static bool world_closest(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) {
-        if (tree(scene).empty()) return false;
+    static bool world_closest(const SceneView& scene, const Ray& ray, Hit& hit,
+                              TraversalStats* stats) {
+        if (tree(scene).empty())
+            return false;
         float closest_t = ray.t_max;
-        return closest<true>(scene, tree(scene).world_root(), ray, kNoInstance, closest_t, hit, stats);
+        return closest<true>(scene, tree(scene).world_root(), ray, kNoInstance, closest_t, hit,
+                             stats);
     }
 
     static bool world_any(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
-        if (tree(scene).empty()) return false;
+        if (tree(scene).empty())
+            return false;
         return any<true>(scene, tree(scene).world_root(), ray, kNoInstance, stats);
     }
 };

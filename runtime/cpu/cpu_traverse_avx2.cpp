@@ -1,8 +1,9 @@
 /// \file
 /// The CPU wide BVH's traversal with the AVX2 child-box test (one instruction per box plane over
-/// the eight children) and the watertight triangle test on four triangles at a time. This file alone is compiled with -mavx2 -mfma (runtime/cpu/CMakeLists.txt,
-/// x86-64 only) and -ffp-contract=off, so products stay unfused as in the reference tests and the
-/// hits are the same bits; it is called only after cpu_has_avx2() (cpu_bvh.cpp).
+/// the eight children) and the watertight triangle test on four triangles at a time. This file
+/// alone is compiled with -mavx2 -mfma (runtime/cpu/CMakeLists.txt, x86-64 only) and
+/// -ffp-contract=off, so products stay unfused as in the reference tests and the hits are the same
+/// bits; it is called only after cpu_has_avx2() (cpu_bvh.cpp).
 
 #include "runtime/cpu/cpu_traverse.h"
 
@@ -19,13 +20,16 @@ struct Corners4 {
 };
 
 /// Triangles [first, first + n) (n in 1..4; missing lanes repeat the last triangle) as Corners4.
-Corners4 load_corners(const format::TrianglePositions* tris, uint32_t first, uint32_t n, const PreparedRay& r) {
+Corners4 load_corners(const format::TrianglePositions* tris, uint32_t first, uint32_t n,
+                      const PreparedRay& r) {
     __m128 rows[3][4];
     for (uint32_t l = 0; l < 4; ++l) {
         const float* t = &tris[first + (l < n ? l : n - 1)].p0[0];
-        for (uint32_t j = 0; j < 3; ++j) rows[j][l] = _mm_loadu_ps(t + 4 * j);
+        for (uint32_t j = 0; j < 3; ++j)
+            rows[j][l] = _mm_loadu_ps(t + 4 * j);
     }
-    for (uint32_t j = 0; j < 3; ++j) _MM_TRANSPOSE4_PS(rows[j][0], rows[j][1], rows[j][2], rows[j][3]);
+    for (uint32_t j = 0; j < 3; ++j)
+        _MM_TRANSPOSE4_PS(rows[j][0], rows[j][1], rows[j][2], rows[j][3]);
     const int axis[3] = {r.kx, r.ky, r.kz};
     Corners4 out;
     for (int k = 0; k < 3; ++k) {
@@ -45,40 +49,55 @@ __m128 difference_of_products4(__m128 a, __m128 b, __m128 c, __m128 d) {
     return _mm_add_ps(dop, err);
 }
 
-__m128 abs4(__m128 x) { return _mm_andnot_ps(_mm_set1_ps(-0.0f), x); }
-__m128 max3(__m128 a, __m128 b, __m128 c) { return _mm_max_ps(a, _mm_max_ps(b, c)); }
+__m128 abs4(__m128 x) {
+    return _mm_andnot_ps(_mm_set1_ps(-0.0f), x);
+}
+__m128 max3(__m128 a, __m128 b, __m128 c) {
+    return _mm_max_ps(a, _mm_max_ps(b, c));
+}
 
 /// intersect_triangle (runtime/core/intersect.h) on four triangles, operation for operation and in
 /// the same order, so every lane's t, u and v are the scalar test's bits. Returns the mask of
 /// lanes hit with t in (0, t_max). maxps differs from fmaxf only on NaN, which every lane that
 /// passes the earlier tests is free of.
-uint32_t intersect_triangles4(const PreparedRay& r, const Corners4& p, float t_max, __m128& t_out, __m128& u_out,
-                              __m128& v_out) {
+uint32_t intersect_triangles4(const PreparedRay& r, const Corners4& p, float t_max, __m128& t_out,
+                              __m128& u_out, __m128& v_out) {
     const __m128 sx = _mm_set1_ps(r.sx), sy = _mm_set1_ps(r.sy), sz = _mm_set1_ps(r.sz);
-    const __m128 ax = _mm_sub_ps(p.a[0], _mm_mul_ps(sx, p.a[2])), ay = _mm_sub_ps(p.a[1], _mm_mul_ps(sy, p.a[2]));
-    const __m128 bx = _mm_sub_ps(p.b[0], _mm_mul_ps(sx, p.b[2])), by = _mm_sub_ps(p.b[1], _mm_mul_ps(sy, p.b[2]));
-    const __m128 cx = _mm_sub_ps(p.c[0], _mm_mul_ps(sx, p.c[2])), cy = _mm_sub_ps(p.c[1], _mm_mul_ps(sy, p.c[2]));
+    const __m128 ax = _mm_sub_ps(p.a[0], _mm_mul_ps(sx, p.a[2])),
+                 ay = _mm_sub_ps(p.a[1], _mm_mul_ps(sy, p.a[2]));
+    const __m128 bx = _mm_sub_ps(p.b[0], _mm_mul_ps(sx, p.b[2])),
+                 by = _mm_sub_ps(p.b[1], _mm_mul_ps(sy, p.b[2]));
+    const __m128 cx = _mm_sub_ps(p.c[0], _mm_mul_ps(sx, p.c[2])),
+                 cy = _mm_sub_ps(p.c[1], _mm_mul_ps(sy, p.c[2]));
     __m128 e0 = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
     __m128 e1 = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
     __m128 e2 = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
     const __m128 zero = _mm_setzero_ps();
-    const __m128 redo = _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(e0, zero), _mm_cmpeq_ps(e1, zero)), _mm_cmpeq_ps(e2, zero));
+    const __m128 redo = _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(e0, zero), _mm_cmpeq_ps(e1, zero)),
+                                  _mm_cmpeq_ps(e2, zero));
     if (_mm_movemask_ps(redo) != 0) {
         e0 = _mm_blendv_ps(e0, difference_of_products4(cx, by, cy, bx), redo);
         e1 = _mm_blendv_ps(e1, difference_of_products4(ax, cy, ay, cx), redo);
         e2 = _mm_blendv_ps(e2, difference_of_products4(bx, ay, by, ax), redo);
     }
-    const __m128 any_negative = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(e0, zero), _mm_cmplt_ps(e1, zero)), _mm_cmplt_ps(e2, zero));
-    const __m128 any_positive = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(e0, zero), _mm_cmpgt_ps(e1, zero)), _mm_cmpgt_ps(e2, zero));
+    const __m128 any_negative = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(e0, zero), _mm_cmplt_ps(e1, zero)),
+                                          _mm_cmplt_ps(e2, zero));
+    const __m128 any_positive = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(e0, zero), _mm_cmpgt_ps(e1, zero)),
+                                          _mm_cmpgt_ps(e2, zero));
     const __m128 det = _mm_add_ps(_mm_add_ps(e0, e1), e2);
     __m128 ok = _mm_andnot_ps(_mm_and_ps(any_negative, any_positive), _mm_cmpneq_ps(det, zero));
-    if (_mm_movemask_ps(ok) == 0) return 0;
-    const __m128 az = _mm_mul_ps(sz, p.a[2]), bz = _mm_mul_ps(sz, p.b[2]), cz = _mm_mul_ps(sz, p.c[2]);
-    const __m128 t_scaled = _mm_add_ps(_mm_add_ps(_mm_mul_ps(e0, az), _mm_mul_ps(e1, bz)), _mm_mul_ps(e2, cz));
+    if (_mm_movemask_ps(ok) == 0)
+        return 0;
+    const __m128 az = _mm_mul_ps(sz, p.a[2]), bz = _mm_mul_ps(sz, p.b[2]),
+                 cz = _mm_mul_ps(sz, p.c[2]);
+    const __m128 t_scaled =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(e0, az), _mm_mul_ps(e1, bz)), _mm_mul_ps(e2, cz));
     const __m128 inv_det = _mm_div_ps(_mm_set1_ps(1.0f), det);
     const __m128 t_hit = _mm_mul_ps(t_scaled, inv_det);
-    ok = _mm_and_ps(ok, _mm_and_ps(_mm_cmpgt_ps(t_hit, zero), _mm_cmplt_ps(t_hit, _mm_set1_ps(t_max))));
-    if (_mm_movemask_ps(ok) == 0) return 0;
+    ok = _mm_and_ps(ok,
+                    _mm_and_ps(_mm_cmpgt_ps(t_hit, zero), _mm_cmplt_ps(t_hit, _mm_set1_ps(t_max))));
+    if (_mm_movemask_ps(ok) == 0)
+        return 0;
     // The rounding-error bound on t (intersect_triangle's comment).
     const __m128 max_zt = max3(abs4(az), abs4(bz), abs4(cz));
     const __m128 max_xt = max3(abs4(ax), abs4(bx), abs4(cx));
@@ -86,14 +105,16 @@ uint32_t intersect_triangles4(const PreparedRay& r, const Corners4& p, float t_m
     const __m128 delta_z = _mm_mul_ps(_mm_set1_ps(kGamma3), max_zt);
     const __m128 delta_x = _mm_mul_ps(_mm_set1_ps(kGamma5), _mm_add_ps(max_xt, max_zt));
     const __m128 delta_y = _mm_mul_ps(_mm_set1_ps(kGamma5), _mm_add_ps(max_yt, max_zt));
-    const __m128 e_sum = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma2), max_xt), max_yt),
-                                               _mm_mul_ps(delta_y, max_xt)),
-                                    _mm_mul_ps(delta_x, max_yt));
+    const __m128 e_sum =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma2), max_xt), max_yt),
+                              _mm_mul_ps(delta_y, max_xt)),
+                   _mm_mul_ps(delta_x, max_yt));
     const __m128 delta_e = _mm_mul_ps(_mm_set1_ps(2.0f), e_sum);
     const __m128 max_e = max3(abs4(e0), abs4(e1), abs4(e2));
-    const __m128 t_sum = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma3), max_e), max_zt),
-                                               _mm_mul_ps(delta_e, max_zt)),
-                                    _mm_mul_ps(delta_z, max_e));
+    const __m128 t_sum =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma3), max_e), max_zt),
+                              _mm_mul_ps(delta_e, max_zt)),
+                   _mm_mul_ps(delta_z, max_e));
     const __m128 delta_t = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(3.0f), t_sum), abs4(inv_det));
     ok = _mm_and_ps(ok, _mm_cmp_ps(t_hit, delta_t, _CMP_NLE_UQ));
     t_out = t_hit;
@@ -103,28 +124,35 @@ uint32_t intersect_triangles4(const PreparedRay& r, const Corners4& p, float t_m
 }
 
 /// The lanes of `mask` below n (the others repeat the last triangle).
-uint32_t lanes_below(uint32_t mask, uint32_t n) { return mask & ((1u << n) - 1u); }
+uint32_t lanes_below(uint32_t mask, uint32_t n) {
+    return mask & ((1u << n) - 1u);
+}
 
 /// intersect_leaf_closest for a triangle leaf, four triangles per test; hits are taken in
 /// primitive order with the shrinking `closest`, exactly as the scalar loop takes them.
-bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count, float& closest,
-                       Hit& hit, uint32_t instance) {
+bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count,
+                       float& closest, Hit& hit, uint32_t instance) {
     bool found = false;
     for (uint32_t base = first; base < first + count; base += 4) {
         const uint32_t n = first + count - base < 4 ? first + count - base : 4;
         alignas(16) float t[4], u[4], v[4];
         __m128 tv, uv, vv;
-        uint32_t mask = lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r), closest,
-                                                          tv, uv, vv), n);
-        if (mask == 0) continue;
+        uint32_t mask =
+            lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r),
+                                             closest, tv, uv, vv),
+                        n);
+        if (mask == 0)
+            continue;
         _mm_store_ps(t, tv);
         _mm_store_ps(u, uv);
         _mm_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
             const uint32_t i = base + l;
-            if (!(t[l] < closest)) continue;
-            if ((scene.flags & kSceneAlphaTested) != 0u && !triangle_covers(scene, i, u[l], v[l], r.alpha_seed, instance))
+            if (!(t[l] < closest))
+                continue;
+            if ((scene.flags & kSceneAlphaTested) != 0u &&
+                !triangle_covers(scene, i, u[l], v[l], r.alpha_seed, instance))
                 continue;
             closest = t[l];
             hit.t = t[l];
@@ -140,21 +168,26 @@ bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t fi
 }
 
 /// intersect_leaf_any for a triangle leaf, four triangles per test.
-bool triangles_any(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count, float t_max,
-                   uint32_t instance) {
+bool triangles_any(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count,
+                   float t_max, uint32_t instance) {
     for (uint32_t base = first; base < first + count; base += 4) {
         const uint32_t n = first + count - base < 4 ? first + count - base : 4;
         __m128 tv, uv, vv;
         uint32_t mask =
-            lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r), t_max, tv, uv, vv), n);
-        if (mask == 0) continue;
-        if ((scene.flags & kSceneAlphaTested) == 0u) return true;
+            lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r),
+                                             t_max, tv, uv, vv),
+                        n);
+        if (mask == 0)
+            continue;
+        if ((scene.flags & kSceneAlphaTested) == 0u)
+            return true;
         alignas(16) float u[4], v[4];
         _mm_store_ps(u, uv);
         _mm_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
-            if (triangle_covers(scene, base + l, u[l], v[l], r.alpha_seed, instance)) return true;
+            if (triangle_covers(scene, base + l, u[l], v[l], r.alpha_seed, instance))
+                return true;
         }
     }
     return false;
@@ -183,7 +216,8 @@ struct Avx2Boxes {
         return d;
     }
 
-    static uint32_t test(const CpuWideNode& node, const RayData& d, float t_max, float* t_near_out) {
+    static uint32_t test(const CpuWideNode& node, const RayData& d, float t_max,
+                         float* t_near_out) {
         __m256 t_near = _mm256_setzero_ps();
         __m256 t_far = _mm256_set1_ps(t_max);
         for (int a = 0; a < 3; ++a) {
@@ -200,21 +234,24 @@ struct Avx2Boxes {
     }
 
     /// Triangle leaves four at a time; analytic leaves through the reference loop.
-    static bool leaf_closest(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
-                             float& closest, Hit& hit, TraversalStats* stats, uint32_t instance) {
+    static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
+                             const format::BvhNode& leaf, float& closest, Hit& hit,
+                             TraversalStats* stats, uint32_t instance) {
         if ((leaf.count & format::kLeafAnalyticBit) != 0u)
             return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
         const uint32_t count = leaf.count & format::kLeafCountMask;
-        if (stats != nullptr) stats->primitives_tested += count;
+        if (stats != nullptr)
+            stats->primitives_tested += count;
         return triangles_closest(scene, r, leaf.first, count, closest, hit, instance);
     }
 
-    static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf, float t_max,
-                         TraversalStats* stats, uint32_t instance) {
+    static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
+                         float t_max, TraversalStats* stats, uint32_t instance) {
         if ((leaf.count & format::kLeafAnalyticBit) != 0u)
             return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
         const uint32_t count = leaf.count & format::kLeafCountMask;
-        if (stats != nullptr) stats->primitives_tested += count;
+        if (stats != nullptr)
+            stats->primitives_tested += count;
         return triangles_any(scene, r, leaf.first, count, t_max, instance);
     }
 };
@@ -223,7 +260,8 @@ using Avx2 = WideTraversal<Avx2Boxes>;
 
 } // namespace
 
-bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) {
+bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit,
+                           TraversalStats* stats) {
     return Avx2::world_closest(scene, ray, hit, stats);
 }
 

@@ -29,7 +29,8 @@ struct ScalarBoxes {
         return d;
     }
 
-    static uint32_t test(const CpuWideNode& node, const RayData& d, float t_max, float* t_near_out) {
+    static uint32_t test(const CpuWideNode& node, const RayData& d, float t_max,
+                         float* t_near_out) {
         uint32_t mask = 0;
         for (uint32_t s = 0; s < kCpuWideWidth; ++s) {
             float t_near = 0.0f;
@@ -46,13 +47,14 @@ struct ScalarBoxes {
         return mask;
     }
 
-    static bool leaf_closest(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
-                             float& closest, Hit& hit, TraversalStats* stats, uint32_t instance) {
+    static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
+                             const format::BvhNode& leaf, float& closest, Hit& hit,
+                             TraversalStats* stats, uint32_t instance) {
         return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
     }
 
-    static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf, float t_max,
-                         TraversalStats* stats, uint32_t instance) {
+    static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
+                         float t_max, TraversalStats* stats, uint32_t instance) {
         return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
     }
 };
@@ -61,7 +63,8 @@ using Scalar = WideTraversal<ScalarBoxes>;
 
 } // namespace
 
-bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats) {
+bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit,
+                             TraversalStats* stats) {
     return Scalar::world_closest(scene, ray, hit, stats);
 }
 

@@ -31,7 +31,9 @@ namespace {
 using test::OrderedScene;
 using test::TestScene;
 
-uint32_t config_max_leaf() { return compiler::BvhBuildConfig{}.max_leaf_size; }
+uint32_t config_max_leaf() {
+    return compiler::BvhBuildConfig{}.max_leaf_size;
+}
 
 std::unique_ptr<OrderedScene> build(const TestScene& scene) {
     compiler::BvhBuildConfig config;
@@ -47,8 +49,11 @@ float primitive_t(const SceneView& view, const Ray& ray, const Hit& hit) {
     float t = -1.0f, u, v;
     if (hit.kind == static_cast<uint32_t>(HitKind::Analytic))
         return intersect_analytic(r, view.analytics[hit.primitive], kInfinity, t) ? t : -1.0f;
-    if (hit.instance != kNoInstance) r = prepare_ray(instance_ray(view.instances[hit.instance], r, kInfinity));
-    return intersect_triangle(r, view.triangle_positions[hit.primitive], kInfinity, t, u, v) ? t : -1.0f;
+    if (hit.instance != kNoInstance)
+        r = prepare_ray(instance_ray(view.instances[hit.instance], r, kInfinity));
+    return intersect_triangle(r, view.triangle_positions[hit.primitive], kInfinity, t, u, v)
+               ? t
+               : -1.0f;
 }
 
 /// How many rays hit, how many of those hit an instanced triangle, and how many another primitive
@@ -59,7 +64,8 @@ struct Agreement {
 
 /// The wide tree (with `isa`) against the reference traversal on every ray: closest hit and any
 /// hit with t_max at infinity, at the hit and at fractions of it.
-Agreement expect_reference_hits(const SceneView& reference, cpu::CpuIsa isa, const std::vector<Ray>& rays) {
+Agreement expect_reference_hits(const SceneView& reference, cpu::CpuIsa isa,
+                                const std::vector<Ray>& rays) {
     cpu::CpuWideBvh tree;
     SceneView wide = reference;
     Status s = tree.build(wide);
@@ -74,10 +80,12 @@ Agreement expect_reference_hits(const SceneView& reference, cpu::CpuIsa isa, con
         const bool e = intersect_closest(reference, ray, expected);
         const bool g = scene_intersect_closest(wide, ray, got);
         EXPECT_EQ(e, g) << "ray " << i;
-        if (e != g) return a;
+        if (e != g)
+            return a;
         if (e) {
             ++a.hits;
-            if (got.instance != kNoInstance) ++a.instanced;
+            if (got.instance != kNoInstance)
+                ++a.instanced;
             EXPECT_EQ(expected.t, got.t) << "ray " << i;
             EXPECT_EQ(expected.kind, got.kind) << "ray " << i;
             if (expected.primitive == got.primitive && expected.instance == got.instance) {
@@ -85,7 +93,8 @@ Agreement expect_reference_hits(const SceneView& reference, cpu::CpuIsa isa, con
                 EXPECT_EQ(expected.v, got.v) << "ray " << i;
             } else {
                 ++a.ties;
-                EXPECT_EQ(primitive_t(reference, ray, got), expected.t) << "ray " << i << ": not a tie";
+                EXPECT_EQ(primitive_t(reference, ray, got), expected.t)
+                    << "ray " << i << ": not a tie";
             }
         }
         for (const float fraction : {2.0f, 1.0f, 0.999f, 0.5f}) {
@@ -112,11 +121,14 @@ std::vector<Ray> camera_and_diffuse_rays(const SceneView& view, uint32_t w, uint
             ray.alpha_seed = y * w + x;
             rays.push_back(ray);
             Hit hit;
-            if (!intersect_closest(view, ray, hit) || hit.kind != static_cast<uint32_t>(HitKind::Triangle)) continue;
+            if (!intersect_closest(view, ray, hit) ||
+                hit.kind != static_cast<uint32_t>(HitKind::Triangle))
+                continue;
             Vec3 p0, p1, p2;
             placed_triangle(view, hit.instance, hit.primitive, p0, p1, p2);
             Vec3 n = normalize(cross(p1 - p0, p2 - p0));
-            if (dot(n, ray.direction) > 0.0f) n = -n;
+            if (dot(n, ray.direction) > 0.0f)
+                n = -n;
             const Vec3 p = p0 * (1.0f - hit.u - hit.v) + p1 * hit.u + p2 * hit.v;
             const Vec3 local = sample_cosine_hemisphere(u01(rng), u01(rng));
             const Frame frame = Frame::from_normal(n);
@@ -133,7 +145,8 @@ std::vector<Ray> camera_and_diffuse_rays(const SceneView& view, uint32_t w, uint
 class CpuWideTraversal : public ::testing::TestWithParam<cpu::CpuIsa> {
   protected:
     void SetUp() override {
-        if (GetParam() == cpu::CpuIsa::Avx2 && !cpu::cpu_has_avx2()) GTEST_SKIP() << "this CPU has no AVX2 + FMA";
+        if (GetParam() == cpu::CpuIsa::Avx2 && !cpu::cpu_has_avx2())
+            GTEST_SKIP() << "this CPU has no AVX2 + FMA";
     }
 };
 
@@ -153,12 +166,14 @@ TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
     };
     for (uint32_t i = 0; i < s->view.node_count; ++i) {
         const format::BvhNode& n = s->nodes[i];
-        if (n.count != 0 && i != 1) add(binary, n.first, n.count); // node 1 is padding
+        if (n.count != 0 && i != 1)
+            add(binary, n.first, n.count); // node 1 is padding
     }
     uint32_t merged = 0;
     for (const cpu::CpuWideNode& n : tree.nodes()) {
         for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
-            if (n.count[k] == 0) continue;
+            if (n.count[k] == 0)
+                continue;
             add(wide, n.child[k], n.count[k]);
             merged += (n.count[k] & format::kLeafCountMask) > config_max_leaf() ? 1u : 0u;
         }
@@ -167,7 +182,8 @@ TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
     std::sort(wide.begin(), wide.end());
     EXPECT_EQ(binary, wide);
     EXPECT_GT(merged, 0u) << "small subtrees become one leaf";
-    EXPECT_LT(tree.nodes().size() * 6, size_t{s->view.node_count}) << "8-wide nodes: far fewer than binary ones";
+    EXPECT_LT(tree.nodes().size() * 6, size_t{s->view.node_count})
+        << "8-wide nodes: far fewer than binary ones";
 }
 
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
@@ -192,7 +208,8 @@ TEST_P(CpuWideTraversal, RandomTrianglesMatchReference) {
     TestScene scene;
     test::add_random_triangles(scene, 20000, 0.05f, 7u);
     const auto s = build(scene);
-    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 1u));
+    const Agreement a =
+        expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 1u));
     EXPECT_GT(a.hits, 2000u);
 }
 
@@ -201,7 +218,8 @@ TEST_P(CpuWideTraversal, AnalyticHeavyMatchesReference) {
     test::add_random_analytics(scene, 3000, 11u);
     test::add_random_triangles(scene, 500, 0.2f, 12u);
     const auto s = build(scene);
-    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 2u));
+    const Agreement a =
+        expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 2u));
     EXPECT_GT(a.hits, 2000u);
 }
 
@@ -209,9 +227,12 @@ TEST_P(CpuWideTraversal, RealMeshMatchesReference) {
     KILN_REQUIRE_ASSETS(assets);
     TestScene scene;
     std::string error;
-    ASSERT_TRUE(test::load_mesh((assets / "meshes/stanford-bunny/bun_zipper.ply").string(), scene, error)) << error;
+    ASSERT_TRUE(
+        test::load_mesh((assets / "meshes/stanford-bunny/bun_zipper.ply").string(), scene, error))
+        << error;
     const auto s = build(scene);
-    const Agreement a = expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 3u));
+    const Agreement a =
+        expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 3u));
     EXPECT_GT(a.hits, 2000u);
 }
 
@@ -221,7 +242,8 @@ const test::LoadedScene& compiled(const std::filesystem::path& json) {
     std::unique_ptr<test::LoadedScene>& scene = scenes[json.string()];
     if (scene == nullptr) {
         scene = std::make_unique<test::LoadedScene>();
-        const Status s = test::load_scene(json, test::temp_dir("cpu-wide-" + json.stem().string()), *scene);
+        const Status s =
+            test::load_scene(json, test::temp_dir("cpu-wide-" + json.stem().string()), *scene);
         EXPECT_TRUE(s.ok()) << s.message();
     }
     return *scene;
@@ -229,8 +251,8 @@ const test::LoadedScene& compiled(const std::filesystem::path& json) {
 
 /// Compiled course, alpha-tested and instanced scenes: camera rays, their diffuse bounces and
 /// random rays.
-void expect_compiled_scene_matches(const std::filesystem::path& json, cpu::CpuIsa isa, uint32_t min_hits,
-                                   uint32_t min_instances = 0) {
+void expect_compiled_scene_matches(const std::filesystem::path& json, cpu::CpuIsa isa,
+                                   uint32_t min_hits, uint32_t min_instances = 0) {
     const test::LoadedScene& scene = compiled(json);
     ASSERT_NE(scene.view.settings, nullptr);
     ASSERT_GE(scene.view.instance_count, min_instances);
@@ -250,16 +272,20 @@ TEST_P(CpuWideTraversal, CornellMatchesReference) {
 }
 
 TEST_P(CpuWideTraversal, InstancedSceneMatchesReference) {
-    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/tetra_room.json", GetParam(), 4000, 7);
+    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/tetra_room.json",
+                                  GetParam(), 4000, 7);
 }
 
 TEST_P(CpuWideTraversal, AlphaInstancedSceneMatchesReference) {
-    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/alpha_pair.json", GetParam(), 1000, 2);
+    expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/alpha_pair.json",
+                                  GetParam(), 1000, 2);
 }
 
-INSTANTIATE_TEST_SUITE_P(Isa, CpuWideTraversal, ::testing::Values(cpu::CpuIsa::Scalar, cpu::CpuIsa::Avx2),
+INSTANTIATE_TEST_SUITE_P(Isa, CpuWideTraversal,
+                         ::testing::Values(cpu::CpuIsa::Scalar, cpu::CpuIsa::Avx2),
                          [](const ::testing::TestParamInfo<cpu::CpuIsa>& param) {
-                             return param.param == cpu::CpuIsa::Scalar ? std::string("Scalar") : std::string("Avx2");
+                             return param.param == cpu::CpuIsa::Scalar ? std::string("Scalar")
+                                                                       : std::string("Avx2");
                          });
 
 /// A CPU render with each child-box test equals the reference traversal's image (same seed) bit
@@ -287,7 +313,8 @@ void expect_same_image(const std::filesystem::path& json) {
         const std::vector<float>& a = base->radiance_sum();
         const std::vector<float>& b = r->radiance_sum();
         ASSERT_EQ(a.size(), b.size());
-        EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0) << "isa " << static_cast<int>(r->isa());
+        EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(float)), 0)
+            << "isa " << static_cast<int>(r->isa());
         EXPECT_EQ(base->totals().rays, r->totals().rays);
     }
 }
