@@ -148,26 +148,6 @@ Status make_instance(const PlacementIR& placement, uint32_t blas, const float lo
     return Status::success();
 }
 
-/// Removes the sorted, disjoint index ranges `cut` from `v` (when v is non-empty).
-template <class T> void remove_ranges(std::vector<T>& v, const std::vector<std::pair<size_t, size_t>>& cut) {
-    if (v.empty() || cut.empty()) return;
-    size_t write = cut.front().first;
-    for (size_t i = 0; i < cut.size(); ++i) {
-        const size_t keep_end = i + 1 < cut.size() ? cut[i + 1].first : v.size();
-        for (size_t r = cut[i].second; r < keep_end; ++r) v[write++] = v[r];
-    }
-    v.resize(write);
-}
-
-void remove_world_ranges(SceneIR& scene, std::vector<std::pair<size_t, size_t>> cut) {
-    std::sort(cut.begin(), cut.end());
-    remove_ranges(scene.triangle_positions, cut);
-    remove_ranges(scene.triangle_attributes, cut);
-    remove_ranges(scene.triangle_tangents, cut);
-    remove_ranges(scene.triangle_colors, cut);
-    remove_ranges(scene.triangle_uv1, cut);
-}
-
 } // namespace
 
 uint64_t mesh_source_hash(const MeshSourceIR& source) {
@@ -204,36 +184,125 @@ PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& 
     placement.object = object;
     PlaceResult result;
     MeshSourceIR& src = scene.mesh_sources[source];
-    if (scene.instancing && src.placement_count > 0) {
+    if (scene.instancing) {
+        // Nothing is flattened before resolve_instancing knows what is instanced.
         result.deferred = true;
+        placement.first = src.placement_count == 0;
+        placement.world_begin = scene.triangle_positions.size();
+        if (placement.first) {
+            placement.keeps_triangles = std::any_of(src.parts.begin(), src.parts.end(), [&](const MeshPartIR& part) {
+                return keeps_a_triangle(part.data, world_from_object);
+            });
+            result.empty = !placement.keeps_triangles;
+        }
     } else {
         result.appended = flatten(scene, placement);
+        result.empty = result.appended.triangles == 0;
     }
     ++src.placement_count;
     scene.placements.push_back(placement);
     return result;
 }
 
-Status resolve_instancing(SceneIR& scene) {
-    struct Group {
-        uint32_t mesh_source;
-        std::vector<uint32_t> placements;
-    };
+bool has_world_triangles(const SceneIR& scene) {
+    return !scene.triangle_positions.empty() ||
+           std::any_of(scene.placements.begin(), scene.placements.end(),
+                       [](const PlacementIR& p) { return p.first && p.keeps_triangles; });
+}
+
+namespace {
+
+struct Group {
+    uint32_t mesh_source;
+    std::vector<uint32_t> placements;
+};
+
+/// The placements grouped by their mesh's content hash, in order of first placement (none with
+/// instancing off).
+std::vector<Group> group_placements(const SceneIR& scene) {
     std::vector<Group> groups;
-    if (scene.instancing) {
-        std::map<uint64_t, size_t> group_of_hash;
-        std::vector<uint64_t> hash_of_source(scene.mesh_sources.size(), 0);
-        std::vector<bool> hashed(scene.mesh_sources.size(), false);
-        for (uint32_t p = 0; p < scene.placements.size(); ++p) {
-            const uint32_t s = scene.placements[p].source;
-            if (!hashed[s]) hash_of_source[s] = mesh_source_hash(scene.mesh_sources[s]);
-            hashed[s] = true;
-            const auto [it, fresh] = group_of_hash.emplace(hash_of_source[s], groups.size());
-            if (fresh) groups.push_back({s, {}});
-            groups[it->second].placements.push_back(p);
-        }
+    if (!scene.instancing) return groups;
+    std::map<uint64_t, size_t> group_of_hash;
+    std::vector<uint64_t> hash_of_source(scene.mesh_sources.size(), 0);
+    std::vector<bool> hashed(scene.mesh_sources.size(), false);
+    for (uint32_t p = 0; p < scene.placements.size(); ++p) {
+        const uint32_t s = scene.placements[p].source;
+        if (!hashed[s]) hash_of_source[s] = mesh_source_hash(scene.mesh_sources[s]);
+        hashed[s] = true;
+        const auto [it, fresh] = group_of_hash.emplace(hash_of_source[s], groups.size());
+        if (fresh) groups.push_back({s, {}});
+        groups[it->second].placements.push_back(p);
     }
-    std::vector<std::pair<size_t, size_t>> cut;
+    return groups;
+}
+
+/// Appends rows [a, b) of the optional array `from` (empty, or parallel to the triangles it came
+/// with) to `to`, which holds rows for `to_size` triangles or is empty: append_mesh's rule, once
+/// any triangle has a row every triangle gets one (`fill` where it had none).
+template <class T>
+void copy_optional_rows(const std::vector<T>& from, size_t a, size_t b, std::vector<T>& to, size_t to_size,
+                        const T& fill) {
+    if (from.empty() && to.empty()) return;
+    to.resize(to_size, fill);
+    if (from.empty()) to.resize(to_size + (b - a), fill);
+    else to.insert(to.end(), from.begin() + static_cast<std::ptrdiff_t>(a), from.begin() + static_cast<std::ptrdiff_t>(b));
+}
+
+/// Appends world triangles [a, b) of `from` to the scene's world arrays.
+void copy_world_range(const TriangleArrays& from, size_t a, size_t b, SceneIR& scene) {
+    if (a == b) return;
+    const size_t n = scene.triangle_positions.size();
+    copy_optional_rows(from.tangents, a, b, scene.triangle_tangents, n, format::TriangleTangents{});
+    copy_optional_rows(from.colors, a, b, scene.triangle_colors, n, white_triangle());
+    copy_optional_rows(from.uv1, a, b, scene.triangle_uv1, n, format::TriangleUvSet1{});
+    const auto first = static_cast<std::ptrdiff_t>(a), last = static_cast<std::ptrdiff_t>(b);
+    scene.triangle_positions.insert(scene.triangle_positions.end(), from.positions.begin() + first,
+                                    from.positions.begin() + last);
+    scene.triangle_attributes.insert(scene.triangle_attributes.end(), from.attributes.begin() + first,
+                                     from.attributes.begin() + last);
+}
+
+/// Flattens `placement` into the world triangles and sets its object's counts.
+void flatten_object(SceneIR& scene, PlacementIR& placement) {
+    const AppendResult r = flatten(scene, placement);
+    ObjectIR& object = scene.objects[placement.object];
+    object.triangle_count = r.triangles;
+    object.dropped_triangles = r.dropped;
+}
+
+/// Flattens the first placements that stay world triangles (`slotted`, in placement order) each
+/// into its slot among the triangles appended directly, where flattening it on import would
+/// have put it: the world arrays come out as before placement was deferred.
+void flatten_into_slots(SceneIR& scene, const std::vector<uint32_t>& slotted) {
+    if (slotted.empty()) return;
+    TriangleArrays direct;
+    std::swap(direct.positions, scene.triangle_positions);
+    std::swap(direct.attributes, scene.triangle_attributes);
+    std::swap(direct.tangents, scene.triangle_tangents);
+    std::swap(direct.colors, scene.triangle_colors);
+    std::swap(direct.uv1, scene.triangle_uv1);
+    size_t bound = direct.positions.size(); // at most this many triangles: one reserve
+    for (uint32_t p : slotted)
+        for (const MeshPartIR& part : scene.mesh_sources[scene.placements[p].source].parts)
+            bound += part.data.indices.size() / 3;
+    scene.triangle_positions.reserve(bound);
+    scene.triangle_attributes.reserve(bound);
+    size_t copied = 0;
+    for (uint32_t p : slotted) {
+        PlacementIR& placement = scene.placements[p];
+        copy_world_range(direct, copied, placement.world_begin, scene);
+        copied = placement.world_begin;
+        flatten_object(scene, placement);
+    }
+    copy_world_range(direct, copied, direct.positions.size(), scene);
+}
+
+} // namespace
+
+Status resolve_instancing(SceneIR& scene) {
+    const std::vector<Group> groups = group_placements(scene);
+    std::vector<bool> instanced(scene.placements.size(), false);
+    std::vector<uint32_t> flatten_last; // later placements that stay world triangles, in group order
     for (const Group& g : groups) {
         if (g.placements.size() < 2) continue;
         const MeshSourceIR& mesh_source = scene.mesh_sources[g.mesh_source];
@@ -251,24 +320,24 @@ Status resolve_instancing(SceneIR& scene) {
             const bool same_materials = materials.match(placement, material);
             ObjectIR& object = scene.objects[placement.object];
             if (triangles == 0 || !same_materials) { // stays (or becomes) world triangles
-                if (!placement.flattened) {
-                    const AppendResult r = flatten(scene, placement);
-                    object.triangle_count = r.triangles;
-                    object.dropped_triangles = r.dropped;
-                }
+                if (!placement.first) flatten_last.push_back(p);
                 continue;
             }
             format::Instance instance;
             KILN_TRY(make_instance(placement, blas, lo, hi, material, object.name, instance));
             scene.instances.push_back(instance);
-            if (placement.flattened) cut.emplace_back(placement.world_begin, placement.world_end);
             object.triangle_count = triangles;
             object.dropped_triangles = dropped;
+            instanced[p] = true;
             used = true;
         }
         if (used) scene.meshes.push_back(std::move(mesh));
     }
-    remove_world_ranges(scene, std::move(cut));
+    std::vector<uint32_t> slotted;
+    for (uint32_t p = 0; p < scene.placements.size(); ++p)
+        if (scene.placements[p].first && !instanced[p]) slotted.push_back(p);
+    flatten_into_slots(scene, slotted);
+    for (uint32_t p : flatten_last) flatten_object(scene, scene.placements[p]);
     scene.mesh_sources.clear();
     scene.placements.clear();
     return Status::success();

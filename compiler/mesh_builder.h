@@ -61,6 +61,13 @@ inline TriangleSink mesh_triangles(TriangleArrays& a) { return {a.positions, a.a
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, TriangleSink out);
 
+/// Whether append_mesh would keep at least one triangle of `mesh` placed at world_from_object
+/// (stops at the first; a first placement's warning and emptiness without flattening it).
+bool keeps_a_triangle(const MeshData& mesh, const glm::mat4& world_from_object);
+
+/// The colour row of a triangle without vertex colours (white), as append_mesh writes it.
+format::TriangleColors white_triangle();
+
 /// A Material of `type` with Kiln's defaults: ior 1.5, roughness 0, metallic 0, reflection_odds -1
 /// (Fresnel), no transmission, no emission, no textures, normal_scale 1, opaque (base_alpha 1).
 format::Material make_material(format::MaterialType type, const glm::vec3& base_color);
@@ -75,10 +82,12 @@ std::string file_name_of(const std::string& path);
 std::string mesh_object_name(const std::string& path, const std::string& object_name,
                              const std::string& part, bool single);
 
-/// Records the single object an OBJ or PLY file yields (named `part` within the file) and warns
-/// when it kept no triangle. `format_name` ("OBJ", "PLY") is used in the warning.
+/// Records the single object an OBJ or PLY file yields (named `part` within the file, its counts
+/// `result`) and warns when it keeps no triangle (`empty`: PlaceResult::empty). `format_name`
+/// ("OBJ", "PLY") is used in the warning.
 void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
-                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out);
+                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out,
+                     bool empty);
 
 /// The mesh source key of an OBJ or PLY file read with `material_override` (what makes two reads
 /// of it the same: compiler/instancing.h).

@@ -460,21 +460,21 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     }
 
     // Reserve the output once: instances of small meshes would otherwise regrow it many times.
-    size_t expected = 0;
-    std::vector<bool> counted(model.meshes.size(), false);
-    for (const Instance& inst : instances) {
-        if (out.instancing && counted[static_cast<size_t>(inst.mesh)]) continue; // placed again as an instance
-        counted[static_cast<size_t>(inst.mesh)] = true;
-        for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(inst.mesh)].primitives) {
-            const auto pos = prim.attributes.find("POSITION");
-            const int acc = prim.indices >= 0 ? prim.indices : pos != prim.attributes.end() ? pos->second : -1;
-            if (acc >= 0 && static_cast<size_t>(acc) < model.accessors.size())
-                expected += model.accessors[static_cast<size_t>(acc)].count;
+    // With instancing on nothing is flattened here (resolve_instancing reserves its own).
+    if (!out.instancing) {
+        size_t expected = 0;
+        for (const Instance& inst : instances) {
+            for (const tinygltf::Primitive& prim : model.meshes[static_cast<size_t>(inst.mesh)].primitives) {
+                const auto pos = prim.attributes.find("POSITION");
+                const int acc = prim.indices >= 0 ? prim.indices : pos != prim.attributes.end() ? pos->second : -1;
+                if (acc >= 0 && static_cast<size_t>(acc) < model.accessors.size())
+                    expected += model.accessors[static_cast<size_t>(acc)].count;
+            }
         }
+        expected = std::min<size_t>(expected, size_t{1} << 28); // a hint only; corners bound the triangles
+        out.triangle_positions.reserve(out.triangle_positions.size() + expected / 3 + 1);
+        out.triangle_attributes.reserve(out.triangle_attributes.size() + expected / 3 + 1);
     }
-    expected = std::min<size_t>(expected, size_t{1} << 28); // a hint only; corners bound the triangles
-    out.triangle_positions.reserve(out.triangle_positions.size() + expected / 3 + 1);
-    out.triangle_attributes.reserve(out.triangle_attributes.size() + expected / 3 + 1);
 
     gltf::TextureImporter textures(path, model, image_bytes, out.cache);
     std::vector<uint32_t> material_map(model.materials.size(), format::kNone);

@@ -141,6 +141,22 @@ glm::vec4 corner_tangent(TangentSource source, const MeshScratch& scratch, uint3
     return finish_tangent(t, b, n);
 }
 
+/// The input corners of triangle `t` in output order: a mirroring transform flips the winding.
+void output_corners(const MeshData& mesh, size_t t, bool flip, uint32_t vi[3]) {
+    const size_t order[3] = {0, flip ? size_t{2} : size_t{1}, flip ? size_t{1} : size_t{2}};
+    for (int k = 0; k < 3; ++k) vi[k] = mesh.indices[3 * t + order[k]];
+}
+
+/// Whether append_mesh keeps the triangle a, b, c (finite corners, non-zero finite area); `cr` is
+/// its unnormalised face normal.
+bool keeps_triangle(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c, glm::vec3& cr) {
+    cr = glm::cross(b - a, c - a);
+    const float area2 = glm::dot(cr, cr);
+    return finite3(a) && finite3(b) && finite3(c) && area2 > 0.0f && std::isfinite(area2);
+}
+
+} // namespace
+
 format::TriangleColors white_triangle() {
     format::TriangleColors c{};
     float* rows[3] = {c.c0, c.c1, c.c2};
@@ -148,7 +164,18 @@ format::TriangleColors white_triangle() {
     return c;
 }
 
-} // namespace
+bool keeps_a_triangle(const MeshData& mesh, const glm::mat4& world_from_object) {
+    const bool flip = glm::determinant(glm::mat3(world_from_object)) < 0.0f;
+    glm::vec3 cr;
+    for (size_t t = 0; t < mesh.indices.size() / 3; ++t) {
+        uint32_t vi[3];
+        output_corners(mesh, t, flip, vi);
+        glm::vec3 w[3];
+        for (int k = 0; k < 3; ++k) w[k] = glm::vec3(world_from_object * glm::vec4(mesh.positions[vi[k]], 1.0f));
+        if (keeps_triangle(w[0], w[1], w[2], cr)) return true;
+    }
+    return false;
+}
 
 AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_object, uint32_t material,
                          MeshScratch& scratch, SceneIR& out) {
@@ -210,15 +237,13 @@ AppendResult append_mesh(const MeshData& mesh, const glm::mat4& world_from_objec
         // Corner order after the winding flip: k-th output corner reads input corner order[k].
         const size_t order[3] = {0, flip ? size_t{2} : size_t{1}, flip ? size_t{1} : size_t{2}};
         uint32_t vi[3];
-        for (int k = 0; k < 3; ++k) vi[k] = mesh.indices[3 * t + order[k]];
-        const glm::vec3 &a = wp[vi[0]], &b = wp[vi[1]], &c = wp[vi[2]];
-        const glm::vec3 cr = glm::cross(b - a, c - a);
-        const float area2 = glm::dot(cr, cr);
-        if (!finite3(a) || !finite3(b) || !finite3(c) || !(area2 > 0.0f) || !std::isfinite(area2)) {
+        output_corners(mesh, t, flip, vi);
+        glm::vec3 cr;
+        if (!keeps_triangle(wp[vi[0]], wp[vi[1]], wp[vi[2]], cr)) {
             ++result.dropped;
             continue;
         }
-        const glm::vec3 face_n = cr / std::sqrt(area2);
+        const glm::vec3 face_n = cr / std::sqrt(glm::dot(cr, cr));
 
         format::TrianglePositions tp{};
         format::TriangleAttributes ta{};
@@ -330,20 +355,13 @@ void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const 
     const PlaceResult placed =
         place_mesh_source(out, source, world_from_object, static_cast<uint32_t>(out.objects.size()), material);
     if (material == format::kNone) material = out.mesh_sources[source].object_material;
-    if (placed.deferred) {
-        ObjectIR obj;
-        obj.kind = format::ObjectKind::Mesh;
-        obj.name = mesh_object_name(path, object_name, part, true);
-        obj.source_file = path;
-        obj.material = material;
-        out.objects.push_back(obj);
-        return;
-    }
-    add_file_object(path, object_name, part, material, placed.appended, format_name, out);
+    // A deferred placement's counts are zero until resolve_instancing sets them.
+    add_file_object(path, object_name, part, material, placed.appended, format_name, out, placed.empty);
 }
 
 void add_file_object(const std::string& path, const std::string& object_name, const std::string& part,
-                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out) {
+                     uint32_t material, const AppendResult& result, const char* format_name, SceneIR& out,
+                     bool empty) {
     ObjectIR obj;
     obj.kind = format::ObjectKind::Mesh;
     obj.name = mesh_object_name(path, object_name, part, true);
@@ -352,9 +370,7 @@ void add_file_object(const std::string& path, const std::string& object_name, co
     obj.triangle_count = result.triangles;
     obj.dropped_triangles = result.dropped;
     out.objects.push_back(obj);
-    if (result.triangles == 0) {
-        out.warnings.push_back(path + ": " + format_name + " file has no non-degenerate triangles");
-    }
+    if (empty) out.warnings.push_back(path + ": " + format_name + " file has no non-degenerate triangles");
 }
 
 Status import_mesh(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,

@@ -82,9 +82,12 @@ struct MeshSourceIR {
     uint32_t placement_count = 0;
 };
 
-/// One placement of a MeshSourceIR. The first placement of a source is appended to the world
-/// triangles at once ([world_begin, world_end)); later ones (with instancing on) wait for
-/// resolve_instancing, which turns every mesh placed twice or more into a Blas and Instances.
+/// One placement of a MeshSourceIR. With instancing off it is appended to the world triangles at
+/// once ([world_begin, world_end)). With instancing on every placement waits for
+/// resolve_instancing, which turns every mesh placed twice or more into a Blas and Instances and
+/// flattens the rest: a source's first placement into its slot (world_begin: the world triangle
+/// count when it was placed, so the triangles keep the order importing gave them), later ones
+/// after all others.
 struct PlacementIR {
     uint32_t source = 0;
     glm::mat4 world_from_object{1.0f};
@@ -93,6 +96,8 @@ struct PlacementIR {
     /// placed with another MATERIAL), or kNone.
     uint32_t material = format::kNone;
     bool flattened = false;          ///< its triangles are in the world arrays
+    bool first = false;              ///< instancing on: the first placement of its source
+    bool keeps_triangles = false;    ///< first: some triangle is not degenerate under its transform
     size_t world_begin = 0, world_end = 0;
 };
 

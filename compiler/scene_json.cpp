@@ -5,6 +5,7 @@
 
 #include "compiler/compile_cache_products.h"
 #include "compiler/environment_import.h"
+#include "compiler/instancing.h"
 #include "compiler/json_reader.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
@@ -770,7 +771,7 @@ Status load_scene_json_text(const std::string& text, const std::string& path, Sc
     if (f) KILN_TRY(loader.environment(*f, p));
     r.warn_unknown();
 
-    if (out.analytics.empty() && out.triangle_positions.empty()) {
+    if (out.analytics.empty() && !has_world_triangles(out)) {
         const std::string unread = unread_top_level_keys(root);
         return Status::error(path + ": the scene has no primitives (no Objects and no mesh triangles)" +
                              (unread.empty() ? std::string()

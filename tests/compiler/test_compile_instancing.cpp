@@ -4,6 +4,8 @@
 
 #include "compiler/bvh_builder.h"
 #include "compiler/compile.h"
+#include "compiler/instancing.h"
+#include "compiler/scene_json.h"
 #include "format/reader.h"
 #include "tests/test_support.h"
 
@@ -565,6 +567,83 @@ TEST(CompileInstancing, GltfGpuInstancingWithRotationAndScaleGivesAll125) {
     compile(dir, gltf_object("grid.gltf"), false, flat);
     EXPECT_EQ(flat.report.stored_triangles, 125u);
     EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
+}
+
+/// The scene as loaded (and resolved) with instancing on or off, from `json` in `dir`.
+compiler::SceneIR load_resolved(const fs::path& dir, const std::string& json, bool instancing, size_t& loaded) {
+    compiler::SceneIR scene;
+    scene.instancing = instancing;
+    const Status s = compiler::load_scene_json_text(json, (dir / "scene.json").string(), scene);
+    EXPECT_TRUE(s.ok()) << s.message();
+    loaded = scene.triangle_positions.size();
+    const Status r = compiler::resolve_instancing(scene);
+    EXPECT_TRUE(r.ok()) << r.message();
+    return scene;
+}
+
+template <class T> std::vector<uint8_t> bytes(const std::vector<T>& v, size_t begin, size_t end) {
+    const auto* p = reinterpret_cast<const uint8_t*>(v.data());
+    return std::vector<uint8_t>(p + begin * sizeof(T), p + end * sizeof(T));
+}
+
+TEST(CompileInstancing, InstancedMeshIsNeverFlattenedAndTheRestKeepTheirSlots) {
+    const fs::path dir = dir_with_tetra("slots");
+    std::string wedge = kTetraPly; // another mesh, placed once
+    wedge.replace(wedge.find("0 0 1\n"), 6, "0 0 2\n");
+    write_text(dir / "wedge.ply", wedge);
+    const auto square = [](int x) {
+        return R"({"TYPE": "square", "MATERIAL": "red", "TRANS": [)" + std::to_string(x) + R"(, 0, 0]})";
+    };
+    // World triangles with instancing off: square 0-1, wedge 2-5, square 6-7, tetra 8-11,
+    // square 12-13, tetra 14-17, square 18-19.
+    const std::string json = scene_json(square(0) + "," + mesh_object("wedge.ply", "white", "[1, 0, 0]") + "," +
+                                        square(2) + "," + mesh_object("tetra.ply", "white", "[3, 0, 0]") + "," +
+                                        square(4) + "," + mesh_object("tetra.ply", "white", "[5, 1, 0]") + "," +
+                                        square(6));
+    size_t loaded_on = 0, loaded_off = 0;
+    const compiler::SceneIR on = load_resolved(dir, json, true, loaded_on);
+    const compiler::SceneIR off = load_resolved(dir, json, false, loaded_off);
+    EXPECT_EQ(loaded_on, 8u); // only the squares: no mesh is flattened before instancing is decided
+    EXPECT_EQ(loaded_off, 20u);
+    ASSERT_EQ(on.instances.size(), 2u);
+    ASSERT_EQ(on.triangle_positions.size(), 12u);
+    ASSERT_EQ(off.triangle_positions.size(), 20u);
+    // The wedge flattened into its slot between the squares, exactly as with instancing off.
+    for (const auto& [a, b] : {std::pair<size_t, size_t>{0, 8}, {12, 14}, {18, 20}}) {
+        const size_t at = a < 8 ? a : a == 12 ? 8 : 10;
+        EXPECT_EQ(bytes(on.triangle_positions, at, at + (b - a)), bytes(off.triangle_positions, a, b)) << a;
+        EXPECT_EQ(bytes(on.triangle_attributes, at, at + (b - a)), bytes(off.triangle_attributes, a, b)) << a;
+    }
+    for (size_t o = 0; o < on.objects.size(); ++o) {
+        EXPECT_EQ(on.objects[o].triangle_count, off.objects[o].triangle_count) << o;
+        EXPECT_EQ(on.objects[o].dropped_triangles, off.objects[o].dropped_triangles) << o;
+    }
+}
+
+TEST(CompileInstancing, DegenerateFirstPlacementWarnsWithoutBeingFlattened) {
+    const fs::path dir = dir_with_tetra("degenerate");
+    write_text(dir / "line.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                 "end_header\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n");
+    const std::string json = scene_json(mesh_object("line.ply", "white", "[0, 0, 0]") + "," +
+                                        mesh_object("tetra.ply", "white", "[1, 0, 0]") + "," +
+                                        mesh_object("tetra.ply", "white", "[3, 0, 0]"));
+    size_t loaded = 0;
+    const compiler::SceneIR on = load_resolved(dir, json, true, loaded);
+    EXPECT_EQ(loaded, 0u); // and yet not "no primitives": the tetra placements keep triangles
+    ASSERT_EQ(on.warnings.size(), 1u);
+    EXPECT_NE(on.warnings[0].find("line.ply: PLY file has no non-degenerate triangles"), std::string::npos)
+        << on.warnings[0];
+    EXPECT_EQ(on.objects[0].dropped_triangles, 1u);
+    EXPECT_EQ(on.instances.size(), 2u);
+
+    // Nothing that keeps a triangle: the loader's "no primitives" error, as before.
+    compiler::SceneIR none;
+    none.instancing = true;
+    const Status s = compiler::load_scene_json_text(scene_json(mesh_object("line.ply", "white", "[0, 0, 0]")),
+                                                    (dir / "scene.json").string(), none);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find("the scene has no primitives"), std::string::npos) << s.message();
 }
 
 } // namespace
