@@ -244,8 +244,11 @@ void copy_optional_rows(const std::vector<T>& from, size_t a, size_t b, std::vec
                         const T& fill) {
     if (from.empty() && to.empty()) return;
     to.resize(to_size, fill);
-    if (from.empty()) to.resize(to_size + (b - a), fill);
-    else to.insert(to.end(), from.begin() + static_cast<std::ptrdiff_t>(a), from.begin() + static_cast<std::ptrdiff_t>(b));
+    if (from.empty()) {
+        to.resize(to_size + (b - a), fill);
+        return;
+    }
+    to.insert(to.end(), from.begin() + static_cast<std::ptrdiff_t>(a), from.begin() + static_cast<std::ptrdiff_t>(b));
 }
 
 /// Appends world triangles [a, b) of `from` to the scene's world arrays.
