@@ -250,8 +250,57 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
     return Status::success();
 }
 
+namespace {
+
+/// Blocks of a leaf of `count` triangles.
+uint32_t blocks_of(uint32_t count) {
+    return (count + kTriangleBlockLanes - 1) / kTriangleBlockLanes;
+}
+
+/// Leaf triangles [first, first + count) as TriangleBlock4s from `out` on.
+void fill_triangle_blocks(const SceneView& scene, uint32_t first, uint32_t count,
+                          TriangleBlock4* out) {
+    for (uint32_t base = 0; base < count; base += kTriangleBlockLanes, ++out) {
+        out->first = first + base;
+        for (uint32_t l = 0; l < kTriangleBlockLanes; ++l) {
+            const uint32_t i = first + (base + l < count ? base + l : count - 1);
+            const format::TrianglePositions& t = scene.triangle_positions[i];
+            const float* corners[3] = {t.p0, t.p1, t.p2};
+            for (uint32_t c = 0; c < 3; ++c)
+                for (uint32_t a = 0; a < 3; ++a)
+                    out->corner[c][a][l] = corners[c][a];
+        }
+    }
+}
+
+} // namespace
+
+/// Copies every triangle leaf's triangles into blocks, in leaf order (a ray that visits nodes in
+/// depth-first order then reads blocks forward), and points the leaf slots at them. Counted first
+/// so the array is allocated once (it is the size of TrianglePositions or more).
+void CpuWideBvh::build_triangle_blocks(const SceneView& scene) {
+    size_t total = 0;
+    for (const CpuWideNode& node : nodes_)
+        for (uint32_t s = 0; s < kCpuWideWidth; ++s)
+            if (is_triangle_leaf(node.count[s]))
+                total += blocks_of(node.count[s] & format::kLeafCountMask);
+    blocks_.assign(total, TriangleBlock4{});
+    uint32_t next = 0;
+    for (CpuWideNode& node : nodes_) {
+        for (uint32_t s = 0; s < kCpuWideWidth; ++s) {
+            if (!is_triangle_leaf(node.count[s]))
+                continue;
+            const uint32_t count = node.count[s] & format::kLeafCountMask;
+            fill_triangle_blocks(scene, node.child[s], count, &blocks_[next]);
+            node.child[s] = next;
+            next += blocks_of(count);
+        }
+    }
+}
+
 Status CpuWideBvh::build(const SceneView& scene) {
     nodes_.clear();
+    blocks_.clear();
     blas_roots_.clear();
     if (scene.node_count == 0)
         return Status::success();
@@ -273,6 +322,7 @@ Status CpuWideBvh::build(const SceneView& scene) {
     for (uint32_t& r : blas_roots_)
         roots.push_back(&r);
     nodes_ = compact(nodes_, roots);
+    build_triangle_blocks(scene);
     return Status::success();
 }
 

@@ -12,6 +12,7 @@
 #include "runtime/core/ray.h"
 #include "runtime/core/scene_view.h"
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -23,15 +24,30 @@ inline constexpr uint32_t kCpuWideWidth = 8;
 inline constexpr uint32_t kBoxLoX = 0, kBoxHiX = 3;
 
 /// One node: up to 8 children. A child is interior (count 0: `child` is a CpuWideNode index) or a
-/// leaf (`child`, `count` are a BvhNode::first and BvhNode::count, the kind bits included: a binary
-/// leaf's, or the run of a small subtree's leaves). Empty slots have the inverted box [+inf, -inf],
-/// which no ray enters.
+/// leaf (`count` is a BvhNode::count, the kind bits included: a binary leaf's, or the run of a small
+/// subtree's leaves). A triangle leaf's `child` is the index of its first TriangleBlock4 (the
+/// ceil(count / 4) blocks of the leaf follow it); an analytic or instance leaf's is its
+/// BvhNode::first. Empty slots have the inverted box [+inf, -inf], which no ray enters.
 struct alignas(32) CpuWideNode {
     float box[6][kCpuWideWidth];
     uint32_t child[kCpuWideWidth];
     uint32_t count[kCpuWideWidth];
 };
 static_assert(sizeof(CpuWideNode) == 256);
+
+/// Lanes of a TriangleBlock4.
+inline constexpr uint32_t kTriangleBlockLanes = 4;
+
+/// Four consecutive triangles of a leaf in SoA (Embree's layout): `corner[c][axis][lane]` holds
+/// TrianglePositions[first + lane].p<c>[axis] unchanged, so the AVX2 test loads a coordinate of
+/// four triangles with one instruction instead of transposing at every leaf visit and computes
+/// the same bits. Lanes past the leaf's end repeat its last triangle.
+struct alignas(16) TriangleBlock4 {
+    float corner[3][3][kTriangleBlockLanes];
+    uint32_t first; ///< primitive of lane 0: a leaf's triangles are contiguous
+    uint32_t pad[3];
+};
+static_assert(sizeof(TriangleBlock4) == 160);
 
 /// Which child-box test the traversal runs.
 enum class CpuIsa : uint32_t {
@@ -57,6 +73,18 @@ class CpuWideBvh {
     Status attach(SceneView& view, CpuIsa isa);
 
     const std::vector<CpuWideNode>& nodes() const { return nodes_; }
+    const std::vector<TriangleBlock4>& triangle_blocks() const { return blocks_; }
+    /// The primitive index of a leaf slot's first primitive (BvhNode::first).
+    uint32_t leaf_first(uint32_t child, uint32_t count) const {
+        return is_triangle_leaf(count) ? blocks_[child].first : child;
+    }
+    static bool is_triangle_leaf(uint32_t count) {
+        return count != 0 && (count & (format::kLeafAnalyticBit | format::kLeafInstanceBit)) == 0;
+    }
+    /// Bytes of the nodes and triangle blocks (what the tree adds to the mapped file).
+    size_t memory_bytes() const {
+        return nodes_.size() * sizeof(CpuWideNode) + blocks_.size() * sizeof(TriangleBlock4);
+    }
     /// The wide node of the world tree's root (0) or of Blas `b`'s root.
     uint32_t world_root() const { return 0; }
     uint32_t blas_root(uint32_t b) const { return blas_roots_[b]; }
@@ -66,8 +94,10 @@ class CpuWideBvh {
 
   private:
     Status collapse(const SceneView& scene, uint32_t binary_root, uint32_t& wide_root);
+    void build_triangle_blocks(const SceneView& scene);
 
     std::vector<CpuWideNode> nodes_;
+    std::vector<TriangleBlock4> blocks_;
     std::vector<uint32_t> blas_roots_;
     HostTraversal hook_;
     CpuIsa isa_ = CpuIsa::Scalar;

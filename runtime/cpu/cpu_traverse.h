@@ -10,8 +10,10 @@
 /// const RayData&, float t_max, float* t_near)`: the mask of the children whose box the ray enters
 /// before t_max, and each child's entry distance, computed exactly as intersect_aabb does. It also
 /// provides `leaf_closest` and `leaf_any` with the signatures of intersect_leaf_closest and
-/// intersect_leaf_any (traverse.h), which they must equal hit for hit: the scalar policy forwards
-/// to them, the AVX2 one tests four triangles at a time with the same operations.
+/// intersect_leaf_any (traverse.h), which they must equal hit for hit; the leaf they get is the
+/// wide slot's (a triangle leaf's `first` is its first TriangleBlock4). The scalar policy forwards
+/// to the reference loops with the leaf's BvhNode::first, the AVX2 one tests a TriangleBlock4 (four
+/// triangles) at a time with the same operations.
 ///
 /// Leaves are the binary tree's leaves; instance leaves go through instance.h, so a ray's closest t
 /// is the reference traversal's.
@@ -24,6 +26,11 @@
 
 namespace kiln::cpu {
 
+/// The CpuWideBvh that `scene`'s host traversal hook points to.
+inline const CpuWideBvh& wide_tree(const SceneView& scene) {
+    return *static_cast<const CpuWideBvh*>(scene.host_traversal->context);
+}
+
 template <class Boxes> struct WideTraversal {
     struct Entry {
         uint32_t child;
@@ -33,9 +40,7 @@ template <class Boxes> struct WideTraversal {
     /// Each level pushes at most 7 entries more than it pops; trees are at most kMaxBvhDepth deep.
     static constexpr uint32_t kStackSize = kCpuWideWidth * format::kMaxBvhDepth;
 
-    static const CpuWideBvh& tree(const SceneView& scene) {
-        return *static_cast<const CpuWideBvh*>(scene.host_traversal->context);
-    }
+    static const CpuWideBvh& tree(const SceneView& scene) { return wide_tree(scene); }
 
     static format::BvhNode leaf_node(const Entry& e) {
         format::BvhNode n{};

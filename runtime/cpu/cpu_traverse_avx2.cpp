@@ -1,6 +1,7 @@
 /// \file
 /// The CPU wide BVH's traversal with the AVX2 child-box test (one instruction per box plane over
-/// the eight children) and the watertight triangle test on four triangles at a time. This file
+/// the eight children) and the watertight triangle test on a leaf's TriangleBlock4s (four triangles
+/// at a time, loaded without a transpose). This file
 /// alone is compiled with -mavx2 -mfma (runtime/cpu/CMakeLists.txt, x86-64 only) and
 /// -ffp-contract=off, so products stay unfused as in the reference tests and the hits are the same
 /// bits; it is called only after cpu_has_avx2() (cpu_bvh.cpp).
@@ -19,24 +20,15 @@ struct Corners4 {
     __m128 a[3], b[3], c[3]; ///< [0]: the kx coordinate, [1]: ky, [2]: kz
 };
 
-/// Triangles [first, first + n) (n in 1..4; missing lanes repeat the last triangle) as Corners4.
-Corners4 load_corners(const format::TrianglePositions* tris, uint32_t first, uint32_t n,
-                      const PreparedRay& r) {
-    __m128 rows[3][4];
-    for (uint32_t l = 0; l < 4; ++l) {
-        const float* t = &tris[first + (l < n ? l : n - 1)].p0[0];
-        for (uint32_t j = 0; j < 3; ++j)
-            rows[j][l] = _mm_loadu_ps(t + 4 * j);
-    }
-    for (uint32_t j = 0; j < 3; ++j)
-        _MM_TRANSPOSE4_PS(rows[j][0], rows[j][1], rows[j][2], rows[j][3]);
+/// A TriangleBlock4's corners as Corners4: the registers the transposing load gave, one load each.
+Corners4 load_corners(const TriangleBlock4& block, const PreparedRay& r) {
     const int axis[3] = {r.kx, r.ky, r.kz};
     Corners4 out;
     for (int k = 0; k < 3; ++k) {
         const __m128 o = _mm_set1_ps(r.origin[axis[k]]);
-        out.a[k] = _mm_sub_ps(rows[0][axis[k]], o);
-        out.b[k] = _mm_sub_ps(rows[1][axis[k]], o);
-        out.c[k] = _mm_sub_ps(rows[2][axis[k]], o);
+        out.a[k] = _mm_sub_ps(_mm_load_ps(block.corner[0][axis[k]]), o);
+        out.b[k] = _mm_sub_ps(_mm_load_ps(block.corner[1][axis[k]]), o);
+        out.c[k] = _mm_sub_ps(_mm_load_ps(block.corner[2][axis[k]]), o);
     }
     return out;
 }
@@ -128,19 +120,22 @@ uint32_t lanes_below(uint32_t mask, uint32_t n) {
     return mask & ((1u << n) - 1u);
 }
 
-/// intersect_leaf_closest for a triangle leaf, four triangles per test; hits are taken in
-/// primitive order with the shrinking `closest`, exactly as the scalar loop takes them.
-bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count,
-                       float& closest, Hit& hit, uint32_t instance) {
+/// Lanes of a leaf's block that starts `base` triangles into its `count`.
+uint32_t block_lanes(uint32_t base, uint32_t count) {
+    return count - base < kTriangleBlockLanes ? count - base : kTriangleBlockLanes;
+}
+
+/// intersect_leaf_closest for a triangle leaf, one TriangleBlock4 per test from `blocks`; hits are
+/// taken in primitive order with the shrinking `closest`, exactly as the scalar loop takes them.
+bool triangles_closest(const SceneView& scene, const PreparedRay& r, const TriangleBlock4* blocks,
+                       uint32_t count, float& closest, Hit& hit, uint32_t instance) {
     bool found = false;
-    for (uint32_t base = first; base < first + count; base += 4) {
-        const uint32_t n = first + count - base < 4 ? first + count - base : 4;
+    for (uint32_t base = 0; base < count; base += kTriangleBlockLanes, ++blocks) {
         alignas(16) float t[4], u[4], v[4];
         __m128 tv, uv, vv;
         uint32_t mask =
-            lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r),
-                                             closest, tv, uv, vv),
-                        n);
+            lanes_below(intersect_triangles4(r, load_corners(*blocks, r), closest, tv, uv, vv),
+                        block_lanes(base, count));
         if (mask == 0)
             continue;
         _mm_store_ps(t, tv);
@@ -148,7 +143,7 @@ bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t fi
         _mm_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
-            const uint32_t i = base + l;
+            const uint32_t i = blocks->first + l;
             if (!(t[l] < closest))
                 continue;
             if ((scene.flags & kSceneAlphaTested) != 0u &&
@@ -167,16 +162,14 @@ bool triangles_closest(const SceneView& scene, const PreparedRay& r, uint32_t fi
     return found;
 }
 
-/// intersect_leaf_any for a triangle leaf, four triangles per test.
-bool triangles_any(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count,
-                   float t_max, uint32_t instance) {
-    for (uint32_t base = first; base < first + count; base += 4) {
-        const uint32_t n = first + count - base < 4 ? first + count - base : 4;
+/// intersect_leaf_any for a triangle leaf, one TriangleBlock4 per test.
+bool triangles_any(const SceneView& scene, const PreparedRay& r, const TriangleBlock4* blocks,
+                   uint32_t count, float t_max, uint32_t instance) {
+    for (uint32_t base = 0; base < count; base += kTriangleBlockLanes, ++blocks) {
         __m128 tv, uv, vv;
         uint32_t mask =
-            lanes_below(intersect_triangles4(r, load_corners(scene.triangle_positions, base, n, r),
-                                             t_max, tv, uv, vv),
-                        n);
+            lanes_below(intersect_triangles4(r, load_corners(*blocks, r), t_max, tv, uv, vv),
+                        block_lanes(base, count));
         if (mask == 0)
             continue;
         if ((scene.flags & kSceneAlphaTested) == 0u)
@@ -186,7 +179,7 @@ bool triangles_any(const SceneView& scene, const PreparedRay& r, uint32_t first,
         _mm_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
-            if (triangle_covers(scene, base + l, u[l], v[l], r.alpha_seed, instance))
+            if (triangle_covers(scene, blocks->first + l, u[l], v[l], r.alpha_seed, instance))
                 return true;
         }
     }
@@ -233,7 +226,7 @@ struct Avx2Boxes {
         return static_cast<uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, limit, _CMP_LE_OQ)));
     }
 
-    /// Triangle leaves four at a time; analytic leaves through the reference loop.
+    /// Triangle leaves a TriangleBlock4 at a time; analytic leaves through the reference loop.
     static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
                              const format::BvhNode& leaf, float& closest, Hit& hit,
                              TraversalStats* stats, uint32_t instance) {
@@ -242,7 +235,8 @@ struct Avx2Boxes {
         const uint32_t count = leaf.count & format::kLeafCountMask;
         if (stats != nullptr)
             stats->primitives_tested += count;
-        return triangles_closest(scene, r, leaf.first, count, closest, hit, instance);
+        return triangles_closest(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,
+                                 closest, hit, instance);
     }
 
     static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
@@ -252,7 +246,8 @@ struct Avx2Boxes {
         const uint32_t count = leaf.count & format::kLeafCountMask;
         if (stats != nullptr)
             stats->primitives_tested += count;
-        return triangles_any(scene, r, leaf.first, count, t_max, instance);
+        return triangles_any(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,
+                             t_max, instance);
     }
 };
 

@@ -47,15 +47,22 @@ struct ScalarBoxes {
         return mask;
     }
 
+    /// The wide slot's leaf with its BvhNode::first.
+    static format::BvhNode binary_leaf(const SceneView& scene, format::BvhNode leaf) {
+        leaf.first = wide_tree(scene).leaf_first(leaf.first, leaf.count);
+        return leaf;
+    }
+
     static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
                              const format::BvhNode& leaf, float& closest, Hit& hit,
                              TraversalStats* stats, uint32_t instance) {
-        return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
+        return intersect_leaf_closest(scene, r, binary_leaf(scene, leaf), closest, hit, stats,
+                                      instance);
     }
 
     static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
                          float t_max, TraversalStats* stats, uint32_t instance) {
-        return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
+        return intersect_leaf_any(scene, r, binary_leaf(scene, leaf), t_max, stats, instance);
     }
 };
 

@@ -174,7 +174,7 @@ TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
         for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
             if (n.count[k] == 0)
                 continue;
-            add(wide, n.child[k], n.count[k]);
+            add(wide, tree.leaf_first(n.child[k], n.count[k]), n.count[k]);
             merged += (n.count[k] & format::kLeafCountMask) > config_max_leaf() ? 1u : 0u;
         }
     }
@@ -184,6 +184,46 @@ TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
     EXPECT_GT(merged, 0u) << "small subtrees become one leaf";
     EXPECT_LT(tree.nodes().size() * 6, size_t{s->view.node_count})
         << "8-wide nodes: far fewer than binary ones";
+}
+
+TEST(CpuWideBvh, TriangleBlocksHoldEachLeafsTrianglesInOrder) {
+    TestScene scene;
+    test::add_random_triangles(scene, 3000, 0.05f, 9u);
+    test::add_random_analytics(scene, 300, 10u);
+    const auto s = build(scene);
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    const std::vector<cpu::TriangleBlock4>& blocks = tree.triangle_blocks();
+    uint32_t padded = 0, analytic = 0;
+    size_t used = 0;
+    for (const cpu::CpuWideNode& n : tree.nodes()) {
+        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
+            if (!cpu::CpuWideBvh::is_triangle_leaf(n.count[k])) {
+                analytic += n.count[k] != 0 ? 1u : 0u;
+                continue;
+            }
+            const uint32_t first = tree.leaf_first(n.child[k], n.count[k]);
+            const uint32_t count = n.count[k] & format::kLeafCountMask;
+            const uint32_t lanes = cpu::kTriangleBlockLanes;
+            for (uint32_t j = 0; j < (count + lanes - 1) / lanes * lanes; ++j) {
+                const cpu::TriangleBlock4& b = blocks.at(n.child[k] + j / lanes);
+                EXPECT_EQ(b.first, first + j / lanes * lanes);
+                // Lanes past the leaf repeat its last triangle.
+                const format::TrianglePositions& t =
+                    s->view.triangle_positions[first + std::min(j, count - 1)];
+                for (uint32_t a = 0; a < 3; ++a) {
+                    EXPECT_EQ(b.corner[0][a][j % lanes], t.p0[a]);
+                    EXPECT_EQ(b.corner[1][a][j % lanes], t.p1[a]);
+                    EXPECT_EQ(b.corner[2][a][j % lanes], t.p2[a]);
+                }
+                padded += j >= count ? 1u : 0u;
+            }
+            used += (count + lanes - 1) / lanes;
+        }
+    }
+    EXPECT_EQ(used, blocks.size()) << "every block belongs to one leaf";
+    EXPECT_GT(padded, 0u);
+    EXPECT_GT(analytic, 0u) << "analytic leaves keep their BvhNode::first";
 }
 
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
