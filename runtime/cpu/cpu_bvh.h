@@ -24,8 +24,8 @@ inline constexpr uint32_t kCpuWideWidth = 8;
 inline constexpr uint32_t kBoxLoX = 0, kBoxHiX = 3;
 
 /// One node: up to 8 children. A child is interior (count 0: `child` is a CpuWideNode index) or a
-/// leaf (`count` is a BvhNode::count, the kind bits included: a binary leaf's, or the run of a small
-/// subtree's leaves). A triangle leaf's `child` is the index of its first TriangleBlock4 (the
+/// leaf (`count` is a BvhNode::count, the kind bits included: a binary leaf's, or the run of a
+/// small subtree's leaves). A triangle leaf's `child` is the index of its first TriangleBlock4 (the
 /// ceil(count / 4) blocks of the leaf follow it); an analytic or instance leaf's is its
 /// BvhNode::first. Empty slots have the inverted box [+inf, -inf], which no ray enters.
 struct alignas(32) CpuWideNode {

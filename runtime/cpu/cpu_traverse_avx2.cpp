@@ -1,10 +1,10 @@
 /// \file
 /// The CPU wide BVH's traversal with the AVX2 child-box test (one instruction per box plane over
 /// the eight children) and the watertight triangle test on a leaf's TriangleBlock4s (four triangles
-/// at a time, loaded without a transpose). This file
-/// alone is compiled with -mavx2 -mfma (runtime/cpu/CMakeLists.txt, x86-64 only) and
-/// -ffp-contract=off, so products stay unfused as in the reference tests and the hits are the same
-/// bits; it is called only after cpu_has_avx2() (cpu_bvh.cpp).
+/// at a time, loaded without a transpose). This file alone is compiled with -mavx2 -mfma
+/// (runtime/cpu/CMakeLists.txt, x86-64 only) and -ffp-contract=off, so products stay unfused as in
+/// the reference tests and the hits are the same bits; it is called only after cpu_has_avx2()
+/// (cpu_bvh.cpp).
 
 #include "runtime/cpu/cpu_traverse.h"
 
