@@ -22,6 +22,7 @@
 #include "runtime/core/traverse.h"
 #include "runtime/cpu/cpu_bvh.h"
 
+#include <cmath>
 #include <cstdint>
 
 namespace kiln::cpu {
@@ -49,16 +50,30 @@ template <class Boxes> struct WideTraversal {
         return n;
     }
 
+    /// Whether the ray's origin and direction are finite. A non-finite one makes NaN slab
+    /// distances, which pass every slot test, the empty slots' too (child 0, count 0: a root), so
+    /// this traversal would cycle; such rays take the reference traversal, whose binary tree has
+    /// no empty slots, and so still get its answer (a fuzzed file's camera found this).
+    static bool finite_ray(const Ray& ray) {
+        return std::isfinite(ray.origin.x) && std::isfinite(ray.origin.y) &&
+               std::isfinite(ray.origin.z) && std::isfinite(ray.direction.x) &&
+               std::isfinite(ray.direction.y) && std::isfinite(ray.direction.z);
+    }
+
     /// One bottom-level traversal (instance.h's Bottom).
     struct Bottom {
         static bool closest(const SceneView& scene, const format::Blas& blas, const Ray& ray,
                             uint32_t instance, float& closest_t, Hit& hit, TraversalStats* stats) {
+            if (!finite_ray(ray))
+                return BvhBottom::closest(scene, blas, ray, instance, closest_t, hit, stats);
             const uint32_t root =
                 tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
             return WideTraversal::closest<false>(scene, root, ray, instance, closest_t, hit, stats);
         }
         static bool any(const SceneView& scene, const format::Blas& blas, const Ray& ray,
                         uint32_t instance, TraversalStats* stats) {
+            if (!finite_ray(ray))
+                return BvhBottom::any(scene, blas, ray, instance, stats);
             const uint32_t root =
                 tree(scene).blas_root(static_cast<uint32_t>(&blas - scene.blases));
             return WideTraversal::any<false>(scene, root, ray, instance, stats);
@@ -175,6 +190,8 @@ template <class Boxes> struct WideTraversal {
                               TraversalStats* stats) {
         if (tree(scene).empty())
             return false;
+        if (!finite_ray(ray))
+            return intersect_closest(scene, ray, hit, stats);
         float closest_t = ray.t_max;
         return closest<true>(scene, tree(scene).world_root(), ray, kNoInstance, closest_t, hit,
                              stats);
@@ -183,6 +200,8 @@ template <class Boxes> struct WideTraversal {
     static bool world_any(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
         if (tree(scene).empty())
             return false;
+        if (!finite_ray(ray))
+            return intersect_any(scene, ray, stats);
         return any<true>(scene, tree(scene).world_root(), ray, kNoInstance, stats);
     }
 };

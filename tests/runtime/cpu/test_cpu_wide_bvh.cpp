@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -276,6 +277,27 @@ TEST_P(CpuWideTraversal, RealMeshMatchesReference) {
     EXPECT_GT(a.hits, 2000u);
 }
 
+/// Rays with a NaN or infinite origin or direction component: the wide tree's empty slots must
+/// not turn their NaN slab distances into a cycle (a fuzzed file's camera found one); they get
+/// the reference traversal's answer.
+std::vector<Ray> non_finite_rays(const SceneView& view) {
+    std::vector<Ray> rays = test::make_rays(view, 64, 5u);
+    const float bad[] = {std::numeric_limits<float>::quiet_NaN(), kInfinity, -kInfinity};
+    for (size_t i = 0; i < rays.size(); ++i) {
+        Vec3& v = i % 2 == 0 ? rays[i].origin : rays[i].direction;
+        v[static_cast<int>(i / 2 % 3)] = bad[i % 3];
+    }
+    return rays;
+}
+
+TEST_P(CpuWideTraversal, NonFiniteRaysEndWithTheReferenceAnswer) {
+    TestScene scene;
+    test::add_random_triangles(scene, 2000, 0.05f, 7u);
+    test::add_random_analytics(scene, 200, 11u);
+    const auto s = build(scene);
+    expect_reference_hits(s->view, GetParam(), non_finite_rays(s->view));
+}
+
 /// `json` compiled and opened once for the whole program (both ISAs and the render tests use it).
 const test::LoadedScene& compiled(const std::filesystem::path& json) {
     static std::map<std::string, std::unique_ptr<test::LoadedScene>> scenes;
@@ -314,6 +336,12 @@ TEST_P(CpuWideTraversal, CornellMatchesReference) {
 TEST_P(CpuWideTraversal, InstancedSceneMatchesReference) {
     expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/tetra_room.json",
                                   GetParam(), 4000, 7);
+}
+
+TEST_P(CpuWideTraversal, NonFiniteRaysThroughInstancesEnd) {
+    const test::LoadedScene& scene = compiled(test::source_dir() / "scenes/instancing/tetra_room.json");
+    ASSERT_NE(scene.view.settings, nullptr);
+    expect_reference_hits(scene.view, GetParam(), non_finite_rays(scene.view));
 }
 
 TEST_P(CpuWideTraversal, AlphaInstancedSceneMatchesReference) {
