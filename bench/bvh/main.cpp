@@ -7,7 +7,10 @@
 /// rows. A benchmark, not a test: run it by hand (bench/bvh/run.sh).
 ///
 /// Usage: bvh_embree_bench [--threads N] [--width W] [--height H] [--sbvh-max-tris N]
-///                         [--only BUILDER,...] [--commit SHA] [--json FILE] [--md FILE] input...
+///                         [--only BUILDER,...] [--best-of N] [--cpu-clock] [--commit SHA]
+///                         [--json FILE] [--md FILE] input...
+///        (--best-of: traversal runs per row, the fastest kept, default 2; --cpu-clock: rates per
+///        thread-CPU second instead of per wall second, for a machine shared with other jobs)
 ///        (--only: the kiln-* / embree-tree-* rows to measure, e.g. kiln-binned,embree-tree-medium;
 ///        Embree's own scenes always run, they give the reference hits)
 ///        bvh_embree_bench --chart results.json chart.png
@@ -44,6 +47,8 @@ constexpr float kTraversalCost = 1.0f;
 constexpr float kIntersectionCost = 1.0f;
 constexpr uint32_t kMaxLeafSize = 4;
 constexpr float kHitTolerance = 1e-4f;
+/// Traversal runs per row (--best-of); the fastest is kept.
+uint32_t g_best_of = 2;
 
 struct Options {
     uint32_t threads = 0;
@@ -54,6 +59,7 @@ struct Options {
     std::string json_path, md_path;
     std::vector<std::string> inputs;
     std::vector<std::string> only; ///< empty: every builder
+    bool cpu_clock = false;
 
     bool wanted(const std::string& builder) const {
         return only.empty() || std::find(only.begin(), only.end(), builder) != only.end();
@@ -79,11 +85,11 @@ kiln::bench::BenchCamera frame_bounds(const std::vector<kiln::format::TrianglePo
     return {{c[0], c[1] + 0.3f * diag, c[2] + 1.6f * diag}, {c[0], c[1], c[2]}, {0.0f, 1.0f, 0.0f}, 22.0f};
 }
 
-/// Best of two runs of `rays` through `view`: rays per second, and the hits.
+/// Best of g_best_of runs of `rays` through `view`: rays per second, and the hits.
 double rays_per_second(const kiln::SceneView& view, const std::vector<uint32_t>& order, const std::vector<kiln::Ray>& rays,
                        uint32_t threads, std::vector<BenchHit>& hits) {
     double best = 1e30;
-    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, rays, threads, hits));
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_kiln(view, order, rays, threads, hits));
     return static_cast<double>(rays.size()) / best;
 }
 
@@ -92,6 +98,26 @@ uint64_t t_differences(const std::vector<BenchHit>& a, const std::vector<BenchHi
     uint64_t n = 0;
     for (size_t i = 0; i < a.size(); ++i) n += a[i].t == b[i].t ? 0u : 1u;
     return n;
+}
+
+/// Mean work per ray of the host traversal `view` points to: stack entries visited (wide nodes
+/// and leaves) and primitives tested. Deterministic, unlike the rates, so tree changes can be
+/// judged on a loaded machine.
+struct WorkPerRay {
+    double entries = 0.0, primitives = 0.0;
+};
+
+WorkPerRay work_per_ray(const kiln::SceneView& view, const std::vector<kiln::Ray>& rays) {
+    uint64_t entries = 0, primitives = 0;
+    for (const kiln::Ray& ray : rays) {
+        kiln::TraversalStats stats;
+        kiln::Hit hit;
+        view.host_traversal->closest(view, ray, hit, &stats);
+        entries += stats.nodes_visited;
+        primitives += stats.primitives_tested;
+    }
+    const double n = rays.empty() ? 1.0 : static_cast<double>(rays.size());
+    return {static_cast<double>(entries) / n, static_cast<double>(primitives) / n};
 }
 
 /// The CPU backend's wide BVH (runtime/cpu/cpu_bvh.h) derived from `view`'s binary tree, on the
@@ -120,6 +146,10 @@ BenchRow measure_cpu_wide(const std::string& name, const kiln::SceneView& binary
                  row.builder.c_str(), wide.nodes().size(), wide.nodes().size() * sizeof(kiln::cpu::CpuWideNode) / 1e6,
                  row.build_seconds * 1e3, static_cast<unsigned long long>(primary_diff),
                  static_cast<unsigned long long>(t_differences(hits, kiln_diffuse)));
+    const WorkPerRay wp = work_per_ray(view, primary), wd = work_per_ray(view, diffuse);
+    std::fprintf(stderr, "  %s: per ray %.2f entries, %.2f primitives tested (primary); %.2f, %.2f (diffuse); %zu triangle blocks (%.1f MB)\n",
+                 row.builder.c_str(), wp.entries, wp.primitives, wd.entries, wd.primitives, wide.triangle_blocks().size(),
+                 wide.triangle_blocks().size() * sizeof(kiln::cpu::TriangleBlock4) / 1e6);
     row.has_traversal = true;
     return row;
 }
@@ -210,7 +240,7 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     const std::vector<kiln::Ray> primary = kiln::bench::make_primary_rays(camera, opt.width, opt.height);
     std::vector<BenchHit> ref_primary, ref_diffuse;
     double best = 1e30;
-    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, primary, opt.threads, ref_primary));
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, primary, opt.threads, ref_primary));
     const std::vector<kiln::Ray> diffuse = kiln::bench::make_diffuse_rays(primary, ref_primary, tris);
     BenchRow eh;
     eh.builder = "embree-scene-high";
@@ -219,7 +249,7 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     eh.primary_rays_per_s = static_cast<double>(primary.size()) / best;
     eh.primary = kiln::bench::compare_hits(ref_primary, ref_primary, kHitTolerance);
     best = 1e30;
-    for (int r = 0; r < 2; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, diffuse, opt.threads, ref_diffuse));
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, diffuse, opt.threads, ref_diffuse));
     eh.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
     eh.diffuse = kiln::bench::compare_hits(ref_diffuse, ref_diffuse, kHitTolerance);
     eh.has_traversal = true;
@@ -311,6 +341,8 @@ int main(int argc, char** argv) {
         else if (a == "--height") opt.height = static_cast<uint32_t>(std::stoul(next()));
         else if (a == "--sbvh-max-tris") opt.sbvh_max_tris = std::stoull(next());
         else if (a == "--commit") opt.commit = next();
+        else if (a == "--best-of") g_best_of = std::max(1u, static_cast<uint32_t>(std::stoul(next())));
+        else if (a == "--cpu-clock") opt.cpu_clock = true;
         else if (a == "--only") {
             std::stringstream list(next());
             for (std::string item; std::getline(list, item, ',');) opt.only.push_back(item);
@@ -324,6 +356,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "usage: bvh_embree_bench [options] mesh-or-scene...\n");
         return 2;
     }
+    if (opt.cpu_clock) kiln::bench::set_trace_clock(kiln::bench::TraceClock::ThreadCpu);
     const std::string config = "threads=" + std::to_string(opt.threads);
     RTCDevice device = rtcNewDevice(config.c_str());
     if (device == nullptr) {
@@ -336,7 +369,7 @@ int main(int argc, char** argv) {
     for (const std::string& in : opt.inputs) rc |= run_input(in, opt, device, results, md);
     rtcReleaseDevice(device);
     kiln::bench::BenchSetup setup{opt.threads, opt.width, opt.height, kMaxLeafSize, kTraversalCost,
-                                  kIntersectionCost, kHitTolerance, opt.commit};
+                                  kIntersectionCost, kHitTolerance, opt.commit, g_best_of, opt.cpu_clock};
     const Json doc = kiln::bench::make_document(setup, std::move(results));
     const std::string text = kiln::bench::render_markdown(setup, doc, md);
     std::fputs(text.c_str(), stdout);

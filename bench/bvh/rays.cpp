@@ -8,8 +8,19 @@
 #include <cmath>
 #include <thread>
 
+#include <time.h>
+
 namespace kiln::bench {
 namespace {
+
+TraceClock g_clock = TraceClock::Wall;
+
+/// CPU seconds the calling thread has run.
+double thread_cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 Vec3 v3(const float p[3]) { return Vec3{p[0], p[1], p[2]}; }
 Vec3 sub3(Vec3 a, Vec3 b) { return Vec3{a.x - b.x, a.y - b.y, a.z - b.z}; }
@@ -32,27 +43,37 @@ float hash01(uint32_t x) {
     return static_cast<float>(x >> 8) * (1.0f / 16777216.0f);
 }
 
-/// Runs body(begin, end) over [0, n) in chunks on `threads` threads; returns wall seconds.
+/// Runs body(begin, end) over [0, n) in chunks on `threads` threads; returns wall seconds, or with
+/// TraceClock::ThreadCpu the workers' CPU seconds divided by `threads`.
 template <typename F>
 double parallel_for(size_t n, uint32_t threads, F&& body) {
     constexpr size_t kChunk = 1024;
     std::atomic<size_t> next{0};
-    auto worker = [&] {
+    std::vector<double> cpu_seconds(threads, 0.0);
+    auto worker = [&](uint32_t id) {
+        const double start = thread_cpu_seconds();
         for (;;) {
             const size_t b = next.fetch_add(kChunk);
-            if (b >= n) return;
+            if (b >= n) break;
             body(b, std::min(n, b + kChunk));
         }
+        cpu_seconds[id] = thread_cpu_seconds() - start;
     };
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<std::thread> pool;
-    for (uint32_t i = 1; i < threads; ++i) pool.emplace_back(worker);
-    worker();
+    for (uint32_t i = 1; i < threads; ++i) pool.emplace_back(worker, i);
+    worker(0);
     for (std::thread& t : pool) t.join();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (g_clock == TraceClock::Wall) return wall;
+    double cpu = 0.0;
+    for (const double c : cpu_seconds) cpu += c;
+    return cpu / static_cast<double>(threads);
 }
 
 } // namespace
+
+void set_trace_clock(TraceClock clock) { g_clock = clock; }
 
 std::vector<Ray> make_primary_rays(const BenchCamera& camera, uint32_t width, uint32_t height) {
     const Vec3 eye = v3(camera.eye);

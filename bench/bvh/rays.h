@@ -39,13 +39,19 @@ std::vector<Ray> make_primary_rays(const BenchCamera& camera, uint32_t width, ui
 std::vector<Ray> make_diffuse_rays(std::span<const Ray> primary, std::span<const BenchHit> hits,
                                    std::span<const format::TrianglePositions> triangles);
 
+/// What trace_kiln and trace_embree time. Wall: elapsed seconds. ThreadCpu: the CPU seconds of
+/// the tracing threads divided by their count, which on a machine shared with other jobs counts
+/// only the time the bench ran (the same as wall on an idle machine when the threads scale).
+enum class TraceClock { Wall, ThreadCpu };
+void set_trace_clock(TraceClock clock);
+
 /// Traces `rays` with kiln::scene_intersect_closest (the reference traversal, or the CPU wide BVH
 /// when `scene.host_traversal` is set) on `threads` threads; `leaf_to_input` maps the
-/// leaf-order primitive of a hit to its input triangle. Returns wall seconds.
+/// leaf-order primitive of a hit to its input triangle. Returns seconds (set_trace_clock).
 double trace_kiln(const SceneView& scene, std::span<const uint32_t> leaf_to_input, std::span<const Ray> rays,
                   uint32_t threads, std::vector<BenchHit>& hits);
 
-/// Traces `rays` with rtcIntersect1 on `threads` threads. Returns wall seconds.
+/// Traces `rays` with rtcIntersect1 on `threads` threads. Returns seconds (set_trace_clock).
 double trace_embree(RTCScene scene, std::span<const Ray> rays, uint32_t threads, std::vector<BenchHit>& hits);
 
 /// How two hit lists agree.

@@ -86,6 +86,8 @@ Json make_document(const BenchSetup& s, Json inputs) {
     d["sah"] = {{"traversal_cost", s.traversal_cost}, {"intersection_cost", s.intersection_cost},
                 {"max_leaf_size", s.max_leaf_size},
                 {"definition", "format/bvh_stats.h: relative to the root area; EPO per Aila, Karras, Laine 2013"}};
+    d["timing"] = {{"best_of", s.best_of},
+                   {"clock", s.cpu_clock ? "thread CPU seconds / threads" : "wall seconds"}};
     d["inputs"] = std::move(inputs);
     return d;
 }
@@ -113,6 +115,11 @@ std::string render_markdown(const BenchSetup& s, const Json& doc,
     o << "- rays: " << s.width << "x" << s.height << " primary, one diffuse bounce per hit; hits checked against "
          "embree-scene-high (t within relative " << fmt(static_cast<double>(s.hit_tolerance), 4)
       << "; \"ties\" = other triangle at the same t).\n";
+    o << "- timing: the fastest of " << s.best_of << " traversal runs per row, "
+      << (s.cpu_clock ? "rays per thread-CPU second (the tracing threads' CPU time divided by their count, "
+                        "--cpu-clock: counts only the time the bench ran on a shared machine)"
+                      : "rays per wall-clock second")
+      << ".\n";
     for (const auto& [title, rows] : inputs) {
         o << "\n## " << title << "\n\n";
         o << "| builder | build ms | M tris/s | SAH | EPO | refs | depth | primary Mrays/s | diffuse Mrays/s | "

@@ -37,6 +37,8 @@ struct BenchSetup {
     float traversal_cost, intersection_cost;
     float hit_tolerance;
     std::string commit;
+    uint32_t best_of;  ///< traversal runs per row, the fastest kept
+    bool cpu_clock;    ///< rates per thread-CPU second (TraceClock::ThreadCpu), else per wall second
 };
 
 nlohmann::ordered_json row_json(const BenchRow& row);

@@ -1,9 +1,9 @@
 /// \file
 /// The CPU wide BVH's traversal with the AVX2 child-box test (one instruction per box plane over
-/// the eight children) and the watertight triangle test on a leaf's TriangleBlock4s (four triangles
-/// at a time, loaded without a transpose). This file alone is compiled with -mavx2 -mfma
-/// (runtime/cpu/CMakeLists.txt, x86-64 only) and -ffp-contract=off, so products stay unfused as in
-/// the reference tests and the hits are the same bits; it is called only after cpu_has_avx2()
+/// the eight children) and the watertight triangle test on a leaf's TriangleBlock4s (two blocks,
+/// eight triangles, per test, loaded without a transpose). This file alone is compiled with -mavx2
+/// -mfma (runtime/cpu/CMakeLists.txt, x86-64 only) and -ffp-contract=off, so products stay unfused
+/// as in the reference tests and the hits are the same bits; it is called only after cpu_has_avx2()
 /// (cpu_bvh.cpp).
 
 #include "runtime/cpu/cpu_traverse.h"
@@ -14,133 +14,158 @@ namespace kiln::cpu {
 
 namespace {
 
-/// Four triangles' corners, one register per coordinate of each corner, relative to the ray origin
-/// and permuted to the ray's (kx, ky, kz) axes.
-struct Corners4 {
-    __m128 a[3], b[3], c[3]; ///< [0]: the kx coordinate, [1]: ky, [2]: kz
+/// Lanes of one triangle test: two TriangleBlock4s, one in each 128-bit half of a register.
+constexpr uint32_t kTriangleLanes = 2 * kTriangleBlockLanes;
+
+/// Eight triangles' corners, one register per coordinate of each corner, relative to the ray
+/// origin and permuted to the ray's (kx, ky, kz) axes.
+struct Corners8 {
+    __m256 a[3], b[3], c[3]; ///< [0]: the kx coordinate, [1]: ky, [2]: kz
 };
 
-/// A TriangleBlock4's corners as Corners4: the registers the transposing load gave, one load each.
-Corners4 load_corners(const TriangleBlock4& block, const PreparedRay& r) {
+/// Four floats of `lo` and four of `hi` as one register (one load and one insert).
+__m256 load_halves(const float* lo, const float* hi) {
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(lo)), _mm_load_ps(hi), 1);
+}
+
+/// Blocks `lo` and `hi` (the same block when a leaf has only one left) as Corners8: lanes 0-3 are
+/// `lo`'s, 4-7 `hi`'s. One 8-lane test costs what a 4-lane one does on AVX2, so a leaf of up to
+/// eight triangles (kMergedLeafMax) takes one test instead of two.
+Corners8 load_corners(const TriangleBlock4& lo, const TriangleBlock4& hi, const PreparedRay& r) {
     const int axis[3] = {r.kx, r.ky, r.kz};
-    Corners4 out;
+    Corners8 out;
     for (int k = 0; k < 3; ++k) {
-        const __m128 o = _mm_set1_ps(r.origin[axis[k]]);
-        out.a[k] = _mm_sub_ps(_mm_load_ps(block.corner[0][axis[k]]), o);
-        out.b[k] = _mm_sub_ps(_mm_load_ps(block.corner[1][axis[k]]), o);
-        out.c[k] = _mm_sub_ps(_mm_load_ps(block.corner[2][axis[k]]), o);
+        const __m256 o = _mm256_set1_ps(r.origin[axis[k]]);
+        out.a[k] = _mm256_sub_ps(load_halves(lo.corner[0][axis[k]], hi.corner[0][axis[k]]), o);
+        out.b[k] = _mm256_sub_ps(load_halves(lo.corner[1][axis[k]], hi.corner[1][axis[k]]), o);
+        out.c[k] = _mm256_sub_ps(load_halves(lo.corner[2][axis[k]], hi.corner[2][axis[k]]), o);
     }
     return out;
 }
 
 /// difference_of_products (runtime/core/intersect.h) per lane: the fused operations round as fmaf.
-__m128 difference_of_products4(__m128 a, __m128 b, __m128 c, __m128 d) {
-    const __m128 cd = _mm_mul_ps(c, d);
-    const __m128 err = _mm_fnmadd_ps(c, d, cd);
-    const __m128 dop = _mm_fmsub_ps(a, b, cd);
-    return _mm_add_ps(dop, err);
+__m256 difference_of_products8(__m256 a, __m256 b, __m256 c, __m256 d) {
+    const __m256 cd = _mm256_mul_ps(c, d);
+    const __m256 err = _mm256_fnmadd_ps(c, d, cd);
+    const __m256 dop = _mm256_fmsub_ps(a, b, cd);
+    return _mm256_add_ps(dop, err);
 }
 
-__m128 abs4(__m128 x) {
-    return _mm_andnot_ps(_mm_set1_ps(-0.0f), x);
+__m256 abs8(__m256 x) {
+    return _mm256_andnot_ps(_mm256_set1_ps(-0.0f), x);
 }
-__m128 max3(__m128 a, __m128 b, __m128 c) {
-    return _mm_max_ps(a, _mm_max_ps(b, c));
+__m256 max3(__m256 a, __m256 b, __m256 c) {
+    return _mm256_max_ps(a, _mm256_max_ps(b, c));
+}
+/// The SSE comparisons the 4-lane test used (cmpeq/lt/gt/neq), spelled as AVX predicates.
+__m256 eq8(__m256 a, __m256 b) {
+    return _mm256_cmp_ps(a, b, _CMP_EQ_OQ);
+}
+__m256 lt8(__m256 a, __m256 b) {
+    return _mm256_cmp_ps(a, b, _CMP_LT_OS);
+}
+__m256 gt8(__m256 a, __m256 b) {
+    return _mm256_cmp_ps(a, b, _CMP_GT_OS);
 }
 
-/// intersect_triangle (runtime/core/intersect.h) on four triangles, operation for operation and in
-/// the same order, so every lane's t, u and v are the scalar test's bits. Returns the mask of
+/// intersect_triangle (runtime/core/intersect.h) on eight triangles, operation for operation and
+/// in the same order, so every lane's t, u and v are the scalar test's bits. Returns the mask of
 /// lanes hit with t in (0, t_max). maxps differs from fmaxf only on NaN, which every lane that
 /// passes the earlier tests is free of.
-uint32_t intersect_triangles4(const PreparedRay& r, const Corners4& p, float t_max, __m128& t_out,
-                              __m128& u_out, __m128& v_out) {
-    const __m128 sx = _mm_set1_ps(r.sx), sy = _mm_set1_ps(r.sy), sz = _mm_set1_ps(r.sz);
-    const __m128 ax = _mm_sub_ps(p.a[0], _mm_mul_ps(sx, p.a[2])),
-                 ay = _mm_sub_ps(p.a[1], _mm_mul_ps(sy, p.a[2]));
-    const __m128 bx = _mm_sub_ps(p.b[0], _mm_mul_ps(sx, p.b[2])),
-                 by = _mm_sub_ps(p.b[1], _mm_mul_ps(sy, p.b[2]));
-    const __m128 cx = _mm_sub_ps(p.c[0], _mm_mul_ps(sx, p.c[2])),
-                 cy = _mm_sub_ps(p.c[1], _mm_mul_ps(sy, p.c[2]));
-    __m128 e0 = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
-    __m128 e1 = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
-    __m128 e2 = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
-    const __m128 zero = _mm_setzero_ps();
-    const __m128 redo = _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(e0, zero), _mm_cmpeq_ps(e1, zero)),
-                                  _mm_cmpeq_ps(e2, zero));
-    if (_mm_movemask_ps(redo) != 0) {
-        e0 = _mm_blendv_ps(e0, difference_of_products4(cx, by, cy, bx), redo);
-        e1 = _mm_blendv_ps(e1, difference_of_products4(ax, cy, ay, cx), redo);
-        e2 = _mm_blendv_ps(e2, difference_of_products4(bx, ay, by, ax), redo);
+uint32_t intersect_triangles8(const PreparedRay& r, const Corners8& p, float t_max, __m256& t_out,
+                              __m256& u_out, __m256& v_out) {
+    const __m256 sx = _mm256_set1_ps(r.sx), sy = _mm256_set1_ps(r.sy), sz = _mm256_set1_ps(r.sz);
+    const __m256 ax = _mm256_sub_ps(p.a[0], _mm256_mul_ps(sx, p.a[2])),
+                 ay = _mm256_sub_ps(p.a[1], _mm256_mul_ps(sy, p.a[2]));
+    const __m256 bx = _mm256_sub_ps(p.b[0], _mm256_mul_ps(sx, p.b[2])),
+                 by = _mm256_sub_ps(p.b[1], _mm256_mul_ps(sy, p.b[2]));
+    const __m256 cx = _mm256_sub_ps(p.c[0], _mm256_mul_ps(sx, p.c[2])),
+                 cy = _mm256_sub_ps(p.c[1], _mm256_mul_ps(sy, p.c[2]));
+    __m256 e0 = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+    __m256 e1 = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+    __m256 e2 = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+    const __m256 zero = _mm256_setzero_ps();
+    const __m256 redo = _mm256_or_ps(_mm256_or_ps(eq8(e0, zero), eq8(e1, zero)), eq8(e2, zero));
+    if (_mm256_movemask_ps(redo) != 0) {
+        e0 = _mm256_blendv_ps(e0, difference_of_products8(cx, by, cy, bx), redo);
+        e1 = _mm256_blendv_ps(e1, difference_of_products8(ax, cy, ay, cx), redo);
+        e2 = _mm256_blendv_ps(e2, difference_of_products8(bx, ay, by, ax), redo);
     }
-    const __m128 any_negative = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(e0, zero), _mm_cmplt_ps(e1, zero)),
-                                          _mm_cmplt_ps(e2, zero));
-    const __m128 any_positive = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(e0, zero), _mm_cmpgt_ps(e1, zero)),
-                                          _mm_cmpgt_ps(e2, zero));
-    const __m128 det = _mm_add_ps(_mm_add_ps(e0, e1), e2);
-    __m128 ok = _mm_andnot_ps(_mm_and_ps(any_negative, any_positive), _mm_cmpneq_ps(det, zero));
-    if (_mm_movemask_ps(ok) == 0)
+    const __m256 any_negative =
+        _mm256_or_ps(_mm256_or_ps(lt8(e0, zero), lt8(e1, zero)), lt8(e2, zero));
+    const __m256 any_positive =
+        _mm256_or_ps(_mm256_or_ps(gt8(e0, zero), gt8(e1, zero)), gt8(e2, zero));
+    const __m256 det = _mm256_add_ps(_mm256_add_ps(e0, e1), e2);
+    __m256 ok = _mm256_andnot_ps(_mm256_and_ps(any_negative, any_positive),
+                                 _mm256_cmp_ps(det, zero, _CMP_NEQ_UQ));
+    if (_mm256_movemask_ps(ok) == 0)
         return 0;
-    const __m128 az = _mm_mul_ps(sz, p.a[2]), bz = _mm_mul_ps(sz, p.b[2]),
-                 cz = _mm_mul_ps(sz, p.c[2]);
-    const __m128 t_scaled =
-        _mm_add_ps(_mm_add_ps(_mm_mul_ps(e0, az), _mm_mul_ps(e1, bz)), _mm_mul_ps(e2, cz));
-    const __m128 inv_det = _mm_div_ps(_mm_set1_ps(1.0f), det);
-    const __m128 t_hit = _mm_mul_ps(t_scaled, inv_det);
-    ok = _mm_and_ps(ok,
-                    _mm_and_ps(_mm_cmpgt_ps(t_hit, zero), _mm_cmplt_ps(t_hit, _mm_set1_ps(t_max))));
-    if (_mm_movemask_ps(ok) == 0)
+    const __m256 az = _mm256_mul_ps(sz, p.a[2]), bz = _mm256_mul_ps(sz, p.b[2]),
+                 cz = _mm256_mul_ps(sz, p.c[2]);
+    const __m256 t_scaled = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(e0, az), _mm256_mul_ps(e1, bz)), _mm256_mul_ps(e2, cz));
+    const __m256 inv_det = _mm256_div_ps(_mm256_set1_ps(1.0f), det);
+    const __m256 t_hit = _mm256_mul_ps(t_scaled, inv_det);
+    ok = _mm256_and_ps(ok, _mm256_and_ps(gt8(t_hit, zero), lt8(t_hit, _mm256_set1_ps(t_max))));
+    if (_mm256_movemask_ps(ok) == 0)
         return 0;
     // The rounding-error bound on t (intersect_triangle's comment).
-    const __m128 max_zt = max3(abs4(az), abs4(bz), abs4(cz));
-    const __m128 max_xt = max3(abs4(ax), abs4(bx), abs4(cx));
-    const __m128 max_yt = max3(abs4(ay), abs4(by), abs4(cy));
-    const __m128 delta_z = _mm_mul_ps(_mm_set1_ps(kGamma3), max_zt);
-    const __m128 delta_x = _mm_mul_ps(_mm_set1_ps(kGamma5), _mm_add_ps(max_xt, max_zt));
-    const __m128 delta_y = _mm_mul_ps(_mm_set1_ps(kGamma5), _mm_add_ps(max_yt, max_zt));
-    const __m128 e_sum =
-        _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma2), max_xt), max_yt),
-                              _mm_mul_ps(delta_y, max_xt)),
-                   _mm_mul_ps(delta_x, max_yt));
-    const __m128 delta_e = _mm_mul_ps(_mm_set1_ps(2.0f), e_sum);
-    const __m128 max_e = max3(abs4(e0), abs4(e1), abs4(e2));
-    const __m128 t_sum =
-        _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_mul_ps(_mm_set1_ps(kGamma3), max_e), max_zt),
-                              _mm_mul_ps(delta_e, max_zt)),
-                   _mm_mul_ps(delta_z, max_e));
-    const __m128 delta_t = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(3.0f), t_sum), abs4(inv_det));
-    ok = _mm_and_ps(ok, _mm_cmp_ps(t_hit, delta_t, _CMP_NLE_UQ));
+    const __m256 max_zt = max3(abs8(az), abs8(bz), abs8(cz));
+    const __m256 max_xt = max3(abs8(ax), abs8(bx), abs8(cx));
+    const __m256 max_yt = max3(abs8(ay), abs8(by), abs8(cy));
+    const __m256 delta_z = _mm256_mul_ps(_mm256_set1_ps(kGamma3), max_zt);
+    const __m256 delta_x = _mm256_mul_ps(_mm256_set1_ps(kGamma5), _mm256_add_ps(max_xt, max_zt));
+    const __m256 delta_y = _mm256_mul_ps(_mm256_set1_ps(kGamma5), _mm256_add_ps(max_yt, max_zt));
+    const __m256 e_sum = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(kGamma2), max_xt), max_yt),
+                      _mm256_mul_ps(delta_y, max_xt)),
+        _mm256_mul_ps(delta_x, max_yt));
+    const __m256 delta_e = _mm256_mul_ps(_mm256_set1_ps(2.0f), e_sum);
+    const __m256 max_e = max3(abs8(e0), abs8(e1), abs8(e2));
+    const __m256 t_sum = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(kGamma3), max_e), max_zt),
+                      _mm256_mul_ps(delta_e, max_zt)),
+        _mm256_mul_ps(delta_z, max_e));
+    const __m256 delta_t = _mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(3.0f), t_sum), abs8(inv_det));
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps(t_hit, delta_t, _CMP_NLE_UQ));
     t_out = t_hit;
-    u_out = _mm_mul_ps(e1, inv_det);
-    v_out = _mm_mul_ps(e2, inv_det);
-    return static_cast<uint32_t>(_mm_movemask_ps(ok));
+    u_out = _mm256_mul_ps(e1, inv_det);
+    v_out = _mm256_mul_ps(e2, inv_det);
+    return static_cast<uint32_t>(_mm256_movemask_ps(ok));
 }
 
-/// The lanes of `mask` below n (the others repeat the last triangle).
+/// The lanes of `mask` below n (the others repeat a leaf's last triangle or its last block).
 uint32_t lanes_below(uint32_t mask, uint32_t n) {
-    return mask & ((1u << n) - 1u);
+    return n >= 32 ? mask : mask & ((1u << n) - 1u);
 }
 
-/// Lanes of a leaf's block that starts `base` triangles into its `count`.
-uint32_t block_lanes(uint32_t base, uint32_t count) {
-    return count - base < kTriangleBlockLanes ? count - base : kTriangleBlockLanes;
+/// One test of the (up to) eight triangles of a leaf that start `base` triangles into its
+/// `count`, from its block `blocks`: the mask of lanes hit before t_max, lane l being the leaf's
+/// triangle base + l. A last lone block is loaded into both halves (its upper lanes are masked).
+uint32_t test_triangles(const PreparedRay& r, const TriangleBlock4* blocks, uint32_t base,
+                        uint32_t count, float t_max, __m256& t, __m256& u, __m256& v) {
+    const TriangleBlock4& lo = blocks[0];
+    const TriangleBlock4& hi = count - base > kTriangleBlockLanes ? blocks[1] : blocks[0];
+    return lanes_below(intersect_triangles8(r, load_corners(lo, hi, r), t_max, t, u, v),
+                       count - base);
 }
 
-/// intersect_leaf_closest for a triangle leaf, one TriangleBlock4 per test from `blocks`; hits are
-/// taken in primitive order with the shrinking `closest`, exactly as the scalar loop takes them.
+/// intersect_leaf_closest for a triangle leaf, eight triangles (two TriangleBlock4s) per test
+/// from `blocks`; hits are taken in primitive order with the shrinking `closest`, exactly as the
+/// scalar loop takes them (a lane tested against an older, larger closest t is dropped here when
+/// it is no longer below the current one, as the scalar loop would have dropped it).
 bool triangles_closest(const SceneView& scene, const PreparedRay& r, const TriangleBlock4* blocks,
                        uint32_t count, float& closest, Hit& hit, uint32_t instance) {
     bool found = false;
-    for (uint32_t base = 0; base < count; base += kTriangleBlockLanes, ++blocks) {
-        alignas(16) float t[4], u[4], v[4];
-        __m128 tv, uv, vv;
-        uint32_t mask =
-            lanes_below(intersect_triangles4(r, load_corners(*blocks, r), closest, tv, uv, vv),
-                        block_lanes(base, count));
+    for (uint32_t base = 0; base < count; base += kTriangleLanes, blocks += 2) {
+        alignas(32) float t[kTriangleLanes], u[kTriangleLanes], v[kTriangleLanes];
+        __m256 tv, uv, vv;
+        uint32_t mask = test_triangles(r, blocks, base, count, closest, tv, uv, vv);
         if (mask == 0)
             continue;
-        _mm_store_ps(t, tv);
-        _mm_store_ps(u, uv);
-        _mm_store_ps(v, vv);
+        _mm256_store_ps(t, tv);
+        _mm256_store_ps(u, uv);
+        _mm256_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
             const uint32_t i = blocks->first + l;
@@ -162,21 +187,19 @@ bool triangles_closest(const SceneView& scene, const PreparedRay& r, const Trian
     return found;
 }
 
-/// intersect_leaf_any for a triangle leaf, one TriangleBlock4 per test.
+/// intersect_leaf_any for a triangle leaf, eight triangles per test.
 bool triangles_any(const SceneView& scene, const PreparedRay& r, const TriangleBlock4* blocks,
                    uint32_t count, float t_max, uint32_t instance) {
-    for (uint32_t base = 0; base < count; base += kTriangleBlockLanes, ++blocks) {
-        __m128 tv, uv, vv;
-        uint32_t mask =
-            lanes_below(intersect_triangles4(r, load_corners(*blocks, r), t_max, tv, uv, vv),
-                        block_lanes(base, count));
+    for (uint32_t base = 0; base < count; base += kTriangleLanes, blocks += 2) {
+        __m256 tv, uv, vv;
+        uint32_t mask = test_triangles(r, blocks, base, count, t_max, tv, uv, vv);
         if (mask == 0)
             continue;
         if ((scene.flags & kSceneAlphaTested) == 0u)
             return true;
-        alignas(16) float u[4], v[4];
-        _mm_store_ps(u, uv);
-        _mm_store_ps(v, vv);
+        alignas(32) float u[kTriangleLanes], v[kTriangleLanes];
+        _mm256_store_ps(u, uv);
+        _mm256_store_ps(v, vv);
         for (; mask != 0; mask &= mask - 1) {
             const uint32_t l = static_cast<uint32_t>(__builtin_ctz(mask));
             if (triangle_covers(scene, blocks->first + l, u[l], v[l], r.alpha_seed, instance))
