@@ -5,6 +5,9 @@
 
 #include <zstd.h>
 
+#define XXH_INLINE_ALL // the streaming form of the section checksum, for sections in pieces
+#include <xxhash.h>
+
 #include <cstring>
 
 namespace kiln::format {
@@ -12,6 +15,21 @@ namespace kiln::format {
 namespace {
 
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
+
+uint64_t total_size(const std::vector<std::span<const uint8_t>>& parts) {
+    uint64_t n = 0;
+    for (const std::span<const uint8_t> p : parts) n += p.size();
+    return n;
+}
+
+/// The section checksum (format/checksum.h's xxHash64, seed 0) over `parts` as if joined.
+uint64_t checksum_of(const std::vector<std::span<const uint8_t>>& parts) {
+    if (parts.size() == 1) return xxhash64(parts[0].data(), parts[0].size());
+    XXH64_state_t state;
+    XXH64_reset(&state, 0);
+    for (const std::span<const uint8_t> p : parts) XXH64_update(&state, p.data(), p.size());
+    return XXH64_digest(&state);
+}
 
 } // namespace
 
@@ -38,15 +56,27 @@ void KilnWriter::add_section(SectionKind kind, const void* data, uint64_t elemen
 void KilnWriter::add_raw_section(uint32_t kind, std::span<const uint8_t> bytes,
                                  uint64_t element_count, uint32_t element_stride, uint32_t flags,
                                  Compression compression) {
-    Pending s{kind, flags, static_cast<uint32_t>(compression), element_stride, element_count, {}, {}};
+    Pending s{kind, flags, static_cast<uint32_t>(compression), element_stride, element_count, {}, {}, {}, {}};
     s.owned.assign(bytes.begin(), bytes.end());
     sections_.push_back(std::move(s));
+}
+
+void KilnWriter::add_pieces(SectionKind kind, std::vector<std::span<const uint8_t>> pieces, uint64_t element_count,
+                            uint32_t element_stride, uint32_t flags, Compression compression) {
+    Pending s{static_cast<uint32_t>(kind), flags, static_cast<uint32_t>(compression), element_stride, element_count,
+              {}, {}, {}, std::move(pieces)};
+    sections_.push_back(std::move(s));
+}
+
+std::vector<std::span<const uint8_t>> KilnWriter::Pending::parts() const {
+    if (!pieces.empty()) return pieces;
+    return {view.data() ? view : std::span<const uint8_t>(owned)};
 }
 
 void KilnWriter::add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, uint64_t element_count,
                                 uint32_t element_stride, uint32_t flags, Compression compression) {
     sections_.push_back({kind, flags, static_cast<uint32_t>(compression), element_stride,
-                         element_count, {}, bytes});
+                         element_count, {}, bytes, {}, {}});
 }
 
 Status KilnWriter::layout(Layout& out, int zstd_level) const {
@@ -55,16 +85,22 @@ Status KilnWriter::layout(Layout& out, int zstd_level) const {
     out.stored.assign(sections_.size(), {});
     for (size_t i = 0; i < sections_.size(); ++i) {
         const Pending& s = sections_[i];
-        const std::span<const uint8_t> raw = s.bytes();
+        out.stored[i] = s.parts();
+        const uint64_t raw_size = total_size(out.stored[i]);
         SectionEntry& e = out.table[i];
         e.kind = s.kind;
         e.flags = s.flags;
-        e.uncompressed_size = raw.size();
+        e.uncompressed_size = raw_size;
         e.element_count = s.count;
         e.element_stride = s.stride;
         e.compression = static_cast<uint32_t>(Compression::None);
-        out.stored[i] = raw;
-        if (s.compression == static_cast<uint32_t>(Compression::Zstd) && !raw.empty()) {
+        if (s.compression == static_cast<uint32_t>(Compression::Zstd) && raw_size != 0) {
+            std::vector<uint8_t> joined; // zstd compresses one buffer
+            if (out.stored[i].size() > 1) {
+                joined.reserve(raw_size);
+                for (const std::span<const uint8_t> p : out.stored[i]) joined.insert(joined.end(), p.begin(), p.end());
+            }
+            const std::span<const uint8_t> raw = joined.empty() ? out.stored[i][0] : std::span<const uint8_t>(joined);
             std::vector<uint8_t> c(ZSTD_compressBound(raw.size()));
             const size_t n = ZSTD_compress(c.data(), c.size(), raw.data(), raw.size(), zstd_level);
             if (ZSTD_isError(n)) {
@@ -75,12 +111,12 @@ Status KilnWriter::layout(Layout& out, int zstd_level) const {
                 c.resize(n);
                 c.shrink_to_fit();
                 out.compressed[i] = std::move(c);
-                out.stored[i] = out.compressed[i];
+                out.stored[i] = {std::span<const uint8_t>(out.compressed[i])};
                 e.compression = static_cast<uint32_t>(Compression::Zstd);
             }
         }
-        e.stored_size = out.stored[i].size();
-        e.checksum = xxhash64(out.stored[i].data(), out.stored[i].size());
+        e.stored_size = total_size(out.stored[i]);
+        e.checksum = checksum_of(out.stored[i]);
         e.alignment = static_cast<uint32_t>(e.stored_size >= kLargeSectionBytes ? kPageAlignment
                                                                                 : kSectionAlignment);
     }
@@ -118,7 +154,11 @@ Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
                     l.table.size() * sizeof(SectionEntry));
     }
     for (size_t i = 0; i < l.table.size(); ++i) {
-        if (!l.stored[i].empty()) std::memcpy(out.data() + l.table[i].offset, l.stored[i].data(), l.stored[i].size());
+        uint64_t at = l.table[i].offset;
+        for (const std::span<const uint8_t> p : l.stored[i]) {
+            if (!p.empty()) std::memcpy(out.data() + at, p.data(), p.size());
+            at += p.size();
+        }
     }
     return Status::success();
 }
@@ -135,8 +175,8 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
     cursor = l.header.section_table_offset + l.table.size() * sizeof(SectionEntry);
     for (size_t i = 0; i < l.table.size(); ++i) {
         KILN_TRY(f.write_zeros(l.table[i].offset - cursor));
-        KILN_TRY(f.write(l.stored[i]));
-        cursor = l.table[i].offset + l.stored[i].size();
+        for (const std::span<const uint8_t> p : l.stored[i]) KILN_TRY(f.write(p));
+        cursor = l.table[i].offset + l.table[i].stored_size;
     }
     KILN_TRY(f.write_zeros(l.header.file_size - cursor));
     KILN_TRY(f.commit());

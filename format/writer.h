@@ -9,6 +9,7 @@
 #include "format/status.h"
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -53,6 +54,23 @@ class KilnWriter {
                        elements.size(), sizeof(T), flags, compression);
     }
 
+    /// Adds a section that takes `elements` over WITHOUT copying (moved in, kept until the writer
+    /// goes): for arrays built only to be written (combined trees, texture and environment blobs).
+    template <class T>
+    void add_owned(SectionKind kind, std::vector<T>&& elements, uint32_t flags = kSectionRequired,
+                   Compression compression = Compression::None) {
+        auto kept = std::make_shared<const std::vector<T>>(std::move(elements));
+        add_view(kind, std::span<const T>(*kept), flags, compression);
+        sections_.back().keep_alive = std::move(kept);
+    }
+
+    /// Adds a section made of `pieces`, in order, WITHOUT copying them together (a blob of many
+    /// arrays, e.g. every texture's mip chain): each must stay alive and unchanged until the last
+    /// to_bytes / write. A compressed one is joined first (zstd takes one buffer).
+    void add_pieces(SectionKind kind, std::vector<std::span<const uint8_t>> pieces, uint64_t element_count,
+                    uint32_t element_stride, uint32_t flags = kSectionRequired,
+                    Compression compression = Compression::None);
+
     /// Serialises the whole file image (zstd level `zstd_level` for compressed sections).
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
     /// Writes the file atomically, streaming the sections (no whole-file image in memory).
@@ -67,15 +85,18 @@ class KilnWriter {
         uint32_t stride;
         uint64_t count;
         std::vector<uint8_t> owned;     ///< copied bytes, or
-        std::span<const uint8_t> view;  ///< the caller's bytes (add_view)
-        std::span<const uint8_t> bytes() const { return view.data() ? view : std::span<const uint8_t>(owned); }
+        std::span<const uint8_t> view;  ///< the caller's bytes (add_view), or
+        std::shared_ptr<const void> keep_alive; ///< the moved-in array `view` points into (add_owned), or
+        std::vector<std::span<const uint8_t>> pieces; ///< the caller's bytes in order (add_pieces)
+        /// The section's bytes, one span per piece.
+        std::vector<std::span<const uint8_t>> parts() const;
     };
     /// The file's layout: header, table, and the bytes each section stores.
     struct Layout {
         FileHeader header{};
         std::vector<SectionEntry> table;
         std::vector<std::vector<uint8_t>> compressed; ///< per section, empty when stored raw
-        std::vector<std::span<const uint8_t>> stored;
+        std::vector<std::vector<std::span<const uint8_t>>> stored; ///< per section, its pieces
     };
     void add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, uint64_t element_count,
                         uint32_t element_stride, uint32_t flags, Compression compression);

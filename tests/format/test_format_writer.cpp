@@ -56,6 +56,50 @@ TEST(FormatWriter, ViewSectionsEqualCopiedSections) {
     EXPECT_EQ(viewed, copied);
 }
 
+TEST(FormatWriter, OwnedSectionsKeepTheMovedArraysAndEqualCopiedSections) {
+    const TinyScene s = make_tiny_scene();
+    std::vector<uint8_t> copied, owned;
+    ASSERT_TRUE(make_writer(s).to_bytes(copied).ok());
+    const uint32_t req = format::kSectionRequired;
+    std::vector<format::BvhNode> nodes = s.nodes;
+    format::KilnWriter w;
+    w.add(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&s.settings, 1), req);
+    w.add(SectionKind::Materials, std::span<const format::Material>(s.materials), req);
+    w.add(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(s.analytics), req);
+    w.add_owned(SectionKind::TrianglePositions, std::vector<format::TrianglePositions>(s.tri_positions), req);
+    w.add_owned(SectionKind::TriangleAttributes, std::vector<format::TriangleAttributes>(s.tri_attributes), req);
+    w.add_owned(SectionKind::BvhNodes, std::move(nodes), req);
+    w.add_owned(SectionKind::StringTable, std::vector<uint8_t>(s.strings), req);
+    w.add(SectionKind::Objects, std::span<const format::ObjectInfo>(s.objects), req);
+    w.add(SectionKind::Lights, std::span<const format::Light>(s.lights), req);
+    w.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&s.info, 1), req);
+    nodes.clear(); // moved from: the writer holds the array, not this variable
+    // The moved-in arrays live as long as the writer, through a move of the writer too.
+    const format::KilnWriter moved = std::move(w);
+    ASSERT_TRUE(moved.to_bytes(owned).ok());
+    EXPECT_EQ(owned, copied);
+}
+
+TEST(FormatWriter, SectionInPiecesEqualsTheJoinedSection) {
+    std::vector<uint8_t> blob(300000);
+    for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<uint8_t>((i * 7) % 13); // compressible
+    const std::span<const uint8_t> all(blob);
+    const auto dir = temp_dir("writer-pieces");
+    for (const Compression c : {Compression::None, Compression::Zstd}) {
+        format::KilnWriter joined, pieced;
+        joined.add_section(SectionKind::TexturePixels, blob.data(), blob.size(), 1, 0, c);
+        pieced.add_pieces(SectionKind::TexturePixels, {all.subspan(0, 1000), all.subspan(1000, 0), all.subspan(1000)},
+                          blob.size(), 1, 0, c);
+        std::vector<uint8_t> a, b;
+        ASSERT_TRUE(joined.to_bytes(a).ok());
+        ASSERT_TRUE(pieced.to_bytes(b).ok());
+        EXPECT_EQ(a, b) << "compression " << static_cast<int>(c);
+        const auto path = dir / "pieces.kiln";
+        ASSERT_TRUE(pieced.write(path.string()).ok());
+        EXPECT_EQ(read_all(path), a);
+    }
+}
+
 TEST(FormatWriter, FailedStreamedWriteLeavesNoFile) {
     const auto dir = temp_dir("writer-fail");
     const auto target = dir / "missing-dir" / "x.kiln";
