@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 
 namespace kiln::compiler {
 
@@ -146,17 +147,19 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         materials.push_back(out);
     }
 
-    // Textures: every mip chain appended to one TexturePixels blob, offsets rebased (each chain's
-    // size is a multiple of kMipAlignment, so every level stays 16-byte aligned).
+    // Textures: every mip chain in one TexturePixels blob, offsets rebased (each chain's size is a
+    // multiple of kMipAlignment, so every level stays 16-byte aligned). The chains are written in
+    // place as the section's pieces, not copied together: the scene outlives the write.
     std::vector<format::TextureInfo> textures;
-    std::vector<uint8_t> texture_pixels;
+    std::vector<std::span<const uint8_t>> texture_pixels;
+    uint64_t texture_bytes = 0;
     for (const TextureIR& t : scene.textures) {
         format::TextureInfo info = t.info;
-        for (uint32_t l = 0; l < info.mip_count && l < format::kMaxMipLevels; ++l)
-            info.mip_offsets[l] += texture_pixels.size();
+        for (uint32_t l = 0; l < info.mip_count && l < format::kMaxMipLevels; ++l) info.mip_offsets[l] += texture_bytes;
         info.name = strings.add(t.name);
         info.source_file = t.source_file.empty() ? format::kNone : strings.add(t.source_file);
-        texture_pixels.insert(texture_pixels.end(), t.pixels.begin(), t.pixels.end());
+        texture_pixels.emplace_back(t.pixels);
+        texture_bytes += t.pixels.size();
         textures.push_back(info);
     }
     bool uses_textures = false;
@@ -307,7 +310,8 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         map.source_file = strings.add(e.source_file);
         map.select_probability = environment_select_probability(
             map.luminance_integral, lights.empty() ? 0.0f : total_light_power, settings.bounds_min, settings.bounds_max);
-        environment_data.insert(environment_data.end(), baked.bytes.begin(), baked.bytes.end());
+        if (environment_data.empty()) environment_data = std::move(baked.bytes); // the usual one map: no copy
+        else environment_data.insert(environment_data.end(), baked.bytes.begin(), baked.bytes.end());
         environments.push_back(map);
     }
     summary.environments = environments.size();
@@ -316,8 +320,7 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     writer.add(SectionKind::Materials, std::span<const format::Material>(materials));
     // The big arrays go in as views: the scene and the BVH outlive the write.
     if (instanced) {
-        const std::vector<format::BvhNode> nodes = combine_bvh_nodes(bvh, *options.blas_trees, blas);
-        writer.add(SectionKind::BvhNodes, std::span<const format::BvhNode>(nodes));
+        writer.add_owned(SectionKind::BvhNodes, combine_bvh_nodes(bvh, *options.blas_trees, blas));
     } else {
         writer.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
     }
@@ -345,8 +348,7 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         for (const format::EnvironmentMap& e : environments) has_default |= (e.flags & format::kEnvironmentDefault) != 0;
         const uint32_t env_flags = has_default ? format::kSectionRequired : 0u;
         writer.add(SectionKind::Environments, std::span<const format::EnvironmentMap>(environments), env_flags);
-        writer.add_section(SectionKind::EnvironmentData, environment_data.data(), environment_data.size(), 1,
-                           env_flags, cold);
+        writer.add_owned(SectionKind::EnvironmentData, std::move(environment_data), env_flags, cold);
     }
     writer.add(SectionKind::Objects, std::span<const format::ObjectInfo>(objects), 0, cold);
     format::BvhInfo info = bvh.info;
@@ -365,14 +367,13 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     const std::vector<TreeLayouts>& layouts = options.layouts != nullptr ? *options.layouts : own_layouts;
     if (layouts.size() != 1 + blas.size())
         return Status::error("internal error: traversal layouts not one per tree");
-    const std::vector<format::TraceNode> trace_nodes = combine_trace_nodes(layouts, blas);
-    writer.add(SectionKind::TraceBvhNodes, std::span<const format::TraceNode>(trace_nodes), 0);
+    writer.add_owned(SectionKind::TraceBvhNodes, combine_trace_nodes(layouts, blas), 0);
     if (options.wide_bvh) {
         WideBvhResult wide;
         const Status ws = combine_wide_nodes(layouts, blas, wide);
         if (ws.ok()) {
-            writer.add(SectionKind::WideBvhNodes, std::span<const format::WideBvhNode>(wide.nodes), 0);
             summary.wide_bvh_nodes = wide.nodes.size();
+            writer.add_owned(SectionKind::WideBvhNodes, std::move(wide.nodes), 0);
             summary.wide_bvh_sah = wide.sah_cost;
         } else {
             summary.wide_bvh_skipped = ws.message();
@@ -394,8 +395,7 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     }
     if (!textures.empty()) {
         writer.add(SectionKind::Textures, std::span<const format::TextureInfo>(textures), texture_flags);
-        writer.add_section(SectionKind::TexturePixels, texture_pixels.data(), texture_pixels.size(), 1,
-                           texture_flags, cold);
+        writer.add_pieces(SectionKind::TexturePixels, std::move(texture_pixels), texture_bytes, 1, texture_flags, cold);
     }
     writer.add_section(SectionKind::StringTable, strings.bytes().data(), strings.bytes().size(), 1,
                        format::kSectionRequired, cold);

@@ -12,22 +12,21 @@ namespace kiln::compiler {
 
 namespace {
 
-/// a[i] = old a[order[i]] (`order` may repeat indices: SBVH copies).
-template <class T> void gather(std::vector<T>& a, const std::vector<uint32_t>& order) {
-    std::vector<T> out(order.size());
-    for (size_t i = 0; i < order.size(); ++i) out[i] = a[order[i]];
-    a.swap(out);
+/// Appends part[order[i]] for each i to `all` (`order` may repeat indices: SBVH copies): the
+/// mesh's rows in leaf order, gathered straight into the scene's array (no reordered copy first).
+template <class T> void append_gathered(std::vector<T>& all, const std::vector<T>& part, const std::vector<uint32_t>& order) {
+    for (uint32_t t : order) all.push_back(part[t]);
 }
 
-/// Appends `part` to `all` (after padding both to their triangle counts with `fill` when either
-/// has rows): arrays parallel to the triangles stay parallel to all of them.
+/// append_gathered for an optional array: `all` and a `part` without rows are padded with `fill`
+/// to their triangle counts, so arrays parallel to the triangles stay parallel to all of them.
 template <class T>
-void append_parallel(std::vector<T>& all, size_t all_triangles, std::vector<T>& part, size_t part_triangles,
-                     bool keep, const T& fill) {
+void append_parallel(std::vector<T>& all, size_t all_triangles, const std::vector<T>& part,
+                     const std::vector<uint32_t>& order, bool keep, const T& fill) {
     if (!keep) return;
     all.resize(all_triangles, fill);
-    part.resize(part_triangles, fill);
-    all.insert(all.end(), part.begin(), part.end());
+    if (part.empty()) all.resize(all_triangles + order.size(), fill);
+    else append_gathered(all, part, order);
 }
 
 format::TriangleColors white() {
@@ -81,6 +80,10 @@ void append_blas_triangles(SceneIR& scene, const std::vector<BvhBuildResult>& tr
     }
     blas.assign(scene.meshes.size(), format::Blas{});
     first_copy.clear();
+    size_t total = scene.triangle_positions.size(); // one reserve for all the meshes' rows
+    for (const BvhBuildResult& tree : trees) total += tree.triangle_order.size();
+    scene.triangle_positions.reserve(total);
+    scene.triangle_attributes.reserve(total);
     for (size_t k = 0; k < scene.meshes.size(); ++k) {
         TriangleArrays& mesh = scene.meshes[k].triangles;
         const std::vector<uint32_t>& order = trees[k].triangle_order;
@@ -90,12 +93,6 @@ void append_blas_triangles(SceneIR& scene, const std::vector<BvhBuildResult>& tr
             first_copy.push_back(seen[t] == 0 ? 1 : 0);
             seen[t] = 1;
         }
-        gather(mesh.positions, order);
-        gather(mesh.attributes, order);
-        if (!mesh.tangents.empty()) gather(mesh.tangents, order);
-        if (!mesh.colors.empty()) gather(mesh.colors, order);
-        if (!mesh.uv1.empty()) gather(mesh.uv1, order);
-
         const size_t world = scene.triangle_positions.size();
         format::Blas& b = blas[k];
         b.first_triangle = static_cast<uint32_t>(world);
@@ -106,11 +103,11 @@ void append_blas_triangles(SceneIR& scene, const std::vector<BvhBuildResult>& tr
             b.bounds_min[a] = root.bounds_min[a];
             b.bounds_max[a] = root.bounds_max[a];
         }
-        append_parallel(scene.triangle_tangents, world, mesh.tangents, order.size(), tangents, format::TriangleTangents{});
-        append_parallel(scene.triangle_colors, world, mesh.colors, order.size(), colors, white());
-        append_parallel(scene.triangle_uv1, world, mesh.uv1, order.size(), uses_uv1, format::TriangleUvSet1{});
-        scene.triangle_positions.insert(scene.triangle_positions.end(), mesh.positions.begin(), mesh.positions.end());
-        scene.triangle_attributes.insert(scene.triangle_attributes.end(), mesh.attributes.begin(), mesh.attributes.end());
+        append_parallel(scene.triangle_tangents, world, mesh.tangents, order, tangents, format::TriangleTangents{});
+        append_parallel(scene.triangle_colors, world, mesh.colors, order, colors, white());
+        append_parallel(scene.triangle_uv1, world, mesh.uv1, order, uses_uv1, format::TriangleUvSet1{});
+        append_gathered(scene.triangle_positions, mesh.positions, order);
+        append_gathered(scene.triangle_attributes, mesh.attributes, order);
         mesh = TriangleArrays{};
     }
 }
