@@ -12,6 +12,7 @@
 #include <iterator>
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -23,7 +24,7 @@ namespace {
 
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'C', 'H', '1'};
 constexpr const char* kKindNames[] = {"world-tree", "blas-tree", "texture-image", "texture-mips", "env-image",
-                                      "env-tables", "tree-layouts"};
+                                      "env-tables", "tree-layouts", "mesh-triangles"};
 static_assert(std::size(kKindNames) == static_cast<size_t>(CacheKind::Count));
 /// Temporary files older than this belong to a compile that was killed: evict() removes them.
 constexpr auto kStaleTemporary = std::chrono::hours(1);
@@ -48,14 +49,24 @@ std::string version_folder() {
     return name;
 }
 
-/// The compiler's build id: a hash of the running executable's bytes, so any rebuild (a changed
-/// builder, importer or filter) gets fresh keys even when KILN_VERSION stays the same.
+/// The compiler's build id: the running executable's file identity (device, inode, size,
+/// modification and status-change times in ns), so any rebuild (a changed builder, importer or
+/// filter) gets fresh keys even when KILN_VERSION stays the same. ccache checks its compiler the
+/// same way by default (compiler_check=mtime); reading and hashing the 3 MB executable instead
+/// cost 3-10 ms of every compile. Safe because a rebuilt or replaced executable always differs in
+/// one field: the linker writes a new file (new inode or new times), and writing a file in place
+/// sets its ctime, which no tool can set back. A copy elsewhere only misses (a new inode).
 uint64_t build_id() {
     static const uint64_t id = [] {
-        std::vector<uint8_t> exe;
-        const std::string fallback = std::string(KILN_VERSION) + " " + __DATE__ + " " + __TIME__;
-        return !read_whole_file("/proc/self/exe", exe) || exe.empty() ? format::xxhash64(fallback.data(), fallback.size())
-                                                                      : format::xxhash64(exe.data(), exe.size());
+        const std::string version = std::string(KILN_VERSION) + " " + __DATE__ + " " + __TIME__;
+        const uint64_t seed = format::xxhash64(version.data(), version.size());
+        struct stat st {};
+        if (::stat("/proc/self/exe", &st) != 0) return seed;
+        const int64_t fields[] = {static_cast<int64_t>(st.st_dev),          static_cast<int64_t>(st.st_ino),
+                                  static_cast<int64_t>(st.st_size),         static_cast<int64_t>(st.st_mtim.tv_sec),
+                                  static_cast<int64_t>(st.st_mtim.tv_nsec), static_cast<int64_t>(st.st_ctim.tv_sec),
+                                  static_cast<int64_t>(st.st_ctim.tv_nsec)};
+        return format::xxhash64(fields, sizeof(fields), seed);
     }();
     return id;
 }
@@ -91,29 +102,35 @@ size_t read_some(int fd, void* out, size_t size) {
     return done;
 }
 
-/// An entry file as read: its header, its payload (read straight into the caller's vector, no
-/// second copy of a large entry) and its size on disk.
+/// An entry file as opened: its header (copied out of the mapping) and its size on disk.
 struct EntryFile {
     EntryHeader header{};
     uint64_t file_size = 0;
     size_t header_bytes = 0; ///< < sizeof(EntryHeader): the file is shorter than a header
 };
 
-/// Opens `path` (false: no entry, a miss) and reads its header and, when the header's payload
-/// size matches the file's, the payload into `payload`.
-bool read_entry(const std::string& path, EntryFile& entry, std::vector<uint8_t>& payload) {
+/// Opens `path` (false: no entry, a miss), maps the whole file read-only into `mapping` (its pages
+/// read in one go, MAP_POPULATE) and copies out its header. A file shorter than a header is not
+/// mapped; a failed mapping reads as an empty file (reported as truncated).
+bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t& mapping_size) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return false;
     struct stat st {};
     const bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
     if (ok) {
         entry.file_size = static_cast<uint64_t>(st.st_size);
-        entry.header_bytes = read_some(fd, &entry.header, sizeof(EntryHeader));
-        payload.clear();
-        if (entry.header_bytes == sizeof(EntryHeader) &&
-            entry.header.payload_size == entry.file_size - sizeof(EntryHeader)) {
-            payload.resize(static_cast<size_t>(entry.header.payload_size));
-            payload.resize(read_some(fd, payload.data(), payload.size())); // shorter: reported as truncated
+        if (entry.file_size < sizeof(EntryHeader)) {
+            entry.header_bytes = read_some(fd, &entry.header, sizeof(EntryHeader));
+        } else {
+            void* m = ::mmap(nullptr, static_cast<size_t>(entry.file_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+            if (m == MAP_FAILED) {
+                entry.file_size = 0;
+            } else {
+                mapping = m;
+                mapping_size = static_cast<size_t>(entry.file_size);
+                std::memcpy(&entry.header, m, sizeof(EntryHeader));
+                entry.header_bytes = sizeof(EntryHeader);
+            }
         }
     }
     ::close(fd);
@@ -254,10 +271,28 @@ void CompileCache::bad_entry(CacheKind kind, const CacheKey& key, const std::str
     warnings_.push_back("compile cache entry " + path + " is " + why + "; removed and rebuilt");
 }
 
+void CachedPayload::reset() {
+    if (map_ != nullptr) ::munmap(map_, map_size_);
+    map_ = nullptr;
+    map_size_ = 0;
+    bytes_ = {};
+}
+
 bool CompileCache::load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload) {
+    CachedPayload mapped;
+    const bool hit = load(kind, key, mapped);
+    payload.assign(mapped.bytes().begin(), mapped.bytes().end());
+    return hit;
+}
+
+bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payload) {
     const std::string path = entry_path(kind, key);
     EntryFile entry;
-    const bool found = read_entry(path, entry, payload);
+    payload.reset();
+    const bool found = map_entry(path, entry, payload.map_, payload.map_size_);
+    if (payload.map_ != nullptr)
+        payload.bytes_ = {static_cast<const uint8_t*>(payload.map_) + sizeof(EntryHeader),
+                          payload.map_size_ - sizeof(EntryHeader)};
     {
         std::lock_guard lock(mutex_);
         ++stats_.kinds[static_cast<size_t>(kind)].misses; // undone below on a hit
@@ -272,14 +307,14 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, std::vector<uint8_t
     } else if (h.format_version != kCacheFormatVersion || h.kind != static_cast<uint32_t>(kind) || h.key_lo != key.lo ||
                h.key_hi != key.hi) {
         why = "another entry's (its header names another key, kind or version)";
-    } else if (h.payload_size != entry.file_size - sizeof(EntryHeader) || payload.size() != h.payload_size) {
+    } else if (h.payload_size != entry.file_size - sizeof(EntryHeader) || payload.bytes().size() != h.payload_size) {
         why = "truncated (" + std::to_string(entry.file_size - sizeof(EntryHeader)) + " of " +
               std::to_string(h.payload_size) + " payload bytes)";
-    } else if (format::xxhash64(payload.data(), payload.size()) != h.payload_hash) {
+    } else if (format::xxhash64(payload.bytes().data(), payload.bytes().size()) != h.payload_hash) {
         why = "corrupt (its payload checksum does not match)";
     }
     if (!why.empty()) {
-        payload.clear();
+        payload.reset();
         bad_entry(kind, key, why);
         return false;
     }

@@ -41,11 +41,12 @@ enum class CacheKind : uint32_t {
     EnvironmentImage = 4,  ///< an HDR file decoded to RGB float texels
     EnvironmentTables = 5, ///< an environment's mip chain and sampling CDFs (BakedEnvironment)
     TreeLayouts = 6,       ///< a tree's TraceBvhNodes and WideBvhNodes (TreeLayouts)
-    Count = 7,
+    MeshTriangles = 7,     ///< a unique mesh's object-space triangle rows (TriangleArrays)
+    Count = 8,
 };
 
 /// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables",
-/// "tree-layouts".
+/// "tree-layouts", "mesh-triangles".
 const char* cache_kind_name(CacheKind kind);
 
 /// The folder used when `--cache` is not given: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else
@@ -114,6 +115,15 @@ class PayloadReader {
         a.resize(static_cast<size_t>(n));
         return take(a.data(), static_cast<size_t>(n) * sizeof(T));
     }
+    /// A byte array as array() reads it, but as a view into the payload (no copy): valid while
+    /// the payload is.
+    bool bytes_view(std::span<const uint8_t>& a) {
+        uint64_t n = 0;
+        if (!value(n) || n > bytes_.size() - offset_) return false;
+        a = bytes_.subspan(offset_, static_cast<size_t>(n));
+        offset_ += static_cast<size_t>(n);
+        return true;
+    }
     /// The whole payload was read.
     bool done() const { return offset_ == bytes_.size(); }
 
@@ -121,6 +131,28 @@ class PayloadReader {
     bool take(void* out, size_t size);
     std::span<const uint8_t> bytes_;
     size_t offset_ = 0;
+};
+
+/// A loaded entry's payload: the entry file mapped read-only, so a large entry is neither copied
+/// into a buffer nor zero-filled first (PayloadReader copies each array out once). Entries are
+/// never written in place (CompileCache::store renames a whole new file over the old one, evict
+/// unlinks), so the mapped bytes cannot change or shrink under a compile.
+class CachedPayload {
+  public:
+    CachedPayload() = default;
+    ~CachedPayload() { reset(); }
+    CachedPayload(const CachedPayload&) = delete;
+    CachedPayload& operator=(const CachedPayload&) = delete;
+    std::span<const uint8_t> bytes() const { return bytes_; }
+    operator std::span<const uint8_t>() const { return bytes_; }
+    /// Unmaps the file; bytes() is empty afterwards.
+    void reset();
+
+  private:
+    friend class CompileCache;
+    void* map_ = nullptr;
+    size_t map_size_ = 0;
+    std::span<const uint8_t> bytes_;
 };
 
 /// Per kind: what one compile did with the cache.
@@ -148,6 +180,8 @@ class CompileCache {
 
     /// The payload stored under `key`, after checking the entry's header and payload hash. A
     /// missing entry is a miss; a bad one is removed, counted as rebuilt and warned about.
+    bool load(CacheKind kind, const CacheKey& key, CachedPayload& payload);
+    /// load into a vector (a copy of the mapped payload).
     bool load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload);
 
     /// The caller found a payload that passed the checks but did not parse: removed and warned

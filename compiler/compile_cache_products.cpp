@@ -1,6 +1,7 @@
 #include "compiler/compile_cache_products.h"
 
 #include "compiler/image_decode.h"
+#include "compiler/instancing.h"
 #include "compiler/texture_mips.h"
 
 #include <cstring>
@@ -45,7 +46,7 @@ bool parse_tree(std::span<const uint8_t> payload, BvhBuildResult& t) {
 
 /// The cached tree under `key`, or false (a payload of the wrong shape is rejected).
 bool load_tree(CompileCache& cache, CacheKind kind, const CacheKey& key, BvhBuildResult& out) {
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     if (!cache.load(kind, key, payload)) return false;
     if (parse_tree(payload, out)) return true;
     out = BvhBuildResult{};
@@ -88,7 +89,7 @@ TreeLayouts one_tree_layouts(CompileCache& cache, const BvhBuildResult& tree, co
     k.value(config.collapse).value(config.traversal_cost).value(config.intersection_cost).value(wide);
     k.array(std::span<const format::BvhNode>(tree.nodes));
     const CacheKey key = k.key();
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     TreeLayouts out;
     if (cache.load(CacheKind::TreeLayouts, key, payload)) {
         if (parse_layouts(payload, out)) return out;
@@ -147,6 +148,51 @@ Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const 
     return Status::success();
 }
 
+namespace {
+
+/// An optional row array holds no rows or one per triangle.
+template <class T> bool optional_rows(const std::vector<T>& rows, size_t triangles) {
+    return rows.empty() || rows.size() == triangles;
+}
+
+bool parse_mesh_triangles(std::span<const uint8_t> payload, TriangleArrays& t, uint32_t& dropped) {
+    PayloadReader r(payload);
+    return r.value(dropped) && r.array(t.positions) && r.array(t.attributes) && r.array(t.tangents) &&
+           r.array(t.colors) && r.array(t.uv1) && r.done() && t.attributes.size() == t.positions.size() &&
+           optional_rows(t.tangents, t.positions.size()) && optional_rows(t.colors, t.positions.size()) &&
+           optional_rows(t.uv1, t.positions.size());
+}
+
+} // namespace
+
+Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& source, uint64_t source_hash,
+                                     TriangleArrays& out, uint32_t& dropped) {
+    if (cache == nullptr) {
+        dropped = object_space_triangles(source, out);
+        return Status::success();
+    }
+    CacheKeyBuilder k(CacheKind::MeshTriangles);
+    k.value(source_hash).value(uint64_t{source.parts.size()});
+    for (const MeshPartIR& part : source.parts) k.value(part.material);
+    const CacheKey key = k.key();
+    CachedPayload payload;
+    if (cache->load(CacheKind::MeshTriangles, key, payload)) {
+        if (parse_mesh_triangles(payload, out, dropped)) return Status::success();
+        out = TriangleArrays{};
+        cache->reject(CacheKind::MeshTriangles, key, "not mesh triangles of the expected layout");
+    }
+    dropped = object_space_triangles(source, out);
+    PayloadWriter w;
+    w.value(dropped);
+    w.array(out.positions);
+    w.array(out.attributes);
+    w.array(out.tangents);
+    w.array(out.colors);
+    w.array(out.uv1);
+    cache->store(CacheKind::MeshTriangles, key, w.bytes());
+    return Status::success();
+}
+
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
                            const std::string& where, DecodedImage& out) {
     if (cache == nullptr) return decode_image(encoded, name_hint, where, out);
@@ -154,7 +200,7 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
     k.value(uint64_t{kMaxTextureTexels}).value(image_decoder_id());
     k.array(encoded);
     const CacheKey key = k.key();
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     if (cache->load(CacheKind::TextureImage, key, payload)) {
         PayloadReader r(payload);
         if (r.value(out.width) && r.value(out.height) && r.array(out.rgba) && r.done() &&
@@ -179,17 +225,18 @@ Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uin
     k.value(width).value(height).value(texture_format);
     k.array(rgba8);
     const CacheKey key = k.key();
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     if (cache->load(CacheKind::TextureMips, key, payload)) {
         PayloadReader r(payload);
         format::TextureInfo info{};
         uint64_t total = 0, level1 = 0;
-        std::vector<uint8_t> below;
-        if (r.value(info) && r.value(total) && r.value(level1) && r.array(below) && r.done() &&
+        std::span<const uint8_t> below;
+        if (r.value(info) && r.value(total) && r.value(level1) && r.bytes_view(below) && r.done() &&
             level1 >= rgba8.size() && level1 + below.size() == total) {
             out.info = info;
-            out.pixels.assign(level1, 0); // level 0 and its alignment padding
-            std::copy(rgba8.begin(), rgba8.end(), out.pixels.begin());
+            out.pixels.reserve(total);
+            out.pixels.assign(rgba8.begin(), rgba8.end());
+            out.pixels.resize(level1, 0); // level 0's alignment padding
             out.pixels.insert(out.pixels.end(), below.begin(), below.end());
             return Status::success();
         }
@@ -216,7 +263,7 @@ Status cached_environment_image(CompileCache* cache, const std::string& path, En
     k.text(path);
     k.array(std::span<const uint8_t>(file));
     const CacheKey key = k.key();
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     std::vector<std::string> own;
     if (cache->load(CacheKind::EnvironmentImage, key, payload)) {
         PayloadReader r(payload);
@@ -255,7 +302,7 @@ Status cached_bake_environment(CompileCache* cache, const EnvironmentIR& env, Ba
     k.value(env.width).value(env.height).value(env.intensity).value(env.world_from_env).value(env.scene_default);
     k.array(std::span<const float>(env.texels));
     const CacheKey key = k.key();
-    std::vector<uint8_t> payload;
+    CachedPayload payload;
     if (cache->load(CacheKind::EnvironmentTables, key, payload)) {
         PayloadReader r(payload);
         if (r.value(out.map) && r.array(out.bytes) && r.done()) return Status::success();

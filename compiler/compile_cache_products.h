@@ -41,6 +41,13 @@ Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, con
                            const WideBvhConfig& config, bool wide, std::vector<TreeLayouts>& out);
 inline constexpr size_t kCachedLayoutMinNodes = 4096;
 
+/// object_space_triangles (compiler/instancing.h) of a mesh placed more than once, keyed on its
+/// parsed arrays' content hash `source_hash` (mesh_source_hash) and each part's material; the
+/// entry holds the rows and the dropped count. Skips append_mesh's copy (normals computed,
+/// degenerate triangles dropped) of every instanced mesh on a warm compile.
+Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& source, uint64_t source_hash,
+                                     TriangleArrays& out, uint32_t& dropped);
+
 /// decode_image keyed on the encoded bytes (and the texel limit).
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
                            const std::string& where, DecodedImage& out);

@@ -1,5 +1,6 @@
 #include "compiler/instancing.h"
 
+#include "compiler/compile_cache_products.h"
 #include "compiler/transform.h"
 #include "format/checksum.h"
 
@@ -83,16 +84,12 @@ AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
     return total;
 }
 
-/// The object-space triangles of `source` (identity placement), and how many were degenerate.
-MeshIR build_mesh(const MeshSourceIR& source, uint32_t& dropped) {
-    MeshIR mesh;
+/// The object-space triangles of `source` (identity placement, through the compile cache), and
+/// how many were degenerate.
+Status build_mesh(CompileCache* cache, const MeshSourceIR& source, MeshIR& mesh, uint32_t& dropped) {
     mesh.name = source.name;
     mesh.hash = mesh_source_hash(source);
-    MeshScratch scratch;
-    dropped = 0;
-    for (const MeshPartIR& part : source.parts)
-        dropped += append_mesh(part.data, glm::mat4(1.0f), part.material, scratch, mesh_triangles(mesh.triangles)).dropped;
-    return mesh;
+    return cached_object_space_triangles(cache, source, mesh.hash, mesh.triangles, dropped);
 }
 
 void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
@@ -162,6 +159,14 @@ uint64_t mesh_source_hash(const MeshSourceIR& source) {
         h = format::xxhash64(flags, sizeof(flags), h);
     }
     return h;
+}
+
+uint32_t object_space_triangles(const MeshSourceIR& source, TriangleArrays& out) {
+    MeshScratch scratch;
+    uint32_t dropped = 0;
+    for (const MeshPartIR& part : source.parts)
+        dropped += append_mesh(part.data, glm::mat4(1.0f), part.material, scratch, mesh_triangles(out)).dropped;
+    return dropped;
 }
 
 uint32_t find_mesh_source(const SceneIR& scene, const std::string& key) {
@@ -310,7 +315,8 @@ Status resolve_instancing(SceneIR& scene) {
         if (g.placements.size() < 2) continue;
         const MeshSourceIR& mesh_source = scene.mesh_sources[g.mesh_source];
         uint32_t dropped = 0;
-        MeshIR mesh = build_mesh(mesh_source, dropped);
+        MeshIR mesh;
+        KILN_TRY(build_mesh(scene.cache, mesh_source, mesh, dropped));
         const uint32_t triangles = static_cast<uint32_t>(mesh.triangles.positions.size());
         const uint32_t blas = static_cast<uint32_t>(scene.meshes.size());
         float lo[3], hi[3];

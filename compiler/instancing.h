@@ -58,4 +58,9 @@ Status resolve_instancing(SceneIR& scene);
 /// Content hash (xxHash64) of a parsed mesh's arrays, materials excluded.
 uint64_t mesh_source_hash(const MeshSourceIR& source);
 
+/// The object-space triangle rows of `source` (append_mesh over its parts at the identity, each
+/// part's material where its triangles name none) into `out`; returns the degenerate triangles
+/// dropped. What a Blas holds before its tree orders it.
+uint32_t object_space_triangles(const MeshSourceIR& source, TriangleArrays& out);
+
 } // namespace kiln::compiler

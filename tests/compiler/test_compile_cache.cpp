@@ -218,6 +218,7 @@ struct SceneEdit {
     float red = 0.85f;
     float tetra_x = -3.0f;
     std::string quad = kSource + "/scenes/instancing/quad.obj";
+    std::string quad_material = "light";
 };
 
 std::string scene_text(const SceneEdit& e) {
@@ -231,8 +232,8 @@ std::string scene_text(const SceneEdit& e) {
  "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "cache_scene",
             "EYE": [)" + std::to_string(e.eye_x) + R"(, 5, 11], "LOOKAT": [0, 3.5, 0], "UP": [0, 1, 0]},
  "Objects": [
-  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": "light", "TRANS": [-2, 9.9, 0], "ROTAT": [0, 0, 0], "SCALE": [2.5, 1, 2.5]},
-  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": "light", "TRANS": [2.5, 9.9, -1], "ROTAT": [0, 30, 0], "SCALE": [2, 1, 3]},
+  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": ")" + e.quad_material + R"(", "TRANS": [-2, 9.9, 0], "ROTAT": [0, 0, 0], "SCALE": [2.5, 1, 2.5]},
+  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": ")" + e.quad_material + R"(", "TRANS": [2.5, 9.9, -1], "ROTAT": [0, 30, 0], "SCALE": [2, 1, 3]},
   {"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [12, 0.01, 12]},
   {"TYPE": "sphere", "MATERIAL": "red", "TRANS": [3, 1, 3], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
   {"TYPE": "mesh", "FILE": ")" + tetra + R"(", "MATERIAL": "white", "TRANS": [)" + std::to_string(e.tetra_x) + R"(, 0.01, 1], "ROTAT": [0, 20, 0], "SCALE": [2, 2, 2]},
@@ -363,6 +364,56 @@ TEST(CompileWithCache, CorruptedEntryWarnsRebuildsAndGivesTheSameFile) {
     const CompileReport again = compile(dir, scene, "c.kiln", cache.string());
     EXPECT_EQ(again.cache.total().misses, 0u);
     EXPECT_TRUE(again.warnings.empty());
+}
+
+TEST(CompileWithCache, WarmCompileReusesEachInstancedMeshsTriangles) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    const CompileReport cold = compile(dir, scene_text({}), "a.kiln", cache);
+    EXPECT_EQ(counts(cold, CacheKind::MeshTriangles).stored, 2u); // the quad and the tetrahedron
+    SceneEdit camera;
+    camera.eye_x = 1.0f;
+    const CompileReport warm = compile(dir, scene_text(camera), "b.kiln", cache);
+    EXPECT_EQ(counts(warm, CacheKind::MeshTriangles).hits, 2u);
+    EXPECT_EQ(counts(warm, CacheKind::MeshTriangles).misses, 0u);
+}
+
+TEST(CompileWithCache, MeshTrianglesKeyHoldsThePartMaterial) {
+    // The rows carry each triangle's material: the same OBJ read with another MATERIAL must not
+    // reuse the rows of the first (the file would name the old material).
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    ReproducibleScope reproducible;
+    compile(dir, scene_text({}), "a.kiln", cache);
+    SceneEdit white;
+    white.quad_material = "white";
+    const CompileReport r = compile(dir, scene_text(white), "b.kiln", cache);
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).misses, 1u);
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 1u);
+    compile(dir, scene_text(white), "none.kiln", "");
+    EXPECT_EQ(read_bytes(dir.path() / "b.kiln"), read_bytes(dir.path() / "none.kiln"));
+}
+
+TEST(CompileWithCache, CorruptedMeshTrianglesAreRebuiltToTheSameFile) {
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    const std::string scene = scene_text({});
+    compile(dir, scene, "a.kiln", cache.string());
+    std::vector<fs::path> entries;
+    for (const auto& e : fs::directory_iterator(cache / "v1" / "mesh-triangles")) entries.push_back(e.path());
+    ASSERT_EQ(entries.size(), 2u);
+    fs::resize_file(entries[0], 20); // shorter than an entry header
+    {
+        std::fstream f(entries[1], std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(static_cast<std::streamoff>(fs::file_size(entries[1]) / 2));
+        f.put('\x55');
+    }
+    const CompileReport r = compile(dir, scene, "b.kiln", cache.string());
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).rebuilt, 2u);
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).stored, 2u);
+    ASSERT_EQ(r.warnings.size(), 2u);
+    for (const std::string& w : r.warnings) EXPECT_NE(w.find("removed and rebuilt"), std::string::npos) << w;
+    EXPECT_EQ(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
 }
 
 TEST(CompileWithCache, UnusableCacheWarnsAndCompiles) {
