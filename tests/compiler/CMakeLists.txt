@@ -38,3 +38,6 @@ kiln_add_test(test_compile_instancing
 kiln_add_test(test_compile_cache
     SOURCES test_compile_cache.cpp
     LIBS kiln_compiler)
+# kiln-compile's operator new (large blocks as huge-page mappings), linked in as in the executable.
+kiln_add_test(test_huge_page_heap
+    SOURCES test_huge_page_heap.cpp ${PROJECT_SOURCE_DIR}/compiler/huge_page_heap.cpp)
