@@ -199,8 +199,12 @@ CacheKeyBuilder& CacheKeyBuilder::text(std::string_view s) {
 }
 
 CacheKeyBuilder& CacheKeyBuilder::bytes(const void* data, size_t size) {
-    value(uint64_t{size});
-    return value(format::xxhash64(data, size));
+    return hashed_bytes(size, format::xxhash64(data, size));
+}
+
+CacheKeyBuilder& CacheKeyBuilder::hashed_bytes(uint64_t size, uint64_t hash) {
+    value(size);
+    return value(hash);
 }
 
 CacheKey CacheKeyBuilder::key() const {

@@ -73,6 +73,8 @@ class CacheKeyBuilder {
     CacheKeyBuilder& text(std::string_view s);
     /// Appends the size and the xxHash64 of `size` bytes (file contents, geometry arrays).
     CacheKeyBuilder& bytes(const void* data, size_t size);
+    /// What bytes() appends, for `size` bytes whose xxHash64 (seed 0) the caller already has.
+    CacheKeyBuilder& hashed_bytes(uint64_t size, uint64_t hash);
     template <class T> CacheKeyBuilder& array(std::span<const T> a) { return bytes(a.data(), a.size_bytes()); }
     CacheKey key() const;
 

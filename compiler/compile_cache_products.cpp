@@ -218,12 +218,12 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
     return Status::success();
 }
 
-Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint32_t width, uint32_t height,
-                        format::TextureFormat texture_format, TextureIR& out) {
+Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint64_t rgba8_hash, uint32_t width,
+                        uint32_t height, format::TextureFormat texture_format, TextureIR& out) {
     if (cache == nullptr) return build_mip_chain(rgba8, width, height, texture_format, out);
     CacheKeyBuilder k(CacheKind::TextureMips);
     k.value(width).value(height).value(texture_format);
-    k.array(rgba8);
+    k.hashed_bytes(rgba8.size(), rgba8_hash); // the same key as k.array(rgba8)
     const CacheKey key = k.key();
     CachedPayload payload;
     if (cache->load(CacheKind::TextureMips, key, payload)) {

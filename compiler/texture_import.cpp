@@ -11,7 +11,9 @@ namespace kiln::compiler {
 Status add_texture(const DecodedImage& image, const TextureRequest& request, SceneIR& scene, uint32_t& index) {
     const uint32_t key[5] = {image.width, image.height, static_cast<uint32_t>(request.format),
                              static_cast<uint32_t>(request.wrap_s), static_cast<uint32_t>(request.wrap_t)};
-    const uint64_t hash = format::xxhash64(image.rgba.data(), image.rgba.size(), format::xxhash64(key, sizeof(key)));
+    // One pass over the pixels serves the dedupe below and the mip chain's cache key.
+    const uint64_t pixels_hash = format::xxhash64(image.rgba.data(), image.rgba.size());
+    const uint64_t hash = format::xxhash64(&pixels_hash, sizeof(pixels_hash), format::xxhash64(key, sizeof(key)));
     const uint32_t flags = request.transformed ? format::kTextureTransformed : 0u;
     for (size_t i = 0; i < scene.textures.size(); ++i) {
         const TextureIR& t = scene.textures[i];
@@ -27,7 +29,8 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
     t.name = request.name;
     t.source_file = request.source_file;
     t.hash = hash;
-    if (const Status s = cached_mip_chain(scene.cache, image.rgba, image.width, image.height, request.format, t);
+    if (const Status s =
+            cached_mip_chain(scene.cache, image.rgba, pixels_hash, image.width, image.height, request.format, t);
         !s.ok())
         return Status::error(request.name + ": " + s.message());
     t.info.wrap_s = key[3];
