@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <iterator>
 
@@ -24,7 +25,7 @@ namespace {
 
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'C', 'H', '1'};
 constexpr const char* kKindNames[] = {"world-tree", "blas-tree", "texture-image", "texture-mips", "env-image",
-                                      "env-tables", "tree-layouts", "mesh-triangles"};
+                                      "env-tables", "tree-layouts", "mesh-triangles", "mesh-file"};
 static_assert(std::size(kKindNames) == static_cast<size_t>(CacheKind::Count));
 /// Temporary files older than this belong to a compile that was killed: evict() removes them.
 constexpr auto kStaleTemporary = std::chrono::hours(1);
@@ -122,12 +123,13 @@ bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t
         if (entry.file_size < sizeof(EntryHeader)) {
             entry.header_bytes = read_some(fd, &entry.header, sizeof(EntryHeader));
         } else {
-            void* m = ::mmap(nullptr, static_cast<size_t>(entry.file_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+            const auto size = static_cast<size_t>(entry.file_size);
+            void* m = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
             if (m == MAP_FAILED) {
                 entry.file_size = 0;
             } else {
                 mapping = m;
-                mapping_size = static_cast<size_t>(entry.file_size);
+                mapping_size = size;
                 std::memcpy(&entry.header, m, sizeof(EntryHeader));
                 entry.header_bytes = sizeof(EntryHeader);
             }
@@ -144,6 +146,24 @@ int64_t mtime_of(const fs::directory_entry& e) {
 }
 
 } // namespace
+
+bool stable_file_identity(const std::string& path, FileIdentity& out) {
+    struct stat st {};
+    struct timespec now {};
+    if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || ::clock_gettime(CLOCK_REALTIME, &now) != 0)
+        return false;
+    const auto ns = [](const struct timespec& t) { return int64_t{t.tv_sec} * 1000000000 + t.tv_nsec; };
+    const int64_t newest = std::max(ns(st.st_mtim), ns(st.st_ctim));
+    if (ns(now) - newest < kStableFileNanoseconds) return false;
+    out.device = static_cast<int64_t>(st.st_dev);
+    out.inode = static_cast<int64_t>(st.st_ino);
+    out.size = static_cast<int64_t>(st.st_size);
+    out.mtime_sec = st.st_mtim.tv_sec;
+    out.mtime_nsec = st.st_mtim.tv_nsec;
+    out.ctime_sec = st.st_ctim.tv_sec;
+    out.ctime_nsec = st.st_ctim.tv_nsec;
+    return true;
+}
 
 bool read_whole_file(const std::string& path, std::vector<uint8_t>& out) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);

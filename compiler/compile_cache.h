@@ -42,11 +42,12 @@ enum class CacheKind : uint32_t {
     EnvironmentTables = 5, ///< an environment's mip chain and sampling CDFs (BakedEnvironment)
     TreeLayouts = 6,       ///< a tree's TraceBvhNodes and WideBvhNodes (TreeLayouts)
     MeshTriangles = 7,     ///< a unique mesh's object-space triangle rows (TriangleArrays)
-    Count = 8,
+    MeshFile = 8,          ///< a PLY file parsed (MeshData), keyed on the file's stable identity
+    Count = 9,
 };
 
 /// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables",
-/// "tree-layouts", "mesh-triangles".
+/// "tree-layouts", "mesh-triangles", "mesh-file".
 const char* cache_kind_name(CacheKind kind);
 
 /// The folder used when `--cache` is not given: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else
@@ -227,6 +228,24 @@ struct CacheInfo {
     uint64_t other_versions = 0; ///< folders of other cache format versions (not counted above)
     int64_t oldest_unix = 0, newest_unix = 0; ///< entry mtimes (0 without entries)
 };
+
+/// What stands for a file's bytes in a key when reading them is the cost to avoid (a mesh file's
+/// parse): its device, inode, size, and modification and status-change times in ns.
+struct FileIdentity {
+    int64_t device = 0, inode = 0, size = 0, mtime_sec = 0, mtime_nsec = 0, ctime_sec = 0, ctime_nsec = 0;
+};
+
+/// How long ago a file must have last changed before stable_file_identity vouches for it.
+inline constexpr int64_t kStableFileNanoseconds = 2'000'000'000;
+
+/// The identity of the regular file at `path`, or false when it cannot be stat'ed or its
+/// modification or status-change time is less than kStableFileNanoseconds before now. ccache's
+/// direct mode keys source files the same way and refuses files that are too new for the same
+/// reason. Safe: any later write to the file sets its status-change time (which no tool can set
+/// back) to the time of that write, after this stat, so it can never again equal the identity
+/// taken here, which is at least 2 s older; a new file at the same path, even on a reused inode,
+/// gets its creation time. (A system clock set back by more than that could break this.)
+bool stable_file_identity(const std::string& path, FileIdentity& out);
 
 /// Reads the whole regular file at `path` into `out` (one read loop, no per-character stream):
 /// false when it cannot be opened or read.

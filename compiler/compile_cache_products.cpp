@@ -2,8 +2,10 @@
 
 #include "compiler/image_decode.h"
 #include "compiler/instancing.h"
+#include "compiler/mesh_builder.h"
 #include "compiler/texture_mips.h"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 
@@ -190,6 +192,45 @@ Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& so
     w.array(out.colors);
     w.array(out.uv1);
     cache->store(CacheKind::MeshTriangles, key, w.bytes());
+    return Status::success();
+}
+
+namespace {
+
+/// The parsed arrays read back: indices whole triangles naming existing vertices, normals and uvs
+/// one per vertex or none (what parse_ply guarantees; checked again, an entry is file input).
+bool parse_ply_entry(std::span<const uint8_t> payload, MeshData& md, uint32_t& small_polygons) {
+    PayloadReader r(payload);
+    if (!(r.value(small_polygons) && r.array(md.positions) && r.array(md.normals) && r.array(md.uvs) &&
+          r.array(md.indices) && r.done()))
+        return false;
+    const size_t vertices = md.positions.size();
+    return md.indices.size() % 3 == 0 && optional_rows(md.normals, vertices) && optional_rows(md.uvs, vertices) &&
+           std::all_of(md.indices.begin(), md.indices.end(), [&](uint32_t i) { return i < vertices; });
+}
+
+} // namespace
+
+Status cached_parse_ply(CompileCache* cache, const std::string& path, MeshData& out, uint32_t& small_polygons) {
+    FileIdentity identity;
+    if (cache == nullptr || !stable_file_identity(path, identity)) return parse_ply(path, out, small_polygons);
+    CacheKeyBuilder k(CacheKind::MeshFile);
+    k.text(path).value(identity);
+    const CacheKey key = k.key();
+    CachedPayload payload;
+    if (cache->load(CacheKind::MeshFile, key, payload)) {
+        if (parse_ply_entry(payload, out, small_polygons)) return Status::success();
+        out = MeshData{};
+        cache->reject(CacheKind::MeshFile, key, "not a parsed PLY mesh of the expected layout");
+    }
+    KILN_TRY(parse_ply(path, out, small_polygons));
+    PayloadWriter w;
+    w.value(small_polygons);
+    w.array(out.positions);
+    w.array(out.normals);
+    w.array(out.uvs);
+    w.array(out.indices);
+    cache->store(CacheKind::MeshFile, key, w.bytes());
     return Status::success();
 }
 

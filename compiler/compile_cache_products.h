@@ -48,6 +48,13 @@ inline constexpr size_t kCachedLayoutMinNodes = 4096;
 Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& source, uint64_t source_hash,
                                      TriangleArrays& out, uint32_t& dropped);
 
+/// parse_ply (compiler/mesh_builder.h) keyed on the file's path and stable identity
+/// (stable_file_identity: device, inode, size, modification and status-change times) instead of
+/// its bytes, so a hit reads neither the file nor parses it. A file changed within the last
+/// kStableFileNanoseconds is parsed and not stored. The entry holds the parsed arrays and the
+/// skipped-face count (its warning is given again on a hit).
+Status cached_parse_ply(CompileCache* cache, const std::string& path, MeshData& out, uint32_t& small_polygons);
+
 /// decode_image keyed on the encoded bytes (and the texel limit).
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
                            const std::string& where, DecodedImage& out);

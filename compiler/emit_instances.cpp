@@ -14,7 +14,8 @@ namespace {
 
 /// Appends part[order[i]] for each i to `all` (`order` may repeat indices: SBVH copies): the
 /// mesh's rows in leaf order, gathered straight into the scene's array (no reordered copy first).
-template <class T> void append_gathered(std::vector<T>& all, const std::vector<T>& part, const std::vector<uint32_t>& order) {
+template <class T>
+void append_gathered(std::vector<T>& all, const std::vector<T>& part, const std::vector<uint32_t>& order) {
     for (uint32_t t : order) all.push_back(part[t]);
 }
 

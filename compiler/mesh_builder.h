@@ -105,6 +105,11 @@ void place_file_mesh(uint32_t source, const glm::mat4& world_from_object, const 
                      const std::string& object_name, const char* format_name, SceneIR& out,
                      uint32_t material = format::kNone);
 
+/// Reads the PLY file at `path` into `md` (object space, triangulated; indices checked) and counts
+/// the faces of fewer than 3 vertices it skipped: import_ply's parse, which the compile cache
+/// keeps (cached_parse_ply).
+Status parse_ply(const std::string& path, MeshData& md, uint32_t& small_polygons);
+
 /// Format-specific importers behind import_mesh; same contract.
 Status import_gltf(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
                    const std::string& object_name, SceneIR& out, GltfNodes nodes);

@@ -4,6 +4,7 @@
 /// (vertex_indices / vertex_index lists, fan-triangulated) and `element tristrips` (vertex_indices,
 /// -1 restarts a strip, alternate triangles flip winding). Every other element and property is skipped.
 
+#include "compiler/compile_cache_products.h"
 #include "compiler/mesh_builder.h"
 #include "compiler/mesh_import.h"
 
@@ -326,8 +327,7 @@ bool has_role(const PlyElement& el, Role r) {
 
 } // namespace
 
-Status import_ply(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
-                  const std::string& object_name, SceneIR& out) {
+Status parse_ply(const std::string& path, MeshData& md, uint32_t& small_polygons) {
     std::ifstream file(path, std::ios::binary);
     if (!file) return Status::error(path + ": cannot open PLY file");
     std::string data((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
@@ -363,14 +363,14 @@ Status import_ply(const std::string& path, const glm::mat4& world_from_object, u
     if (!mesh.has_normals) mesh.normals.clear();
     if (!mesh.has_uvs) mesh.uvs.clear();
 
-    MeshData md;
+    md = MeshData{};
     md.positions = std::move(mesh.positions);
     md.normals = std::move(mesh.normals);
     md.uvs = std::move(mesh.uvs);
     const int64_t vcount = static_cast<int64_t>(md.positions.size());
     md.indices.reserve(mesh.face_indices.size() + mesh.strip_indices.size() * 3);
 
-    uint32_t small_polygons = 0;
+    small_polygons = 0;
     // Faces: fan-triangulate each polygon (corners up to the -1 separator).
     for (size_t begin = 0; begin < mesh.face_indices.size();) {
         size_t end = begin;
@@ -408,6 +408,14 @@ Status import_ply(const std::string& path, const glm::mat4& world_from_object, u
         md.indices.push_back(static_cast<uint32_t>(b));
         md.indices.push_back(static_cast<uint32_t>(c));
     }
+    return Status::success();
+}
+
+Status import_ply(const std::string& path, const glm::mat4& world_from_object, uint32_t material_override,
+                  const std::string& object_name, SceneIR& out) {
+    MeshData md;
+    uint32_t small_polygons = 0;
+    KILN_TRY(cached_parse_ply(out.cache, path, md, small_polygons));
     if (small_polygons > 0)
         out.warnings.push_back(path + ": skipped " + std::to_string(small_polygons) +
                                " faces with fewer than 3 vertices");

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <fcntl.h>
@@ -414,6 +415,58 @@ TEST(CompileWithCache, CorruptedMeshTrianglesAreRebuiltToTheSameFile) {
     ASSERT_EQ(r.warnings.size(), 2u);
     for (const std::string& w : r.warnings) EXPECT_NE(w.find("removed and rebuilt"), std::string::npos) << w;
     EXPECT_EQ(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
+}
+
+TEST(CompileWithCache, PlyParseIsReusedFromTheFilesIdentity) {
+    TempDir dir;
+    const std::string cache = (dir.path() / "cache").string();
+    const CompileReport cold = compile(dir, scene_text({}), "a.kiln", cache); // tetra.ply: a file of the repository
+    EXPECT_EQ(counts(cold, CacheKind::MeshFile).stored, 1u);
+    const CompileReport warm = compile(dir, scene_text({}), "b.kiln", cache);
+    EXPECT_EQ(counts(warm, CacheKind::MeshFile).hits, 1u);
+    EXPECT_EQ(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
+}
+
+/// A scene placing the PLY file `ply` twice (one Blas) beside a floor.
+std::string ply_scene(const std::string& ply) {
+    return R"({"Materials": {"white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]}},
+ "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "ply", "EYE": [0, 2, 6], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]},
+ "Objects": [{"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, -1, 0], "ROTAT": [0, 0, 0], "SCALE": [5, 0.1, 5]},
+  {"TYPE": "mesh", "FILE": ")" + ply + R"(", "MATERIAL": "white", "TRANS": [-1, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
+  {"TYPE": "mesh", "FILE": ")" + ply + R"(", "MATERIAL": "white", "TRANS": [1, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]}]})";
+}
+
+std::string ply_triangle(const char* third_vertex) {
+    return std::string("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n") +
+           third_vertex + "\n3 0 1 2\n";
+}
+
+TEST(CompileWithCache, PlyFileRewrittenWithItsOldModificationTimeIsParsedAgain) {
+    // What stands for a PLY file's bytes in its key is its stat identity, taken only for a file
+    // that has not changed for 2 s: a rewrite that keeps the size and puts the modification time
+    // back (cp -p, rsync -t) still changes the status-change time, so it is read again.
+    TempDir dir;
+    const fs::path ply = dir.path() / "tri.ply";
+    write_text(ply, ply_triangle("0 1 0"));
+    const std::string cache = (dir.path() / "cache").string();
+    ReproducibleScope reproducible;
+    const CompileReport fresh = compile(dir, ply_scene(ply.string()), "fresh.kiln", cache);
+    EXPECT_EQ(counts(fresh, CacheKind::MeshFile).stored, 0u) << "a file changed within 2 s is not vouched for";
+    EXPECT_EQ(counts(fresh, CacheKind::MeshFile).misses, 0u);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2100));
+    const CompileReport old = compile(dir, ply_scene(ply.string()), "a.kiln", cache);
+    EXPECT_EQ(counts(old, CacheKind::MeshFile).stored, 1u);
+    struct stat before {};
+    ASSERT_EQ(::stat(ply.c_str(), &before), 0);
+    write_text(ply, ply_triangle("0 2 0")); // same size, other geometry
+    const struct timespec times[2] = {before.st_atim, before.st_mtim};
+    ASSERT_EQ(::utimensat(AT_FDCWD, ply.c_str(), times, 0), 0);
+    const CompileReport rewritten = compile(dir, ply_scene(ply.string()), "b.kiln", cache);
+    EXPECT_EQ(counts(rewritten, CacheKind::MeshFile).hits, 0u);
+    compile(dir, ply_scene(ply.string()), "none.kiln", "");
+    EXPECT_EQ(read_bytes(dir.path() / "b.kiln"), read_bytes(dir.path() / "none.kiln"));
+    EXPECT_NE(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "b.kiln"));
 }
 
 TEST(CompileWithCache, UnusableCacheWarnsAndCompiles) {
