@@ -175,7 +175,7 @@ KILN_HD KILN_INLINE BsdfSample rough_dielectric_sample(const format::Material& m
         if (!(wi.z > 0.0f)) return s;
     } else {
         // Snell at the microfacet: sin_t = sin_o / eta; not total internal reflection here (F < 1).
-        const float sin2_t = fmaxf(0.0f, 1.0f - cos_oh * cos_oh) / (r.eta * r.eta);
+        const float sin2_t = maxf(0.0f, 1.0f - cos_oh * cos_oh) / (r.eta * r.eta);
         if (sin2_t >= 1.0f) return s;
         const float cos_t = safe_sqrt(1.0f - sin2_t);
         wi = normalize(r.wo * (-1.0f / r.eta) + h * (cos_oh / r.eta - cos_t));

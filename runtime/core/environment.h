@@ -130,10 +130,10 @@ struct EnvironmentSample {
 KILN_HD KILN_INLINE float environment_pdf(const SceneView& scene, const format::EnvironmentMap& env, Vec3 w) {
     const Vec3 d = environment_from_world(env, w);
     const Vec2 uv = environment_uv(d);
-    const float sin_theta = sqrtf(fmaxf(0.0f, d.x * d.x + d.z * d.z));
+    const float sin_theta = sqrtf(maxf(0.0f, d.x * d.x + d.z * d.z));
     if (!(sin_theta > 0.0f)) return 0.0f;
-    const uint32_t i = static_cast<uint32_t>(fminf(uv.x * static_cast<float>(env.width), static_cast<float>(env.width - 1u)));
-    const uint32_t j = static_cast<uint32_t>(fminf(uv.y * static_cast<float>(env.height), static_cast<float>(env.height - 1u)));
+    const uint32_t i = static_cast<uint32_t>(minf(uv.x * static_cast<float>(env.width), static_cast<float>(env.width - 1u)));
+    const uint32_t j = static_cast<uint32_t>(minf(uv.y * static_cast<float>(env.height), static_cast<float>(env.height - 1u)));
     const float* marginal = environment_floats(scene, env.marginal_offset);
     const float* row = environment_floats(scene, env.conditional_offset) + uint64_t{j} * (env.width + 1u);
     const float p_cell = (marginal[j + 1u] - marginal[j]) * (row[i + 1u] - row[i]);

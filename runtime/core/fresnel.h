@@ -62,7 +62,7 @@ KILN_HD KILN_INLINE Refraction refract_local(Vec3 wi, float eta) {
         cos_i = -cos_i;
         n_sign = -1.0f;
     }
-    const float sin2_i = fmaxf(0.0f, 1.0f - cos_i * cos_i);
+    const float sin2_i = maxf(0.0f, 1.0f - cos_i * cos_i);
     const float sin2_t = sin2_i / (eta * eta);
     Refraction r;
     r.eta = eta;

@@ -157,7 +157,7 @@ KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const forma
             const float dc = length(to_centre);
             const Frame frame = Frame::from_normal(to_centre * (1.0f / dc));
             const float cos_theta = 1.0f - u0 * omc;
-            const float sin2_theta = fmaxf(0.0f, u0 * omc * (2.0f - u0 * omc));
+            const float sin2_theta = maxf(0.0f, u0 * omc * (2.0f - u0 * omc));
             const float sin_theta = sqrtf(sin2_theta);
             const float phi = kTwoPi * u1;
             const Vec3 w = frame.to_world({sin_theta * cosf(phi), sin_theta * sinf(phi), cos_theta});

@@ -49,11 +49,33 @@ KILN_HD KILN_INLINE Vec3 cross(Vec3 a, Vec3 b) {
 KILN_HD KILN_INLINE float length_squared(Vec3 a) { return dot(a, a); }
 KILN_HD KILN_INLINE float length(Vec3 a) { return sqrtf(dot(a, a)); }
 KILN_HD KILN_INLINE Vec3 normalize(Vec3 a) { return a * (1.0f / sqrtf(dot(a, a))); }
-KILN_HD KILN_INLINE Vec3 vmin(Vec3 a, Vec3 b) { return {fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z)}; }
-KILN_HD KILN_INLINE Vec3 vmax(Vec3 a, Vec3 b) { return {fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z)}; }
+
+/// fminf and fmaxf, inline on the host. glibc's are out-of-line calls on x86-64 (GCC may not expand
+/// them while NaNs and signed zeros count), and each call makes its caller spill every live float
+/// register: 700 call sites in the CPU renderer. These return what glibc's x86-64 versions return
+/// (`minss`/`maxss` on ordered operands, so the second operand when they compare equal, -0 and +0
+/// included; the other operand when one is NaN), so CPU images keep their bits; only a signalling
+/// NaN operand, which no arithmetic makes, comes back unquieted. Device code keeps the CUDA
+/// instructions.
+KILN_HD KILN_INLINE float minf(float a, float b) {
+#if defined(__CUDA_ARCH__)
+    return fminf(a, b);
+#else
+    return (a < b || b != b) ? a : b;
+#endif
+}
+KILN_HD KILN_INLINE float maxf(float a, float b) {
+#if defined(__CUDA_ARCH__)
+    return fmaxf(a, b);
+#else
+    return (a > b || b != b) ? a : b;
+#endif
+}
+KILN_HD KILN_INLINE Vec3 vmin(Vec3 a, Vec3 b) { return {minf(a.x, b.x), minf(a.y, b.y), minf(a.z, b.z)}; }
+KILN_HD KILN_INLINE Vec3 vmax(Vec3 a, Vec3 b) { return {maxf(a.x, b.x), maxf(a.y, b.y), maxf(a.z, b.z)}; }
 KILN_HD KILN_INLINE Vec3 vabs(Vec3 a) { return {fabsf(a.x), fabsf(a.y), fabsf(a.z)}; }
-KILN_HD KILN_INLINE float max_component(Vec3 a) { return fmaxf(a.x, fmaxf(a.y, a.z)); }
-KILN_HD KILN_INLINE float min_component(Vec3 a) { return fminf(a.x, fminf(a.y, a.z)); }
+KILN_HD KILN_INLINE float max_component(Vec3 a) { return maxf(a.x, maxf(a.y, a.z)); }
+KILN_HD KILN_INLINE float min_component(Vec3 a) { return minf(a.x, minf(a.y, a.z)); }
 KILN_HD KILN_INLINE int max_dimension(Vec3 a) {
     return (a.x > a.y) ? (a.x > a.z ? 0 : 2) : (a.y > a.z ? 1 : 2);
 }
@@ -61,10 +83,10 @@ KILN_HD KILN_INLINE Vec3 lerp(Vec3 a, Vec3 b, float t) { return a + (b - a) * t;
 KILN_HD KILN_INLINE float luminance(Vec3 c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
 KILN_HD KILN_INLINE bool is_black(Vec3 c) { return c.x == 0.0f && c.y == 0.0f && c.z == 0.0f; }
 KILN_HD KILN_INLINE bool is_finite(Vec3 c) { return isfinite(c.x) && isfinite(c.y) && isfinite(c.z); }
-KILN_HD KILN_INLINE float clampf(float v, float lo, float hi) { return fminf(fmaxf(v, lo), hi); }
+KILN_HD KILN_INLINE float clampf(float v, float lo, float hi) { return minf(maxf(v, lo), hi); }
 KILN_HD KILN_INLINE float saturate(float v) { return clampf(v, 0.0f, 1.0f); }
 KILN_HD KILN_INLINE float sqr(float v) { return v * v; }
-KILN_HD KILN_INLINE float safe_sqrt(float v) { return sqrtf(fmaxf(v, 0.0f)); }
+KILN_HD KILN_INLINE float safe_sqrt(float v) { return sqrtf(maxf(v, 0.0f)); }
 
 /// Reflects v about n (both pointing away from the surface).
 KILN_HD KILN_INLINE Vec3 reflect(Vec3 wo, Vec3 n) { return 2.0f * dot(wo, n) * n - wo; }

@@ -20,7 +20,7 @@ inline constexpr float kMinAlpha = 1.0e-4f;
 /// alpha = roughness^2 (the perceptual mapping of Burley, "Physically-Based Shading at Disney",
 /// 2012), floored at kMinAlpha.
 KILN_HD KILN_INLINE float roughness_to_alpha(float roughness) {
-    return fmaxf(roughness * roughness, kMinAlpha);
+    return maxf(roughness * roughness, kMinAlpha);
 }
 
 /// GGX normal distribution D(h) for a unit half vector h in the local frame (0 below the surface).
@@ -75,7 +75,7 @@ KILN_HD KILN_INLINE Vec3 sample_ggx_vndf(Vec3 wo, float alpha, float u0, float u
     p2 = (1.0f - s) * safe_sqrt(1.0f - p1 * p1) + s * p2;
     const Vec3 nh = t1 * p1 + t2 * p2 + vh * safe_sqrt(1.0f - p1 * p1 - p2 * p2);
     // Unstretch back to the ellipsoid configuration.
-    return normalize(Vec3{alpha * nh.x, alpha * nh.y, fmaxf(0.0f, nh.z)});
+    return normalize(Vec3{alpha * nh.x, alpha * nh.y, maxf(0.0f, nh.z)});
 }
 
 } // namespace kiln

@@ -214,7 +214,7 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
         return;
     }
     if (settings.rr_start_depth > 0u && state.depth >= settings.rr_start_depth) {
-        const float survive = fminf(1.0f, max_component(state.throughput));
+        const float survive = minf(1.0f, max_component(state.throughput));
         if (!(rng_uniform(key, dim) < survive)) {
             path_end(state, kPathRoulette);
             return;

@@ -41,8 +41,8 @@ KILN_HD KILN_INLINE RayCone cone_after_bounce(RayCone cone, float distance, bool
 /// The texture-independent level of detail of a hit: lod_uv + log2(cone width at the hit) -
 /// log2|cos| of the ray against the geometric normal. Add texture_lod_bias per texture.
 KILN_HD KILN_INLINE float cone_lod(const SurfacePoint& sp, RayCone cone, float distance, Vec3 unit_direction) {
-    const float width = fmaxf(cone.width + cone.spread * distance, 1.0e-30f);
-    const float cos_theta = fmaxf(fabsf(dot(unit_direction, sp.geometric_normal)), 1.0e-4f);
+    const float width = maxf(cone.width + cone.spread * distance, 1.0e-30f);
+    const float cos_theta = maxf(fabsf(dot(unit_direction, sp.geometric_normal)), 1.0e-4f);
     return sp.lod_uv + log2f(width) - log2f(cos_theta);
 }
 
