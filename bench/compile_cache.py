@@ -8,6 +8,12 @@ Every run is repeated (--repeats, median reported) and gives its wall time (proc
 and kiln-compile's own stage total (--json total_seconds, stages). The scene copies have their asset
 paths made absolute so they can live in a temporary folder.
 
+Per scene it also measures the floor no warm compile can go under on this machine: reading the
+scene's input files (the scene, each asset it names, and for a glTF every file in its folder: its
+buffers and images) and writing a file of the output's size the way kiln-compile does (a temporary
+file renamed over the previous output, no fsync), each the median of --repeats; add the process
+start (`--version`) for the whole floor.
+
 Usage: bench/compile_cache.py [--compile build/compiler/kiln-compile] [--repeats 3]
                               [--out bench/results/DATE-compile-cache] [SCENE.json ...]
 """
@@ -98,6 +104,56 @@ def startup_seconds(compile_path, repeats):
     return statistics.median(walls)
 
 
+def asset_files(scene):
+    """The input files a compile of `scene` reads: the assets it names (made absolute) and, for a
+    glTF, the files beside it (its .bin buffers and images)."""
+    files = set()
+
+    def walk(node, inside_camera=False):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                if k in ASSET_KEYS and isinstance(v, str) and not inside_camera and os.path.isfile(v):
+                    files.add(v)
+                    if v.lower().endswith((".gltf", ".glb")):
+                        folder = os.path.dirname(v)
+                        files.update(os.path.join(folder, f) for f in os.listdir(folder)
+                                     if os.path.isfile(os.path.join(folder, f)))
+                else:
+                    walk(v, inside_camera or k == "Camera")
+        elif isinstance(node, list):
+            for v in node:
+                walk(v, inside_camera)
+    walk(scene)
+    return sorted(files)
+
+
+def floor_seconds(scene_path, scene, out_bytes, folder, repeats):
+    """Median seconds to read the compile's input files, and to write `out_bytes` bytes as
+    kiln-compile writes its output (temporary file beside it, renamed over the previous one)."""
+    inputs = [scene_path] + asset_files(scene)
+    reads, writes = [], []
+    block = bytes(range(256)) * 4096  # 1 MiB
+    target = os.path.join(folder, "floor.out")
+    for _ in range(max(repeats, 3)):
+        start = time.perf_counter()
+        for path in inputs:
+            with open(path, "rb") as f:
+                while f.read(1 << 24):
+                    pass
+        reads.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        temp = target + ".tmp"
+        with open(temp, "wb") as f:
+            left = out_bytes
+            while left > 0:
+                left -= f.write(block[:min(left, len(block))])
+        os.rename(temp, target)
+        writes.append(time.perf_counter() - start)
+    os.remove(target)
+    return {"read_inputs": statistics.median(reads), "write_output": statistics.median(writes),
+            "input_bytes": sum(os.path.getsize(p) for p in inputs), "output_bytes": out_bytes}
+
+
 def median_run(runs):
     """The run with the median wall time (its stages and counts kept together)."""
     ordered = sorted(runs, key=lambda r: r["wall"])
@@ -150,7 +206,8 @@ def bench_scene(compile_path, scene_rel, repeats, work):
             runs.append(run_compile(compile_path, path, out, ["--cache", cache]))
             shutil.rmtree(cache)
         rows["warm, " + label] = median_run(runs)
-    return name, rows, edits
+    floor = floor_seconds(base_path, base, rows["cold"]["bytes"], folder, repeats)
+    return name, rows, edits, floor
 
 
 def main():
@@ -167,10 +224,15 @@ def main():
     print("kiln-compile --version: %.3f s wall (median)" % startup, flush=True)
     lines = ["| scene | run | wall s | stages s | % of cold (wall) | % of cold (stages) | hits/misses/stored | "
              "parse+import | trees | emit | write |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    floors = ["| scene | inputs MiB | read inputs s | output MiB | write output s | floor s (start + read + write) |",
+              "|---|---|---|---|---|---|"]
     try:
         for scene in args.scenes:
-            name, rows, edits = bench_scene(args.compile, scene, args.repeats, work)
-            results[name] = {"runs": rows, "edits": edits}
+            name, rows, edits, floor = bench_scene(args.compile, scene, args.repeats, work)
+            results[name] = {"runs": rows, "edits": edits, "floor": floor}
+            floors.append("| %s | %.1f | %.3f | %.1f | %.3f | %.3f |" % (
+                name, floor["input_bytes"] / 2**20, floor["read_inputs"], floor["output_bytes"] / 2**20,
+                floor["write_output"], startup + floor["read_inputs"] + floor["write_output"]))
             cold = rows["cold"]
             for label, r in rows.items():
                 st = r["stages"]
@@ -180,6 +242,7 @@ def main():
                     100.0 * r["total"] / cold["total"], cache_counts(r), st.get("parse + import", 0.0), trees,
                     st.get("emit", 0.0), st.get("write", 0.0)))
             print("\n".join(lines[-len(rows):]), flush=True)
+            print(floors[-1], flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     with open(args.out + ".json", "w") as f:
@@ -187,7 +250,8 @@ def main():
                   f, indent=1)
     with open(args.out + ".table.md", "w") as f:
         f.write("kiln-compile --version: %.3f s wall (median)\n\n" % startup)
-        f.write("\n".join(lines) + "\n")
+        f.write("\n".join(lines) + "\n\n")
+        f.write("\n".join(floors) + "\n")
     print("wrote %s.json and %s.table.md" % (args.out, args.out))
 
 
