@@ -84,12 +84,18 @@ add_library(kiln_image_oiio MODULE image_plugin_oiio.cpp image_decode_oiio.cpp i
 set_target_properties(kiln_image_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(kiln_image_oiio PRIVATE kiln_format OpenImageIO::OpenImageIO)
 
+# kiln-compile's operator new (large blocks on huge pages, huge_page_heap.cpp); not in sanitizer
+# builds, whose runtime must keep its own to check every allocation.
+set(KILN_COMPILE_HEAP huge_page_heap.cpp)
+if(KILN_SANITIZE OR KILN_FUZZ)
+    set(KILN_COMPILE_HEAP)
+endif()
 # kiln-compile does not link OpenImageIO (its ~260 libraries took 0.43 s to load on every run).
-add_executable(kiln-compile main.cpp compile_summary.cpp huge_page_heap.cpp)
+add_executable(kiln-compile main.cpp compile_summary.cpp ${KILN_COMPILE_HEAP})
 target_link_libraries(kiln-compile PRIVATE kiln_compiler_plugin CLI11::CLI11 nlohmann_json::nlohmann_json)
 add_dependencies(kiln-compile kiln_image_oiio)
 
 # kiln-compile-lite: the same compiler without any image decoder (geometry-only scenes), whose
 # closure is small enough to bundle for a bare GPU machine (scripts/bundle.sh). Built on request.
-add_executable(kiln-compile-lite EXCLUDE_FROM_ALL main.cpp compile_summary.cpp huge_page_heap.cpp)
+add_executable(kiln-compile-lite EXCLUDE_FROM_ALL main.cpp compile_summary.cpp ${KILN_COMPILE_HEAP})
 target_link_libraries(kiln-compile-lite PRIVATE kiln_compiler_lite CLI11::CLI11 nlohmann_json::nlohmann_json)

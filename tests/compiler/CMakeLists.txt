@@ -38,6 +38,9 @@ kiln_add_test(test_compile_instancing
 kiln_add_test(test_compile_cache
     SOURCES test_compile_cache.cpp
     LIBS kiln_compiler)
-# kiln-compile's operator new (large blocks as huge-page mappings), linked in as in the executable.
-kiln_add_test(test_huge_page_heap
-    SOURCES test_huge_page_heap.cpp ${PROJECT_SOURCE_DIR}/compiler/huge_page_heap.cpp)
+# kiln-compile's operator new (large blocks as huge-page mappings), linked in as in the executable
+# (not in sanitizer builds, which keep their own: compiler/CMakeLists.txt).
+if(NOT KILN_SANITIZE AND NOT KILN_FUZZ)
+    kiln_add_test(test_huge_page_heap
+        SOURCES test_huge_page_heap.cpp ${PROJECT_SOURCE_DIR}/compiler/huge_page_heap.cpp)
+endif()
