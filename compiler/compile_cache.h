@@ -1,9 +1,10 @@
 #pragma once
 /// \file
 /// The compile cache (issue 18, incremental recompile): the expensive products of a compile (a BVH
-/// tree, a decoded image, a texture's mip chain, an environment map's texels and sampling tables)
-/// stored on disk under a 128-bit hash of everything they depend on, and reused when a later
-/// compile asks for the same key. docs/kiln-compile.md ("Compile cache") describes the layout.
+/// tree, a decoded image, a texture's mip chain, an environment map's texels and sampling tables,
+/// a unique mesh's object-space rows, a parsed PLY file) stored on disk under a 128-bit hash of
+/// everything they depend on, and reused when a later compile asks for the same key.
+/// docs/kiln-compile.md ("Compile cache") describes the layout.
 ///
 /// Safety: an entry is written to a temporary file in the cache folder and renamed into place, so
 /// readers see a whole entry or none; every entry starts with a header (magic, cache format
