@@ -253,10 +253,22 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     eh.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
     eh.diffuse = kiln::bench::compare_hits(ref_diffuse, ref_diffuse, kHitTolerance);
     eh.has_traversal = true;
+    // MEDIUM has no spatial splits (HIGH does), so it is the like-for-like peer of Kiln's binned
+    // and sweep trees; traced on the same rays, checked against HIGH's hits.
     BenchRow em;
     em.builder = "embree-scene-medium";
     em.build_seconds = medium.build_seconds;
     em.triangles = tris.size();
+    std::vector<BenchHit> medium_hits;
+    best = 1e30;
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(medium.scene, primary, opt.threads, medium_hits));
+    em.primary_rays_per_s = static_cast<double>(primary.size()) / best;
+    em.primary = kiln::bench::compare_hits(medium_hits, ref_primary, kHitTolerance);
+    best = 1e30;
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(medium.scene, diffuse, opt.threads, medium_hits));
+    em.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
+    em.diffuse = kiln::bench::compare_hits(medium_hits, ref_diffuse, kHitTolerance);
+    em.has_traversal = true;
     rtcReleaseScene(medium.scene);
     rtcReleaseScene(high.scene);
 

@@ -109,8 +109,9 @@ std::string render_markdown(const BenchSetup& s, const Json& doc,
                  : "No other load (1-minute load at most the threads used + 1).\n");
     o << "- SAH/EPO from format/bvh_stats with C_t = " << fmt(static_cast<double>(s.traversal_cost), 1)
       << ", C_i = " << fmt(static_cast<double>(s.intersection_cost), 1) << ", max leaf " << s.max_leaf_size
-      << " for every builder. Embree's own BVH4 scenes (embree-scene-*) cannot be walked: they give build time "
-         "and rtcIntersect1 rates only; embree-tree-* are binary trees from Embree's builder API (rtcBuildBVH) "
+      << " for every builder. Embree's own scenes (embree-scene-*: the wide BVH Embree picks for this CPU; HIGH "
+         "with spatial splits, MEDIUM without, the like-for-like peer of kiln-binned) cannot be walked: they give "
+         "build time and rtcIntersect1 rates only; embree-tree-* are binary trees from Embree's builder API (rtcBuildBVH) "
          "converted to Kiln's layout and traversed by Kiln.\n";
     o << "- rays: " << s.width << "x" << s.height << " primary, one diffuse bounce per hit; hits checked against "
          "embree-scene-high (t within relative " << fmt(static_cast<double>(s.hit_tolerance), 4)
