@@ -128,14 +128,14 @@ KILN_HD KILN_INLINE bool intersect_triangle(const PreparedRay& r, const format::
     // Jakob and Humphreys, "Physically Based Rendering", 4th ed., 6.8.7) exceeds it. Such hits are
     // the ray's own starting surface; rejecting them also keeps every accepted t within its error
     // bound of the true distance, which the box culling of traversal relies on.
-    const float max_zt = fmaxf(fabsf(az), fmaxf(fabsf(bz), fabsf(cz)));
-    const float max_xt = fmaxf(fabsf(ax), fmaxf(fabsf(bx), fabsf(cx)));
-    const float max_yt = fmaxf(fabsf(ay), fmaxf(fabsf(by), fabsf(cy)));
+    const float max_zt = maxf(fabsf(az), maxf(fabsf(bz), fabsf(cz)));
+    const float max_xt = maxf(fabsf(ax), maxf(fabsf(bx), fabsf(cx)));
+    const float max_yt = maxf(fabsf(ay), maxf(fabsf(by), fabsf(cy)));
     const float delta_z = kGamma3 * max_zt;
     const float delta_x = kGamma5 * (max_xt + max_zt);
     const float delta_y = kGamma5 * (max_yt + max_zt);
     const float delta_e = 2.0f * (kGamma2 * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-    const float max_e = fmaxf(fabsf(e0), fmaxf(fabsf(e1), fabsf(e2)));
+    const float max_e = maxf(fabsf(e0), maxf(fabsf(e1), fabsf(e2)));
     const float delta_t = 3.0f * (kGamma3 * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * fabsf(inv_det);
     if (t_hit <= delta_t) return false;
     t = t_hit;
