@@ -56,6 +56,25 @@ bool load_tree(CompileCache& cache, CacheKind kind, const CacheKey& key, BvhBuil
     return false;
 }
 
+/// The product under `key`: read back by `parse` (true when the payload is well formed) when the
+/// cache holds it, else made by `build` and stored as `write` lays it out. A malformed entry is
+/// rejected with a warning naming `what` and rebuilt; `parse` leaves its output as it found it or
+/// in any state `build` overwrites.
+template <class Parse, class Build, class Write>
+Status load_or_build(CompileCache& cache, CacheKind kind, const CacheKey& key, const char* what, Parse parse,
+                     Build build, Write write) {
+    CachedPayload payload;
+    if (cache.load(kind, key, payload)) {
+        if (parse(std::span<const uint8_t>(payload))) return Status::success();
+        cache.reject(kind, key, std::string("not ") + what + " of the expected layout");
+    }
+    KILN_TRY(build());
+    PayloadWriter w;
+    write(w);
+    cache.store(kind, key, w.bytes());
+    return Status::success();
+}
+
 CacheKey blas_key(const MeshIR& mesh, const BvhBuildConfig& config) {
     CacheKeyBuilder k(CacheKind::BlasTree);
     add_config(k, config);
@@ -176,23 +195,22 @@ Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& so
     CacheKeyBuilder k(CacheKind::MeshTriangles);
     k.value(source_hash).value(uint64_t{source.parts.size()});
     for (const MeshPartIR& part : source.parts) k.value(part.material);
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    if (cache->load(CacheKind::MeshTriangles, key, payload)) {
-        if (parse_mesh_triangles(payload, out, dropped)) return Status::success();
-        out = TriangleArrays{};
-        cache->reject(CacheKind::MeshTriangles, key, "not mesh triangles of the expected layout");
-    }
-    dropped = object_space_triangles(source, out);
-    PayloadWriter w;
-    w.value(dropped);
-    w.array(out.positions);
-    w.array(out.attributes);
-    w.array(out.tangents);
-    w.array(out.colors);
-    w.array(out.uv1);
-    cache->store(CacheKind::MeshTriangles, key, w.bytes());
-    return Status::success();
+    return load_or_build(
+        *cache, CacheKind::MeshTriangles, k.key(), "mesh triangles",
+        [&](std::span<const uint8_t> payload) { return parse_mesh_triangles(payload, out, dropped); },
+        [&] {
+            out = TriangleArrays{};
+            dropped = object_space_triangles(source, out);
+            return Status::success();
+        },
+        [&](PayloadWriter& w) {
+            w.value(dropped);
+            w.array(out.positions);
+            w.array(out.attributes);
+            w.array(out.tangents);
+            w.array(out.colors);
+            w.array(out.uv1);
+        });
 }
 
 namespace {
@@ -216,22 +234,20 @@ Status cached_parse_ply(CompileCache* cache, const std::string& path, MeshData& 
     if (cache == nullptr || !stable_file_identity(path, identity)) return parse_ply(path, out, small_polygons);
     CacheKeyBuilder k(CacheKind::MeshFile);
     k.text(path).value(identity);
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    if (cache->load(CacheKind::MeshFile, key, payload)) {
-        if (parse_ply_entry(payload, out, small_polygons)) return Status::success();
-        out = MeshData{};
-        cache->reject(CacheKind::MeshFile, key, "not a parsed PLY mesh of the expected layout");
-    }
-    KILN_TRY(parse_ply(path, out, small_polygons));
-    PayloadWriter w;
-    w.value(small_polygons);
-    w.array(out.positions);
-    w.array(out.normals);
-    w.array(out.uvs);
-    w.array(out.indices);
-    cache->store(CacheKind::MeshFile, key, w.bytes());
-    return Status::success();
+    return load_or_build(
+        *cache, CacheKind::MeshFile, k.key(), "a parsed PLY mesh",
+        [&](std::span<const uint8_t> payload) { return parse_ply_entry(payload, out, small_polygons); },
+        [&] {
+            out = MeshData{};
+            return parse_ply(path, out, small_polygons);
+        },
+        [&](PayloadWriter& w) {
+            w.value(small_polygons);
+            w.array(out.positions);
+            w.array(out.normals);
+            w.array(out.uvs);
+            w.array(out.indices);
+        });
 }
 
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
@@ -240,23 +256,22 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
     CacheKeyBuilder k(CacheKind::TextureImage);
     k.value(uint64_t{kMaxTextureTexels}).value(image_decoder_id());
     k.array(encoded);
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    if (cache->load(CacheKind::TextureImage, key, payload)) {
-        PayloadReader r(payload);
-        if (r.value(out.width) && r.value(out.height) && r.array(out.rgba) && r.done() &&
-            out.rgba.size() == uint64_t{out.width} * out.height * 4u)
-            return Status::success();
-        out = DecodedImage{};
-        cache->reject(CacheKind::TextureImage, key, "not a decoded image of the expected layout");
-    }
-    KILN_TRY(decode_image(encoded, name_hint, where, out));
-    PayloadWriter w;
-    w.value(out.width);
-    w.value(out.height);
-    w.array(out.rgba);
-    cache->store(CacheKind::TextureImage, key, w.bytes());
-    return Status::success();
+    return load_or_build(
+        *cache, CacheKind::TextureImage, k.key(), "a decoded image",
+        [&](std::span<const uint8_t> payload) {
+            PayloadReader r(payload);
+            return r.value(out.width) && r.value(out.height) && r.array(out.rgba) && r.done() &&
+                   out.rgba.size() == uint64_t{out.width} * out.height * 4u;
+        },
+        [&] {
+            out = DecodedImage{};
+            return decode_image(encoded, name_hint, where, out);
+        },
+        [&](PayloadWriter& w) {
+            w.value(out.width);
+            w.value(out.height);
+            w.array(out.rgba);
+        });
 }
 
 Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint64_t rgba8_hash, uint32_t width,
@@ -265,33 +280,32 @@ Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uin
     CacheKeyBuilder k(CacheKind::TextureMips);
     k.value(width).value(height).value(texture_format);
     k.hashed_bytes(rgba8.size(), rgba8_hash); // the same key as k.array(rgba8)
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    if (cache->load(CacheKind::TextureMips, key, payload)) {
-        PayloadReader r(payload);
-        format::TextureInfo info{};
-        uint64_t total = 0, level1 = 0;
-        std::span<const uint8_t> below;
-        if (r.value(info) && r.value(total) && r.value(level1) && r.bytes_view(below) && r.done() &&
-            level1 >= rgba8.size() && level1 + below.size() == total) {
+    // The entry holds the levels below 0 only: level 0 is the input.
+    return load_or_build(
+        *cache, CacheKind::TextureMips, k.key(), "a mip chain",
+        [&](std::span<const uint8_t> payload) {
+            PayloadReader r(payload);
+            format::TextureInfo info{};
+            uint64_t total = 0, level1 = 0;
+            std::span<const uint8_t> below;
+            if (!(r.value(info) && r.value(total) && r.value(level1) && r.bytes_view(below) && r.done() &&
+                  level1 >= rgba8.size() && level1 + below.size() == total))
+                return false;
             out.info = info;
             out.pixels.reserve(total);
             out.pixels.assign(rgba8.begin(), rgba8.end());
             out.pixels.resize(level1, 0); // level 0's alignment padding
             out.pixels.insert(out.pixels.end(), below.begin(), below.end());
-            return Status::success();
-        }
-        cache->reject(CacheKind::TextureMips, key, "not a mip chain of the expected layout");
-    }
-    KILN_TRY(build_mip_chain(rgba8, width, height, texture_format, out));
-    const uint64_t level1 = out.info.mip_count > 1 ? out.info.mip_offsets[1] : out.pixels.size();
-    PayloadWriter w;
-    w.value(out.info);
-    w.value(uint64_t{out.pixels.size()});
-    w.value(level1);
-    w.array(std::span<const uint8_t>(out.pixels).subspan(static_cast<size_t>(level1)));
-    cache->store(CacheKind::TextureMips, key, w.bytes());
-    return Status::success();
+            return true;
+        },
+        [&] { return build_mip_chain(rgba8, width, height, texture_format, out); },
+        [&](PayloadWriter& w) {
+            const uint64_t level1 = out.info.mip_count > 1 ? out.info.mip_offsets[1] : out.pixels.size();
+            w.value(out.info);
+            w.value(uint64_t{out.pixels.size()});
+            w.value(level1);
+            w.array(std::span<const uint8_t>(out.pixels).subspan(static_cast<size_t>(level1)));
+        });
 }
 
 Status cached_environment_image(CompileCache* cache, const std::string& path, EnvironmentIR& out,
@@ -342,20 +356,20 @@ Status cached_bake_environment(CompileCache* cache, const EnvironmentIR& env, Ba
     CacheKeyBuilder k(CacheKind::EnvironmentTables);
     k.value(env.width).value(env.height).value(env.intensity).value(env.world_from_env).value(env.scene_default);
     k.array(std::span<const float>(env.texels));
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    if (cache->load(CacheKind::EnvironmentTables, key, payload)) {
-        PayloadReader r(payload);
-        if (r.value(out.map) && r.array(out.bytes) && r.done()) return Status::success();
-        out = BakedEnvironment{};
-        cache->reject(CacheKind::EnvironmentTables, key, "not environment tables of the expected layout");
-    }
-    KILN_TRY(bake_environment(env, out));
-    PayloadWriter w;
-    w.value(out.map);
-    w.array(out.bytes);
-    cache->store(CacheKind::EnvironmentTables, key, w.bytes());
-    return Status::success();
+    return load_or_build(
+        *cache, CacheKind::EnvironmentTables, k.key(), "environment tables",
+        [&](std::span<const uint8_t> payload) {
+            PayloadReader r(payload);
+            return r.value(out.map) && r.array(out.bytes) && r.done();
+        },
+        [&] {
+            out = BakedEnvironment{};
+            return bake_environment(env, out);
+        },
+        [&](PayloadWriter& w) {
+            w.value(out.map);
+            w.array(out.bytes);
+        });
 }
 
 } // namespace kiln::compiler
