@@ -80,18 +80,30 @@ template <class Boxes> struct WideTraversal {
         }
     };
 
-    /// Pushes the children in `mask` so that the nearest is on top (insertion by entry distance).
-    static void push_sorted(const CpuWideNode& node, uint32_t mask, const float* t_near,
-                            Entry* stack, uint32_t& size) {
+    /// The nearest of the children in `mask`, to visit next; the others are pushed by insertion
+    /// so that the next nearest is on top. Equal distances go higher slot first. The nearest is
+    /// kept out of the stack (no push and pop straight back), and a child nearer than all before
+    /// it (often the case for the second of two) takes no insertion: the one it displaces is
+    /// the nearest waiting entry and goes on top.
+    static Entry visit_hit_children(const CpuWideNode& node, uint32_t mask, const float* t_near,
+                                    Entry* stack, uint32_t& size) {
+        uint32_t s = static_cast<uint32_t>(__builtin_ctz(mask));
+        Entry near{node.child[s], node.count[s], t_near[s]};
         const uint32_t base = size;
-        for (; mask != 0; mask &= mask - 1) {
-            const uint32_t s = static_cast<uint32_t>(__builtin_ctz(mask));
+        for (mask &= mask - 1; mask != 0; mask &= mask - 1) {
+            s = static_cast<uint32_t>(__builtin_ctz(mask));
             const Entry e{node.child[s], node.count[s], t_near[s]};
+            if (e.t <= near.t) {
+                stack[size++] = near;
+                near = e;
+                continue;
+            }
             uint32_t j = size++;
             for (; j > base && stack[j - 1].t < e.t; --j)
                 stack[j] = stack[j - 1];
             stack[j] = e;
         }
+        return near;
     }
 
     /// Closest hit with t in (0, closest_t) in the tree from wide node `root` (kTop: the world
@@ -115,14 +127,8 @@ template <class Boxes> struct WideTraversal {
                 const CpuWideNode& node = nodes[cur.child];
                 alignas(32) float t_near[kCpuWideWidth];
                 const uint32_t mask = Boxes::test(node, rd, closest_t, t_near);
-                if ((mask & (mask - 1)) == 0 && mask != 0) { // one child: no stack
-                    const uint32_t s = static_cast<uint32_t>(__builtin_ctz(mask));
-                    cur = {node.child[s], node.count[s], t_near[s]};
-                    continue;
-                }
                 if (mask != 0) {
-                    push_sorted(node, mask, t_near, stack, size);
-                    cur = stack[--size];
+                    cur = visit_hit_children(node, mask, t_near, stack, size);
                     continue;
                 }
             } else if (kTop && (cur.count & format::kLeafInstanceBit) != 0u) {

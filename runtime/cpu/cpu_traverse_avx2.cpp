@@ -216,8 +216,11 @@ struct Avx2Boxes {
     struct RayData {
         __m256 origin[3];
         __m256 inv[3];
-        uint32_t near_row[3]; ///< CpuWideNode::box row of the plane the ray enters by, per axis
-        uint32_t far_row[3];
+        /// Float offset into CpuWideNode::box of the row of the plane the ray enters by, per
+        /// axis: row * 8, so the load's address needs no shift (x86 scales an index by 8 at
+        /// most, and a row is 32 bytes), six instructions fewer per node.
+        uint32_t near_offset[3];
+        uint32_t far_offset[3];
     };
 
     static RayData prepare(const PreparedRay& r) {
@@ -226,8 +229,10 @@ struct Avx2Boxes {
             d.origin[a] = _mm256_set1_ps(r.origin[a]);
             d.inv[a] = _mm256_set1_ps(r.inv_direction[a]);
             const bool positive = r.inv_direction[a] >= 0.0f;
-            d.near_row[a] = (positive ? kBoxLoX : kBoxHiX) + static_cast<uint32_t>(a);
-            d.far_row[a] = (positive ? kBoxHiX : kBoxLoX) + static_cast<uint32_t>(a);
+            const uint32_t near = (positive ? kBoxLoX : kBoxHiX) + static_cast<uint32_t>(a);
+            const uint32_t far = (positive ? kBoxHiX : kBoxLoX) + static_cast<uint32_t>(a);
+            d.near_offset[a] = near * kCpuWideWidth;
+            d.far_offset[a] = far * kCpuWideWidth;
         }
         return d;
     }
@@ -237,8 +242,8 @@ struct Avx2Boxes {
         __m256 t_near = _mm256_setzero_ps();
         __m256 t_far = _mm256_set1_ps(t_max);
         for (int a = 0; a < 3; ++a) {
-            const __m256 lo = _mm256_load_ps(node.box[d.near_row[a]]);
-            const __m256 hi = _mm256_load_ps(node.box[d.far_row[a]]);
+            const __m256 lo = _mm256_load_ps(&node.box[0][0] + d.near_offset[a]);
+            const __m256 hi = _mm256_load_ps(&node.box[0][0] + d.far_offset[a]);
             const __m256 slab_near = _mm256_mul_ps(_mm256_sub_ps(lo, d.origin[a]), d.inv[a]);
             const __m256 slab_far = _mm256_mul_ps(_mm256_sub_ps(hi, d.origin[a]), d.inv[a]);
             t_near = _mm256_max_ps(slab_near, t_near);
