@@ -93,6 +93,14 @@ double rays_per_second(const kiln::SceneView& view, const std::vector<uint32_t>&
     return static_cast<double>(rays.size()) / best;
 }
 
+/// Best of g_best_of runs of `rays` through Embree's `scene` (rtcIntersect1): rays per second, and the hits.
+double embree_rays_per_second(RTCScene scene, const std::vector<kiln::Ray>& rays, uint32_t threads,
+                              std::vector<BenchHit>& hits) {
+    double best = 1e30;
+    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(scene, rays, threads, hits));
+    return static_cast<double>(rays.size()) / best;
+}
+
 /// Rays whose closest t differs between two Kiln traversals of the same tree (must be 0).
 uint64_t t_differences(const std::vector<BenchHit>& a, const std::vector<BenchHit>& b) {
     uint64_t n = 0;
@@ -239,18 +247,15 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     }
     const std::vector<kiln::Ray> primary = kiln::bench::make_primary_rays(camera, opt.width, opt.height);
     std::vector<BenchHit> ref_primary, ref_diffuse;
-    double best = 1e30;
-    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, primary, opt.threads, ref_primary));
+    const double high_primary = embree_rays_per_second(high.scene, primary, opt.threads, ref_primary);
     const std::vector<kiln::Ray> diffuse = kiln::bench::make_diffuse_rays(primary, ref_primary, tris);
     BenchRow eh;
     eh.builder = "embree-scene-high";
     eh.build_seconds = high.build_seconds;
     eh.triangles = tris.size();
-    eh.primary_rays_per_s = static_cast<double>(primary.size()) / best;
+    eh.primary_rays_per_s = high_primary;
     eh.primary = kiln::bench::compare_hits(ref_primary, ref_primary, kHitTolerance);
-    best = 1e30;
-    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(high.scene, diffuse, opt.threads, ref_diffuse));
-    eh.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
+    eh.diffuse_rays_per_s = embree_rays_per_second(high.scene, diffuse, opt.threads, ref_diffuse);
     eh.diffuse = kiln::bench::compare_hits(ref_diffuse, ref_diffuse, kHitTolerance);
     eh.has_traversal = true;
     // MEDIUM has no spatial splits (HIGH does), so it is the like-for-like peer of Kiln's binned
@@ -260,13 +265,9 @@ int run_input(const std::string& path, const Options& opt, RTCDevice device, Jso
     em.build_seconds = medium.build_seconds;
     em.triangles = tris.size();
     std::vector<BenchHit> medium_hits;
-    best = 1e30;
-    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(medium.scene, primary, opt.threads, medium_hits));
-    em.primary_rays_per_s = static_cast<double>(primary.size()) / best;
+    em.primary_rays_per_s = embree_rays_per_second(medium.scene, primary, opt.threads, medium_hits);
     em.primary = kiln::bench::compare_hits(medium_hits, ref_primary, kHitTolerance);
-    best = 1e30;
-    for (uint32_t r = 0; r < g_best_of; ++r) best = std::min(best, kiln::bench::trace_embree(medium.scene, diffuse, opt.threads, medium_hits));
-    em.diffuse_rays_per_s = static_cast<double>(diffuse.size()) / best;
+    em.diffuse_rays_per_s = embree_rays_per_second(medium.scene, diffuse, opt.threads, medium_hits);
     em.diffuse = kiln::bench::compare_hits(medium_hits, ref_diffuse, kHitTolerance);
     em.has_traversal = true;
     rtcReleaseScene(medium.scene);
