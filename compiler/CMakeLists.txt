@@ -35,6 +35,7 @@ set(KILN_COMPILER_SOURCES
     emit.cpp
     emit_instances.cpp
     environment_import.cpp
+    gltf_geometry.cpp
     gltf_textures.cpp
     image_bytes.cpp
     instancing.cpp

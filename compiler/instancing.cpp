@@ -23,9 +23,9 @@ template <class T> uint64_t hash_vector(const std::vector<T>& v, uint64_t seed) 
 std::vector<uint32_t> triangle_materials(const MeshSourceIR& source) {
     std::vector<uint32_t> out;
     for (const MeshPartIR& part : source.parts) {
-        const size_t n = part.data.indices.size() / 3;
-        if (part.data.materials.empty()) out.insert(out.end(), n, part.material);
-        else out.insert(out.end(), part.data.materials.begin(), part.data.materials.begin() + static_cast<std::ptrdiff_t>(n));
+        const size_t n = part.data->indices.size() / 3;
+        if (part.data->materials.empty()) out.insert(out.end(), n, part.material);
+        else out.insert(out.end(), part.data->materials.begin(), part.data->materials.begin() + static_cast<std::ptrdiff_t>(n));
     }
     return out;
 }
@@ -75,7 +75,7 @@ AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
     placement.world_begin = scene.triangle_positions.size();
     for (const MeshPartIR& part : scene.mesh_sources[placement.source].parts) {
         const uint32_t material = placement.material != format::kNone ? placement.material : part.material;
-        const AppendResult r = append_mesh(part.data, placement.world_from_object, material, scratch, scene);
+        const AppendResult r = append_mesh(*part.data, placement.world_from_object, material, scratch, scene);
         total.triangles += r.triangles;
         total.dropped += r.dropped;
     }
@@ -150,7 +150,7 @@ Status make_instance(const PlacementIR& placement, uint32_t blas, const float lo
 uint64_t mesh_source_hash(const MeshSourceIR& source) {
     uint64_t h = source.parts.size();
     for (const MeshPartIR& part : source.parts) {
-        const MeshData& d = part.data;
+        const MeshData& d = *part.data;
         for (uint64_t v : {hash_vector(d.positions, h), hash_vector(d.indices, h), hash_vector(d.normals, h),
                            hash_vector(d.normal_indices, h), hash_vector(d.uvs, h), hash_vector(d.uv_indices, h),
                            hash_vector(d.tangents, h), hash_vector(d.colors, h), hash_vector(d.uvs1, h)})
@@ -165,7 +165,7 @@ uint32_t object_space_triangles(const MeshSourceIR& source, TriangleArrays& out)
     MeshScratch scratch;
     uint32_t dropped = 0;
     for (const MeshPartIR& part : source.parts)
-        dropped += append_mesh(part.data, glm::mat4(1.0f), part.material, scratch, mesh_triangles(out)).dropped;
+        dropped += append_mesh(*part.data, glm::mat4(1.0f), part.material, scratch, mesh_triangles(out)).dropped;
     return dropped;
 }
 
@@ -196,7 +196,7 @@ PlaceResult place_mesh_source(SceneIR& scene, uint32_t source, const glm::mat4& 
         placement.world_begin = scene.triangle_positions.size();
         if (placement.first) {
             placement.keeps_triangles = std::any_of(src.parts.begin(), src.parts.end(), [&](const MeshPartIR& part) {
-                return keeps_a_triangle(part.data, world_from_object);
+                return keeps_a_triangle(*part.data, world_from_object);
             });
             result.empty = !placement.keeps_triangles;
         }
@@ -230,9 +230,18 @@ std::vector<Group> group_placements(const SceneIR& scene) {
     std::map<uint64_t, size_t> group_of_hash;
     std::vector<uint64_t> hash_of_source(scene.mesh_sources.size(), 0);
     std::vector<bool> hashed(scene.mesh_sources.size(), false);
+    // Sources sharing their parts' data (glTF meshes naming the same accessors) hash the same:
+    // each list of parts is hashed once.
+    std::map<std::vector<const MeshData*>, uint64_t> hash_of_parts;
     for (uint32_t p = 0; p < scene.placements.size(); ++p) {
         const uint32_t s = scene.placements[p].source;
-        if (!hashed[s]) hash_of_source[s] = mesh_source_hash(scene.mesh_sources[s]);
+        if (!hashed[s]) {
+            std::vector<const MeshData*> parts;
+            for (const MeshPartIR& part : scene.mesh_sources[s].parts) parts.push_back(part.data.get());
+            const auto [known, fresh] = hash_of_parts.emplace(std::move(parts), 0);
+            if (fresh) known->second = mesh_source_hash(scene.mesh_sources[s]);
+            hash_of_source[s] = known->second;
+        }
         hashed[s] = true;
         const auto [it, fresh] = group_of_hash.emplace(hash_of_source[s], groups.size());
         if (fresh) groups.push_back({s, {}});
@@ -292,7 +301,7 @@ void flatten_into_slots(SceneIR& scene, const std::vector<uint32_t>& slotted) {
     size_t bound = direct.positions.size(); // at most this many triangles: one reserve
     for (uint32_t p : slotted)
         for (const MeshPartIR& part : scene.mesh_sources[scene.placements[p].source].parts)
-            bound += part.data.indices.size() / 3;
+            bound += part.data->indices.size() / 3;
     scene.triangle_positions.reserve(bound);
     scene.triangle_attributes.reserve(bound);
     size_t copied = 0;

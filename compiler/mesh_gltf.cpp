@@ -5,6 +5,7 @@
 /// TEXCOORD_0 and, for materials that read it, TEXCOORD_1.
 
 #include "compiler/gltf_accessor.h"
+#include "compiler/gltf_geometry.h"
 #include "compiler/gltf_textures.h"
 #include "compiler/instancing.h"
 #include "compiler/mesh_builder.h"
@@ -160,23 +161,6 @@ Status convert_material(const std::string& path, const tinygltf::Model& model, i
     return textures.import_material(index, f, out);
 }
 
-/// COLOR_0 (VEC3 or VEC4; float or normalised integers) into md.colors, alpha 1 for VEC3.
-Status read_colors(const tinygltf::Model& model, int accessor, size_t vcount, const std::string& where,
-                   std::vector<float>& floats, MeshData& md) {
-    const std::string at = where + "/attributes/COLOR_0";
-    if (accessor < 0 || static_cast<size_t>(accessor) >= model.accessors.size())
-        return Status::error(at + ": accessor " + std::to_string(accessor) + " does not exist");
-    const int comps = model.accessors[static_cast<size_t>(accessor)].type == TINYGLTF_TYPE_VEC3 ? 3 : 4;
-    KILN_TRY(gltf::read_accessor(model, accessor, comps, floats, at));
-    if (floats.size() != vcount * static_cast<size_t>(comps)) return Status::error(at + ": count differs from POSITION");
-    md.colors.resize(vcount);
-    for (size_t i = 0; i < vcount; ++i) {
-        const float* c = floats.data() + i * static_cast<size_t>(comps);
-        md.colors[i] = glm::vec4(c[0], c[1], c[2], comps == 4 ? c[3] : 1.0f);
-    }
-    return Status::success();
-}
-
 /// TEXCOORD_1 into md.uvs1 for a primitive whose material reads it (Material::uv_sets); without the
 /// attribute the second set reads (0, 0), with a warning.
 Status read_uv1(const tinygltf::Model& model, const tinygltf::Primitive& prim, size_t vcount, const std::string& where,
@@ -194,29 +178,6 @@ Status read_uv1(const tinygltf::Model& model, const tinygltf::Primitive& prim, s
     md.uvs1.resize(vcount);
     std::memcpy(md.uvs1.data(), floats.data(), vcount * sizeof(glm::vec2));
     return Status::success();
-}
-
-/// Triangle list of one primitive (corners into the primitive's vertices) for modes 4, 5 and 6.
-void build_triangles(int mode, const std::vector<uint32_t>& idx, std::vector<uint32_t>& tris) {
-    tris.clear();
-    const size_t n = idx.size();
-    if (mode == TINYGLTF_MODE_TRIANGLES) {
-        tris.assign(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(n - n % 3));
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
-        for (size_t i = 2; i < n; ++i) {
-            // glTF 2.0 spec 3.7.2.1: triangle i is (i, i+1, i+2) for even i, (i+1, i, i+2) for odd.
-            const bool odd = (i - 2) % 2 == 1;
-            tris.push_back(idx[odd ? i - 1 : i - 2]);
-            tris.push_back(idx[odd ? i - 2 : i - 1]);
-            tris.push_back(idx[i]);
-        }
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
-        for (size_t i = 2; i < n; ++i) {
-            tris.push_back(idx[i - 1]);
-            tris.push_back(idx[i]);
-            tris.push_back(idx[0]);
-        }
-    }
 }
 
 struct Instance {
@@ -272,15 +233,14 @@ Status gpu_instance_matrices(const std::string& path, const tinygltf::Model& mod
 }
 
 /// The triangle primitives of model.meshes[mesh_index] as parts of `parsed` (materials converted on
-/// first use into `out`, as `material_map` and `default_material` record).
+/// first use into `out`, as `material_map` and `default_material` record; geometry read once per
+/// set of accessors through `geometry`).
 Status read_mesh_parts(const std::string& path, const tinygltf::Model& model, int mesh_index,
-                       uint32_t material_override, gltf::TextureImporter& textures,
+                       uint32_t material_override, gltf::TextureImporter& textures, gltf::PrimitiveGeometry& geometry,
                        std::vector<uint32_t>& material_map, uint32_t& default_material,
                        uint32_t& skipped_primitives, MeshSourceIR& parsed, SceneIR& out) {
     const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(mesh_index)];
-    MeshData md;
     std::vector<float> floats;
-    std::vector<uint32_t> corner_indices;
     for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
         const tinygltf::Primitive& prim = mesh.primitives[pi];
         const std::string where =
@@ -291,51 +251,11 @@ Status read_mesh_parts(const std::string& path, const tinygltf::Model& model, in
             ++skipped_primitives;
             continue;
         }
-        const auto pos_it = prim.attributes.find("POSITION");
-        if (pos_it == prim.attributes.end()) return Status::error(where + ": no POSITION attribute");
-        md.clear();
-        KILN_TRY(gltf::read_accessor(model, pos_it->second, 3, floats, where + "/attributes/POSITION"));
-        const size_t vcount = floats.size() / 3;
-        if (vcount == 0) continue; // an empty primitive has no triangles (fuzz finding 7)
-        md.positions.resize(vcount);
-        std::memcpy(md.positions.data(), floats.data(), vcount * sizeof(glm::vec3));
-        const auto nrm_it = prim.attributes.find("NORMAL");
-        if (nrm_it != prim.attributes.end()) {
-            KILN_TRY(gltf::read_accessor(model, nrm_it->second, 3, floats, where + "/attributes/NORMAL"));
-            if (floats.size() != vcount * 3)
-                return Status::error(where + "/attributes/NORMAL: count differs from POSITION");
-            md.normals.resize(vcount);
-            std::memcpy(md.normals.data(), floats.data(), vcount * sizeof(glm::vec3));
-        }
-        const auto uv_it = prim.attributes.find("TEXCOORD_0");
-        if (uv_it != prim.attributes.end()) {
-            KILN_TRY(gltf::read_accessor(model, uv_it->second, 2, floats, where + "/attributes/TEXCOORD_0"));
-            if (floats.size() != vcount * 2)
-                return Status::error(where + "/attributes/TEXCOORD_0: count differs from POSITION");
-            md.uvs.resize(vcount);
-            std::memcpy(md.uvs.data(), floats.data(), vcount * sizeof(glm::vec2));
-        }
-        const auto tan_it = prim.attributes.find("TANGENT");
-        if (tan_it != prim.attributes.end()) {
-            KILN_TRY(gltf::read_accessor(model, tan_it->second, 4, floats, where + "/attributes/TANGENT"));
-            if (floats.size() != vcount * 4)
-                return Status::error(where + "/attributes/TANGENT: count differs from POSITION");
-            md.tangents.resize(vcount);
-            std::memcpy(md.tangents.data(), floats.data(), vcount * sizeof(glm::vec4));
-        }
-        const auto col_it = prim.attributes.find("COLOR_0");
-        if (col_it != prim.attributes.end()) KILN_TRY(read_colors(model, col_it->second, vcount, where, floats, md));
-        if (prim.indices >= 0) {
-            KILN_TRY(gltf::read_accessor(model, prim.indices, 1, corner_indices, where + "/indices"));
-            for (uint32_t i : corner_indices)
-                if (i >= vcount)
-                    return Status::error(where + "/indices: index " + std::to_string(i) + " out of range (" +
-                                         std::to_string(vcount) + " vertices)");
-        } else {
-            corner_indices.resize(vcount);
-            for (size_t i = 0; i < vcount; ++i) corner_indices[i] = static_cast<uint32_t>(i);
-        }
-        build_triangles(mode, corner_indices, md.indices);
+        if (prim.attributes.find("POSITION") == prim.attributes.end())
+            return Status::error(where + ": no POSITION attribute");
+        std::shared_ptr<const MeshData> shape;
+        KILN_TRY(geometry.read(prim, mode, where, shape));
+        if (shape == nullptr) continue; // no vertices, no triangles
 
         uint32_t material = material_override;
         if (material == format::kNone) {
@@ -365,8 +285,15 @@ Status read_mesh_parts(const std::string& path, const tinygltf::Model& model, in
             }
         }
         const format::Material& mat = out.materials[material].material;
-        if (mat.uv_sets != 0u) KILN_TRY(read_uv1(model, prim, vcount, where, mat.uv_sets, floats, md, out));
-        md.want_tangents = mat.normal_texture != format::kNone;
+        const bool want_tangents = mat.normal_texture != format::kNone;
+        if (mat.uv_sets == 0u) {
+            parsed.parts.push_back({geometry.with_tangents(shape, want_tangents), material});
+            continue;
+        }
+        // The second uv set is this material's choice: its own copy of the geometry.
+        auto md = std::make_shared<MeshData>(*shape);
+        KILN_TRY(read_uv1(model, prim, md->positions.size(), where, mat.uv_sets, floats, *md, out));
+        md->want_tangents = want_tangents;
         parsed.parts.push_back({std::move(md), material});
     }
     return Status::success();
@@ -477,6 +404,7 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
     }
 
     gltf::TextureImporter textures(path, model, image_bytes, out.cache);
+    gltf::PrimitiveGeometry geometry(model);
     std::vector<uint32_t> material_map(model.materials.size(), format::kNone);
     uint32_t default_material = format::kNone;
     uint32_t skipped_primitives = 0;
@@ -502,12 +430,12 @@ Status import_gltf(const std::string& path, const glm::mat4& world_from_object, 
             MeshSourceIR parsed;
             parsed.key = key;
             parsed.name = path + "#" + (mesh.name.empty() ? "mesh" + std::to_string(inst.mesh) : mesh.name);
-            KILN_TRY(read_mesh_parts(path, model, inst.mesh, material_override, textures, material_map,
+            KILN_TRY(read_mesh_parts(path, model, inst.mesh, material_override, textures, geometry, material_map,
                                      default_material, skipped_primitives, parsed, out));
             source = add_mesh_source(out, std::move(parsed));
         }
         size_t triangles = 0;
-        for (const MeshPartIR& p : out.mesh_sources[source].parts) triangles += p.data.indices.size() / 3;
+        for (const MeshPartIR& p : out.mesh_sources[source].parts) triangles += p.data->indices.size() / 3;
         if (triangles == 0) continue; // points and lines only, or empty primitives: nothing to place
         const PlaceResult placed = place_mesh_source(out, source, inst.world, static_cast<uint32_t>(out.objects.size()));
         obj.triangle_count = placed.appended.triangles;

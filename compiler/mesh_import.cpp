@@ -345,7 +345,7 @@ uint32_t add_file_mesh_source(const std::string& path, uint32_t material_overrid
     source.name = path;
     source.part_name = part;
     source.object_material = material_override == format::kNone ? material : material_override;
-    source.parts.push_back({std::move(md), material});
+    source.parts.push_back({std::make_shared<const MeshData>(std::move(md)), material});
     return add_mesh_source(out, std::move(source));
 }
 

@@ -10,6 +10,7 @@
 #include <glm/glm.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -65,8 +66,10 @@ struct TriangleArrays {
 };
 
 /// One part of a parsed mesh: its object-space triangles and the material of those that name none.
+/// The triangles are shared and never changed once parsed: glTF meshes that name the same
+/// accessors with other materials (MetalRoughSpheres' 98 spheres) hold one MeshData, read once.
 struct MeshPartIR {
-    MeshData data;
+    std::shared_ptr<const MeshData> data;
     uint32_t material = format::kNone;
 };
 

@@ -486,6 +486,46 @@ TEST(CompileInstancing, GltfMeshOfSeveralNodesIsStoredOnce) {
     EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
 }
 
+/// Two glTF meshes naming the same accessors, each with its own material, placed by two nodes
+/// (MetalRoughSpheres' layout, in small).
+std::string gltf_two_meshes_one_geometry() {
+    std::string json = gltf_scene(R"([{"mesh": 0}, {"mesh": 1, "translation": [2, 0, 0]}])", "[0, 1]");
+    const std::string one = R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}])";
+    const std::string two = R"("materials": [{"name": "a"}, {"name": "b", "emissiveFactor": [1, 0, 0]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]},
+                   {"primitives": [{"attributes": {"POSITION": 0}, "material": 1}]}])";
+    json.replace(json.find(one), one.size(), two);
+    return json;
+}
+
+TEST(CompileInstancing, GltfMeshesOfTheSameAccessorsShareOneParse) {
+    const fs::path dir = test::temp_dir("instancing-gltf-shared-accessors");
+    write_text(dir / "two.gltf", gltf_two_meshes_one_geometry());
+    compiler::SceneIR scene;
+    scene.instancing = true;
+    const Status s = compiler::load_scene_json_text(gltf_object("two.gltf"), (dir / "scene.json").string(), scene);
+    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_EQ(scene.mesh_sources.size(), 2u);
+    ASSERT_EQ(scene.mesh_sources[0].parts.size(), 1u);
+    ASSERT_EQ(scene.mesh_sources[1].parts.size(), 1u);
+    // One MeshData read once, each part with its own material.
+    EXPECT_EQ(scene.mesh_sources[0].parts[0].data.get(), scene.mesh_sources[1].parts[0].data.get());
+    EXPECT_NE(scene.mesh_sources[0].parts[0].material, scene.mesh_sources[1].parts[0].material);
+
+    // Compiled: one Blas, the second instance with its own material; the same world triangles
+    // as flattened.
+    Compiled c;
+    compile(dir, gltf_object("two.gltf"), true, c);
+    const auto instances = c.file.section<format::Instance>(SectionKind::Instances);
+    ASSERT_EQ(instances.size(), 2u);
+    EXPECT_EQ(c.file.section<format::Blas>(SectionKind::Blas).size(), 1u);
+    EXPECT_EQ(instances[0].material, format::kNone);
+    EXPECT_NE(instances[1].material, format::kNone);
+    Compiled flat;
+    compile(dir, gltf_object("two.gltf"), false, flat);
+    EXPECT_EQ(world_triangles(c.file), world_triangles(flat.file));
+}
+
 TEST(CompileInstancing, GltfGpuInstancingGivesEveryInstance) {
     const fs::path dir = test::temp_dir("instancing-gltf-gpu");
     std::vector<float> translations;
