@@ -39,11 +39,53 @@ void half_statistics(const std::vector<float>& sum, const std::vector<float>& od
     }
 }
 
+/// Per pixel: the root mean square of `diff2` over the 3x3 window, against the window's mean of
+/// `total` (A + B: twice the pixel mean) floored at twice kDarkFloor.
+void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& diff2,
+                  const std::vector<float>& total, std::vector<float>& ratio) {
+    ratio.assign(size_t{width} * height, 0.0f);
+    for (uint32_t y = 0; y < height; ++y) {
+        for (uint32_t x = 0; x < width; ++x) {
+            double d2 = 0.0, s = 0.0;
+            uint32_t n = 0;
+            const uint32_t y0 = y > kWindowRadius ? y - kWindowRadius : 0;
+            const uint32_t x0 = x > kWindowRadius ? x - kWindowRadius : 0;
+            const uint32_t y1 = std::min(height - 1, y + kWindowRadius);
+            const uint32_t x1 = std::min(width - 1, x + kWindowRadius);
+            for (uint32_t v = y0; v <= y1; ++v) {
+                for (uint32_t u = x0; u <= x1; ++u) {
+                    const size_t q = size_t{v} * width + u;
+                    d2 += static_cast<double>(diff2[q]);
+                    s += static_cast<double>(total[q]);
+                    ++n;
+                }
+            }
+            const double rms = std::sqrt(d2 / n);
+            const double mean = std::max(s / n, 2.0 * static_cast<double>(kDarkFloor));
+            ratio[size_t{y} * width + x] = static_cast<float>(rms / mean);
+        }
+    }
+}
+
 } // namespace
 
-std::string adaptive_settings_text(double target, uint32_t min_spp) {
-    char buf[64];
-    std::snprintf(buf, sizeof(buf), "target %.17g min-spp %u", target, min_spp);
+const char* adaptive_goal_name(AdaptiveGoal goal) { return goal == AdaptiveGoal::Mean ? "mean" : "pixel"; }
+
+bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal) {
+    if (name == "mean") {
+        goal = AdaptiveGoal::Mean;
+    } else if (name == "pixel") {
+        goal = AdaptiveGoal::Pixel;
+    } else {
+        return false;
+    }
+    return true;
+}
+
+std::string adaptive_settings_text(double target, uint32_t min_spp, AdaptiveGoal goal) {
+    char buf[80];
+    std::snprintf(buf, sizeof(buf), "target %.17g min-spp %u%s", target, min_spp,
+                  goal == AdaptiveGoal::Mean ? " goal mean" : "");
     return buf;
 }
 
@@ -64,29 +106,20 @@ void relative_error_map(uint32_t width, uint32_t height, const std::vector<float
                         uint32_t samples_done, std::vector<float>& error) {
     std::vector<float> diff2, total;
     half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
-    error.assign(size_t{width} * height, 0.0f);
-    for (uint32_t y = 0; y < height; ++y) {
-        for (uint32_t x = 0; x < width; ++x) {
-            // Root mean square of (A - B) over the window, against the window's mean of A + B.
-            double d2 = 0.0, s = 0.0;
-            uint32_t n = 0;
-            const uint32_t y0 = y > kWindowRadius ? y - kWindowRadius : 0;
-            const uint32_t x0 = x > kWindowRadius ? x - kWindowRadius : 0;
-            const uint32_t y1 = std::min(height - 1, y + kWindowRadius);
-            const uint32_t x1 = std::min(width - 1, x + kWindowRadius);
-            for (uint32_t v = y0; v <= y1; ++v) {
-                for (uint32_t u = x0; u <= x1; ++u) {
-                    const size_t q = size_t{v} * width + u;
-                    d2 += static_cast<double>(diff2[q]);
-                    s += static_cast<double>(total[q]);
-                    ++n;
-                }
-            }
-            const double rms = std::sqrt(d2 / n);
-            const double mean = std::max(s / n, 2.0 * static_cast<double>(kDarkFloor)); // A + B: twice the mean
-            error[size_t{y} * width + x] = static_cast<float>(rms / mean);
-        }
-    }
+    pooled_ratio(width, height, diff2, total, error);
+}
+
+void relative_spread_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
+                         const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
+                         uint32_t samples_done, std::vector<float>& spread) {
+    std::vector<float> diff2, total;
+    half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
+    const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
+    // Scaled by each pixel's own count, the squared half differences of pixels stopped at other
+    // counts estimate the same 4 sigma^2 and pool fairly (inf * n stays inf).
+    for (size_t p = 0; p < diff2.size(); ++p)
+        diff2[p] *= static_cast<float>(pixel_sample_count(stop, p, samples_done));
+    pooled_ratio(width, height, diff2, total, spread);
 }
 
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
@@ -102,8 +135,38 @@ uint64_t stop_converged_pixels(const std::vector<float>& error, float target, ui
     return stopped;
 }
 
-AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height)
-    : target_(static_cast<float>(target)), min_spp_(min_spp), width_(width), height_(height) {
+double mean_spread_power(const std::vector<float>& spread) {
+    double sum = 0.0;
+    uint64_t n = 0;
+    for (float r : spread) {
+        if (!std::isfinite(r)) continue;
+        const double rd = static_cast<double>(r);
+        sum += std::cbrt(rd * rd);
+        ++n;
+    }
+    return n != 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uint32_t samples_done,
+                             std::vector<uint32_t>& stopped_at) {
+    const double m = mean_spread_power(spread);
+    // r / sqrt(n) <= E r^(2/3) / M, multiplied out: r^(1/3) M <= E sqrt(n) (true for r = 0).
+    const double bound = static_cast<double>(target) * std::sqrt(static_cast<double>(samples_done));
+    uint64_t stopped = 0;
+    for (size_t p = 0; p < stopped_at.size(); ++p) {
+        const float r = spread[p];
+        if (stopped_at[p] == 0 && std::isfinite(r) && std::cbrt(static_cast<double>(r)) * m <= bound) {
+            stopped_at[p] = samples_done;
+            ++stopped;
+        }
+    }
+    return stopped;
+}
+
+AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height,
+                                 AdaptiveGoal goal)
+    : target_(static_cast<float>(target)), min_spp_(min_spp), width_(width), height_(height),
+      goal_(goal) {
     if (enabled()) stopped_at_.assign(size_t{width} * height, 0u);
 }
 
@@ -118,8 +181,15 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
     if (sum_.size() != pixels * 3 || odd_.size() != pixels * 3) {
         return Status::error("adaptive sampling: the backend's radiance buffers do not match the image");
     }
-    relative_error_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
-    if (stop_converged_pixels(error_, target_, samples_done, stopped_at_) == 0) return Status::success();
+    uint64_t stopped = 0;
+    if (goal_ == AdaptiveGoal::Mean) {
+        relative_spread_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
+        stopped = stop_for_mean_error(error_, target_, samples_done, stopped_at_);
+    } else {
+        relative_error_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
+        stopped = stop_converged_pixels(error_, target_, samples_done, stopped_at_);
+    }
+    if (stopped == 0) return Status::success();
     return backend.set_stopped(stopped_at_);
 }
 

@@ -14,6 +14,15 @@
 /// over a 3x3 window (9 pairs: the estimate's own spread drops to about 1/sqrt(18) of it), with the
 /// mean floored at kDarkFloor so black pixels are judged by absolute noise.
 ///
+/// Goal (--adaptive-goal): with per-sample relative spread r_i in pixel i and n_i samples, the
+/// pixel's error is about r_i / sqrt(n_i). "pixel" stops every pixel at error E, so n_i ~ r_i^2;
+/// that spends on the hardest pixels and can never beat a uniform render on the image's MEAN
+/// error (mean(r^2) >= mean(r)^2). "mean" minimises the mean error for the samples spent: by
+/// Lagrange on sum r_i / sqrt(n_i) with sum n_i fixed, n_i ~ r_i^(2/3); with M = mean r^(2/3),
+/// n_i = (M / E)^2 r_i^(2/3) reaches an image mean error of E with N M^3 / E^2 samples, never more
+/// than uniform's N mean(r)^2 / E^2 (power means). Pixel i stops once
+/// err_i <= E r_i^(2/3) / M, M re-estimated over the whole image at each decision point.
+///
 /// Determinism: the rule runs only at fixed sample counts (decision points: --min-spp, then each
 /// point plus max(8, point / 8)), from the accumulated sums alone, never from timing; a pixel keeps
 /// every sample index it takes, so a pixel still sampling holds what a uniform render holds.
@@ -26,6 +35,22 @@
 #include <vector>
 
 namespace kiln::app {
+
+/// What the stopping rule aims at (--adaptive-goal; the file comment says why each allocates so).
+enum class AdaptiveGoal : uint8_t {
+    Mean,  ///< the image's mean relative error at most E: n_i ~ r_i^(2/3)
+    Pixel, ///< every pixel's own relative error at most E: n_i ~ r_i^2
+};
+
+/// The goal without --adaptive-goal (bench/results/adaptive/2026-12-21-cpu.md: the mean goal
+/// wins on the image's mean error, the pixel goal loses to uniform sampling there).
+inline constexpr AdaptiveGoal kDefaultAdaptiveGoal = AdaptiveGoal::Mean;
+
+/// "mean" or "pixel".
+const char* adaptive_goal_name(AdaptiveGoal goal);
+
+/// Parses "mean" / "pixel"; false for anything else.
+bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal);
 
 /// Pixel means below this (linear radiance, about 3/255 after the sRGB curve) count as this bright
 /// in the relative error: a black pixel converges on absolute noise under E * kDarkFloor.
@@ -54,22 +79,45 @@ void relative_error_map(uint32_t width, uint32_t height, const std::vector<float
                         const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
                         uint32_t samples_done, std::vector<float>& error);
 
-/// The stopping rule at a decision point: every pixel still sampling whose error (relative_error_map)
-/// is at most `target` stops at `samples_done`. Returns how many stopped now.
+/// The windowed per-sample relative spread r of every pixel: the 3x3 root mean square of
+/// (A - B)^2 n (n the pixel's own count: (A - B)^2 estimates 4 sigma^2 / n) against the window's
+/// mean; equals relative_error_map * sqrt(n) where the window's counts are equal. A stopped
+/// pixel's value comes from its frozen sums and its neighbours', so it needs no state of its own
+/// (a checkpoint's sums and stop words give it back). Fewer than 2 samples: +infinity.
+void relative_spread_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
+                         const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
+                         uint32_t samples_done, std::vector<float>& spread);
+
+/// The "pixel" rule at a decision point: every pixel still sampling whose error
+/// (relative_error_map) is at most `target` stops at `samples_done`. Returns how many stopped now.
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
                                std::vector<uint32_t>& stopped_at);
 
-/// The checkpoint settings line of an adaptive render ("target 0.01 min-spp 16", exact digits).
-std::string adaptive_settings_text(double target, uint32_t min_spp);
+/// M = mean over the pixels with a finite spread of spread^(2/3) (0 when there are none).
+double mean_spread_power(const std::vector<float>& spread);
+
+/// The "mean" rule at a decision point: every pixel still sampling whose spread r
+/// (relative_spread_map) has r / sqrt(samples_done) <= target r^(2/3) / M stops at `samples_done`
+/// (M: mean_spread_power over every pixel, stopped ones included). Non-finite r keeps sampling.
+/// Returns how many stopped now.
+uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uint32_t samples_done,
+                             std::vector<uint32_t>& stopped_at);
+
+/// The checkpoint settings line of an adaptive render, exact digits: "target 0.01 min-spp 16" for
+/// the pixel goal (the text of checkpoints made before --adaptive-goal, which used that rule),
+/// "target 0.01 min-spp 16 goal mean" for the mean goal.
+std::string adaptive_settings_text(double target, uint32_t min_spp, AdaptiveGoal goal);
 
 /// The adaptive state kiln-render's render loop drives.
 class AdaptiveSampler {
   public:
     /// `target` <= 0: not adaptive (every call below is a no-op).
-    AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height);
+    AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height,
+                    AdaptiveGoal goal);
 
     bool enabled() const { return target_ > 0.0f; }
     uint32_t min_spp() const { return min_spp_; }
+    AdaptiveGoal goal() const { return goal_; }
     /// `end` clipped to the next decision point after `samples_done`.
     uint32_t clip_pass(uint32_t samples_done, uint32_t end) const;
     /// Runs the stopping rule when `samples_done` is a decision point and gives the backend the
@@ -86,8 +134,10 @@ class AdaptiveSampler {
     float target_;
     uint32_t min_spp_;
     uint32_t width_, height_;
+    AdaptiveGoal goal_;
     std::vector<uint32_t> stopped_at_;
-    std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions
+    std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions (error_: the
+                                           ///< spread map under the mean goal)
 };
 
 /// The distribution over `pixels` pixels of stop words `stopped_at` (empty: none stopped).

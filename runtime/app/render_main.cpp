@@ -172,6 +172,11 @@ int run(int argc, char** argv) {
     const bool adaptive = opt.target_noise > 0.0;
     if (opt.min_spp != 0 && !adaptive)
         return fail("--min-spp applies only with --target-noise (adaptive sampling)", 2);
+    if (!opt.adaptive_goal.empty() && !adaptive)
+        return fail("--adaptive-goal applies only with --target-noise (adaptive sampling)", 2);
+    app::AdaptiveGoal goal = app::kDefaultAdaptiveGoal;
+    if (!opt.adaptive_goal.empty() && !app::adaptive_goal_from_name(opt.adaptive_goal, goal))
+        return fail("--adaptive-goal: expected mean or pixel, got '" + opt.adaptive_goal + "'", 2);
     if (adaptive && (!opt.gpus.empty() || group.size() > 1)) {
         return fail("--target-noise: adaptive sampling runs on one device in one process; drop "
                     "--gpus, or use kiln-render instead of kiln-render-mpi",
@@ -250,7 +255,7 @@ int run(int argc, char** argv) {
                         std::to_string(spp) + " spp upper bound (--spp)",
                     2);
     }
-    app::AdaptiveSampler sampler(opt.target_noise, min_spp, rs.width, rs.height);
+    app::AdaptiveSampler sampler(opt.target_noise, min_spp, rs.width, rs.height, goal);
 
     std::string output = opt.output;
     if (output.empty()) {
@@ -317,7 +322,7 @@ int run(int argc, char** argv) {
              {"integrator", opt.integrator},
              {"env", opt.env},
              {"aov_mask", std::to_string(aov_mask)},
-             {"adaptive", adaptive ? app::adaptive_settings_text(opt.target_noise, min_spp)
+             {"adaptive", adaptive ? app::adaptive_settings_text(opt.target_noise, min_spp, goal)
                                    : std::string("off")},
              {"backend", cuda ? "cuda/" + opt.pipeline + "/textures-" + opt.gpu_textures
                               : std::string(renderer.name())}});
@@ -514,10 +519,12 @@ int run(int argc, char** argv) {
     if (adaptive) {
         stats.target_noise = opt.target_noise;
         stats.min_spp = min_spp;
+        stats.adaptive_goal = app::adaptive_goal_name(goal);
         stats.spp = app::spp_distribution(sampler.stopped_at(), uint64_t{rs.width} * rs.height,
                                           renderer.samples_done(), spp);
         if (progress_on && sampler.all_stopped()) {
-            std::fprintf(stderr, "kiln-render: every pixel reached noise %g by %u spp\n",
+            std::fprintf(stderr, "kiln-render: every pixel stopped (%s noise %g) by %u spp\n",
+                         goal == app::AdaptiveGoal::Mean ? "image mean" : "per pixel",
                          opt.target_noise, renderer.samples_done());
         }
     }

@@ -82,13 +82,18 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
     cli.add_option("--spp", opt.spp, "Samples per pixel (default: the scene's ITERATIONS)")
         ->check(integer(1, kInt, "samples per pixel"));
     cli.add_option("--target-noise", opt.target_noise,
-                   "Adaptive sampling: a pixel stops once its relative error (two half-buffers, "
-                   "3x3 window) is at most this, e.g. 0.01; --spp is then the upper bound")
+                   "Adaptive sampling to this relative error (two half-buffers, 3x3 window), "
+                   "e.g. 0.01, of the image's mean or of every pixel (--adaptive-goal); --spp is "
+                   "then the upper bound")
         ->check(check([](const std::string& t) { return check_relative_error(t); }, ""));
     cli.add_option("--min-spp", opt.min_spp,
                    "With --target-noise: samples every pixel takes before it may stop (default "
                    "max(16, spp/16))")
         ->check(integer(2, kInt, "samples before a pixel may stop"));
+    cli.add_option("--adaptive-goal", opt.adaptive_goal,
+                   "With --target-noise: mean (default: the image's mean relative error reaches "
+                   "the target for the fewest samples) or pixel (every pixel's own error does)")
+        ->check(CLI::IsMember({"mean", "pixel"}));
     cli.add_option("--depth", opt.depth,
                    "Ray-surface intersections per path, camera hit included (default: DEPTH)")
         ->check(integer(1, kInt, "intersections per path"));

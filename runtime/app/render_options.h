@@ -19,6 +19,7 @@ struct RenderOptions {
     uint32_t spp = 0;   // 0 = scene ITERATIONS; the upper bound with --target-noise
     double target_noise = 0.0; // 0 = uniform sampling; else the relative error pixels stop at
     uint32_t min_spp = 0;      // 0 = default_min_spp(spp) (runtime/app/adaptive.h)
+    std::string adaptive_goal; // "mean" or "pixel"; empty = kDefaultAdaptiveGoal (adaptive.h)
     uint32_t depth = 0; // 0 = scene DEPTH
     uint32_t seed = 0;
     std::string res;

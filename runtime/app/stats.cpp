@@ -62,7 +62,8 @@ std::string format_stats(const RenderStats& s) {
         s.spp_rendered, s.spp_requested, s.time_limit_hit ? " (time limit)" : "", s.max_depth,
         s.seed, s.russian_roulette ? "on" : "off");
     if (s.target_noise > 0.0) {
-        add("adaptive         target noise %g, min spp %u\n", s.target_noise, s.min_spp);
+        add("adaptive         target noise %g, min spp %u, goal %s\n", s.target_noise, s.min_spp,
+            s.adaptive_goal.c_str());
         add("spp per pixel    min %u, mean %.1f, median %.0f, p90 %.0f, max %u; %.1f %% stopped early\n",
             s.spp.min, s.spp.mean, s.spp.median, s.spp.p90, s.spp.max, 100.0 * s.spp.stopped_early);
     }
@@ -125,7 +126,8 @@ std::string stats_json(const RenderStats& s) {
                               ", \"spp_min\": " + num(uint64_t{s.spp.min}) + ", \"spp_mean\": " + num(s.spp.mean) +
                               ", \"spp_median\": " + num(s.spp.median) + ", \"spp_p90\": " + num(s.spp.p90) +
                               ", \"spp_max\": " + num(uint64_t{s.spp.max}) +
-                              ", \"stopped_early\": " + num(s.spp.stopped_early) + "}");
+                              ", \"stopped_early\": " + num(s.spp.stopped_early) +
+                              ", \"goal\": \"" + s.adaptive_goal + "\"}");
     }
     field("max_depth", num(uint64_t{s.max_depth}));
     field("seed", num(uint64_t{s.seed}));

@@ -54,6 +54,7 @@ struct RenderStats {
     // Adaptive sampling (--target-noise; target_noise 0 otherwise).
     double target_noise = 0.0;
     uint32_t min_spp = 0;
+    std::string adaptive_goal; ///< "mean" or "pixel" (--adaptive-goal)
     SppDistribution spp;
     double rays_per_second() const { return render_s > 0.0 ? static_cast<double>(rays) / render_s : 0.0; }
 };

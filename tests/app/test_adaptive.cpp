@@ -107,6 +107,120 @@ TEST(AdaptiveStats, SppDistribution) {
     EXPECT_DOUBLE_EQ(d.stopped_early, 0.3);
 }
 
+// --- The mean-error goal ----------------------------------------------------------------------
+
+TEST(AdaptiveGoal, NamesAndSettingsText) {
+    app::AdaptiveGoal g = app::AdaptiveGoal::Pixel;
+    EXPECT_TRUE(app::adaptive_goal_from_name("mean", g));
+    EXPECT_EQ(g, app::AdaptiveGoal::Mean);
+    EXPECT_TRUE(app::adaptive_goal_from_name("pixel", g));
+    EXPECT_EQ(g, app::AdaptiveGoal::Pixel);
+    EXPECT_FALSE(app::adaptive_goal_from_name("Mean", g));
+    EXPECT_STREQ(app::adaptive_goal_name(app::AdaptiveGoal::Mean), "mean");
+    // The pixel goal keeps the text of checkpoints made before there were goals (that rule's).
+    EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::Pixel), "target 0.050000000000000003 min-spp 16");
+    EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::Mean),
+              "target 0.050000000000000003 min-spp 16 goal mean");
+}
+
+TEST(AdaptiveGoal, SpreadIsTheErrorTimesTheRootOfEachPixelsOwnCount) {
+    // Halves 1.1 / 0.9 at 16 samples: error 0.1, spread 0.1 * 4. A pixel stopped at 64 with
+    // halves 1.05 / 0.95 has the same spread (0.05 * 8), so its window reads 0.4 too.
+    Buffers b = flat_image(9, 1.0f, 16);
+    for (size_t p = 0; p < 9; ++p) b.set(p, 1.1f, 0.9f, 16);
+    std::vector<uint32_t> stops(9, 0u);
+    stops[4] = 64;
+    b.set(4, 1.05f, 0.95f, 64);
+    std::vector<float> spread;
+    app::relative_spread_map(3, 3, b.sum, b.odd, stops, 16, spread);
+    for (float r : spread) EXPECT_NEAR(r, 0.4f, 1e-4f);
+}
+
+TEST(AdaptiveGoal, MeanRuleStopsWhereTheErrorReachesTargetTimesSpreadPowerOverM) {
+    // Spreads 0, 1, 8 and NaN: M = (0 + 1 + 4) / 3 (NaN left out). At n = 100, E = 0.5: the bound
+    // E sqrt(n) = 5 against r^(1/3) M = 0, 5/3, 10/3 -> all three stop; NaN keeps sampling.
+    std::vector<float> spread = {0.0f, 1.0f, 8.0f, std::nanf("")};
+    EXPECT_NEAR(app::mean_spread_power(spread), 5.0 / 3.0, 1e-9);
+    std::vector<uint32_t> stops(4, 0u);
+    EXPECT_EQ(app::stop_for_mean_error(spread, 0.5f, 100, stops), 3u);
+    EXPECT_EQ(stops, (std::vector<uint32_t>{100u, 100u, 100u, 0u}));
+    // E = 0.25: bound 2.5; r = 8 (10/3) keeps sampling, r = 1 (5/3) stops; a stopped pixel stays.
+    stops = {0u, 0u, 0u, 24u};
+    EXPECT_EQ(app::stop_for_mean_error(spread, 0.25f, 100, stops), 2u);
+    EXPECT_EQ(stops, (std::vector<uint32_t>{100u, 100u, 0u, 24u}));
+}
+
+/// Decision points run on synthetic pixels whose halves at n samples are 1 +- r / sqrt(n) (error
+/// r / sqrt(n), spread r, exactly): returns the stop words (0: reached `spp`).
+std::vector<uint32_t> simulate(uint32_t width, uint32_t height, const std::vector<float>& r, app::AdaptiveGoal goal,
+                               float target, uint32_t min_spp, uint32_t spp) {
+    const size_t pixels = size_t{width} * height;
+    Buffers b = flat_image(pixels, 1.0f, 2);
+    std::vector<uint32_t> stops(pixels, 0u);
+    std::vector<float> map;
+    for (uint32_t n = min_spp; n <= spp; n = app::next_decision_point(min_spp, n)) {
+        const float step = 1.0f / std::sqrt(static_cast<float>(n));
+        for (size_t p = 0; p < pixels; ++p)
+            if (stops[p] == 0) b.set(p, 1.0f + r[p] * step, 1.0f - r[p] * step, n);
+        if (goal == app::AdaptiveGoal::Mean) {
+            app::relative_spread_map(width, height, b.sum, b.odd, stops, n, map);
+            app::stop_for_mean_error(map, target, n, stops);
+        } else {
+            app::relative_error_map(width, height, b.sum, b.odd, stops, n, map);
+            app::stop_converged_pixels(map, target, n, stops);
+        }
+    }
+    return stops;
+}
+
+TEST(AdaptiveGoal, SamplesGrowAsSpreadToTheTwoThirdsAndTheMeanErrorIsTheTarget) {
+    // Left half spread 0.5, right half 4 (8x): the mean goal's counts differ by 8^(2/3) = 4, the
+    // pixel goal's by 8^2 = 64. Counts are read on columns clear of the seam's mixed windows.
+    const uint32_t w = 16, h = 8;
+    std::vector<float> r(size_t{w} * h);
+    for (size_t p = 0; p < r.size(); ++p) r[p] = (p % w) < w / 2 ? 0.5f : 4.0f;
+    const float target = 0.05f;
+    const double e = target;
+    auto half_counts = [&](const std::vector<uint32_t>& stops) {
+        double lo = 0.0, hi = 0.0;
+        for (uint32_t y = 0; y < h; ++y) {
+            lo += stops[size_t{y} * w + 2];
+            hi += stops[size_t{y} * w + w - 3];
+        }
+        return std::pair<double, double>{lo / h, hi / h};
+    };
+    const std::vector<uint32_t> mean = simulate(w, h, r, app::AdaptiveGoal::Mean, target, 16, 1u << 16);
+    const std::vector<uint32_t> pixel = simulate(w, h, r, app::AdaptiveGoal::Pixel, target, 16, 1u << 16);
+    for (uint32_t s : mean) ASSERT_NE(s, 0u) << "every pixel stops before the cap";
+    for (uint32_t s : pixel) ASSERT_NE(s, 0u);
+    const auto [mean_lo, mean_hi] = half_counts(mean);
+    const auto [pixel_lo, pixel_hi] = half_counts(pixel);
+    std::cout << "[ spp      ] mean goal " << mean_lo << " / " << mean_hi << ", pixel goal " << pixel_lo << " / "
+              << pixel_hi << "\n";
+    // Decision points are 1/8 apart: each count is up to 12.5 % past its ideal.
+    EXPECT_NEAR(mean_hi / mean_lo, 4.0, 4.0 * 0.15);
+    EXPECT_NEAR(pixel_hi / pixel_lo, 64.0, 64.0 * 0.15);
+    // Both halves' ideal counts: (M / E)^2 r^(2/3), M = mean of r^(2/3) over the image.
+    const double m = (std::cbrt(0.25) + std::cbrt(16.0)) / 2.0;
+    EXPECT_NEAR(mean_lo, std::pow(m / 0.05, 2.0) * std::cbrt(0.25), 0.15 * mean_lo);
+    // The image's mean error, sum r / sqrt(n) over the pixels: at most the target, above it by at
+    // most the decision grid's step (and the seam's mixed windows).
+    double err = 0.0, spent_mean = 0.0, spent_pixel = 0.0;
+    for (size_t p = 0; p < r.size(); ++p) {
+        err += static_cast<double>(r[p]) / std::sqrt(static_cast<double>(mean[p]));
+        spent_mean += mean[p];
+        spent_pixel += pixel[p];
+    }
+    err /= static_cast<double>(r.size());
+    EXPECT_LE(err, e * 1.03);
+    EXPECT_GE(err, e * 0.85);
+    // A uniform render reaching mean error E needs mean(r)^2 / E^2 samples per pixel: the mean
+    // goal spends less, the pixel goal more (ideally mean(r^2) / mean(r)^2 = 1.6x).
+    const double uniform = std::pow((0.5 + 4.0) / 2.0 / 0.05, 2.0) * static_cast<double>(r.size());
+    EXPECT_LT(spent_mean, 0.9 * uniform); // ideally M^3 / mean(r)^2 = 0.77x
+    EXPECT_GT(spent_pixel, uniform);
+}
+
 // --- Renders through the CPU backend ----------------------------------------------------------
 // The scenes are tests/data/scenes/adaptive/NAME.json, compiled to tests/data/adaptive/NAME.kiln
 // (kiln-compile NAME.json -o NAME.kiln; kept compiled so this test does not link the compiler):
@@ -117,7 +231,7 @@ TEST(AdaptiveStats, SppDistribution) {
 //              paths reach the lamp rarely, so at 16 spp most pixels have seen no light (a rare
 //              caustic's situation).
 
-class AdaptiveRender : public ::testing::Test {
+class AdaptiveRenderFixture : public ::testing::Test {
   protected:
     void load(const char* name) {
         dir_ = test::temp_dir(std::string("adaptive-") +
@@ -164,10 +278,16 @@ class AdaptiveRender : public ::testing::Test {
     RenderSettings settings_;
 };
 
-TEST_F(AdaptiveRender, FlatHalfGetsFewerSamples) {
+/// The tests every goal must pass (unbiased, the min-spp guard, deterministic, resumable).
+class AdaptiveRender : public AdaptiveRenderFixture, public ::testing::WithParamInterface<app::AdaptiveGoal> {};
+
+/// The two goals compared on one scene.
+class AdaptiveGoalRender : public AdaptiveRenderFixture {};
+
+TEST_P(AdaptiveRender, FlatHalfGetsFewerSamples) {
     load("flat_noisy");
     auto b = backend(2, 1);
-    app::AdaptiveSampler sampler(0.02, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler sampler(0.02, 16, settings_.width, settings_.height, GetParam());
     run(*b, sampler, 256);
     const std::vector<float> c = counts(*b);
     double flat = 0.0, noisy = 0.0;
@@ -191,13 +311,13 @@ TEST_F(AdaptiveRender, FlatHalfGetsFewerSamples) {
     EXPECT_GT(noisy, 4.0 * flat);
 }
 
-TEST_F(AdaptiveRender, MeanAgreesWithAUniformRenderWithinItsVariance) {
+TEST_P(AdaptiveRender, MeanAgreesWithAUniformRenderWithinItsVariance) {
     load("boxes");
     // Reference: a uniform render of another seed (independent noise), its halves kept.
     auto ref = backend(2, 99);
     ASSERT_TRUE(ref->render_samples(1024).ok());
     auto b = backend(2, 1);
-    app::AdaptiveSampler sampler(0.08, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler sampler(0.08, 16, settings_.width, settings_.height, GetParam());
     run(*b, sampler, 512);
     const app::SppDistribution d = app::spp_distribution(sampler.stopped_at(), uint64_t{settings_.width} * settings_.height,
                                                          b->samples_done(), 512);
@@ -235,7 +355,7 @@ TEST_F(AdaptiveRender, MeanAgreesWithAUniformRenderWithinItsVariance) {
     EXPECT_LT(std::abs(z_stopped), 4.0);
 }
 
-TEST_F(AdaptiveRender, RareLightPixelsAreNotStoppedBeforeMinSpp) {
+TEST_P(AdaptiveRender, RareLightPixelsAreNotStoppedBeforeMinSpp) {
     load("rare_light");
     RenderSettings rs = settings_;
     rs.integrator = static_cast<uint32_t>(IntegratorMode::Bsdf);
@@ -250,17 +370,17 @@ TEST_F(AdaptiveRender, RareLightPixelsAreNotStoppedBeforeMinSpp) {
     ASSERT_GT(black, m.size() / 3 / 2) << "the scene must leave most pixels unlit at 16 spp";
 
     auto b = backend(2, 1);
-    app::AdaptiveSampler sampler(0.5, 64, settings_.width, settings_.height);
+    app::AdaptiveSampler sampler(0.5, 64, settings_.width, settings_.height, GetParam());
     run(*b, sampler, 128, 16);
     for (float v : counts(*b)) EXPECT_GE(v, 64.0f);
 }
 
-TEST_F(AdaptiveRender, SameSeedSameCountsForAnyThreadsAndPasses) {
+TEST_P(AdaptiveRender, SameSeedSameCountsForAnyThreadsAndPasses) {
     load("boxes");
     auto a = backend(1, 5);
     auto b = backend(2, 5);
-    app::AdaptiveSampler sa(0.1, 16, settings_.width, settings_.height);
-    app::AdaptiveSampler sb(0.1, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler sa(0.1, 16, settings_.width, settings_.height, GetParam());
+    app::AdaptiveSampler sb(0.1, 16, settings_.width, settings_.height, GetParam());
     run(*a, sa, 200);
     run(*b, sb, 200, 3); // passes of 3 samples, cut at the decision points
     EXPECT_EQ(sa.stopped_at(), sb.stopped_at());
@@ -268,14 +388,14 @@ TEST_F(AdaptiveRender, SameSeedSameCountsForAnyThreadsAndPasses) {
     EXPECT_GT(app::spp_distribution(sa.stopped_at(), sa.stopped_at().size(), a->samples_done(), 200).stopped_early, 0.1);
 }
 
-TEST_F(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
+TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     load("boxes");
     auto whole = backend(2, 2);
-    app::AdaptiveSampler sw(0.1, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler sw(0.1, 16, settings_.width, settings_.height, GetParam());
     run(*whole, sw, 300);
 
     auto first = backend(1, 2);
-    app::AdaptiveSampler sf(0.1, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler sf(0.1, 16, settings_.width, settings_.height, GetParam());
     run(*first, sf, 45); // stops between decision points (40 and 48)
     app::Checkpoint c;
     c.tool_version = KILN_VERSION;
@@ -292,11 +412,72 @@ TEST_F(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
 
     auto second = backend(2, 2);
     ASSERT_TRUE(second->load_state(read.state).ok());
-    app::AdaptiveSampler ss(0.1, 16, settings_.width, settings_.height);
+    app::AdaptiveSampler ss(0.1, 16, settings_.width, settings_.height, GetParam());
     ss.restore(read.state.stopped_at);
     run(*second, ss, 300);
     EXPECT_EQ(sw.stopped_at(), ss.stopped_at());
     test::expect_same_outputs(*whole, *second);
 }
+
+/// Mean of `values` over the pixels in columns [x0, x1) of a `width`-wide image.
+double column_mean(const std::vector<float>& values, uint32_t width, uint32_t x0, uint32_t x1) {
+    double sum = 0.0;
+    size_t n = 0;
+    for (size_t p = 0; p < values.size(); ++p) {
+        const uint32_t x = static_cast<uint32_t>(p % width);
+        if (x >= x0 && x < x1) {
+            sum += static_cast<double>(values[p]);
+            ++n;
+        }
+    }
+    return sum / static_cast<double>(n);
+}
+
+TEST_F(AdaptiveGoalRender, MeanGoalSpendsOnTheNoisyHalfLessThanThePixelGoalAndReachesTheTarget) {
+    // Per-sample spread about 3.6 on the noisy half, 0 on the flat one: at E = 0.15 the pixel goal
+    // wants (3.6 / E)^2 = 576 samples there; the mean goal lets the noisy half's error be 2E (the
+    // flat half's is 0), (M / E)^2 r^(2/3) = 144. Both under the --spp cap of 1024.
+    load("flat_noisy");
+    const float target = 0.15f;
+    const uint32_t w = settings_.width, spp = 1024;
+    auto counts_for = [&](app::AdaptiveGoal goal, std::unique_ptr<app::RenderBackend>& b) {
+        b = backend(2, 1);
+        app::AdaptiveSampler sampler(target, 16, w, settings_.height, goal);
+        run(*b, sampler, spp);
+        return counts(*b);
+    };
+    std::unique_ptr<app::RenderBackend> mean_b, pixel_b;
+    const std::vector<float> mean = counts_for(app::AdaptiveGoal::Mean, mean_b);
+    const std::vector<float> pixel = counts_for(app::AdaptiveGoal::Pixel, pixel_b);
+    // Columns clear of the seam, whose windows straddle both walls.
+    const double mean_flat = column_mean(mean, w, 0, w / 2 - 2), mean_noisy = column_mean(mean, w, w / 2 + 2, w);
+    const double pixel_flat = column_mean(pixel, w, 0, w / 2 - 2), pixel_noisy = column_mean(pixel, w, w / 2 + 2, w);
+    std::cout << "[ spp      ] mean goal: flat " << mean_flat << ", noisy " << mean_noisy << "; pixel goal: flat "
+              << pixel_flat << ", noisy " << pixel_noisy << "\n";
+    EXPECT_EQ(mean_flat, 16.0);
+    EXPECT_EQ(pixel_flat, 16.0);
+    EXPECT_GT(mean_noisy, 2.0 * mean_flat);
+    EXPECT_LT(mean_noisy, 0.5 * pixel_noisy);
+
+    // The image's mean error from each pixel's spread r (a uniform render's estimate, another seed)
+    // and count: mean r / sqrt(n) is the target within the estimate's noise.
+    auto ref = backend(2, 99);
+    ASSERT_TRUE(ref->render_samples(4096).ok());
+    std::vector<float> sum, odd, spread;
+    ASSERT_TRUE(ref->radiance_halves(sum, odd).ok());
+    app::relative_spread_map(w, settings_.height, sum, odd, {}, 4096, spread);
+    std::vector<float> err(spread.size());
+    for (size_t p = 0; p < spread.size(); ++p) err[p] = spread[p] / std::sqrt(mean[p]);
+    const double mean_err = column_mean(err, w, 0, w);
+    std::cout << "[ error    ] mean goal: image mean error " << mean_err << " (target " << target << ")\n";
+    EXPECT_GT(mean_err, 0.6 * static_cast<double>(target));
+    EXPECT_LT(mean_err, 1.4 * static_cast<double>(target));
+}
+
+INSTANTIATE_TEST_SUITE_P(Goals, AdaptiveRender,
+                         ::testing::Values(app::AdaptiveGoal::Mean, app::AdaptiveGoal::Pixel),
+                         [](const ::testing::TestParamInfo<app::AdaptiveGoal>& goal) {
+                             return std::string(app::adaptive_goal_name(goal.param));
+                         });
 
 } // namespace

@@ -1,9 +1,10 @@
 #!/bin/sh
 # kiln-render --target-noise at the command line (docs/kiln-render.md, "Adaptive sampling"): option
-# errors exit 2; the same seed gives the same pixels and per-pixel counts with 1 or 2 threads; the
-# spp AOV and the --stats / --stats-json distribution; a render checkpointed at 64 spp and resumed to
-# 256 equals an uninterrupted 256; checkpoints of another layout version or without the adaptive
-# state are refused. One behaviour per CASE. Usage: adaptive_cli.sh CASE BUILD_DIR SOURCE_DIR
+# errors exit 2; the same seed gives the same pixels and per-pixel counts with 1 or 2 threads (either
+# --adaptive-goal); the spp AOV and the --stats / --stats-json distribution; a render checkpointed at
+# 64 spp and resumed to 256 equals an uninterrupted 256 (either goal); checkpoints of another layout
+# version, without the adaptive state or of the other goal are refused. One behaviour per CASE.
+# Usage: adaptive_cli.sh CASE BUILD_DIR SOURCE_DIR
 set -u
 case_name=$1 build=$2 src=$3
 render=$build/runtime/app/kiln-render
@@ -30,6 +31,8 @@ option_errors) # every misuse is a usage error (2) that says what is expected
                 "--target-noise nan|--target-noise: must be a relative error" \
                 "--target-noise 0.05 --min-spp 1|--min-spp: must be an integer from 2 to" \
                 "--min-spp 8|--min-spp applies only with --target-noise" \
+                "--adaptive-goal pixel|--adaptive-goal applies only with --target-noise" \
+                "--target-noise 0.05 --adaptive-goal median|--adaptive-goal: median not in {mean,pixel}" \
                 "--target-noise 0.05 --spp 32 --min-spp 64|--min-spp 64 is more than the 32 spp upper bound" \
                 "--target-noise 0.05 --gpus 2|--target-noise: adaptive sampling runs on one device in one process"; do
         opt=${args%%|*} message=${args#*|}
@@ -39,25 +42,30 @@ option_errors) # every misuse is a usage error (2) that says what is expected
         [ ! -e x.png ] || fail "an image was written for: $opt"
     done
     echo "option errors: OK" ;;
-deterministic) # same seed: same pixels and counts, 1 or 2 threads; some pixels stop early
+deterministic) # same seed: same pixels and counts, 1 or 2 threads, either goal; some pixels stop early
     need_idiff
-    # shellcheck disable=SC2086
-    expect_exit 0 "$render" $A --spp 200 --target-noise 0.1 --aov spp --threads 1 -o one.exr
-    # shellcheck disable=SC2086
-    expect_exit 0 "$render" $A --spp 200 --target-noise 0.1 --aov spp --threads 2 --tile 5 -o two.exr
-    same_pixels one.exr two.exr
-    oiiotool one.exr --ch spp.count --printstats -o /dev/null > stats.txt 2>&1 ||
-        oiiotool one.exr --ch spp.count --printstats > stats.txt 2>&1
-    grep -q "Stats Min: 16" stats.txt || { cat stats.txt; fail "no pixel stopped at --min-spp (16)"; }
-    grep -q "Stats Max: 200" stats.txt || { cat stats.txt; fail "no pixel reached --spp"; }
+    for goal in mean pixel; do
+        G="--adaptive-goal $goal --target-noise 0.1"
+        # shellcheck disable=SC2086
+        expect_exit 0 "$render" $A --spp 200 $G --aov spp --threads 1 -o one-$goal.exr
+        # shellcheck disable=SC2086
+        expect_exit 0 "$render" $A --spp 200 $G --aov spp --threads 2 --tile 5 -o two-$goal.exr
+        same_pixels one-$goal.exr two-$goal.exr
+        oiiotool one-$goal.exr --ch spp.count --printstats > stats.txt 2>&1
+        grep -q "Stats Min: 16" stats.txt || { cat stats.txt; fail "$goal: no pixel stopped at --min-spp (16)"; }
+        grep -q "Stats Max: 200" stats.txt || { cat stats.txt; fail "$goal: no pixel reached --spp"; }
+    done
+    # The goals allocate differently: the counts differ.
+    idiff -fail 0 -warn 0 one-mean.exr one-pixel.exr > /dev/null 2>&1 && fail "both goals gave the same counts"
     echo "deterministic: OK" ;;
 stats_and_aov) # --stats and --stats-json carry the distribution; PNG output gets an spp image
     # shellcheck disable=SC2086
     expect_exit 0 "$render" $A --spp 128 --target-noise 0.1 --min-spp 24 --aov spp --stats --stats-json s.json -o x.png
-    grep -q "^adaptive         target noise 0.1, min spp 24$" out.txt || { cat out.txt; fail "no adaptive line"; }
+    grep -q "^adaptive         target noise 0.1, min spp 24, goal mean$" out.txt || { cat out.txt; fail "no adaptive line"; }
     grep -q "^spp per pixel    min 24, mean [0-9.]*, median [0-9]*, p90 [0-9]*, max 128; [0-9.]* % stopped early$" out.txt ||
         { cat out.txt; fail "no spp distribution line"; }
-    grep -q '"adaptive": {"target_noise": 0.1, "min_spp": 24, "spp_min": 24, ' s.json || { cat s.json; fail "stats JSON"; }
+    grep -q '"adaptive": {"target_noise": 0.1, "min_spp": 24, "spp_min": 24, .*, "goal": "mean"}' s.json ||
+        { cat s.json; fail "stats JSON"; }
     [ -s x.spp.png ] || fail "no x.spp.png"
     # A uniform render's spp AOV: every pixel has the render's count.
     # shellcheck disable=SC2086
@@ -79,6 +87,18 @@ resume) # checkpoint at 64 spp, resume to 256: the uninterrupted 256-spp render,
     # shellcheck disable=SC2086
     expect_exit 1 "$render" $A --aov spp,albedo --spp 256 --resume a.ckpt -o u.exr
     expect_err "the render settings differ: the checkpoint has 'adaptive=target 0.08"
+    # ... and by the other goal's rule (the default is the mean goal).
+    # shellcheck disable=SC2086
+    expect_exit 1 "$render" $A $T --adaptive-goal pixel --spp 256 --resume a.ckpt -o p.exr
+    expect_err "min-spp 16 goal mean"
+    # The pixel goal resumes its own checkpoint too.
+    # shellcheck disable=SC2086
+    expect_exit 0 "$render" $A $T --adaptive-goal pixel --spp 256 -o pfull.exr
+    # shellcheck disable=SC2086
+    expect_exit 0 "$render" $A $T --adaptive-goal pixel --spp 64 --checkpoint p.ckpt -o ppart.exr
+    # shellcheck disable=SC2086
+    expect_exit 0 "$render" $A $T --adaptive-goal pixel --spp 256 --resume p.ckpt -o presumed.exr
+    same_pixels pfull.exr presumed.exr
     # A layout-version-2 checkpoint (before adaptive state) is refused with both versions named.
     printf 'KILNCKPT\002\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > old.ckpt
     # shellcheck disable=SC2086
