@@ -2,11 +2,24 @@
 """Adaptive sampling against uniform sampling (kiln-render --target-noise, issue 18 part 1).
 
 For each scene: a reference render at REF_SPP (another seed), uniform renders at a ladder of spp and
-adaptive renders at a ladder of --target-noise values (--spp as the upper bound); for each, the render
-time (--stats-json stage_seconds.render) and the mean relative error against the reference,
-mean over pixels and channels of |I - R| / (R + 0.01), computed by oiiotool. The speed-up at equal
-error is the uniform time interpolated (log-log) at the adaptive render's error, over its time; also
-for the root mean square of the same relative error (which weighs the worst pixels more).
+adaptive renders at a ladder of --target-noise values for each --adaptive-goal (--spp as the upper
+bound); for each, the time and the mean relative error against the reference, mean over pixels and
+channels of |I - R| / (R + 0.01), computed by oiiotool. The speed-up at equal error is the uniform
+time interpolated (log-log) at the adaptive render's error, over its time; also for the root mean
+square of the same relative error (which weighs the worst pixels more).
+
+Time (--clock): cpu = the kiln-render process's user + system CPU seconds (getrusage of the child:
+on a loaded machine wall time measures the other jobs too; it includes loading the scene and
+writing the image), render = --stats-json stage_seconds.render (wall; the default on cuda).
+
+The reference's own noise floors every measured error (a 64-spp image against a 2048-spp reference
+carries 1/32 of the reference's variance, a 512-spp one 1/4). Independent noise adds in quadrature,
+e^2 = c^2 / n + f^2 with the floor f^2 = c^2 / REF_SPP, so c^2 is fitted on the uniform ladder (the
+mean of e_n^2 / (1/n + 1/REF_SPP)) and every error is also reported corrected, sqrt(e^2 - f^2).
+Exact in the mean for the squared (RMS) metric; for the mean absolute metric it is exact where the
+noise is Gaussian and the image's noise is proportional to the reference's (uniform renders); where
+it is not (adaptive renders) sum sqrt(a^2 + b^2) >= sqrt(sum a^2 + sum b^2) leaves part of the
+floor in, so the corrected adaptive errors are if anything too high (speed-ups too low).
 
 Writes bench/results/adaptive/<date>-<backend>.md (table), .json (every point) and one error-vs-time
 PNG chart per scene (pure Python: no plotting library on the build machine).
@@ -23,6 +36,7 @@ import json
 import math
 import os
 import re
+import resource
 import struct
 import subprocess
 import sys
@@ -38,6 +52,7 @@ DEFAULT_SCENES = [
 ]
 UNIFORM_SPP = [16, 32, 64, 128, 256]
 TARGETS = [0.2, 0.1, 0.05, 0.03]
+GOALS = ["mean", "pixel"]
 
 
 def run(cmd):
@@ -47,16 +62,43 @@ def run(cmd):
     return r.stdout
 
 
+def children_cpu_seconds():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def render(args, kiln, out, spp, seed, extra=()):
+    """The render's --stats-json, with "process_cpu_seconds" (the kiln-render process) added."""
     stats = out + ".json"
     if args.phase == "analyze":  # rendered elsewhere: read the stats back
         with open(stats) as f:
             return json.load(f)
+    before = children_cpu_seconds()
     run([args.render, kiln, "--backend", args.backend, "--res", args.res, "--spp", str(spp),
          "--seed", str(seed), "--threads", str(args.threads), "-q", "--stats-json", stats, "-o", out]
         + list(extra))
+    cpu = children_cpu_seconds() - before
     with open(stats) as f:
-        return json.load(f)
+        s = json.load(f)
+    s["process_cpu_seconds"] = cpu
+    with open(stats, "w") as f:
+        json.dump(s, f)
+    return s
+
+
+def seconds(args, stats):
+    return stats["process_cpu_seconds"] if args.clock == "cpu" else stats["stage_seconds"]["render"]
+
+
+def fit_floor(uniform, key, ref_spp):
+    """The reference's noise floor f^2 for metric `key`, fitted on the uniform ladder (module doc)."""
+    c2 = [p[key] ** 2 / (1.0 / p["spp"] + 1.0 / ref_spp) for p in uniform]
+    return sum(c2) / len(c2) / ref_spp
+
+
+def corrected(error, floor2):
+    # An error at or below the floor (noise in the fit) stays a small positive number for the log-log fit.
+    return math.sqrt(max(error * error - floor2, 0.01 * error * error))
 
 
 def relative_error(image, reference):
@@ -74,7 +116,7 @@ def relative_error(image, reference):
     return means[0], math.sqrt(means[1])
 
 
-def interpolate_time(uniform, error, key="error"):
+def interpolate_time(uniform, error, key):
     """Uniform render time at `error` (of metric `key`), log-log between the ladder points around it."""
     pts = sorted(uniform, key=lambda p: -p[key])  # error falls as time grows
     for a, b in zip(pts, pts[1:]):
@@ -188,7 +230,7 @@ def chart(path, title, series, y_label):
 
 
 def main():
-    global ARGS, UNIFORM_SPP, TARGETS
+    global ARGS, UNIFORM_SPP, TARGETS, GOALS
     ap = argparse.ArgumentParser()
     ap.add_argument("build")
     ap.add_argument("--backend", default="cpu")
@@ -200,6 +242,9 @@ def main():
     ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
     ap.add_argument("--uniform-spp", default=",".join(str(v) for v in UNIFORM_SPP))
     ap.add_argument("--targets", default=",".join("%g" % v for v in TARGETS))
+    ap.add_argument("--goals", default=",".join(GOALS), help="--adaptive-goal values to run")
+    ap.add_argument("--clock", default="", choices=["", "cpu", "render"],
+                    help="cpu: process CPU s (default on cpu), render: render-stage wall s (default on cuda)")
     ap.add_argument("--kiln-dir", default="", help="compiled scenes NAME.kiln here (no compile)")
     ap.add_argument("--phase", default="all", choices=["all", "render", "analyze"])
     ap.add_argument("--work", default="", help="where the images go (default BUILD_DIR/adaptive_bench)")
@@ -207,6 +252,8 @@ def main():
     ARGS = args
     UNIFORM_SPP = [int(v) for v in args.uniform_spp.split(",")]
     TARGETS = [float(v) for v in args.targets.split(",")]
+    GOALS = args.goals.split(",")
+    args.clock = args.clock or ("cpu" if args.backend == "cpu" else "render")
     args.render = os.path.join(args.build, "runtime/app/kiln-render")
     compile_tool = os.path.join(args.build, "compiler/kiln-compile")
     date = datetime.date.today().isoformat()
@@ -229,30 +276,36 @@ def main():
             img = os.path.join(work, "%s-u%d.exr" % (name, spp))
             s = render(args, kiln, img, spp, 1)
             err, rms = relative_error(img, ref)
-            uniform.append({"spp": spp, "seconds": s["stage_seconds"]["render"], "error": err, "rms": rms})
-        for target in TARGETS:
-            img = os.path.join(work, "%s-a%g.exr" % (name, target))
-            s = render(args, kiln, img, args.max_spp, 1,
-                       ["--target-noise", str(target), "--min-spp", str(args.min_spp)])
-            err, rms = relative_error(img, ref)
-            t = s["stage_seconds"]["render"]
-            rendered_only = args.phase == "render"
-            speedup = float("nan") if rendered_only else interpolate_time(uniform, err) / t
-            speedup_rms = float("nan") if rendered_only else interpolate_time(uniform, rms, "rms") / t
-            adaptive.append({"target": target, "seconds": t, "error": err, "rms": rms,
-                             "spp_mean": s["adaptive"]["spp_mean"], "stopped_early": s["adaptive"]["stopped_early"],
-                             "speedup": speedup, "speedup_rms": speedup_rms})
-            print("%s target %g: %.3f s, error %.4f (rms %.4f), mean spp %.1f, speed-up %.2fx (rms %.2fx)" %
-                  (name, target, t, err, rms, adaptive[-1]["spp_mean"], speedup, speedup_rms), flush=True)
+            uniform.append({"spp": spp, "seconds": seconds(args, s), "error": err, "rms": rms})
+        for goal in GOALS:
+            for target in TARGETS:
+                img = os.path.join(work, "%s-%s%g.exr" % (name, goal, target))
+                s = render(args, kiln, img, args.max_spp, 1, ["--target-noise", str(target), "--min-spp",
+                                                              str(args.min_spp), "--adaptive-goal", goal])
+                err, rms = relative_error(img, ref)
+                adaptive.append({"goal": goal, "target": target, "seconds": seconds(args, s), "error": err,
+                                 "rms": rms, "spp_mean": s["adaptive"]["spp_mean"],
+                                 "stopped_early": s["adaptive"]["stopped_early"]})
+                print("%s %s %g: %.3f s, error %.4f (rms %.4f), mean spp %.1f" % (
+                    name, goal, target, adaptive[-1]["seconds"], err, rms, adaptive[-1]["spp_mean"]), flush=True)
         if args.phase == "render":
             continue
-        results.append({"scene": scene, "ref_seconds": ref_stats["stage_seconds"]["render"],
-                        "uniform": uniform, "adaptive": adaptive})
-        for key, label in (("error", "MEAN REL ERROR"), ("rms", "RMS REL ERROR")):
-            chart(os.path.join(out_dir, "%s-%s-%s%s.png" % (date, args.backend, name, "" if key == "error" else "-rms")),
-                  name.replace("_", " ") + " " + args.backend,
-                  [("UNIFORM", (40, 90, 200), [(p["seconds"], p[key]) for p in uniform]),
-                   ("ADAPTIVE", (220, 110, 20), [(p["seconds"], p[key]) for p in adaptive])], label)
+        floors = {key: fit_floor(uniform, key, args.ref_spp) for key in ("error", "rms")}
+        for p in uniform + adaptive:
+            for key in ("error", "rms"):
+                p[key + "_corrected"] = corrected(p[key], floors[key])
+        for a in adaptive:
+            for key in ("error", "rms", "error_corrected", "rms_corrected"):
+                a["speedup_" + key] = interpolate_time(uniform, a[key], key) / a["seconds"]
+        results.append({"scene": scene, "ref_seconds": seconds(args, ref_stats), "floor_error": math.sqrt(floors["error"]),
+                        "floor_rms": math.sqrt(floors["rms"]), "uniform": uniform, "adaptive": adaptive})
+        colours = {"mean": (220, 110, 20), "pixel": (20, 150, 60)}
+        for key, label in (("error_corrected", "MEAN REL ERROR"), ("rms_corrected", "RMS REL ERROR")):
+            series = [("UNIFORM", (40, 90, 200), [(p["seconds"], p[key]) for p in uniform])]
+            series += [(goal.upper() + " GOAL", colours.get(goal, (120, 120, 120)),
+                        [(a["seconds"], a[key]) for a in adaptive if a["goal"] == goal]) for goal in GOALS]
+            chart(os.path.join(out_dir, "%s-%s-%s%s.png" % (date, args.backend, name, "" if key == "error_corrected" else "-rms")),
+                  name.replace("_", " ") + " " + args.backend, series, label + " (REF NOISE OUT)")
     if args.phase == "render":
         return
     device = ""
@@ -260,30 +313,39 @@ def main():
         with open(os.path.join(work, os.path.splitext(os.path.basename(args.scenes.split(",")[0]))[0] + "-ref.exr.json")) as f:
             device = json.load(f).get("cuda", {}).get("device", "")
     meta = {"date": date, "device": device, "commit": commit, "backend": args.backend, "res": args.res, "ref_spp": args.ref_spp,
-            "max_spp": args.max_spp, "min_spp": args.min_spp, "threads": args.threads, "host": os.uname().nodename,
+            "max_spp": args.max_spp, "min_spp": args.min_spp, "threads": args.threads, "clock": args.clock, "host": os.uname().nodename,
             "cpus": os.cpu_count(), "results": results}
     base = os.path.join(out_dir, "%s-%s" % (date, args.backend))
     with open(base + ".json", "w") as f:
         json.dump(meta, f, indent=1)
+    clock = "process CPU seconds (user + system)" if args.clock == "cpu" else "render-stage wall seconds"
     lines = ["# Adaptive vs uniform sampling, %s backend (%s, commit %s)" % (args.backend, date, commit), "",
-             "Resolution %s; reference %d spp (seed 1000); uniform %s spp; adaptive --target-noise %s with "
-             "--spp %d --min-spp %d (seed 1). Error: mean over pixels and channels of |I - R| / (R + 0.01). "
-             "Speed-up: uniform render time interpolated (log-log) at the adaptive error / adaptive time. "
-             "Host %s, %d CPUs%s." % (args.res, args.ref_spp, UNIFORM_SPP, TARGETS, args.max_spp, args.min_spp,
-                                       meta["host"], meta["cpus"], ", device " + device if device else
-                                       " (shared with other jobs)"),
-             "", "| scene | target | adaptive s | mean spp | stopped early | mean error | speed-up (mean) | RMS error | speed-up (RMS) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "Resolution %s; reference %d spp (seed 1000); uniform %s spp; adaptive --target-noise %s for "
+             "--adaptive-goal %s with --spp %d --min-spp %d (seed 1). Error: mean over pixels and channels of "
+             "|I - R| / (R + 0.01); 'corr.': with the reference's own noise taken out (module doc of "
+             "bench/adaptive_bench.py). Time: %s. Speed-up: uniform time interpolated (log-log) at the "
+             "adaptive error / adaptive time. Host %s, %d CPUs%s." % (
+                 args.res, args.ref_spp, UNIFORM_SPP, TARGETS, ", ".join(GOALS), args.max_spp, args.min_spp, clock,
+                 meta["host"], meta["cpus"], ", device " + device if device else " (shared with other jobs)"),
+             "", "| scene | goal | target | s | mean spp | stopped early | mean error | corr. | speed-up | "
+             "speed-up corr. | RMS error | corr. | speed-up RMS corr. |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         for a in r["adaptive"]:
-            lines.append("| %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.2fx | %.4f | %.2fx |" % (
-                os.path.basename(r["scene"]), a["target"], a["seconds"], a["spp_mean"], 100 * a["stopped_early"],
-                a["error"], a["speedup"], a["rms"], a["speedup_rms"]))
-    lines += ["", "| scene | uniform spp | s | mean error | RMS error |", "|---|---|---|---|---|"]
+            lines.append("| %s | %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.4f | %.2fx | **%.2fx** | %.4f | %.4f | %.2fx |" % (
+                os.path.basename(r["scene"]), a["goal"], a["target"], a["seconds"], a["spp_mean"],
+                100 * a["stopped_early"], a["error"], a["error_corrected"], a["speedup_error"],
+                a["speedup_error_corrected"], a["rms"], a["rms_corrected"], a["speedup_rms_corrected"]))
+    lines += ["", "| scene | uniform spp | s | mean error | corr. | RMS error | corr. |", "|---|---|---|---|---|---|---|"]
     for r in results:
         for u in r["uniform"]:
-            lines.append("| %s | %d | %.2f | %.4f | %.4f |" % (os.path.basename(r["scene"]), u["spp"], u["seconds"],
-                                                             u["error"], u["rms"]))
+            lines.append("| %s | %d | %.2f | %.4f | %.4f | %.4f | %.4f |" % (
+                os.path.basename(r["scene"]), u["spp"], u["seconds"], u["error"], u["error_corrected"], u["rms"],
+                u["rms_corrected"]))
+    lines += ["", "| scene | reference s | fitted floor, mean error | fitted floor, RMS |", "|---|---|---|---|"]
+    for r in results:
+        lines.append("| %s | %.1f | %.4f | %.4f |" % (os.path.basename(r["scene"]), r["ref_seconds"], r["floor_error"],
+                                                      r["floor_rms"]))
     with open(base + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote " + base + ".md")
