@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # One device call for adaptive sampling on CUDA (kiln-render --target-noise; docs/kiln-render.md):
-#  1. CPU vs CUDA (megakernel, wavefront; --gpu-textures software) adaptive renders of the test scenes:
-#     per-pixel counts and pixels, compared later on the development machine (idiff);
+#  1. CPU vs CUDA (megakernel, wavefront; --gpu-textures software) adaptive renders of the test scenes,
+#     under each --adaptive-goal: per-pixel counts and pixels, compared later on the development
+#     machine (idiff);
 #  2. the same CUDA render twice, and with --path-regen off: identical;
 #  3. a CUDA render checkpointed at 64 spp and resumed to 256 against the uninterrupted 256;
-#  4. the render phase of bench/adaptive_bench.py on the CUDA backend.
+#  4. the render phase of bench/adaptive_bench.py on the CUDA backend (both goals; its time there is
+#     the render-stage wall time, --clock render).
 # Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln;
 # everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
 set -uo pipefail
@@ -23,10 +25,12 @@ rm -rf "$W" && mkdir -p "$W/check" "$W/bench" "$OUT"
 cat "$W/machine.txt"
 A=(--spp 256 --target-noise 0.05 --min-spp 16 --aov spp,albedo --seed 3 -q)
 for s in boxes flat_noisy; do
-    $B "$S/$s.kiln" "${A[@]}" --backend cpu -o "$W/check/$s-cpu.exr" || echo "FAIL $s cpu"
-    for p in megakernel wavefront; do
-        $B "$S/$s.kiln" "${A[@]}" --backend cuda --pipeline $p --gpu-textures software \
-            --stats-json "$W/check/$s-$p.json" -o "$W/check/$s-$p.exr" || echo "FAIL $s $p"
+    for g in mean pixel; do
+        $B "$S/$s.kiln" "${A[@]}" --adaptive-goal $g --backend cpu -o "$W/check/$s-$g-cpu.exr" || echo "FAIL $s $g cpu"
+        for p in megakernel wavefront; do
+            $B "$S/$s.kiln" "${A[@]}" --adaptive-goal $g --backend cuda --pipeline $p --gpu-textures software \
+                --stats-json "$W/check/$s-$g-$p.json" -o "$W/check/$s-$g-$p.exr" || echo "FAIL $s $g $p"
+        done
     done
     $B "$S/$s.kiln" "${A[@]}" --backend cuda --gpu-textures software -o "$W/check/$s-again.exr"
     $B "$S/$s.kiln" "${A[@]}" --backend cuda --gpu-textures software --path-regen off -o "$W/check/$s-noregen.exr"
