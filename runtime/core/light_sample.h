@@ -107,11 +107,15 @@ KILN_HD KILN_INLINE float sphere_cone_one_minus_cos(Vec3 centre, float radius, V
     return sin2 / (1.0f + cos_max);
 }
 
-/// World-space area of one face of a box primitive whose object-space normal is +-axis.
-KILN_HD KILN_INLINE float box_face_area(const format::AnalyticPrimitive& prim, int axis) {
-    Vec3 n{};
-    n[axis] = 1.0f;
-    return analytic_area_scale(prim, n);
+/// World-space areas of the faces of a box primitive whose object-space normals are +-x, +-y and
+/// +-z: analytic_area_scale at each axis, |det M| |M^-T e_k|. M^-T e_k is row k of the inverse
+/// (transform_normal of a unit axis only adds products with 0, which for the finite matrices of a
+/// valid file leave the length's bits alone), so the determinant is taken once and no matrix
+/// product is formed: the same floats for a third of the work.
+KILN_HD KILN_INLINE void box_face_areas(const format::AnalyticPrimitive& prim, float areas[3]) {
+    const float det = linear_abs_det(prim.world_from_object);
+    const float* inv = prim.object_from_world;
+    for (int k = 0; k < 3; ++k) areas[k] = det * length(make_vec3(inv + 4 * k));
 }
 
 /// Converts an area density at `p` (normal `n`) to a solid-angle density at `ref`.
@@ -180,7 +184,7 @@ KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const forma
     }
     // Box: a face by its area, then uniform on the face.
     float areas[3];
-    for (int k = 0; k < 3; ++k) areas[k] = box_face_area(prim, k);
+    box_face_areas(prim, areas);
     const float total = 2.0f * (areas[0] + areas[1] + areas[2]);
     if (!(total > 0.0f)) return s;
     float pick = u0 * total;
@@ -228,7 +232,9 @@ KILN_HD inline float light_point_pdf(const SceneView& scene, const format::Light
         const float pdf_area = 1.0f / (kPi * analytic_area_scale(prim, n_object));
         return area_to_solid_angle(pdf_area, ref, p, n);
     }
-    const float total = 2.0f * (box_face_area(prim, 0) + box_face_area(prim, 1) + box_face_area(prim, 2));
+    float areas[3];
+    box_face_areas(prim, areas);
+    const float total = 2.0f * (areas[0] + areas[1] + areas[2]);
     return total > 0.0f ? area_to_solid_angle(1.0f / total, ref, p, n) : 0.0f;
 }
 

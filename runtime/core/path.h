@@ -91,6 +91,13 @@ KILN_HD KILN_INLINE RngKey path_rng_key(const RenderSettings& settings, const Pa
     return {settings.seed, state.pixel_y * settings.width + state.pixel_x, state.sample_index};
 }
 
+/// The alpha-coverage seed of the ray a bounce at dimension `dim` spawns (alpha.h). Only alpha-tested
+/// scenes read it, so the others skip the hash: 0 there, never looked at.
+KILN_HD KILN_INLINE uint32_t path_alpha_seed(const SceneView& scene, const RngKey& key, uint32_t dim) {
+    if ((scene.flags & kSceneAlphaTested) == 0u) return 0u;
+    return hash4(key.pixel, key.sample_index, key.seed, dim);
+}
+
 KILN_HD KILN_INLINE void path_end(PathState& state, uint32_t reason) {
     state.flags = (state.flags & ~kPathActive) | reason;
 }
@@ -248,7 +255,7 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
         const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
         const NeeVertex vertex{sp.position, wo_above_ng ? ng : -ng, dielectric};
         const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
-                                       vertex, cone, un, hash4(key.pixel, key.sample_index, key.seed, dim + 4u));
+                                       vertex, cone, un, path_alpha_seed(scene, key, dim + 4u));
         state.radiance += state.throughput * direct;
     }
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),
@@ -276,7 +283,7 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
     state.ray.origin = offset_ray_origin(sp.position, cos_g > 0.0f ? ng : -ng);
     state.ray.direction = wi;
     state.ray.t_max = kInfinity;
-    state.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, dim);
+    state.ray.alpha_seed = path_alpha_seed(scene, key, dim);
     state.cone = cone_after_bounce(state.cone, shading.distance, bs.is_delta, alpha);
     state.flags = bs.is_delta ? (state.flags | kPathLastDelta) : (state.flags & ~kPathLastDelta);
     state.prev_pdf = mis && !bs.is_delta ? bs.pdf : 0.0f;

@@ -1,6 +1,7 @@
 kiln_add_test(test_runtime_core
     SOURCES test_sampling.cpp test_bsdf.cpp test_furnace.cpp test_texture.cpp test_pbr_ior.cpp test_uv_set1.cpp
             test_rough_dielectric.cpp test_aov_albedo.cpp test_math.cpp test_analytic_uv.cpp
+            test_shading_shortcuts.cpp
     LIBS kiln_runtime_core)
 # Environment maps and light sampling: the tables come from the compiler's bakers.
 kiln_add_test(test_environment

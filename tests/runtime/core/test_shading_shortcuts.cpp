@@ -1,0 +1,69 @@
+// The render loop's shortcuts give the floats of the long way (issue 19's CPU render speed): the
+// box light's face areas without matrix products (light_sample.h box_face_areas), and no alpha
+// seeds hashed in scenes that never test coverage (path.h path_alpha_seed).
+
+#include "format/kiln_format.h"
+#include "runtime/core/light_sample.h"
+#include "runtime/core/path.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+namespace kiln {
+namespace {
+
+bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+/// A box whose 3x4 matrices hold `values` cycled (any finite floats: the equivalence is algebraic,
+/// it needs no true inverse), with `zeros` entries forced to +0 or -0 as axis-aligned boxes have.
+format::AnalyticPrimitive box_with(const float* values, int count, uint32_t zeros) {
+    format::AnalyticPrimitive prim{};
+    prim.type = static_cast<uint32_t>(format::AnalyticType::Box);
+    for (int i = 0; i < 12; ++i) {
+        prim.world_from_object[i] = values[i % count];
+        prim.object_from_world[i] = values[(i * 5 + 3) % count];
+        if ((zeros >> i) & 1u) prim.object_from_world[i] = (i & 1) ? -0.0f : 0.0f;
+    }
+    return prim;
+}
+
+TEST(BoxFaceAreas, EqualTheAreaScaleAtEachAxisBitForBit) {
+    const float values[] = {0.01f, -3.0f, 10.0f, 0.3f, -0.7071068f, 1.0e-3f, 5.5f, -2.25f, 0.0f, 7.0e4f, -1.0e-5f};
+    int checked = 0;
+    for (uint32_t zeros : {0u, 0x0f6u, 0x555u, 0xaaau, 0x0e7u}) {
+        for (int count = 5; count <= 11; ++count) {
+            const format::AnalyticPrimitive prim = box_with(values, count, zeros);
+            float areas[3];
+            box_face_areas(prim, areas);
+            for (int k = 0; k < 3; ++k) {
+                Vec3 axis{};
+                axis[k] = 1.0f;
+                EXPECT_TRUE(same_bits(areas[k], analytic_area_scale(prim, axis)))
+                    << "axis " << k << " zeros " << zeros << " count " << count << ": " << areas[k] << " vs "
+                    << analytic_area_scale(prim, axis);
+                ++checked;
+            }
+        }
+    }
+    EXPECT_EQ(checked, 5 * 7 * 3);
+}
+
+TEST(PathAlphaSeed, ZeroWhereNoMaterialTestsCoverage) {
+    SceneView scene;
+    const RngKey key{7u, 1234u, 9u};
+    EXPECT_EQ(path_alpha_seed(scene, key, 4u), 0u);
+    EXPECT_EQ(path_alpha_seed(scene, key, 11u), 0u);
+}
+
+TEST(PathAlphaSeed, TheBouncesHashWhereCoverageIsTested) {
+    SceneView scene;
+    scene.flags = kSceneAlphaTested;
+    const RngKey key{7u, 1234u, 9u};
+    EXPECT_EQ(path_alpha_seed(scene, key, 4u), hash4(1234u, 9u, 7u, 4u));
+    EXPECT_EQ(path_alpha_seed(scene, key, 11u), hash4(1234u, 9u, 7u, 11u));
+    EXPECT_NE(path_alpha_seed(scene, key, 4u), path_alpha_seed(scene, key, 11u));
+}
+
+} // namespace
+} // namespace kiln
