@@ -194,6 +194,15 @@ Status AtomicFile::open_temporary() {
     return Status::success();
 }
 
+void AtomicFile::reserve(uint64_t bytes) {
+#ifdef __linux__
+    if (fd_ >= 0 && !direct_ && bytes > 0)
+        (void)::fallocate(fd_, FALLOC_FL_KEEP_SIZE, 0, static_cast<off_t>(bytes)); // a hint: failure changes nothing
+#else
+    (void)bytes;
+#endif
+}
+
 Status AtomicFile::write(std::span<const uint8_t> bytes) {
     const uint8_t* data = bytes.data();
     size_t size = bytes.size();

@@ -62,6 +62,13 @@ class AtomicFile {
     AtomicFile& operator=(const AtomicFile&) = delete;
 
     Status open(const std::string& path, Durability durability = Durability::Synced);
+    /// Reserves disk blocks for the `bytes` about to be written to the temporary file (Linux
+    /// fallocate, FALLOC_FL_KEEP_SIZE: the size still grows only with what is written). A hint
+    /// that changes no byte: ext4 then maps the pages of each write onto blocks already
+    /// allocated instead of reserving delayed allocation page by page, which was half the cost of
+    /// writing a 100 MB file into the page cache on the 2-core VM (0.10-0.13 s -> 0.05-0.06 s).
+    /// Ignored for streams and descriptors and where the file system cannot.
+    void reserve(uint64_t bytes);
     Status write(std::span<const uint8_t> bytes);
     /// Writes `count` zero bytes.
     Status write_zeros(uint64_t count);

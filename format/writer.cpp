@@ -168,6 +168,7 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
     KILN_TRY(layout(l, zstd_level));
     AtomicFile f;
     KILN_TRY(f.open(path, Durability::RenameOnly)); // rebuildable: no fsync (output_file.h)
+    f.reserve(l.header.file_size);
     KILN_TRY(f.write({reinterpret_cast<const uint8_t*>(&l.header), sizeof(l.header)}));
     uint64_t cursor = sizeof(l.header);
     KILN_TRY(f.write_zeros(l.header.section_table_offset - cursor));

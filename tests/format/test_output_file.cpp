@@ -97,6 +97,28 @@ TEST(OutputFile, RenameOnlyStillReplacesAtomicallyAndKeepsPermissions) {
     EXPECT_EQ(entry_count(dir), 1u);
 }
 
+TEST(OutputFile, ReserveChangesNoByteOfTheFile) {
+    // reserve() preallocates more than is written: the committed file still has exactly the
+    // bytes written (the size grows only with writes), and a discarded one leaves nothing.
+    const fs::path dir = temp_dir("output-reserve");
+    {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "scene.kiln").string(), format::Durability::RenameOnly).ok());
+        f.reserve(uint64_t{1} << 20);
+        ASSERT_TRUE(f.write({reinterpret_cast<const uint8_t*>("new"), 3}).ok());
+        ASSERT_TRUE(f.write_zeros(2).ok());
+        ASSERT_TRUE(f.commit().ok());
+    }
+    EXPECT_EQ(read_text(dir / "scene.kiln"), std::string("new\0\0", 5));
+    EXPECT_EQ(fs::file_size(dir / "scene.kiln"), 5u);
+    {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "other.kiln").string(), format::Durability::RenameOnly).ok());
+        f.reserve(uint64_t{1} << 20);
+    }
+    EXPECT_EQ(entry_count(dir), 1u);
+}
+
 TEST(OutputFile, DanglingLinkCreatesTheFileItNames) {
     const fs::path dir = temp_dir("output-dangling");
     fs::create_symlink("made.exr", dir / "link.exr");
