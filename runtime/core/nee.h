@@ -97,6 +97,7 @@ struct NeeRandom {
 struct NeeVertex {
     Vec3 position;
     Vec3 ng;
+    Vec3 origin; ///< offset_ray_origin(position, ng): where shadow rays to ng's side leave
     bool transmits = false;
 };
 
@@ -113,7 +114,7 @@ KILN_HD inline Vec3 nee_sample(const SceneView& scene, const LightSelection& sel
                                uint32_t alpha_seed, uint32_t* shadow_rays = nullptr) {
     if (sel.env == nullptr && !sel.lights) return {};
     const Vec3 ng = vertex.ng;
-    const Vec3 origin = offset_ray_origin(vertex.position, ng);
+    const Vec3 origin = vertex.origin;
     Vec3 wi, radiance, light_end;
     bool to_point = false; // a light point (else the environment, at infinity)
     float pdf = 0.0f;

@@ -111,7 +111,8 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
     s.sample_index = sample_index;
     const RngKey key = path_rng_key(settings, s);
     const Sample2 jitter = rng_uniform2(key, 0u);
-    const Sample2 lens = rng_uniform2(key, 2u);
+    // camera_ray reads the lens dimensions only through a lens: a pinhole skips their two hashes.
+    const Sample2 lens = camera.lens_radius > 0.0f ? rng_uniform2(key, 2u) : Sample2{};
     s.ray = camera_ray(camera, x, y, jitter.x, jitter.y, lens.x, lens.y);
     s.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u);
     s.cone.spread = camera.pixel_spread;
@@ -248,12 +249,16 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
     const Vec3 wo_local = frame.to_local(wo);
     const bool mis = settings.integrator == static_cast<uint32_t>(IntegratorMode::Path) && !material_is_delta(m);
     const float alpha = material_lobe_alpha<kType>(m);
+    // The ray origin offset to wo's side of the surface: every shadow ray and every reflected ray
+    // leaves from it, so it is found once.
+    const Vec3 n_wo = wo_above_ng ? ng : -ng;
+    const Vec3 origin_wo = offset_ray_origin(sp.position, n_wo);
     if (mis) {
         const NeeRandom un{rng_uniform(key, dim + 4u), rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
         // The cone of a non-delta BSDF ray from here: the light sample reads emission textures as
         // that ray would (light_emission).
         const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
-        const NeeVertex vertex{sp.position, wo_above_ng ? ng : -ng, dielectric};
+        const NeeVertex vertex{sp.position, n_wo, origin_wo, dielectric};
         const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
                                        vertex, cone, un, path_alpha_seed(scene, key, dim + 4u));
         state.radiance += state.throughput * direct;
@@ -280,7 +285,8 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
         path_end(state, kPathAbsorbed);
         return;
     }
-    state.ray.origin = offset_ray_origin(sp.position, cos_g > 0.0f ? ng : -ng);
+    const bool wo_side = (cos_g > 0.0f) == wo_above_ng; // reflected (opaque always) or transmitted
+    state.ray.origin = wo_side ? origin_wo : offset_ray_origin(sp.position, -n_wo);
     state.ray.direction = wi;
     state.ray.t_max = kInfinity;
     state.ray.alpha_seed = path_alpha_seed(scene, key, dim);

@@ -1,6 +1,6 @@
 // The render loop's shortcuts give the floats of the long way (issue 19's CPU render speed): the
-// box light's face areas without matrix products (light_sample.h box_face_areas), and no alpha
-// seeds hashed in scenes that never test coverage (path.h path_alpha_seed).
+// box light's face areas without matrix products (light_sample.h box_face_areas), no alpha seeds
+// hashed in scenes that never test coverage (path.h path_alpha_seed), no lens numbers for a pinhole.
 
 #include "format/kiln_format.h"
 #include "runtime/core/light_sample.h"
@@ -64,6 +64,37 @@ TEST(PathAlphaSeed, TheBouncesHashWhereCoverageIsTested) {
     EXPECT_EQ(path_alpha_seed(scene, key, 11u), hash4(1234u, 9u, 7u, 11u));
     EXPECT_NE(path_alpha_seed(scene, key, 4u), path_alpha_seed(scene, key, 11u));
 }
+
+/// A camera's ray from path_begin equals camera_ray's with the path's own random numbers; a pinhole
+/// (which skips hashing the lens dimensions) equals it whatever the lens numbers are.
+void expect_path_begin_ray(float lens_radius) {
+    format::SceneSettings settings{};
+    settings.eye[2] = 10.0f;
+    settings.up[1] = 1.0f;
+    settings.fovy_degrees = 45.0f;
+    settings.lens_radius = lens_radius;
+    settings.focal_distance = 8.0f;
+    const Camera camera = make_camera(settings, 64, 48);
+    RenderSettings render;
+    render.width = 64;
+    render.height = 48;
+    render.seed = 3u;
+    for (uint32_t s = 0; s < 8u; ++s) {
+        const PathState state = path_begin(camera, render, 17u, 5u, s);
+        const RngKey key{3u, 5u * 64u + 17u, s};
+        const Sample2 jitter = rng_uniform2(key, 0u);
+        const Sample2 lens = lens_radius > 0.0f ? rng_uniform2(key, 2u) : Sample2{0.9f, 0.1f};
+        const Ray ray = camera_ray(camera, 17u, 5u, jitter.x, jitter.y, lens.x, lens.y);
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_TRUE(same_bits(state.ray.origin[k], ray.origin[k])) << "sample " << s << " axis " << k;
+            EXPECT_TRUE(same_bits(state.ray.direction[k], ray.direction[k])) << "sample " << s << " axis " << k;
+        }
+    }
+}
+
+TEST(PathBegin, PinholeRaysNeedNoLensNumbers) { expect_path_begin_ray(0.0f); }
+
+TEST(PathBegin, ThinLensRaysReadTheLensDimensions) { expect_path_begin_ray(0.5f); }
 
 } // namespace
 } // namespace kiln
