@@ -40,9 +40,9 @@ void half_statistics(const std::vector<float>& sum, const std::vector<float>& od
 }
 
 /// Per pixel: the root mean square of `diff2` over the 3x3 window, against the window's mean of
-/// `total` (A + B: twice the pixel mean) floored at twice kDarkFloor.
+/// `total` (A + B: twice the pixel mean) floored at twice `floor`.
 void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& diff2,
-                  const std::vector<float>& total, std::vector<float>& ratio) {
+                  const std::vector<float>& total, float floor, std::vector<float>& ratio) {
     ratio.assign(size_t{width} * height, 0.0f);
     for (uint32_t y = 0; y < height; ++y) {
         for (uint32_t x = 0; x < width; ++x) {
@@ -61,7 +61,7 @@ void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& dif
                 }
             }
             const double rms = std::sqrt(d2 / n);
-            const double mean = std::max(s / n, 2.0 * static_cast<double>(kDarkFloor));
+            const double mean = std::max(s / n, 2.0 * static_cast<double>(floor));
             ratio[size_t{y} * width + x] = static_cast<float>(rms / mean);
         }
     }
@@ -106,7 +106,7 @@ void relative_error_map(uint32_t width, uint32_t height, const std::vector<float
                         uint32_t samples_done, std::vector<float>& error) {
     std::vector<float> diff2, total;
     half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
-    pooled_ratio(width, height, diff2, total, error);
+    pooled_ratio(width, height, diff2, total, kDarkFloor, error);
 }
 
 void relative_spread_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
@@ -119,7 +119,7 @@ void relative_spread_map(uint32_t width, uint32_t height, const std::vector<floa
     // counts estimate the same 4 sigma^2 and pool fairly (inf * n stays inf).
     for (size_t p = 0; p < diff2.size(); ++p)
         diff2[p] *= static_cast<float>(pixel_sample_count(stop, p, samples_done));
-    pooled_ratio(width, height, diff2, total, spread);
+    pooled_ratio(width, height, diff2, total, kMeanGoalFloor, spread);
 }
 
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,

@@ -56,6 +56,14 @@ bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal);
 /// in the relative error: a black pixel converges on absolute noise under E * kDarkFloor.
 inline constexpr float kDarkFloor = 1e-3f;
 
+/// The mean goal's floor: its error is issue 18's image metric, mean over the pixels of
+/// |I - R| / (R + 0.01), so pixels darker than 0.01 (about 25/255 after the sRGB curve) count by
+/// their absolute noise against 0.01. With kDarkFloor instead, the darkest pixels' large relative
+/// spread drew samples that metric does not reward (the ideal r^(2/3) allocation's gain over
+/// uniform in that metric, from two 1024-spp renders' spreads at 64x64: 1.05-1.07x instead of
+/// 1.15-1.17x on the cornell, rough_glass and DoFtest bench scenes; 1.78x either way on glossy_env).
+inline constexpr float kMeanGoalFloor = 1e-2f;
+
 /// Host words per pixel adaptive sampling adds (counted by kiln-render's memory check): the CPU
 /// film's odd sums (3) and stop word (1), and the rule's copies of the sums (3), odd sums (3),
 /// error (1) and stop words (1).
@@ -81,7 +89,8 @@ void relative_error_map(uint32_t width, uint32_t height, const std::vector<float
 
 /// The windowed per-sample relative spread r of every pixel: the 3x3 root mean square of
 /// (A - B)^2 n (n the pixel's own count: (A - B)^2 estimates 4 sigma^2 / n) against the window's
-/// mean; equals relative_error_map * sqrt(n) where the window's counts are equal. A stopped
+/// mean floored at kMeanGoalFloor; equals relative_error_map * sqrt(n) where the window's counts
+/// are equal and its mean is above both floors. A stopped
 /// pixel's value comes from its frozen sums and its neighbours', so it needs no state of its own
 /// (a checkpoint's sums and stop words give it back). Fewer than 2 samples: +infinity.
 void relative_spread_map(uint32_t width, uint32_t height, const std::vector<float>& sum,

@@ -44,8 +44,12 @@ option_errors) # every misuse is a usage error (2) that says what is expected
     echo "option errors: OK" ;;
 deterministic) # same seed: same pixels and counts, 1 or 2 threads, either goal; some pixels stop early
     need_idiff
+    # Each goal's target puts some pixels at --min-spp and some at --spp (the mean goal's E is an
+    # image mean: it needs a lower one for that).
     for goal in mean pixel; do
-        G="--adaptive-goal $goal --target-noise 0.1"
+        target=0.1
+        [ "$goal" = mean ] && target=0.05
+        G="--adaptive-goal $goal --target-noise $target"
         # shellcheck disable=SC2086
         expect_exit 0 "$render" $A --spp 200 $G --aov spp --threads 1 -o one-$goal.exr
         # shellcheck disable=SC2086
