@@ -59,20 +59,29 @@ bool load_tree(CompileCache& cache, CacheKind kind, const CacheKey& key, BvhBuil
 /// The product under `key`: read back by `parse` (true when the payload is well formed) when the
 /// cache holds it, else made by `build` and stored as `write` lays it out. A malformed entry is
 /// rejected with a warning naming `what` and rebuilt; `parse` leaves its output as it found it or
-/// in any state `build` overwrites.
+/// in any state `build` overwrites. `payload` holds the mapped entry on a hit, for a product that
+/// keeps views into it.
 template <class Parse, class Build, class Write>
 Status load_or_build(CompileCache& cache, CacheKind kind, const CacheKey& key, const char* what, Parse parse,
-                     Build build, Write write) {
-    CachedPayload payload;
+                     Build build, Write write, CachedPayload& payload) {
     if (cache.load(kind, key, payload)) {
         if (parse(std::span<const uint8_t>(payload))) return Status::success();
         cache.reject(kind, key, std::string("not ") + what + " of the expected layout");
     }
+    payload.reset();
     KILN_TRY(build());
     PayloadWriter w;
     write(w);
     cache.store(kind, key, w.bytes());
     return Status::success();
+}
+
+/// load_or_build for a product that copies what it needs out of the payload.
+template <class Parse, class Build, class Write>
+Status load_or_build(CompileCache& cache, CacheKind kind, const CacheKey& key, const char* what, Parse parse,
+                     Build build, Write write) {
+    CachedPayload payload;
+    return load_or_build(cache, kind, key, what, parse, build, write, payload);
 }
 
 CacheKey blas_key(const MeshIR& mesh, const BvhBuildConfig& config) {
@@ -256,12 +265,19 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
     CacheKeyBuilder k(CacheKind::TextureImage);
     k.value(uint64_t{kMaxTextureTexels}).value(image_decoder_id());
     k.array(encoded);
-    return load_or_build(
+    // A hit keeps the entry mapped and the image a view into it (DecodedImage::view): level 0 is
+    // then written into the .kiln straight from the entry (cached_mip_chain, emit).
+    auto mapped = std::make_shared<CachedPayload>();
+    KILN_TRY(load_or_build(
         *cache, CacheKind::TextureImage, k.key(), "a decoded image",
         [&](std::span<const uint8_t> payload) {
             PayloadReader r(payload);
-            return r.value(out.width) && r.value(out.height) && r.array(out.rgba) && r.done() &&
-                   out.rgba.size() == uint64_t{out.width} * out.height * 4u;
+            std::span<const uint8_t> view;
+            if (!(r.value(out.width) && r.value(out.height) && r.bytes_view(view) && r.done() &&
+                  view.size() == uint64_t{out.width} * out.height * 4u))
+                return false;
+            out.view = view;
+            return true;
         },
         [&] {
             out = DecodedImage{};
@@ -271,16 +287,46 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
             w.value(out.width);
             w.value(out.height);
             w.array(out.rgba);
-        });
+        },
+        *mapped));
+    if (out.view.data() != nullptr) out.backing = std::move(mapped);
+    return Status::success();
 }
 
-Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint64_t rgba8_hash, uint32_t width,
-                        uint32_t height, format::TextureFormat texture_format, TextureIR& out) {
+namespace {
+
+/// Zeros for the padding between level 0 and level 1 (less than kMipAlignment bytes).
+constexpr uint8_t kMipPadding[format::kMipAlignment] = {};
+
+/// The chain of a mip entry's hit: level 0, its padding and `below` as pieces when level 0 is a
+/// mapped cache entry too (nothing copied), else copied into out.pixels.
+void assemble_chain(const DecodedImage& image, uint64_t level1, std::span<const uint8_t> below,
+                    const std::shared_ptr<const void>& mips, TextureIR& out) {
+    const std::span<const uint8_t> rgba8 = image.pixels();
+    const std::span<const uint8_t> padding(kMipPadding, static_cast<size_t>(level1 - rgba8.size()));
+    if (image.backing != nullptr) {
+        out.pieces = {rgba8, padding, below};
+        out.backing = {image.backing, mips};
+        return;
+    }
+    out.pixels.reserve(static_cast<size_t>(level1 + below.size()));
+    out.pixels.assign(rgba8.begin(), rgba8.end());
+    out.pixels.insert(out.pixels.end(), padding.begin(), padding.end());
+    out.pixels.insert(out.pixels.end(), below.begin(), below.end());
+}
+
+} // namespace
+
+Status cached_mip_chain(CompileCache* cache, const DecodedImage& image, uint64_t rgba8_hash,
+                        format::TextureFormat texture_format, TextureIR& out) {
+    const std::span<const uint8_t> rgba8 = image.pixels();
+    const uint32_t width = image.width, height = image.height;
     if (cache == nullptr) return build_mip_chain(rgba8, width, height, texture_format, out);
     CacheKeyBuilder k(CacheKind::TextureMips);
     k.value(width).value(height).value(texture_format);
     k.hashed_bytes(rgba8.size(), rgba8_hash); // the same key as k.array(rgba8)
     // The entry holds the levels below 0 only: level 0 is the input.
+    auto mapped = std::make_shared<CachedPayload>();
     return load_or_build(
         *cache, CacheKind::TextureMips, k.key(), "a mip chain",
         [&](std::span<const uint8_t> payload) {
@@ -289,23 +335,27 @@ Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uin
             uint64_t total = 0, level1 = 0;
             std::span<const uint8_t> below;
             if (!(r.value(info) && r.value(total) && r.value(level1) && r.bytes_view(below) && r.done() &&
-                  level1 >= rgba8.size() && level1 + below.size() == total))
+                  level1 >= rgba8.size() && level1 - rgba8.size() < format::kMipAlignment &&
+                  level1 + below.size() == total))
                 return false;
             out.info = info;
-            out.pixels.reserve(total);
-            out.pixels.assign(rgba8.begin(), rgba8.end());
-            out.pixels.resize(level1, 0); // level 0's alignment padding
-            out.pixels.insert(out.pixels.end(), below.begin(), below.end());
+            assemble_chain(image, level1, below, mapped, out);
             return true;
         },
-        [&] { return build_mip_chain(rgba8, width, height, texture_format, out); },
+        [&] {
+            out.pieces.clear();
+            out.backing.clear();
+            out.pixels.clear();
+            return build_mip_chain(rgba8, width, height, texture_format, out);
+        },
         [&](PayloadWriter& w) {
             const uint64_t level1 = out.info.mip_count > 1 ? out.info.mip_offsets[1] : out.pixels.size();
             w.value(out.info);
             w.value(uint64_t{out.pixels.size()});
             w.value(level1);
             w.array(std::span<const uint8_t>(out.pixels).subspan(static_cast<size_t>(level1)));
-        });
+        },
+        *mapped);
 }
 
 Status cached_environment_image(CompileCache* cache, const std::string& path, EnvironmentIR& out,

@@ -59,11 +59,13 @@ Status cached_parse_ply(CompileCache* cache, const std::string& path, MeshData& 
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
                            const std::string& where, DecodedImage& out);
 
-/// build_mip_chain keyed on level 0's bytes, size and format; the entry holds the levels below
-/// level 0 (level 0 is the input). `rgba8_hash` is xxHash64 (seed 0) of `rgba8`, which the caller
-/// has already computed (add_texture's dedupe): the 4 MB-per-2K-texture level 0 is hashed once.
-Status cached_mip_chain(CompileCache* cache, std::span<const uint8_t> rgba8, uint64_t rgba8_hash, uint32_t width,
-                        uint32_t height, format::TextureFormat texture_format, TextureIR& out);
+/// build_mip_chain of `image` keyed on level 0's bytes, size and format; the entry holds the
+/// levels below level 0 (level 0 is the input). `rgba8_hash` is xxHash64 (seed 0) of the image's
+/// pixels, which the caller has already computed (add_texture's dedupe): the 4 MB-per-2K-texture
+/// level 0 is hashed once. On a hit with `image` itself read from the cache, `out` holds the chain
+/// as pieces of the two mapped entries (TextureIR::pieces), copying nothing.
+Status cached_mip_chain(CompileCache* cache, const DecodedImage& image, uint64_t rgba8_hash,
+                        format::TextureFormat texture_format, TextureIR& out);
 
 /// load_environment_image keyed on the file's bytes: texels, size and the count of texels set
 /// to 0 (its warning is given again on a hit).

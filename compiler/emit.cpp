@@ -41,10 +41,10 @@ float emission_texture_scale(const SceneIR& scene, const format::Material& m) {
     const TextureIR& t = scene.textures[m.emission_texture];
     const uint32_t last = t.info.mip_count == 0 ? 0 : t.info.mip_count - 1;
     const uint64_t offset = t.info.mip_offsets[last];
-    if (offset + 4 > t.pixels.size()) return 1.0f;
+    if (offset + 4 > t.chain_size()) return 1.0f;
     float rgb[3];
     for (int c = 0; c < 3; ++c) {
-        const float v = t.pixels[offset + static_cast<uint64_t>(c)] / 255.0f;
+        const float v = t.byte_at(offset + static_cast<uint64_t>(c)) / 255.0f;
         rgb[c] = t.info.format == static_cast<uint32_t>(format::TextureFormat::Rgba8Srgb)
                      ? (v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f))
                      : v;
@@ -158,8 +158,8 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         for (uint32_t l = 0; l < info.mip_count && l < format::kMaxMipLevels; ++l) info.mip_offsets[l] += texture_bytes;
         info.name = strings.add(t.name);
         info.source_file = t.source_file.empty() ? format::kNone : strings.add(t.source_file);
-        texture_pixels.emplace_back(t.pixels);
-        texture_bytes += t.pixels.size();
+        for (const std::span<const uint8_t> piece : t.chain()) texture_pixels.push_back(piece);
+        texture_bytes += t.chain_size();
         textures.push_back(info);
     }
     bool uses_textures = false;

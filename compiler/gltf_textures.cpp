@@ -165,7 +165,8 @@ Status TextureImporter::max_texel(int texture, int channel, const std::string& w
     const DecodedImage* image = nullptr;
     KILN_TRY(decoded(source, where, image));
     uint8_t largest = 0;
-    for (size_t i = static_cast<size_t>(channel); i < image->rgba.size(); i += 4) largest = std::max(largest, image->rgba[i]);
+    const std::span<const uint8_t> px = image->pixels();
+    for (size_t i = static_cast<size_t>(channel); i < px.size(); i += 4) largest = std::max(largest, px[i]);
     out = static_cast<float>(largest) / 255.0f;
     return Status::success();
 }

@@ -13,7 +13,7 @@
 namespace kiln::compiler {
 
 /// Bumped whenever ImageDecoderPlugin or the meaning of its functions changes.
-inline constexpr uint32_t kImagePluginAbi = 1;
+inline constexpr uint32_t kImagePluginAbi = 2; // 2: DecodedImage::view and backing
 
 /// The plugin's file name, looked for next to the executable and in ../lib (the bundle layout).
 inline constexpr const char* kImagePluginFile = "libkiln_image_oiio.so";

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -23,14 +24,39 @@ struct MaterialIR {
     format::Material material{}; ///< string ids and texture ids are filled in by the emitter
 };
 
-/// One texture with its whole mip chain, ready to emit. `info.mip_offsets` are relative to `pixels`;
-/// the emitter rebases them into the TexturePixels section. String ids are filled in by the emitter.
+/// One texture with its whole mip chain, ready to emit. `info.mip_offsets` are relative to the
+/// chain's first byte; the emitter rebases them into the TexturePixels section. String ids are
+/// filled in by the emitter.
 struct TextureIR {
     std::string name;
     std::string source_file;
     format::TextureInfo info{};
     std::vector<uint8_t> pixels; ///< levels packed, each at a multiple of format::kMipAlignment
+    /// The same chain read back from the compile cache instead (pixels empty): level 0 in its
+    /// decoded-image entry, the padding to level 1, the levels below in the mip entry; views into
+    /// mapped entries that `backing` keeps, written out without a copy.
+    std::vector<std::span<const uint8_t>> pieces;
+    std::vector<std::shared_ptr<const void>> backing;
     uint64_t hash = 0;           ///< of level 0, size, format and wrap modes (deduplication)
+
+    /// The chain as the spans it is stored in (one for `pixels`).
+    std::vector<std::span<const uint8_t>> chain() const {
+        if (pieces.empty()) return {std::span<const uint8_t>(pixels)};
+        return pieces;
+    }
+    uint64_t chain_size() const {
+        uint64_t n = pixels.size();
+        for (const std::span<const uint8_t> p : pieces) n += p.size();
+        return n;
+    }
+    /// The chain's byte at `offset` (< chain_size()).
+    uint8_t byte_at(uint64_t offset) const {
+        for (const std::span<const uint8_t> p : chain()) {
+            if (offset < p.size()) return p[static_cast<size_t>(offset)];
+            offset -= p.size();
+        }
+        return 0;
+    }
 };
 
 /// One environment map as read (level 0 only); the emitter bakes the mip chain and the sampling

@@ -12,7 +12,8 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
     const uint32_t key[5] = {image.width, image.height, static_cast<uint32_t>(request.format),
                              static_cast<uint32_t>(request.wrap_s), static_cast<uint32_t>(request.wrap_t)};
     // One pass over the pixels serves the dedupe below and the mip chain's cache key.
-    const uint64_t pixels_hash = format::xxhash64(image.rgba.data(), image.rgba.size());
+    const std::span<const uint8_t> pixels = image.pixels();
+    const uint64_t pixels_hash = format::xxhash64(pixels.data(), pixels.size());
     const uint64_t hash = format::xxhash64(&pixels_hash, sizeof(pixels_hash), format::xxhash64(key, sizeof(key)));
     const uint32_t flags = request.transformed ? format::kTextureTransformed : 0u;
     for (size_t i = 0; i < scene.textures.size(); ++i) {
@@ -21,7 +22,7 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
             t.info.format != key[2] || t.info.wrap_s != key[3] || t.info.wrap_t != key[4] || t.info.flags != flags ||
             std::memcmp(t.info.uv_transform, request.uv_transform, sizeof(request.uv_transform)) != 0)
             continue;
-        if (std::memcmp(t.pixels.data(), image.rgba.data(), image.rgba.size()) != 0) continue;
+        if (std::memcmp(t.chain().front().data(), pixels.data(), pixels.size()) != 0) continue;
         index = static_cast<uint32_t>(i);
         return Status::success();
     }
@@ -30,7 +31,7 @@ Status add_texture(const DecodedImage& image, const TextureRequest& request, Sce
     t.source_file = request.source_file;
     t.hash = hash;
     if (const Status s =
-            cached_mip_chain(scene.cache, image.rgba, pixels_hash, image.width, image.height, request.format, t);
+            cached_mip_chain(scene.cache, image, pixels_hash, request.format, t);
         !s.ok())
         return Status::error(request.name + ": " + s.message());
     t.info.wrap_s = key[3];

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -18,7 +19,12 @@ namespace kiln::compiler {
 struct DecodedImage {
     uint32_t width = 0;
     uint32_t height = 0;
-    std::vector<uint8_t> rgba; ///< width * height * 4 bytes
+    std::vector<uint8_t> rgba; ///< width * height * 4 bytes, when decoded by this compile
+    /// The pixels read back from the compile cache instead (rgba empty): a view into the mapped
+    /// entry that `backing` keeps, so a warm compile copies no texture (DamagedHelmet: 84 MB).
+    std::span<const uint8_t> view;
+    std::shared_ptr<const void> backing;
+    std::span<const uint8_t> pixels() const { return view.data() != nullptr ? view : std::span<const uint8_t>(rgba); }
 };
 
 /// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).

@@ -3,6 +3,8 @@
 
 #include "compiler/compile.h"
 #include "compiler/compile_cache.h"
+#include "compiler/mesh_import.h"
+#include "compiler/scene_ir.h"
 
 #include <gtest/gtest.h>
 
@@ -503,6 +505,40 @@ TEST(CompileWithCache, TexturedGltfIsByteIdentical) {
     const std::string none = read_bytes(dir.path() / "none.kiln");
     EXPECT_EQ(none, read_bytes(dir.path() / "cold.kiln"));
     EXPECT_EQ(none, read_bytes(dir.path() / "warm.kiln"));
+}
+
+TEST(CompileWithCache, WarmTextureChainIsWrittenFromTheMappedEntries) {
+    // A hit on both a texture's decoded image and its mip chain keeps the two entries mapped and
+    // the chain as their pieces (level 0, padding, the levels below): nothing copied, the same
+    // bytes as the chain built cold.
+    const fs::path gltf = fs::path(KILN_SHARED_ASSETS_DIR) / "gltf/BoxTextured/BoxTextured.gltf";
+    if (!fs::exists(gltf)) GTEST_SKIP() << "SKIP: " << gltf << " missing (shared assets)";
+    TempDir dir;
+    std::string why;
+    const std::unique_ptr<CompileCache> cache =
+        CompileCache::open((dir.path() / "cache").string(), kiln::compiler::kDefaultCacheSizeLimit, why);
+    ASSERT_NE(cache, nullptr) << why;
+    kiln::compiler::SceneIR cold, warm;
+    for (kiln::compiler::SceneIR* scene : {&cold, &warm}) {
+        scene->cache = cache.get();
+        const kiln::Status s = kiln::compiler::import_mesh(gltf.string(), glm::mat4(1.0f), kiln::format::kNone, "", *scene);
+        ASSERT_TRUE(s.ok()) << s.message();
+    }
+    ASSERT_GE(cold.textures.size(), 1u);
+    ASSERT_EQ(cold.textures.size(), warm.textures.size());
+    for (size_t i = 0; i < cold.textures.size(); ++i) {
+        const kiln::compiler::TextureIR& c = cold.textures[i];
+        const kiln::compiler::TextureIR& w = warm.textures[i];
+        EXPECT_TRUE(c.pieces.empty()); // built: one owned chain
+        EXPECT_TRUE(w.pixels.empty());
+        ASSERT_EQ(w.pieces.size(), 3u);
+        EXPECT_EQ(w.backing.size(), 2u);
+        std::vector<uint8_t> joined;
+        for (const std::span<const uint8_t> p : w.chain()) joined.insert(joined.end(), p.begin(), p.end());
+        EXPECT_EQ(joined, c.pixels);
+        EXPECT_EQ(w.chain_size(), c.chain_size());
+        EXPECT_EQ(w.byte_at(c.chain_size() - 1), c.pixels.back());
+    }
 }
 
 } // namespace
