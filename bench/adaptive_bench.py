@@ -116,17 +116,53 @@ def relative_error(image, reference):
     return means[0], math.sqrt(means[1])
 
 
-def interpolate_time(uniform, error, key):
-    """Uniform render time at `error` (of metric `key`), log-log between the ladder points around it."""
+def pixel_means(image):
+    """Mean over the colour channels of every pixel, row by row (oiiotool --dumpdata)."""
+    text = run(["oiiotool", "--dumpdata", image])
+    return [sum(float(v) for v in m.groups()) / 3.0 for m in
+            re.finditer(r"Pixel \(\d+, \d+\): (\S+) (\S+) (\S+)", text)]
+
+
+def ideal_gain(a, spp_a, b, spp_b, width, floor=0.01):
+    """What the best allocation could save, if every pixel's spread were known: the per-sample
+    relative spread r from two independent renders a, b (Var(a - b) = sigma^2 (1/n_a + 1/n_b)),
+    pooled over 3x3 against max(mean, floor) as the mean goal pools it; returns (mean(r)^2 / M^3,
+    mean(r^2) / mean(r)^2): the uniform samples over the r^(2/3) allocation's for equal mean error,
+    and the pixel goal's samples over uniform's. The pooling smooths real variation (an
+    underestimate), the one pair per pixel adds noise (an overestimate)."""
+    pa, pb = pixel_means(a), pixel_means(b)
+    height = len(pa) // width
+    scale = 1.0 / (1.0 / spp_a + 1.0 / spp_b)
+    r = []
+    for y in range(height):
+        for x in range(width):
+            d2 = total = 0.0
+            k = 0
+            for v in range(max(0, y - 1), min(height, y + 2)):
+                for u in range(max(0, x - 1), min(width, x + 2)):
+                    q = v * width + u
+                    d2 += scale * (pa[q] - pb[q]) ** 2
+                    total += (pa[q] * spp_a + pb[q] * spp_b) / (spp_a + spp_b)
+                    k += 1
+            r.append(math.sqrt(d2 / k) / max(total / k, floor))
+    mean_r = sum(r) / len(r)
+    m = sum(v ** (2.0 / 3.0) for v in r) / len(r)
+    mean_r2 = sum(v * v for v in r) / len(r)
+    return mean_r ** 2 / m ** 3, mean_r2 / mean_r ** 2
+
+
+def interpolate_time(uniform, error, key, cost="seconds"):
+    """Uniform render `cost` (time, or "spp") at `error` (of metric `key`), log-log between the
+    ladder points around it."""
     pts = sorted(uniform, key=lambda p: -p[key])  # error falls as time grows
     for a, b in zip(pts, pts[1:]):
         if b[key] <= error <= a[key]:
             t = (math.log(error) - math.log(a[key])) / (math.log(b[key]) - math.log(a[key]))
-            return math.exp(math.log(a["seconds"]) + t * (math.log(b["seconds"]) - math.log(a["seconds"])))
+            return math.exp(math.log(a[cost]) + t * (math.log(b[cost]) - math.log(a[cost])))
     # Outside the ladder: extend the nearest segment.
     a, b = (pts[-2], pts[-1]) if error < pts[-1][key] else (pts[0], pts[1])
-    slope = (math.log(b["seconds"]) - math.log(a["seconds"])) / (math.log(b[key]) - math.log(a[key]))
-    return math.exp(math.log(b["seconds"]) + slope * (math.log(error) - math.log(b[key])))
+    slope = (math.log(b[cost]) - math.log(a[cost])) / (math.log(b[key]) - math.log(a[key]))
+    return math.exp(math.log(b[cost]) + slope * (math.log(error) - math.log(b[key])))
 
 
 # --- A small PNG line chart (3x5 pixel font) ---------------------------------------------------
@@ -186,7 +222,7 @@ class Canvas:
                     + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
 
 
-def chart(path, title, series, y_label):
+def chart(path, title, series, y_label, x_label="RENDER SECONDS"):
     """Log-log error (y) against render seconds (x); `series`: (name, colour, [(t, e)...])."""
     W, H, L, R, T, B = 640, 420, 80, 20, 40, 50
     c = Canvas(W, H)
@@ -214,7 +250,7 @@ def chart(path, title, series, y_label):
         c.text(4, y - 5, "%.3g" % (10 ** e))
         e += 0.5
     c.text(L, 10, title)
-    c.text(W // 2 - 60, H - 18, "RENDER SECONDS")
+    c.text(W // 2 - 60, H - 18, x_label)
     for i, (name, colour, pts) in enumerate(series):
         pts = sorted(pts)
         for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
@@ -297,7 +333,13 @@ def main():
         for a in adaptive:
             for key in ("error", "rms", "error_corrected", "rms_corrected"):
                 a["speedup_" + key] = interpolate_time(uniform, a[key], key) / a["seconds"]
+            # In samples: free of timing noise and of the per-sample cost differences.
+            a["sample_gain"] = interpolate_time(uniform, a["error_corrected"], "error_corrected", "spp") / a["spp_mean"]
+        top = max(uniform, key=lambda p: p["spp"])
+        gain_mean, cost_pixel = ideal_gain(os.path.join(work, "%s-u%d.exr" % (name, top["spp"])), top["spp"], ref,
+                                           args.ref_spp, int(args.res.split("x")[0]))
         results.append({"scene": scene, "ref_seconds": seconds(args, ref_stats), "floor_error": math.sqrt(floors["error"]),
+                        "ideal_gain_mean": gain_mean, "ideal_cost_pixel": cost_pixel,
                         "floor_rms": math.sqrt(floors["rms"]), "uniform": uniform, "adaptive": adaptive})
         colours = {"mean": (220, 110, 20), "pixel": (20, 150, 60)}
         for key, label in (("error_corrected", "MEAN REL ERROR"), ("rms_corrected", "RMS REL ERROR")):
@@ -305,7 +347,8 @@ def main():
             series += [(goal.upper() + " GOAL", colours.get(goal, (120, 120, 120)),
                         [(a["seconds"], a[key]) for a in adaptive if a["goal"] == goal]) for goal in GOALS]
             chart(os.path.join(out_dir, "%s-%s-%s%s.png" % (date, args.backend, name, "" if key == "error_corrected" else "-rms")),
-                  name.replace("_", " ") + " " + args.backend, series, label + " (REF NOISE OUT)")
+                  name.replace("_", " ") + " " + args.backend + " (REFERENCE NOISE TAKEN OUT)", series, label,
+                  "CPU SECONDS" if args.clock == "cpu" else "RENDER SECONDS")
     if args.phase == "render":
         return
     device = ""
@@ -324,28 +367,34 @@ def main():
              "--adaptive-goal %s with --spp %d --min-spp %d (seed 1). Error: mean over pixels and channels of "
              "|I - R| / (R + 0.01); 'corr.': with the reference's own noise taken out (module doc of "
              "bench/adaptive_bench.py). Time: %s. Speed-up: uniform time interpolated (log-log) at the "
-             "adaptive error / adaptive time. Host %s, %d CPUs%s." % (
+             "adaptive error / adaptive time; sample gain: the same with samples per pixel instead of time. Host %s, %d CPUs%s." % (
                  args.res, args.ref_spp, UNIFORM_SPP, TARGETS, ", ".join(GOALS), args.max_spp, args.min_spp, clock,
                  meta["host"], meta["cpus"], ", device " + device if device else " (shared with other jobs)"),
              "", "| scene | goal | target | s | mean spp | stopped early | mean error | corr. | speed-up | "
-             "speed-up corr. | RMS error | corr. | speed-up RMS corr. |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "speed-up corr. | sample gain corr. | RMS error | corr. | speed-up RMS corr. |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         for a in r["adaptive"]:
-            lines.append("| %s | %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.4f | %.2fx | **%.2fx** | %.4f | %.4f | %.2fx |" % (
+            lines.append("| %s | %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.4f | %.2fx | **%.2fx** | %.2fx | %.4f | %.4f | %.2fx |" % (
                 os.path.basename(r["scene"]), a["goal"], a["target"], a["seconds"], a["spp_mean"],
                 100 * a["stopped_early"], a["error"], a["error_corrected"], a["speedup_error"],
-                a["speedup_error_corrected"], a["rms"], a["rms_corrected"], a["speedup_rms_corrected"]))
+                a["speedup_error_corrected"], a["sample_gain"], a["rms"], a["rms_corrected"], a["speedup_rms_corrected"]))
     lines += ["", "| scene | uniform spp | s | mean error | corr. | RMS error | corr. |", "|---|---|---|---|---|---|---|"]
     for r in results:
         for u in r["uniform"]:
             lines.append("| %s | %d | %.2f | %.4f | %.4f | %.4f | %.4f |" % (
                 os.path.basename(r["scene"]), u["spp"], u["seconds"], u["error"], u["error_corrected"], u["rms"],
                 u["rms_corrected"]))
-    lines += ["", "| scene | reference s | fitted floor, mean error | fitted floor, RMS |", "|---|---|---|---|"]
+    lines += ["", "Reference noise floor fitted on the uniform ladder; the ideal allocation (bench/adaptive_bench.py "
+              "ideal_gain: spreads from the top uniform render and the reference): uniform samples over the "
+              "r^(2/3) allocation's for equal mean error (the most any per-pixel allocation can gain, sample "
+              "for sample), and the pixel goal's samples over uniform's.", "",
+              "| scene | reference s | floor, mean error | floor, RMS | ideal mean-goal gain | pixel-goal cost |",
+              "|---|---|---|---|---|---|"]
     for r in results:
-        lines.append("| %s | %.1f | %.4f | %.4f |" % (os.path.basename(r["scene"]), r["ref_seconds"], r["floor_error"],
-                                                      r["floor_rms"]))
+        lines.append("| %s | %.1f | %.4f | %.4f | %.2fx | %.2fx |" % (
+            os.path.basename(r["scene"]), r["ref_seconds"], r["floor_error"], r["floor_rms"], r["ideal_gain_mean"],
+            r["ideal_cost_pixel"]))
     with open(base + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("wrote " + base + ".md")
