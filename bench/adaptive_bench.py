@@ -24,8 +24,9 @@ floor in, so the corrected adaptive errors are if anything too high (speed-ups t
 Writes bench/results/adaptive/<date>-<backend>.md (table), .json (every point) and one error-vs-time
 PNG chart per scene (pure Python: no plotting library on the build machine).
 
-Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 2048] [--threads 0]
+Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 8192] [--threads 0]
        [--scenes a.json,b.json | --kiln-dir DIR] [--phase all|render|analyze] [--work DIR]
+       [--goals mean,pixel] [--clock cpu|render] [--uniform-spp ...] [--targets ...] [--max-spp N]
 --phase render writes only the images and stats (for a GPU machine without oiiotool: carry
 kiln-render and compiled scenes there with --kiln-dir); --phase analyze reads them back from --work.
 """
@@ -50,8 +51,10 @@ DEFAULT_SCENES = [
     "scenes/env/rough_glass.json",                        # glass
     "../shared/assets/seed-scenes/scenes/DoFtest.json",   # depth of field
 ]
-UNIFORM_SPP = [16, 32, 64, 128, 256]
-TARGETS = [0.2, 0.1, 0.05, 0.03]
+# The ladders of bench/results/adaptive/2026-12-21-cpu.md (2026-12-20 used uniform to 256 spp,
+# targets 0.2-0.03, --max-spp 512 and a 2048-spp reference).
+UNIFORM_SPP = [16, 32, 64, 128, 256, 512, 1024]
+TARGETS = [0.3, 0.2, 0.1, 0.05]
 GOALS = ["mean", "pixel"]
 
 
@@ -271,8 +274,8 @@ def main():
     ap.add_argument("build")
     ap.add_argument("--backend", default="cpu")
     ap.add_argument("--res", default="64x64")
-    ap.add_argument("--ref-spp", type=int, default=2048)
-    ap.add_argument("--max-spp", type=int, default=512, help="adaptive --spp upper bound")
+    ap.add_argument("--ref-spp", type=int, default=8192)
+    ap.add_argument("--max-spp", type=int, default=1024, help="adaptive --spp upper bound")
     ap.add_argument("--min-spp", type=int, default=16)
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
