@@ -11,8 +11,8 @@ paths made absolute so they can live in a temporary folder.
 Per scene it also measures the floor no warm compile can go under on this machine: reading the
 scene's input files (the scene, each asset it names, and for a glTF every file in its folder: its
 buffers and images) and writing a file of the output's size the way kiln-compile does (a temporary
-file renamed over the previous output, no fsync), each the median of --repeats; add the process
-start (`--version`) for the whole floor.
+file, its blocks reserved with fallocate first, renamed over the previous output, no fsync), each
+the median of --repeats; add the process start (`--version`) for the whole floor.
 
 Usage: bench/compile_cache.py [--compile build/compiler/kiln-compile] [--repeats 3]
                               [--out bench/results/DATE-compile-cache] [SCENE.json ...]
@@ -144,6 +144,8 @@ def floor_seconds(scene_path, scene, out_bytes, folder, repeats):
         start = time.perf_counter()
         temp = target + ".tmp"
         with open(temp, "wb") as f:
+            if out_bytes > 0 and hasattr(os, "posix_fallocate"):
+                os.posix_fallocate(f.fileno(), 0, out_bytes)  # kiln-compile reserves its output too
             left = out_bytes
             while left > 0:
                 left -= f.write(block[:min(left, len(block))])

@@ -138,7 +138,9 @@ class PayloadReader {
 };
 
 /// A loaded entry's payload: the entry file mapped read-only, so a large entry is neither copied
-/// into a buffer nor zero-filled first (PayloadReader copies each array out once). Entries are
+/// into a buffer nor zero-filled first (PayloadReader copies each array out once, or views it:
+/// a decoded image and its mip chain keep their entries mapped, held by shared_ptr, until the
+/// output is written). Entries are
 /// never written in place (CompileCache::store renames a whole new file over the old one, evict
 /// unlinks), so the mapped bytes cannot change or shrink under a compile.
 class CachedPayload {
