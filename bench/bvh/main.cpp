@@ -7,12 +7,13 @@
 /// rows. A benchmark, not a test: run it by hand (bench/bvh/run.sh).
 ///
 /// Usage: bvh_embree_bench [--threads N] [--width W] [--height H] [--sbvh-max-tris N]
-///                         [--only BUILDER,...] [--best-of N] [--cpu-clock] [--commit SHA]
+///                         [--only BUILDER,...] [--best-of N] [--cpu-clock] [--no-epo] [--commit SHA]
 ///                         [--json FILE] [--md FILE] input...
 ///        (--best-of: traversal runs per row, the fastest kept, default 2; --cpu-clock: rates per
 ///        thread-CPU second instead of per wall second, for a machine shared with other jobs)
 ///        (--only: the kiln-* / embree-tree-* rows to measure, e.g. kiln-binned,embree-tree-medium;
 ///        Embree's own scenes always run, they give the reference hits)
+///        (--no-epo: no End-Point Overlap column, for quicker callgrind runs of the traversals)
 ///        bvh_embree_bench --chart results.json chart.png
 
 #include "bench/bvh/chart.h"
@@ -49,6 +50,9 @@ constexpr uint32_t kMaxLeafSize = 4;
 constexpr float kHitTolerance = 1e-4f;
 /// Traversal runs per row (--best-of); the fastest is kept.
 uint32_t g_best_of = 2;
+/// Whether to compute the End-Point Overlap (--no-epo leaves it out: it is most of a callgrind
+/// run's time, and the traversal counts do not need it).
+bool g_epo = true;
 
 struct Options {
     uint32_t threads = 0;
@@ -128,6 +132,59 @@ WorkPerRay work_per_ray(const kiln::SceneView& view, const std::vector<kiln::Ray
     return {static_cast<double>(entries) / n, static_cast<double>(primitives) / n};
 }
 
+/// SAH costs of a wide tree (the world tree from node 0), relative to its root's surface area:
+/// Ylitie, Karras and Laine's (HPG 2017: 1 per wide node, 0.3 per triangle) and the collapse's own
+/// (cpu_bvh.h: kWideNodeCost per node, wide_leaf_cost per leaf).
+struct WideSah {
+    double paper = 0.0, collapse = 0.0;
+};
+
+double box_area(const float* lo, const float* hi) {
+    const double dx = static_cast<double>(hi[0] - lo[0]), dy = static_cast<double>(hi[1] - lo[1]),
+                 dz = static_cast<double>(hi[2] - lo[2]);
+    return dx * dy + dy * dz + dz * dx;
+}
+
+WideSah wide_sah(const kiln::cpu::CpuWideBvh& wide) {
+    using kiln::cpu::CpuWideNode;
+    using kiln::cpu::kCpuWideWidth;
+    auto used = [](const CpuWideNode& n, uint32_t s) { return s < kCpuWideWidth && !(n.box[0][s] > n.box[3][s]); };
+    auto slot_area = [](const CpuWideNode& n, uint32_t s) {
+        const float lo[3] = {n.box[0][s], n.box[1][s], n.box[2][s]}, hi[3] = {n.box[3][s], n.box[4][s], n.box[5][s]};
+        return box_area(lo, hi);
+    };
+    WideSah sah;
+    if (wide.empty()) return sah;
+    const CpuWideNode& root = wide.nodes()[wide.world_root()];
+    float lo[3] = {3.4e38f, 3.4e38f, 3.4e38f}, hi[3] = {-3.4e38f, -3.4e38f, -3.4e38f};
+    for (uint32_t s = 0; used(root, s); ++s) {
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], root.box[a][s]);
+            hi[a] = std::max(hi[a], root.box[3 + a][s]);
+        }
+    }
+    const double root_area = box_area(lo, hi);
+    std::vector<std::pair<uint32_t, double>> work{{wide.world_root(), root_area}};
+    while (!work.empty()) {
+        const auto [w, area] = work.back();
+        work.pop_back();
+        sah.paper += area;
+        sah.collapse += area * static_cast<double>(kiln::cpu::kWideNodeCost);
+        const CpuWideNode& n = wide.nodes()[w];
+        for (uint32_t s = 0; used(n, s); ++s) {
+            if (n.count[s] == 0) {
+                work.emplace_back(n.child[s], slot_area(n, s));
+                continue;
+            }
+            sah.paper += slot_area(n, s) * 0.3 * (n.count[s] & kiln::format::kLeafCountMask);
+            sah.collapse += slot_area(n, s) * static_cast<double>(kiln::cpu::wide_leaf_cost(n.count[s]));
+        }
+    }
+    sah.paper /= root_area;
+    sah.collapse /= root_area;
+    return sah;
+}
+
 /// The CPU backend's wide BVH (runtime/cpu/cpu_bvh.h) derived from `view`'s binary tree, on the
 /// same rays: "build" is the collapse at load time; hits are checked against Embree and, exactly,
 /// against the reference traversal's (`ref_*_kiln`).
@@ -154,6 +211,9 @@ BenchRow measure_cpu_wide(const std::string& name, const kiln::SceneView& binary
                  row.builder.c_str(), wide.nodes().size(), wide.nodes().size() * sizeof(kiln::cpu::CpuWideNode) / 1e6,
                  row.build_seconds * 1e3, static_cast<unsigned long long>(primary_diff),
                  static_cast<unsigned long long>(t_differences(hits, kiln_diffuse)));
+    const WideSah sah = wide_sah(wide);
+    std::fprintf(stderr, "  %s: wide SAH %.3f (1 per node, 0.3 per triangle), %.3f (the collapse's costs)\n",
+                 row.builder.c_str(), sah.paper, sah.collapse);
     const WorkPerRay wp = work_per_ray(view, primary), wd = work_per_ray(view, diffuse);
     std::fprintf(stderr, "  %s: per ray %.2f entries, %.2f primitives tested (primary); %.2f, %.2f (diffuse); %zu triangle blocks (%.1f MB)\n",
                  row.builder.c_str(), wp.entries, wp.primitives, wd.entries, wd.primitives, wide.triangle_blocks().size(),
@@ -184,7 +244,7 @@ BenchRow measure_tree(const std::string& name, const std::vector<kiln::format::B
         row.triangle_refs = st.triangle_refs;
     }
     kiln::BvhEpo epo;
-    if (kiln::compute_bvh_epo(nodes, tris, order, kTraversalCost, kIntersectionCost, threads, epo).ok()) {
+    if (g_epo && kiln::compute_bvh_epo(nodes, tris, order, kTraversalCost, kIntersectionCost, threads, epo).ok()) {
         row.has_epo = true;
         row.epo = epo.epo_cost;
     }
@@ -356,6 +416,7 @@ int main(int argc, char** argv) {
         else if (a == "--commit") opt.commit = next();
         else if (a == "--best-of") g_best_of = std::max(1u, static_cast<uint32_t>(std::stoul(next())));
         else if (a == "--cpu-clock") opt.cpu_clock = true;
+        else if (a == "--no-epo") g_epo = false;
         else if (a == "--only") {
             std::stringstream list(next());
             for (std::string item; std::getline(list, item, ',');) opt.only.push_back(item);

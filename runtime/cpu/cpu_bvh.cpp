@@ -1,9 +1,26 @@
 #include "runtime/cpu/cpu_bvh.h"
 
+#include <algorithm>
 #include <string>
 #include <utility>
 
 namespace kiln::cpu {
+
+/// Marks CollapseNode::run_count when the subtree is not one run of triangles.
+constexpr uint32_t kNoRun = UINT32_MAX;
+
+/// What the SAH-driven collapse knows of one binary node's subtree, computed children first.
+/// cost[i] is the least cost of the subtree spread over at most i + 1 slots of the wide node
+/// above it, each slot a leaf or a wide node (Ylitie, Karras and Laine, "Efficient Incoherent Ray
+/// Traversal on GPUs Using Compressed Wide BVHs", HPG 2017, with the costs of cpu_bvh.h).
+struct CollapseNode {
+    float cost[kCpuWideWidth];
+    /// The subtree's primitives when they are one run of at most kMergedLeafMax triangles (the
+    /// builder's depth-first order makes sibling leaves adjacent), else run_count is kNoRun.
+    uint32_t run_first, run_count;
+    bool valid;   ///< children in range and after the node, all the way down
+    bool as_leaf; ///< in one slot, the subtree is cheaper as one leaf than as a wide node
+};
 
 namespace {
 
@@ -31,84 +48,127 @@ void set_slot_box(CpuWideNode& node, uint32_t slot, const format::BvhNode& n) {
     }
 }
 
-/// Most primitives of a leaf made from a small binary subtree (two 4-triangle SIMD tests).
+/// Most primitives of a leaf made from a small binary subtree (one 8-lane triangle test).
 constexpr uint32_t kMergedLeafMax = 8;
 
-/// Whether binary node `i`'s subtree is one run of primitives: a leaf, or an interior node whose
-/// leaves are triangles, contiguous (the builder's depth-first order makes sibling leaves
-/// adjacent) and at most kMergedLeafMax primitives together. `leaf` is then that run as one leaf
-/// with the node's box. Wide nodes of two leaf children were half the tree before; as one leaf
-/// slot they cost a few more triangle tests and no node visit.
-bool merged_leaf(const SceneView& scene, uint32_t i, format::BvhNode& leaf, uint32_t depth = 0) {
-    const format::BvhNode& n = scene.nodes[i];
-    if (n.count != 0) {
-        leaf = n;
-        return true;
+/// The least cost of an interior node's two subtrees `a` and `b` spread over at most `slots`
+/// slots, and how many of them go to `a` (`split`).
+float distribute_cost(const CollapseNode& a, const CollapseNode& b, uint32_t slots,
+                      uint32_t& split) {
+    float best = kInfinity;
+    split = 1;
+    for (uint32_t k = 1; k < slots; ++k) {
+        const float c = a.cost[k - 1] + b.cost[slots - k - 1];
+        if (c < best) {
+            best = c;
+            split = k;
+        }
     }
-    if (depth >= kMergedLeafMax || n.first + 1 >= scene.node_count || n.first <= i)
-        return false;
-    format::BvhNode a, b;
-    if (!merged_leaf(scene, n.first, a, depth + 1))
-        return false;
-    // Triangles only: an analytic primitive costs more than the box that would have culled it.
-    const uint32_t kind = a.count & ~format::kLeafCountMask;
-    const uint32_t ca = a.count & format::kLeafCountMask;
-    if (kind != 0u || ca >= kMergedLeafMax || !merged_leaf(scene, n.first + 1, b, depth + 1))
-        return false;
-    const uint32_t cb = b.count & format::kLeafCountMask;
-    if ((b.count & ~format::kLeafCountMask) != kind || b.first != a.first + ca ||
-        ca + cb > kMergedLeafMax)
-        return false;
-    leaf = n;
-    leaf.first = a.first;
-    leaf.count = kind | (ca + cb);
-    return true;
+    return best;
+}
+
+/// The run of triangles `n`'s subtree is when its children's runs `a` and `b` are adjacent and
+/// together fit one leaf (analytic and instance leaves are never merged: their tests cost more
+/// than the boxes that cull them).
+void merge_runs(const CollapseNode& a, const CollapseNode& b, CollapseNode& n) {
+    n.run_count = kNoRun;
+    if (a.run_count == kNoRun || b.run_count == kNoRun ||
+        b.run_first != a.run_first + a.run_count || a.run_count + b.run_count > kMergedLeafMax)
+        return;
+    n.run_first = a.run_first;
+    n.run_count = a.run_count + b.run_count;
+}
+
+CollapseNode collapse_leaf(const format::BvhNode& leaf) {
+    CollapseNode c{};
+    c.valid = true;
+    c.as_leaf = true;
+    const bool triangles = (leaf.count & ~format::kLeafCountMask) == 0u;
+    c.run_first = leaf.first;
+    c.run_count = triangles && leaf.count <= kMergedLeafMax ? leaf.count : kNoRun;
+    const float cost = surface_area(leaf) * wide_leaf_cost(leaf.count);
+    for (float& k : c.cost)
+        k = cost;
+    return c;
+}
+
+CollapseNode collapse_interior(const format::BvhNode& n, const CollapseNode& a,
+                               const CollapseNode& b) {
+    CollapseNode c{};
+    c.valid = a.valid && b.valid;
+    if (!c.valid)
+        return c;
+    merge_runs(a, b, c);
+    uint32_t split;
+    const float area = surface_area(n);
+    const float node = area * kWideNodeCost + distribute_cost(a, b, kCpuWideWidth, split);
+    const float leaf = c.run_count == kNoRun ? kInfinity : area * wide_leaf_cost(c.run_count);
+    c.as_leaf = leaf <= node;
+    c.cost[0] = c.as_leaf ? leaf : node;
+    for (uint32_t i = 1; i < kCpuWideWidth; ++i)
+        c.cost[i] = std::min(c.cost[i - 1], distribute_cost(a, b, i + 1, split));
+    return c;
+}
+
+/// CollapseNodes of every binary node, last index first: children come after their parent in
+/// BvhNodes, which build() checks through `valid` before following a link.
+std::vector<CollapseNode> collapse_costs(const SceneView& scene) {
+    std::vector<CollapseNode> out(scene.node_count);
+    for (uint32_t i = scene.node_count; i-- > 0;) {
+        const format::BvhNode& n = scene.nodes[i];
+        if (n.count != 0)
+            out[i] = collapse_leaf(n);
+        else if (n.first > i && n.first + 1 < scene.node_count)
+            out[i] = collapse_interior(n, out[n.first], out[n.first + 1]);
+        else
+            out[i] = CollapseNode{};
+    }
+    return out;
 }
 
 /// One child of a wide node being gathered: a binary node, and its run of primitives when it is
-/// (or becomes, merged_leaf) a leaf.
+/// a leaf slot.
 struct Gathered {
     uint32_t binary;
     bool is_leaf;
     format::BvhNode leaf;
 };
 
-Gathered gathered(const SceneView& scene, uint32_t i) {
-    Gathered g{i, false, {}};
-    g.is_leaf = merged_leaf(scene, i, g.leaf);
+Gathered gathered(const SceneView& scene, const std::vector<CollapseNode>& costs, uint32_t i) {
+    Gathered g{i, costs[i].as_leaf, scene.nodes[i]};
+    if (g.is_leaf && scene.nodes[i].count == 0) {
+        g.leaf.first = costs[i].run_first;
+        g.leaf.count = costs[i].run_count;
+    }
     return g;
 }
 
-/// The binary descendants of interior node `parent` that become one wide node's children: start
-/// with its two children and open the interior one of largest surface area until there are 8 or
-/// only leaves (the usual collapse; Wald, Benthin and Boulos, "Getting Rid of Packets", 2008),
-/// small subtrees counting as leaves. Returns the count, 0 when a child index is out of range.
-uint32_t gather_children(const SceneView& scene, uint32_t parent, Gathered (&out)[kCpuWideWidth]) {
-    const format::BvhNode& p = scene.nodes[parent];
-    if (p.first + 1 >= scene.node_count || p.first <= parent)
-        return 0;
-    uint32_t size = 2;
-    out[0] = gathered(scene, p.first);
-    out[1] = gathered(scene, p.first + 1);
-    while (size < kCpuWideWidth) {
-        int widest = -1;
-        float widest_area = -1.0f;
-        for (uint32_t i = 0; i < size; ++i) {
-            const format::BvhNode& c = scene.nodes[out[i].binary];
-            if (!out[i].is_leaf && surface_area(c) > widest_area) {
-                widest = static_cast<int>(i);
-                widest_area = surface_area(c);
-            }
-        }
-        if (widest < 0)
-            break;
-        const uint32_t opened = out[widest].binary;
-        const format::BvhNode& c = scene.nodes[opened];
-        if (c.first + 1 >= scene.node_count || c.first <= opened)
-            return 0;
-        out[widest] = gathered(scene, c.first);
-        out[size++] = gathered(scene, c.first + 1);
+/// Appends the slots of binary node `i`'s subtree spread over at most `slots` slots, as the
+/// costs chose: fewer slots when they cost no more, else the split of the slots between its two
+/// children that gave cost[slots - 1].
+void gather_slots(const SceneView& scene, const std::vector<CollapseNode>& costs, uint32_t i,
+                  uint32_t slots, Gathered* out, uint32_t& size) {
+    const CollapseNode& c = costs[i];
+    for (; slots > 1 && scene.nodes[i].count == 0; --slots) {
+        const uint32_t a = scene.nodes[i].first;
+        uint32_t split;
+        if (distribute_cost(costs[a], costs[a + 1], slots, split) != c.cost[slots - 1])
+            continue;
+        gather_slots(scene, costs, a, split, out, size);
+        gather_slots(scene, costs, a + 1, slots - split, out, size);
+        return;
     }
+    out[size++] = gathered(scene, costs, i);
+}
+
+/// The binary descendants of interior node `parent` that become one wide node's children.
+uint32_t gather_children(const SceneView& scene, const std::vector<CollapseNode>& costs,
+                         uint32_t parent, Gathered (&out)[kCpuWideWidth]) {
+    const uint32_t a = scene.nodes[parent].first;
+    uint32_t split, size = 0;
+    distribute_cost(costs[a], costs[a + 1], kCpuWideWidth, split);
+    gather_slots(scene, costs, a, split, out, size);
+    gather_slots(scene, costs, a + 1, kCpuWideWidth - split, out, size);
     return size;
 }
 
@@ -117,50 +177,6 @@ uint32_t used_slots(const CpuWideNode& node) {
     while (n < kCpuWideWidth && !(node.box[kBoxLoX][n] > node.box[kBoxHiX][n]))
         ++n;
     return n;
-}
-
-float slot_area(const CpuWideNode& node, uint32_t s) {
-    const float dx = node.box[kBoxHiX][s] - node.box[kBoxLoX][s];
-    const float dy = node.box[kBoxHiX + 1][s] - node.box[kBoxLoX + 1][s];
-    const float dz = node.box[kBoxHiX + 2][s] - node.box[kBoxLoX + 2][s];
-    return dx * dy + dy * dz + dz * dx;
-}
-
-void copy_slot(const CpuWideNode& from, uint32_t fs, CpuWideNode& to, uint32_t ts) {
-    for (uint32_t r = 0; r < 6; ++r)
-        to.box[r][ts] = from.box[r][fs];
-    to.child[ts] = from.child[fs];
-    to.count[ts] = from.count[fs];
-}
-
-/// Fills half-empty nodes: the top-down collapse leaves small subtrees as nodes of 2 to 4
-/// children. Children are visited before parents (they have larger indices), and a node takes
-/// the children of an interior child in its place (largest box first) while they fit, so each
-/// ray visits fewer nodes. The absorbed nodes become unreachable; compact() drops them.
-void merge_small_children(std::vector<CpuWideNode>& nodes) {
-    for (size_t w = nodes.size(); w-- > 0;) {
-        CpuWideNode& node = nodes[w];
-        for (;;) {
-            uint32_t n = used_slots(node);
-            int best = -1;
-            float best_area = -1.0f;
-            for (uint32_t s = 0; s < n; ++s) {
-                if (node.count[s] != 0 || n - 1 + used_slots(nodes[node.child[s]]) > kCpuWideWidth)
-                    continue;
-                if (slot_area(node, s) > best_area) {
-                    best = static_cast<int>(s);
-                    best_area = slot_area(node, s);
-                }
-            }
-            if (best < 0)
-                break;
-            const CpuWideNode absorbed = nodes[node.child[best]];
-            const uint32_t m = used_slots(absorbed);
-            copy_slot(absorbed, 0, node, static_cast<uint32_t>(best));
-            for (uint32_t k = 1; k < m; ++k)
-                copy_slot(absorbed, k, node, n++);
-        }
-    }
 }
 
 /// The nodes reachable from `roots`, renumbered depth first (each root's index is updated).
@@ -204,16 +220,47 @@ bool cpu_has_avx2() {
 #endif
 }
 
-Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32_t& wide_root) {
+float wide_leaf_cost(uint32_t count) {
+    const uint32_t n = count & format::kLeafCountMask;
+    if ((count & ~format::kLeafCountMask) != 0u)
+        return static_cast<float>(n); // analytic and instance leaves: a scalar test each
+    const uint32_t tests = (n + kMergedLeafMax - 1) / kMergedLeafMax;
+    const uint32_t blocks = (n + kTriangleBlockLanes - 1) / kTriangleBlockLanes;
+    return static_cast<float>(tests) * kWideLeafTestCost +
+           static_cast<float>(blocks) * kWideLeafBlockCost;
+}
+
+namespace {
+
+/// The index of the node under `i` (or `i`) whose children are out of range or before it.
+uint32_t first_malformed(const SceneView& scene, const std::vector<CollapseNode>& costs,
+                         uint32_t i) {
+    for (;;) {
+        const uint32_t a = scene.nodes[i].first;
+        if (scene.nodes[i].count != 0 || a <= i || a + 1 >= scene.node_count)
+            return i;
+        i = costs[a].valid ? a + 1 : a;
+    }
+}
+
+} // namespace
+
+Status CpuWideBvh::collapse(const SceneView& scene, const std::vector<CollapseNode>& costs,
+                            uint32_t binary_root, uint32_t& wide_root) {
+    if (!costs[binary_root].valid) {
+        return Status::error("CPU wide BVH: BvhNodes[" +
+                             std::to_string(first_malformed(scene, costs, binary_root)) +
+                             "] has children out of range or before it");
+    }
     wide_root = static_cast<uint32_t>(nodes_.size());
     nodes_.emplace_back();
-    format::BvhNode root;
-    if (merged_leaf(scene, binary_root, root)) { // the whole tree is one leaf: one slot holds it
+    if (costs[binary_root].as_leaf) { // the whole tree is one leaf: one slot holds it
+        const Gathered root = gathered(scene, costs, binary_root);
         for (uint32_t s = 0; s < kCpuWideWidth; ++s)
             clear_slot(nodes_[wide_root], s);
-        set_slot_box(nodes_[wide_root], 0, root);
-        nodes_[wide_root].child[0] = root.first;
-        nodes_[wide_root].count[0] = root.count;
+        set_slot_box(nodes_[wide_root], 0, scene.nodes[binary_root]);
+        nodes_[wide_root].child[0] = root.leaf.first;
+        nodes_[wide_root].count[0] = root.leaf.count;
         return Status::success();
     }
     struct Work {
@@ -226,11 +273,7 @@ Status CpuWideBvh::collapse(const SceneView& scene, uint32_t binary_root, uint32
         if (w.depth > format::kMaxBvhDepth)
             return Status::error("CPU wide BVH: the tree is deeper than 64 levels");
         Gathered children[kCpuWideWidth];
-        const uint32_t n = gather_children(scene, w.binary, children);
-        if (n == 0) {
-            return Status::error("CPU wide BVH: BvhNodes[" + std::to_string(w.binary) +
-                                 "] has children out of range or before it");
-        }
+        const uint32_t n = gather_children(scene, costs, w.binary, children);
         for (uint32_t s = 0; s < kCpuWideWidth; ++s) {
             clear_slot(nodes_[w.wide], s);
             if (s >= n)
@@ -302,21 +345,23 @@ Status CpuWideBvh::build(const SceneView& scene) {
     nodes_.clear();
     blocks_.clear();
     blas_roots_.clear();
+    collapse_cost_ = 0.0f;
     if (scene.node_count == 0)
         return Status::success();
     // Interior binary nodes are at least (leaves - 1) and each wide node takes at least one.
     nodes_.reserve(scene.node_count / 4 + 1);
+    const std::vector<CollapseNode> costs = collapse_costs(scene);
+    collapse_cost_ = costs[0].cost[0];
     uint32_t root = 0;
-    KILN_TRY(collapse(scene, 0, root));
+    KILN_TRY(collapse(scene, costs, 0, root));
     for (uint32_t b = 0; b < scene.blas_count; ++b) {
         if (scene.blases[b].node_root >= scene.node_count) {
             return Status::error("CPU wide BVH: Blas " + std::to_string(b) +
                                  " has a root outside BvhNodes");
         }
-        KILN_TRY(collapse(scene, scene.blases[b].node_root, root));
+        KILN_TRY(collapse(scene, costs, scene.blases[b].node_root, root));
         blas_roots_.push_back(root);
     }
-    merge_small_children(nodes_);
     uint32_t world = 0;
     std::vector<uint32_t*> roots{&world};
     for (uint32_t& r : blas_roots_)

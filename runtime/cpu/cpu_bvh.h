@@ -1,11 +1,11 @@
 #pragma once
 /// \file
 /// The CPU backend's wide BVH: an 8-wide tree with SoA float child boxes (one 8-float row per box
-/// plane, so one AVX2 register tests a plane of all eight children), derived at load time by
-/// collapsing the file's binary BvhNodes. A leaf is a binary leaf or a small binary subtree whose
-/// leaves are adjacent runs of triangles (at most 8), so the primitives, their order and
-/// the triangle test are those of the reference traversal (runtime/core/traverse.h). docs/bvh.md
-/// ("The CPU wide BVH") gives the layout and the measured load cost.
+/// plane, so one AVX2 register tests a plane of all eight children), derived at load time by an
+/// SAH-driven collapse of the file's binary BvhNodes. A leaf is a binary leaf or a small binary
+/// subtree whose leaves are adjacent runs of triangles (at most 8), so the primitives, their order
+/// and the triangle test are those of the reference traversal (runtime/core/traverse.h).
+/// docs/bvh.md ("The CPU wide BVH") gives the layout and the measured load cost.
 
 #include "format/kiln_format.h"
 #include "format/status.h"
@@ -49,6 +49,19 @@ struct alignas(16) TriangleBlock4 {
 };
 static_assert(sizeof(TriangleBlock4) == 160);
 
+/// Costs of the SAH-driven collapse (cpu_bvh.cpp), in units of one wide node's box test: a
+/// triangle leaf of n triangles costs kWideLeafTestCost per 8-lane test (ceil(n / 8)) and
+/// kWideLeafBlockCost per TriangleBlock4 it reads (160 bytes, 2.5 cache lines; a node is 4):
+/// diffuse rays wait on memory, so a leaf's size costs its reads. 0.6 was picked by callgrind on
+/// igea, fewer L1 and L2-sized misses than 0, 0.3 or 1 (bench/results/2026-12-21-cpu-wide-bvh.md).
+inline constexpr float kWideNodeCost = 1.0f;
+inline constexpr float kWideLeafTestCost = 1.0f;
+inline constexpr float kWideLeafBlockCost = 0.6f;
+
+/// The collapse's cost of a leaf slot of `count` primitives (a BvhNode::count, kind bits
+/// included), per unit of its box's surface area.
+float wide_leaf_cost(uint32_t count);
+
 /// Which child-box test the traversal runs.
 enum class CpuIsa : uint32_t {
     Auto,   ///< AVX2 + FMA when the CPU has them, else Scalar
@@ -58,6 +71,9 @@ enum class CpuIsa : uint32_t {
 
 /// Whether this CPU runs the AVX2 + FMA traversal (and this build has it).
 bool cpu_has_avx2();
+
+/// What the collapse knows of one binary subtree (cpu_bvh.cpp).
+struct CollapseNode;
 
 /// The tree and the hook that routes a SceneView's host queries to it.
 class CpuWideBvh {
@@ -89,11 +105,16 @@ class CpuWideBvh {
     uint32_t world_root() const { return 0; }
     uint32_t blas_root(uint32_t b) const { return blas_roots_[b]; }
     bool empty() const { return nodes_.empty(); }
+    /// The collapse's cost (kWideNodeCost and wide_leaf_cost times surface area, summed over the
+    /// world tree's wide nodes and leaf slots): the least of every collapse of the binary tree
+    /// into 8-wide nodes whose leaves are its leaves or runs of them (0 for an empty tree).
+    float collapse_cost() const { return collapse_cost_; }
     /// The ISA attach() picked.
     CpuIsa isa() const { return isa_; }
 
   private:
-    Status collapse(const SceneView& scene, uint32_t binary_root, uint32_t& wide_root);
+    Status collapse(const SceneView& scene, const std::vector<CollapseNode>& costs,
+                    uint32_t binary_root, uint32_t& wide_root);
     void build_triangle_blocks(const SceneView& scene);
 
     std::vector<CpuWideNode> nodes_;
@@ -101,6 +122,7 @@ class CpuWideBvh {
     std::vector<uint32_t> blas_roots_;
     HostTraversal hook_;
     CpuIsa isa_ = CpuIsa::Scalar;
+    float collapse_cost_ = 0.0f;
 };
 
 /// The traversals behind the hook (cpu_traverse_scalar.cpp, cpu_traverse_avx2.cpp): closest hit

@@ -187,6 +187,81 @@ TEST(CpuWideBvh, EveryPrimitiveInExactlyOneLeaf) {
         << "8-wide nodes: far fewer than binary ones";
 }
 
+double box_area(const float* lo, const float* hi) {
+    const double dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+    return dx * dy + dy * dz + dz * dx;
+}
+
+double slot_area(const cpu::CpuWideNode& n, uint32_t s) {
+    const float lo[3] = {n.box[0][s], n.box[1][s], n.box[2][s]};
+    const float hi[3] = {n.box[3][s], n.box[4][s], n.box[5][s]};
+    return box_area(lo, hi);
+}
+
+double node_cost() {
+    return static_cast<double>(cpu::kWideNodeCost);
+}
+
+double leaf_cost(uint32_t count) {
+    return static_cast<double>(cpu::wide_leaf_cost(count));
+}
+
+/// The collapse's cost (cpu_bvh.h) of the wide tree `tree` holds from wide node `w`, whose box
+/// has surface area `area`, recomputed from its nodes.
+double wide_tree_cost(const cpu::CpuWideBvh& tree, uint32_t w, double area) {
+    const cpu::CpuWideNode& n = tree.nodes()[w];
+    double cost = area * node_cost();
+    for (uint32_t s = 0; s < cpu::kCpuWideWidth && !(n.box[0][s] > n.box[3][s]); ++s) {
+        cost += n.count[s] == 0 ? wide_tree_cost(tree, n.child[s], slot_area(n, s))
+                                : slot_area(n, s) * leaf_cost(n.count[s]);
+    }
+    return cost;
+}
+
+double node_area(const format::BvhNode& n) {
+    return box_area(n.bounds_min, n.bounds_max);
+}
+
+/// The same cost for the usual greedy collapse of binary node `i` (open the interior child of
+/// largest surface area until there are 8 children; leaves are the binary leaves).
+double greedy_collapse_cost(const SceneView& view, uint32_t i) {
+    std::vector<uint32_t> children{view.nodes[i].first, view.nodes[i].first + 1};
+    while (children.size() < cpu::kCpuWideWidth) {
+        auto widest = children.end();
+        for (auto c = children.begin(); c != children.end(); ++c) {
+            if (view.nodes[*c].count == 0 &&
+                (widest == children.end() ||
+                 node_area(view.nodes[*c]) > node_area(view.nodes[*widest])))
+                widest = c;
+        }
+        if (widest == children.end())
+            break;
+        const uint32_t opened = *widest;
+        *widest = view.nodes[opened].first;
+        children.push_back(view.nodes[opened].first + 1);
+    }
+    double cost = node_area(view.nodes[i]) * node_cost();
+    for (const uint32_t c : children) {
+        const format::BvhNode& n = view.nodes[c];
+        cost += n.count != 0 ? node_area(n) * leaf_cost(n.count) : greedy_collapse_cost(view, c);
+    }
+    return cost;
+}
+
+TEST(CpuWideBvh, CollapseCostIsTheBuiltTreesAndBeatsTheGreedyCollapse) {
+    TestScene scene;
+    test::add_random_triangles(scene, 5000, 0.05f, 11u);
+    test::add_random_analytics(scene, 200, 12u);
+    const auto s = build(scene);
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    ASSERT_EQ(s->view.nodes[0].count, 0u);
+    const double built = wide_tree_cost(tree, tree.world_root(), node_area(s->view.nodes[0]));
+    EXPECT_NEAR(built, tree.collapse_cost(), 1e-4 * built) << "the tree is the one the costs chose";
+    const double greedy = greedy_collapse_cost(s->view, 0);
+    EXPECT_LT(built, greedy) << "the SAH-driven collapse costs less than the greedy one";
+}
+
 TEST(CpuWideBvh, TriangleBlocksHoldEachLeafsTrianglesInOrder) {
     TestScene scene;
     test::add_random_triangles(scene, 3000, 0.05f, 9u);
