@@ -21,6 +21,7 @@ struct CollapseNode {
     bool valid;   ///< children in range and after the node, all the way down
     bool as_leaf; ///< in one slot, the subtree is cheaper as one leaf than as a wide node
 };
+static_assert(sizeof(CollapseNode) == 44, "docs/bvh.md gives the collapse's memory per node");
 
 namespace {
 
@@ -350,17 +351,19 @@ Status CpuWideBvh::build(const SceneView& scene) {
         return Status::success();
     // Interior binary nodes are at least (leaves - 1) and each wide node takes at least one.
     nodes_.reserve(scene.node_count / 4 + 1);
-    const std::vector<CollapseNode> costs = collapse_costs(scene);
-    collapse_cost_ = costs[0].cost[0];
-    uint32_t root = 0;
-    KILN_TRY(collapse(scene, costs, 0, root));
-    for (uint32_t b = 0; b < scene.blas_count; ++b) {
-        if (scene.blases[b].node_root >= scene.node_count) {
-            return Status::error("CPU wide BVH: Blas " + std::to_string(b) +
-                                 " has a root outside BvhNodes");
+    { // the costs (44 bytes per binary node) are freed before the blocks are allocated
+        const std::vector<CollapseNode> costs = collapse_costs(scene);
+        collapse_cost_ = costs[0].cost[0];
+        uint32_t root = 0;
+        KILN_TRY(collapse(scene, costs, 0, root));
+        for (uint32_t b = 0; b < scene.blas_count; ++b) {
+            if (scene.blases[b].node_root >= scene.node_count) {
+                return Status::error("CPU wide BVH: Blas " + std::to_string(b) +
+                                     " has a root outside BvhNodes");
+            }
+            KILN_TRY(collapse(scene, costs, scene.blases[b].node_root, root));
+            blas_roots_.push_back(root);
         }
-        KILN_TRY(collapse(scene, costs, scene.blases[b].node_root, root));
-        blas_roots_.push_back(root);
     }
     uint32_t world = 0;
     std::vector<uint32_t*> roots{&world};
