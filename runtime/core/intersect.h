@@ -204,14 +204,21 @@ KILN_HD KILN_INLINE bool intersect_unit_box(Vec3 o, Vec3 d, float t_max, float& 
 
 /// Ray against a sphere or box: the ray is moved into object space by object_from_world; the
 /// direction is transformed too (not renormalised), so t is the world ray's parameter.
+/// A box is first tested against its world-space bounds, a slab test on the prepared ray without
+/// the transform and the three divisions of the object-space test: for an axis-aligned box (the
+/// walls of a Cornell box) the bounds are the box itself, so every miss is caught that cheaply.
+/// These are the bounds the BVH is built from and this is the test a binary-BVH leaf holding only
+/// this box gets: it culls no hit the traversal would keep there. Spheres go straight to their own
+/// test, which rejects about as cheaply (with the slab test, mats took 2.7 % more instructions).
 KILN_HD KILN_INLINE bool intersect_analytic(const PreparedRay& r, const format::AnalyticPrimitive& prim,
                                             float t_max, float& t) {
+    const bool box = prim.type == static_cast<uint32_t>(format::AnalyticType::Box);
+    float t_entry;
+    if (box && !intersect_aabb(r, prim.bounds_min, prim.bounds_max, t_max, t_entry)) return false;
     const Vec3 o = transform_point(prim.object_from_world, r.origin);
     const Vec3 d = transform_vector(prim.object_from_world, r.direction);
-    switch (static_cast<format::AnalyticType>(prim.type)) {
-    case format::AnalyticType::Sphere: return intersect_unit_sphere(o, d, t_max, t);
-    case format::AnalyticType::Box: return intersect_unit_box(o, d, t_max, t);
-    }
+    if (box) return intersect_unit_box(o, d, t_max, t);
+    if (prim.type == static_cast<uint32_t>(format::AnalyticType::Sphere)) return intersect_unit_sphere(o, d, t_max, t);
     return false;
 }
 

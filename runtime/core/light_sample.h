@@ -128,7 +128,7 @@ KILN_HD KILN_INLINE float area_to_solid_angle(float pdf_area, Vec3 ref, Vec3 p, 
 
 /// Samples a point of light `light` as seen from `ref` with uniforms (u0, u1); a box reuses the
 /// remainder of u0 after picking its face.
-KILN_HD inline LightPoint light_sample_point(const SceneView& scene, const format::Light& light, Vec3 ref,
+KILN_HD KILN_INLINE LightPoint light_sample_point(const SceneView& scene, const format::Light& light, Vec3 ref,
                                              float u0, float u1) {
     LightPoint s;
     if (light_is_triangle(light)) {
