@@ -138,7 +138,9 @@ TEST(AnalyticBoxBounds, CullOnlyWhatTheBoxTestMisses) {
             const bool full = intersect_unit_box(transform_point(prim.object_from_world, pr.origin),
                                                  transform_vector(prim.object_from_world, pr.direction), t_max, t_full);
             ASSERT_EQ(fast, full) << "shape " << shape << " ray " << i;
-            if (fast) EXPECT_TRUE(same_bits(t_fast, t_full)) << "shape " << shape << " ray " << i;
+            if (fast) {
+                EXPECT_TRUE(same_bits(t_fast, t_full)) << "shape " << shape << " ray " << i;
+            }
             float t_entry;
             hits += fast ? 1 : 0;
             culled += !intersect_aabb(pr, prim.bounds_min, prim.bounds_max, t_max, t_entry) ? 1 : 0;
