@@ -25,11 +25,16 @@ static_assert(sizeof(CollapseNode) == 44, "docs/bvh.md gives the collapse's memo
 
 namespace {
 
+/// Largest surface area the costs use: a valid file's boxes may span most of the float range, and
+/// their float area would be +inf (or NaN for a flat box, inf * 0), which would make every cost
+/// compare equal. Capped, a sum over any tree of fewer than 2^32 nodes stays finite.
+constexpr double kMaxCostArea = 1e25;
+
 float surface_area(const format::BvhNode& n) {
-    const float dx = n.bounds_max[0] - n.bounds_min[0];
-    const float dy = n.bounds_max[1] - n.bounds_min[1];
-    const float dz = n.bounds_max[2] - n.bounds_min[2];
-    return dx * dy + dy * dz + dz * dx;
+    const double dx = double{n.bounds_max[0]} - n.bounds_min[0];
+    const double dy = double{n.bounds_max[1]} - n.bounds_min[1];
+    const double dz = double{n.bounds_max[2]} - n.bounds_min[2];
+    return static_cast<float>(std::min(dx * dy + dy * dz + dz * dx, kMaxCostArea));
 }
 
 /// A slot no ray enters: every slab distance pair is (+inf, -inf) or (-inf, +inf) reversed.
@@ -104,7 +109,7 @@ CollapseNode collapse_interior(const format::BvhNode& n, const CollapseNode& a,
     const float area = surface_area(n);
     const float node = area * kWideNodeCost + distribute_cost(a, b, kCpuWideWidth, split);
     const float leaf = c.run_count == kNoRun ? kInfinity : area * wide_leaf_cost(c.run_count);
-    c.as_leaf = leaf <= node;
+    c.as_leaf = c.run_count != kNoRun && leaf <= node; // never a leaf without its run of primitives
     c.cost[0] = c.as_leaf ? leaf : node;
     for (uint32_t i = 1; i < kCpuWideWidth; ++i)
         c.cost[i] = std::min(c.cost[i - 1], distribute_cost(a, b, i + 1, split));
