@@ -31,9 +31,9 @@ namespace {
 constexpr double kMaxCostArea = 1e25;
 
 float surface_area(const format::BvhNode& n) {
-    const double dx = double{n.bounds_max[0]} - n.bounds_min[0];
-    const double dy = double{n.bounds_max[1]} - n.bounds_min[1];
-    const double dz = double{n.bounds_max[2]} - n.bounds_min[2];
+    const double dx = double{n.bounds_max[0]} - double{n.bounds_min[0]};
+    const double dy = double{n.bounds_max[1]} - double{n.bounds_min[1]};
+    const double dz = double{n.bounds_max[2]} - double{n.bounds_min[2]};
     return static_cast<float>(std::min(dx * dy + dy * dz + dz * dx, kMaxCostArea));
 }
 
