@@ -124,7 +124,7 @@ std::vector<CollapseNode> collapse_costs(const SceneView& scene) {
         const format::BvhNode& n = scene.nodes[i];
         if (n.count != 0)
             out[i] = collapse_leaf(n);
-        else if (n.first > i && n.first + 1 < scene.node_count)
+        else if (n.first > i && n.first < scene.node_count - 1) // no n.first + 1: it may wrap
             out[i] = collapse_interior(n, out[n.first], out[n.first + 1]);
         else
             out[i] = CollapseNode{};
@@ -243,7 +243,7 @@ uint32_t first_malformed(const SceneView& scene, const std::vector<CollapseNode>
                          uint32_t i) {
     for (;;) {
         const uint32_t a = scene.nodes[i].first;
-        if (scene.nodes[i].count != 0 || a <= i || a + 1 >= scene.node_count)
+        if (scene.nodes[i].count != 0 || a <= i || a >= scene.node_count - 1)
             return i;
         i = costs[a].valid ? a + 1 : a;
     }

@@ -318,6 +318,27 @@ TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
     bad.nodes = nodes;
     bad.node_count = 2;
     EXPECT_FALSE(tree.build(bad).ok());
+    nodes[0].first = UINT32_MAX; // children UINT32_MAX and, wrapped, 0 (a fuzz finding)
+    EXPECT_FALSE(tree.build(bad).ok());
+}
+
+TEST(CpuWideBvh, UnreachableNodeWithWrappingChildLinkIsIgnored) {
+    // A valid file may hold nodes no tree reaches; the collapse reads every node, so a garbage
+    // link there must not be followed (first + 1 wrapped to 0 and read costs[UINT32_MAX]: a fuzz
+    // finding at 8982fb8).
+    TestScene scene;
+    test::add_random_triangles(scene, 300, 0.05f, 3u);
+    const auto s = build(scene);
+    std::vector<format::BvhNode> nodes(s->view.nodes, s->view.nodes + s->view.node_count);
+    format::BvhNode stray = {};
+    stray.first = UINT32_MAX;
+    nodes.push_back(stray);
+    SceneView view = s->view;
+    view.nodes = nodes.data();
+    view.node_count = static_cast<uint32_t>(nodes.size());
+    const Agreement a =
+        expect_reference_hits(view, cpu::CpuIsa::Scalar, test::make_rays(view, 2000, 2u));
+    EXPECT_GT(a.hits, 50u);
 }
 
 TEST_P(CpuWideTraversal, RandomTrianglesMatchReference) {
