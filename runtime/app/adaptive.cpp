@@ -17,6 +17,11 @@ constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
 
 uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
 
+/// Pixel p's cost per sample (1 without a cost map).
+double pixel_cost(const std::vector<float>& cost, size_t p) {
+    return cost.empty() ? 1.0 : static_cast<double>(cost[p]);
+}
+
 /// Per pixel: the squared half difference and the half sum (A - B)^2, A + B, or NaN/inf markers
 /// for pixels with too few samples.
 void half_statistics(const std::vector<float>& sum, const std::vector<float>& odd_sum,
@@ -69,11 +74,20 @@ void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& dif
 
 } // namespace
 
-const char* adaptive_goal_name(AdaptiveGoal goal) { return goal == AdaptiveGoal::Mean ? "mean" : "pixel"; }
+const char* adaptive_goal_name(AdaptiveGoal goal) {
+    switch (goal) {
+    case AdaptiveGoal::Mean: return "mean";
+    case AdaptiveGoal::MeanSamples: return "mean-samples";
+    case AdaptiveGoal::Pixel: break;
+    }
+    return "pixel";
+}
 
 bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal) {
     if (name == "mean") {
         goal = AdaptiveGoal::Mean;
+    } else if (name == "mean-samples") {
+        goal = AdaptiveGoal::MeanSamples;
     } else if (name == "pixel") {
         goal = AdaptiveGoal::Pixel;
     } else {
@@ -84,8 +98,8 @@ bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal) {
 
 std::string adaptive_settings_text(double target, uint32_t min_spp, AdaptiveGoal goal) {
     char buf[80];
-    std::snprintf(buf, sizeof(buf), "target %.17g min-spp %u%s", target, min_spp,
-                  goal == AdaptiveGoal::Mean ? " goal mean" : "");
+    const char* suffix = goal == AdaptiveGoal::Mean ? " goal mean-cost" : goal == AdaptiveGoal::MeanSamples ? " goal mean" : "";
+    std::snprintf(buf, sizeof(buf), "target %.17g min-spp %u%s", target, min_spp, suffix);
     return buf;
 }
 
@@ -135,27 +149,40 @@ uint64_t stop_converged_pixels(const std::vector<float>& error, float target, ui
     return stopped;
 }
 
-double mean_spread_power(const std::vector<float>& spread) {
+void cost_map(const std::vector<uint32_t>& ray_sum, const std::vector<uint32_t>& stopped_at,
+              uint32_t samples_done, std::vector<float>& cost) {
+    const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
+    cost.resize(ray_sum.size());
+    for (size_t p = 0; p < ray_sum.size(); ++p) {
+        const uint32_t count = pixel_sample_count(stop, p, samples_done);
+        const double per_sample = count != 0 ? static_cast<double>(ray_sum[p]) / count : 0.0;
+        cost[p] = static_cast<float>(std::max(1.0, per_sample));
+    }
+}
+
+double mean_spread_power(const std::vector<float>& spread, const std::vector<float>& cost) {
     double sum = 0.0;
     uint64_t n = 0;
-    for (float r : spread) {
-        if (!std::isfinite(r)) continue;
-        const double rd = static_cast<double>(r);
-        sum += std::cbrt(rd * rd);
+    for (size_t p = 0; p < spread.size(); ++p) {
+        if (!std::isfinite(spread[p])) continue;
+        const double r = static_cast<double>(spread[p]);
+        sum += std::cbrt(r * r * pixel_cost(cost, p));
         ++n;
     }
     return n != 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
 uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uint32_t samples_done,
-                             std::vector<uint32_t>& stopped_at) {
-    const double m = mean_spread_power(spread);
-    // r / sqrt(n) <= E r^(2/3) / M, multiplied out: r^(1/3) M <= E sqrt(n) (true for r = 0).
+                             std::vector<uint32_t>& stopped_at, const std::vector<float>& cost) {
+    const double m = mean_spread_power(spread, cost);
+    // r / sqrt(n) <= E r^(2/3) c^(1/3) / M', multiplied out: (r / c)^(1/3) M' <= E sqrt(n) (true
+    // for r = 0).
     const double bound = static_cast<double>(target) * std::sqrt(static_cast<double>(samples_done));
     uint64_t stopped = 0;
     for (size_t p = 0; p < stopped_at.size(); ++p) {
         const float r = spread[p];
-        if (stopped_at[p] == 0 && std::isfinite(r) && std::cbrt(static_cast<double>(r)) * m <= bound) {
+        if (stopped_at[p] == 0 && std::isfinite(r) &&
+            std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound) {
             stopped_at[p] = samples_done;
             ++stopped;
         }
@@ -182,9 +209,17 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
         return Status::error("adaptive sampling: the backend's radiance buffers do not match the image");
     }
     uint64_t stopped = 0;
-    if (goal_ == AdaptiveGoal::Mean) {
+    if (goal_ != AdaptiveGoal::Pixel) {
+        cost_.clear();
+        if (goal_ == AdaptiveGoal::Mean) {
+            KILN_TRY(backend.ray_sums(rays_));
+            if (rays_.size() != pixels) {
+                return Status::error("adaptive sampling: the backend's ray sums do not match the image");
+            }
+            cost_map(rays_, stopped_at_, samples_done, cost_);
+        }
         relative_spread_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
-        stopped = stop_for_mean_error(error_, target_, samples_done, stopped_at_);
+        stopped = stop_for_mean_error(error_, target_, samples_done, stopped_at_, cost_);
     } else {
         relative_error_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
         stopped = stop_converged_pixels(error_, target_, samples_done, stopped_at_);

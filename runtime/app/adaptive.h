@@ -21,7 +21,22 @@
 /// Lagrange on sum r_i / sqrt(n_i) with sum n_i fixed, n_i ~ r_i^(2/3); with M = mean r^(2/3),
 /// n_i = (M / E)^2 r_i^(2/3) reaches an image mean error of E with N M^3 / E^2 samples, never more
 /// than uniform's N mean(r)^2 / E^2 (power means). Pixel i stops once
-/// err_i <= E r_i^(2/3) / M, M re-estimated over the whole image at each decision point.
+/// err_i <= E r_i^(2/3) / M, M re-estimated over the whole image at each decision point
+/// ("mean-samples": that rule, equal cost per sample).
+///
+/// Cost ("mean", the default): a pixel's samples do not cost the same (a path through glass traces
+/// more rays than one that sees the lamp), and time, not samples, is what a render spends. With
+/// c_i the pixel's cost per sample, minimising sum r_i / sqrt(n_i) subject to sum c_i n_i = T
+/// gives, by Lagrange (-r_i n_i^(-3/2) / 2 + lambda c_i = 0), n_i = K (r_i / c_i)^(2/3). The image's
+/// mean error is then K^(-1/2) mean(r_i^(2/3) c_i^(1/3)); with M' = mean(r^(2/3) c^(1/3)), setting
+/// it to E gives K = (M' / E)^2, so pixel i's own error at its count is
+/// r_i / sqrt(n_i) = E r_i^(2/3) c_i^(1/3) / M', and it stops once err_i <= E r_i^(2/3) c_i^(1/3) / M'
+/// (c = 1 everywhere is the rule above; a common factor of c cancels, only relative cost counts).
+/// Time spent: sum c_i n_i = N M'^3 / E^2, never more than the equal-cost rule's
+/// N mean(c r^(2/3)) M^2 / E^2 for the same mean error E. c_i is the pixel's mean number of
+/// closest-hit rays per sample (the film's exact integer ray sum over its count, at least 1): it
+/// is the same on every backend and every run, so decisions stay deterministic, and a ray with its
+/// shading and light sample is most of a sample's time (a path tracer's work is per bounce).
 ///
 /// Determinism: the rule runs only at fixed sample counts (decision points: --min-spp, then each
 /// point plus max(8, point / 8)), from the accumulated sums alone, never from timing; a pixel keeps
@@ -38,18 +53,19 @@ namespace kiln::app {
 
 /// What the stopping rule aims at (--adaptive-goal; the file comment says why each allocates so).
 enum class AdaptiveGoal : uint8_t {
-    Mean,  ///< the image's mean relative error at most E: n_i ~ r_i^(2/3)
-    Pixel, ///< every pixel's own relative error at most E: n_i ~ r_i^2
+    Mean,        ///< the image's mean relative error at most E for the least cost: n_i ~ (r_i / c_i)^(2/3)
+    MeanSamples, ///< the same for the fewest samples (every sample costs the same): n_i ~ r_i^(2/3)
+    Pixel,       ///< every pixel's own relative error at most E: n_i ~ r_i^2
 };
 
 /// The goal without --adaptive-goal (bench/results/adaptive/2026-12-21-cpu.md: the mean goal
 /// wins on the image's mean error, the pixel goal loses to uniform sampling there).
 inline constexpr AdaptiveGoal kDefaultAdaptiveGoal = AdaptiveGoal::Mean;
 
-/// "mean" or "pixel".
+/// "mean", "mean-samples" or "pixel".
 const char* adaptive_goal_name(AdaptiveGoal goal);
 
-/// Parses "mean" / "pixel"; false for anything else.
+/// Parses "mean" / "mean-samples" / "pixel"; false for anything else.
 bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal);
 
 /// Pixel means below this (linear radiance, about 3/255 after the sRGB curve) count as this bright
@@ -65,9 +81,9 @@ inline constexpr float kDarkFloor = 1e-3f;
 inline constexpr float kMeanGoalFloor = 1e-2f;
 
 /// Host words per pixel adaptive sampling adds (counted by kiln-render's memory check): the CPU
-/// film's odd sums (3) and stop word (1), and the rule's copies of the sums (3), odd sums (3),
-/// error (1) and stop words (1).
-inline constexpr uint32_t kAdaptiveHostFloats = 12;
+/// film's odd sums (3), stop word (1) and ray sum (1), and the rule's copies of the sums (3), odd
+/// sums (3), error (1), stop words (1), ray sums (1) and cost (1).
+inline constexpr uint32_t kAdaptiveHostFloats = 15;
 
 /// The default --min-spp: max(16, spp / 16), at most spp. Sixteen samples give each half eight,
 /// enough for the windowed estimate; spp / 16 bounds what a pixel that happens to see no light
@@ -102,19 +118,27 @@ void relative_spread_map(uint32_t width, uint32_t height, const std::vector<floa
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
                                std::vector<uint32_t>& stopped_at);
 
-/// M = mean over the pixels with a finite spread of spread^(2/3) (0 when there are none).
-double mean_spread_power(const std::vector<float>& spread);
+/// Each pixel's cost per sample: its ray sum over its own sample count, at least 1 (a pixel
+/// without samples, or a path without rays, still costs its camera sample).
+void cost_map(const std::vector<uint32_t>& ray_sum, const std::vector<uint32_t>& stopped_at,
+              uint32_t samples_done, std::vector<float>& cost);
 
-/// The "mean" rule at a decision point: every pixel still sampling whose spread r
-/// (relative_spread_map) has r / sqrt(samples_done) <= target r^(2/3) / M stops at `samples_done`
-/// (M: mean_spread_power over every pixel, stopped ones included). Non-finite r keeps sampling.
+/// M' = mean over the pixels with a finite spread of spread^(2/3) cost^(1/3) (`cost` empty: 1
+/// everywhere, M = mean spread^(2/3)); 0 when there are none.
+double mean_spread_power(const std::vector<float>& spread, const std::vector<float>& cost = {});
+
+/// The "mean" rules at a decision point: every pixel still sampling whose spread r
+/// (relative_spread_map) and cost c (cost_map; empty: 1 everywhere, the mean-samples rule) have
+/// r / sqrt(samples_done) <= target r^(2/3) c^(1/3) / M' stops at `samples_done` (M':
+/// mean_spread_power over every pixel, stopped ones included). Non-finite r keeps sampling.
 /// Returns how many stopped now.
 uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uint32_t samples_done,
-                             std::vector<uint32_t>& stopped_at);
+                             std::vector<uint32_t>& stopped_at, const std::vector<float>& cost = {});
 
 /// The checkpoint settings line of an adaptive render, exact digits: "target 0.01 min-spp 16" for
 /// the pixel goal (the text of checkpoints made before --adaptive-goal, which used that rule),
-/// "target 0.01 min-spp 16 goal mean" for the mean goal.
+/// "target 0.01 min-spp 16 goal mean" for mean-samples (the mean goal's rule before cost) and
+/// "target 0.01 min-spp 16 goal mean-cost" for the mean goal.
 std::string adaptive_settings_text(double target, uint32_t min_spp, AdaptiveGoal goal);
 
 /// The adaptive state kiln-render's render loop drives.
@@ -146,7 +170,9 @@ class AdaptiveSampler {
     AdaptiveGoal goal_;
     std::vector<uint32_t> stopped_at_;
     std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions (error_: the
-                                           ///< spread map under the mean goal)
+                                           ///< spread map under the mean goals)
+    std::vector<uint32_t> rays_;           ///< scratch: the backend's ray sums (mean goal)
+    std::vector<float> cost_;              ///< scratch: cost_map of rays_
 };
 
 /// The distribution over `pixels` pixels of stop words `stopped_at` (empty: none stopped).

@@ -28,9 +28,11 @@ struct AccumulationState {
     std::vector<float> radiance;                 ///< 3 floats per pixel
     std::vector<float> aovs[host::kAovCount];    ///< per enabled AOV (MaterialId: sample 0's value)
     /// Adaptive renders only (empty otherwise, runtime/core/adaptive.h): the odd-index samples'
-    /// radiance sums (3 floats per pixel) and each pixel's stop word (0 = still sampling).
+    /// radiance sums (3 floats per pixel), each pixel's stop word (0 = still sampling) and its
+    /// closest-hit rays over its samples.
     std::vector<float> radiance_odd;
     std::vector<uint32_t> stopped_at;
+    std::vector<uint32_t> ray_sum;
 };
 
 class RenderBackend {
@@ -59,6 +61,11 @@ class RenderBackend {
     virtual Status radiance_halves(std::vector<float>& sum, std::vector<float>& odd_sum) const {
         (void)sum;
         (void)odd_sum;
+        return Status::error(std::string(name()) + " backend: no adaptive sampling");
+    }
+    /// Adaptive renders: each pixel's closest-hit rays over its samples (its cost per sample).
+    virtual Status ray_sums(std::vector<uint32_t>& out) const {
+        (void)out;
         return Status::error(std::string(name()) + " backend: no adaptive sampling");
     }
     /// Adaptive renders: replaces every pixel's stop word; stopped pixels take no more samples

@@ -22,7 +22,8 @@ namespace kiln::app {
 /// Checkpoint file version: bump on any change of the byte layout or of what a stored buffer
 /// means. 2: the albedo sums hold the denoiser albedo (base colour in [0, 1], not emission).
 /// 3: the adaptive-sampling state (odd-sample radiance sums, stop words) after the AOVs.
-inline constexpr uint32_t kCheckpointVersion = 3;
+/// 4: the adaptive state also holds each pixel's ray sum (the mean goal's cost per sample).
+inline constexpr uint32_t kCheckpointVersion = 4;
 
 /// Everything a checkpoint file holds.
 struct Checkpoint {

@@ -176,7 +176,7 @@ int run(int argc, char** argv) {
         return fail("--adaptive-goal applies only with --target-noise (adaptive sampling)", 2);
     app::AdaptiveGoal goal = app::kDefaultAdaptiveGoal;
     if (!opt.adaptive_goal.empty() && !app::adaptive_goal_from_name(opt.adaptive_goal, goal))
-        return fail("--adaptive-goal: expected mean or pixel, got '" + opt.adaptive_goal + "'", 2);
+        return fail("--adaptive-goal: expected mean, mean-samples or pixel, got '" + opt.adaptive_goal + "'", 2);
     if (adaptive && (!opt.gpus.empty() || group.size() > 1)) {
         return fail("--target-noise: adaptive sampling runs on one device in one process; drop "
                     "--gpus, or use kiln-render instead of kiln-render-mpi",

@@ -2,7 +2,8 @@
 /// \file
 /// The per-pixel pieces of adaptive sampling (kiln-render --target-noise, docs/kiln-render.md) that
 /// the CPU tile loop, the CUDA kernels and the host-side stopping rule share: which pixels still
-/// take samples, how many a pixel holds, and the two half-buffer means its error comes from.
+/// take samples, how many a pixel holds, the two half-buffer means its error comes from, and the
+/// exact sum of its rays (film.h: its cost per sample).
 ///
 /// A pixel's state is one 32-bit word, `stopped_at`: 0 while it still takes samples, else the
 /// number of samples [0, stopped_at) its sums hold. Samples keep their global index, so a pixel
@@ -24,6 +25,13 @@ KILN_HD KILN_INLINE bool pixel_sampling(const uint32_t* stopped_at, size_t p) {
 KILN_HD KILN_INLINE uint32_t pixel_sample_count(const uint32_t* stopped_at, size_t p,
                                                 uint32_t samples_done) {
     return pixel_sampling(stopped_at, p) ? samples_done : stopped_at[p];
+}
+
+/// a + b, held at UINT32_MAX instead of wrapping (a pixel's ray sum past 2^32 rays: its cost
+/// then reads too low, never as a tiny number).
+KILN_HD KILN_INLINE uint32_t saturating_add(uint32_t a, uint32_t b) {
+    const uint32_t s = a + b;
+    return s < a ? UINT32_MAX : s;
 }
 
 /// The two independent half estimates of one pixel, as the mean over the colour channels: `even`

@@ -86,6 +86,14 @@ struct PathState {
     KILN_HD KILN_INLINE bool active() const { return (flags & kPathActive) != 0u; }
 };
 
+/// Closest-hit rays a path traced, from its depth and flags at its end: one per intersection
+/// found and the one that missed when it escaped. Equals PixelSample::ray_count of the megakernel
+/// form (integrator.h) for every path of a validated file; the wavefront pipeline, which keeps no
+/// per-path ray count, reads its paths' cost from it (adaptive sampling's ray sums).
+KILN_HD KILN_INLINE uint32_t path_ray_count(uint32_t depth, uint32_t flags) {
+    return depth + ((flags & kPathEscaped) != 0u ? 1u : 0u);
+}
+
 /// The random-number key of a path.
 KILN_HD KILN_INLINE RngKey path_rng_key(const RenderSettings& settings, const PathState& state) {
     return {settings.seed, state.pixel_y * settings.width + state.pixel_x, state.sample_index};

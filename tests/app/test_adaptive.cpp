@@ -15,6 +15,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -119,8 +120,38 @@ TEST(AdaptiveGoal, NamesAndSettingsText) {
     EXPECT_STREQ(app::adaptive_goal_name(app::AdaptiveGoal::Mean), "mean");
     // The pixel goal keeps the text of checkpoints made before there were goals (that rule's).
     EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::Pixel), "target 0.050000000000000003 min-spp 16");
-    EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::Mean),
+    EXPECT_TRUE(app::adaptive_goal_from_name("mean-samples", g));
+    EXPECT_EQ(g, app::AdaptiveGoal::MeanSamples);
+    EXPECT_STREQ(app::adaptive_goal_name(app::AdaptiveGoal::MeanSamples), "mean-samples");
+    // mean-samples is the mean goal's rule before cost weighting: that rule's text.
+    EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::MeanSamples),
               "target 0.050000000000000003 min-spp 16 goal mean");
+    EXPECT_EQ(app::adaptive_settings_text(0.05, 16, app::AdaptiveGoal::Mean),
+              "target 0.050000000000000003 min-spp 16 goal mean-cost");
+}
+
+TEST(AdaptiveCost, RaysPerSampleOverEachPixelsOwnCountAtLeastOne) {
+    // Pixel 0 sampling (40 samples, 120 rays: 3), pixel 1 stopped at 16 with 80 rays (5), pixel 2
+    // without rays (a path that traced none still costs its camera sample: 1).
+    std::vector<float> cost;
+    app::cost_map({120u, 80u, 0u}, {0u, 16u, 0u}, 40, cost);
+    EXPECT_EQ(cost, (std::vector<float>{3.0f, 5.0f, 1.0f}));
+}
+
+TEST(AdaptiveCost, MeanRuleWeighsEachPixelsErrorBoundByItsCostToTheOneThird) {
+    // Spreads 1 and 1, costs 1 and 8: M' = (1 + 2) / 2 = 1.5. Stop test (r / c)^(1/3) M' <= E sqrt(n):
+    // at n = 100, E = 0.1 the bound is 1; 1 * 1.5 keeps the cheap pixel sampling, 0.5 * 1.5 stops
+    // the costly one (its error bound is 2x the cheap one's: 8^(1/3)).
+    const std::vector<float> spread = {1.0f, 1.0f}, cost = {1.0f, 8.0f};
+    EXPECT_NEAR(app::mean_spread_power(spread, cost), 1.5, 1e-12);
+    std::vector<uint32_t> stops(2, 0u);
+    EXPECT_EQ(app::stop_for_mean_error(spread, 0.1f, 100, stops, cost), 1u);
+    EXPECT_EQ(stops, (std::vector<uint32_t>{0u, 100u}));
+    // Equal costs of any size are the unweighted rule: only relative cost counts.
+    std::vector<uint32_t> equal(2, 0u), unweighted(2, 0u);
+    app::stop_for_mean_error(spread, 0.1f, 100, equal, {5.0f, 5.0f});
+    app::stop_for_mean_error(spread, 0.1f, 100, unweighted);
+    EXPECT_EQ(equal, unweighted);
 }
 
 TEST(AdaptiveGoal, SpreadIsTheErrorTimesTheRootOfEachPixelsOwnCount) {
@@ -153,7 +184,7 @@ TEST(AdaptiveGoal, MeanRuleStopsWhereTheErrorReachesTargetTimesSpreadPowerOverM)
 /// Decision points run on synthetic pixels whose halves at n samples are 1 +- r / sqrt(n) (error
 /// r / sqrt(n), spread r, exactly): returns the stop words (0: reached `spp`).
 std::vector<uint32_t> simulate(uint32_t width, uint32_t height, const std::vector<float>& r, app::AdaptiveGoal goal,
-                               float target, uint32_t min_spp, uint32_t spp) {
+                               float target, uint32_t min_spp, uint32_t spp, const std::vector<float>& cost = {}) {
     const size_t pixels = size_t{width} * height;
     Buffers b = flat_image(pixels, 1.0f, 2);
     std::vector<uint32_t> stops(pixels, 0u);
@@ -162,9 +193,9 @@ std::vector<uint32_t> simulate(uint32_t width, uint32_t height, const std::vecto
         const float step = 1.0f / std::sqrt(static_cast<float>(n));
         for (size_t p = 0; p < pixels; ++p)
             if (stops[p] == 0) b.set(p, 1.0f + r[p] * step, 1.0f - r[p] * step, n);
-        if (goal == app::AdaptiveGoal::Mean) {
+        if (goal != app::AdaptiveGoal::Pixel) {
             app::relative_spread_map(width, height, b.sum, b.odd, stops, n, map);
-            app::stop_for_mean_error(map, target, n, stops);
+            app::stop_for_mean_error(map, target, n, stops, goal == app::AdaptiveGoal::Mean ? cost : std::vector<float>{});
         } else {
             app::relative_error_map(width, height, b.sum, b.odd, stops, n, map);
             app::stop_converged_pixels(map, target, n, stops);
@@ -219,6 +250,41 @@ TEST(AdaptiveGoal, SamplesGrowAsSpreadToTheTwoThirdsAndTheMeanErrorIsTheTarget) 
     const double uniform = std::pow((0.5 + 4.0) / 2.0 / 0.05, 2.0) * static_cast<double>(r.size());
     EXPECT_LT(spent_mean, 0.9 * uniform); // ideally M^3 / mean(r)^2 = 0.77x
     EXPECT_GT(spent_pixel, uniform);
+}
+
+TEST(AdaptiveCost, CostlyHalfGetsCostToTheMinusTwoThirdsTheSamplesAndTheMeanErrorStaysTheTarget) {
+    // Equal spread 2 everywhere, the right half's samples cost 8x the left's: the cost-weighted
+    // counts differ by 8^(2/3) = 4 (n ~ (r / c)^(2/3)), each pixel's error by 8^(1/3) = 2; the
+    // equal-cost rule gives both halves the same count. Both reach mean error E; the weighted one
+    // for less cost, ideally M'^3 / (mean(c) M^2) = 0.75x of the unweighted one's.
+    const uint32_t w = 16, h = 8;
+    const std::vector<float> r(size_t{w} * h, 2.0f);
+    std::vector<float> cost(r.size());
+    for (size_t p = 0; p < cost.size(); ++p) cost[p] = (p % w) < w / 2 ? 1.0f : 8.0f;
+    const float target = 0.05f;
+    const std::vector<uint32_t> weighted = simulate(w, h, r, app::AdaptiveGoal::Mean, target, 16, 1u << 16, cost);
+    const std::vector<uint32_t> equal = simulate(w, h, r, app::AdaptiveGoal::MeanSamples, target, 16, 1u << 16, cost);
+    double n_cheap = 0.0, n_costly = 0.0, err = 0.0, spent_weighted = 0.0, spent_equal = 0.0, err_equal = 0.0;
+    for (size_t p = 0; p < r.size(); ++p) {
+        ASSERT_NE(weighted[p], 0u) << "every pixel stops before the cap";
+        ASSERT_NE(equal[p], 0u);
+        ((p % w) < w / 2 ? n_cheap : n_costly) += weighted[p];
+        err += static_cast<double>(r[p]) / std::sqrt(static_cast<double>(weighted[p]));
+        err_equal += static_cast<double>(r[p]) / std::sqrt(static_cast<double>(equal[p]));
+        spent_weighted += static_cast<double>(cost[p]) * weighted[p];
+        spent_equal += static_cast<double>(cost[p]) * equal[p];
+    }
+    err /= static_cast<double>(r.size());
+    err_equal /= static_cast<double>(r.size());
+    std::cout << "[ spp      ] cost-weighted: cheap half " << n_cheap / (r.size() / 2) << ", costly half "
+              << n_costly / (r.size() / 2) << "; mean error " << err << " (equal-cost " << err_equal
+              << "); cost " << spent_weighted / spent_equal << "x the equal-cost rule's\n";
+    // Decision points are 1/8 apart: each count is up to 12.5 % past its ideal.
+    EXPECT_NEAR(n_cheap / n_costly, 4.0, 4.0 * 0.15);
+    EXPECT_LE(err, 0.05 * 1.03);
+    EXPECT_GE(err, 0.05 * 0.85);
+    EXPECT_NEAR(err_equal, err, 0.1 * err);
+    EXPECT_LT(spent_weighted, 0.85 * spent_equal);
 }
 
 // --- Renders through the CPU backend ----------------------------------------------------------
@@ -409,6 +475,8 @@ TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     const Status rs = app::read_checkpoint(path, read);
     ASSERT_TRUE(rs.ok()) << rs.message();
     EXPECT_EQ(read.state.stopped_at, c.state.stopped_at);
+    ASSERT_EQ(read.state.ray_sum.size(), c.state.stopped_at.size());
+    EXPECT_EQ(read.state.ray_sum, c.state.ray_sum);
 
     auto second = backend(2, 2);
     ASSERT_TRUE(second->load_state(read.state).ok());
@@ -417,6 +485,84 @@ TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     run(*second, ss, 300);
     EXPECT_EQ(sw.stopped_at(), ss.stopped_at());
     test::expect_same_outputs(*whole, *second);
+    std::vector<uint32_t> rays_whole, rays_second;
+    ASSERT_TRUE(whole->ray_sums(rays_whole).ok());
+    ASSERT_TRUE(second->ray_sums(rays_second).ok());
+    EXPECT_EQ(rays_whole, rays_second);
+}
+
+TEST_F(AdaptiveGoalRender, RaySumsAreEachPixelsClosestHitRaysOnTheCpu) {
+    // The CPU film's ray sums against the integrator's own count, sample by sample, and the
+    // wavefront pipeline's path_ray_count against the megakernel's count on every sample.
+    load("boxes");
+    auto b = backend(2, 7);
+    const uint32_t spp = 6;
+    ASSERT_TRUE(b->render_samples(spp).ok());
+    std::vector<uint32_t> sums;
+    ASSERT_TRUE(b->ray_sums(sums).ok());
+    ASSERT_EQ(sums.size(), size_t{settings_.width} * settings_.height);
+    RenderSettings rs = settings_;
+    rs.seed = 7;
+    const Camera camera = make_camera(*view_.settings, rs.width, rs.height);
+    uint64_t total = 0, longest = 0;
+    for (uint32_t y = 0; y < rs.height; ++y) {
+        for (uint32_t x = 0; x < rs.width; ++x) {
+            uint32_t rays = 0;
+            for (uint32_t s = 0; s < spp; ++s) {
+                const PixelSample r = render_pixel_sample(view_, camera, rs, x, y, s);
+                ASSERT_EQ(path_ray_count(r.path_depth, r.path_flags), r.ray_count) << x << "," << y << " sample " << s;
+                rays += r.ray_count;
+            }
+            EXPECT_EQ(sums[size_t{y} * rs.width + x], rays) << x << "," << y;
+            total += rays;
+            longest = std::max<uint64_t>(longest, rays);
+        }
+    }
+    EXPECT_EQ(total, b->rays_traced());
+    EXPECT_GT(longest, 2u * spp) << "the scene must have paths of several rays";
+}
+
+TEST_F(AdaptiveGoalRender, CostWeightedMeanGoalGivesCostlyPixelsFewerSamplesThanTheEqualCostRule) {
+    // boxes: sky pixels cost one ray per sample, floor and box pixels several. Against the
+    // equal-cost rule (mean-samples), the mean goal's count ratio must fall with the pixel's cost
+    // (ideally as cost^(-2/3), times one image-wide factor): compared on the pixels both renders
+    // stopped between --min-spp and --spp, the costliest third's mean ratio is below the cheapest
+    // third's.
+    load("boxes");
+    const uint32_t w = settings_.width, h = settings_.height, spp = 1024;
+    auto render = [&](app::AdaptiveGoal goal, std::unique_ptr<app::RenderBackend>& b) {
+        b = backend(2, 3);
+        app::AdaptiveSampler sampler(0.05, 16, w, h, goal);
+        run(*b, sampler, spp);
+        return counts(*b);
+    };
+    std::unique_ptr<app::RenderBackend> weighted_b, equal_b;
+    const std::vector<float> weighted = render(app::AdaptiveGoal::Mean, weighted_b);
+    const std::vector<float> equal = render(app::AdaptiveGoal::MeanSamples, equal_b);
+    std::vector<uint32_t> rays;
+    ASSERT_TRUE(equal_b->ray_sums(rays).ok());
+    std::vector<float> cost;
+    std::vector<uint32_t> stops(equal.size());
+    for (size_t p = 0; p < equal.size(); ++p) stops[p] = static_cast<uint32_t>(equal[p]);
+    app::cost_map(rays, stops, spp, cost);
+    std::vector<std::pair<double, double>> by_cost; // (cost, weighted / equal count)
+    for (size_t p = 0; p < equal.size(); ++p) {
+        const bool inside = weighted[p] > 16.0f && weighted[p] < spp && equal[p] > 16.0f && equal[p] < spp;
+        if (inside) by_cost.emplace_back(static_cast<double>(cost[p]), static_cast<double>(weighted[p] / equal[p]));
+    }
+    ASSERT_GT(by_cost.size(), equal.size() / 3) << "the test needs pixels stopped at many counts";
+    std::sort(by_cost.begin(), by_cost.end());
+    const size_t third = by_cost.size() / 3;
+    double cheap = 0.0, costly = 0.0, cost_cheap = 0.0, cost_costly = 0.0;
+    for (size_t i = 0; i < third; ++i) {
+        cheap += by_cost[i].second;
+        cost_cheap += by_cost[i].first;
+        costly += by_cost[by_cost.size() - 1 - i].second;
+        cost_costly += by_cost[by_cost.size() - 1 - i].first;
+    }
+    std::cout << "[ spp      ] weighted / equal-cost counts: cheapest third (cost " << cost_cheap / third << ") "
+              << cheap / third << ", costliest third (cost " << cost_costly / third << ") " << costly / third << "\n";
+    EXPECT_LT(costly / third, 0.9 * cheap / third);
 }
 
 /// Mean of `values` over the pixels in columns [x0, x1) of a `width`-wide image.
@@ -475,9 +621,11 @@ TEST_F(AdaptiveGoalRender, MeanGoalSpendsOnTheNoisyHalfLessThanThePixelGoalAndRe
 }
 
 INSTANTIATE_TEST_SUITE_P(Goals, AdaptiveRender,
-                         ::testing::Values(app::AdaptiveGoal::Mean, app::AdaptiveGoal::Pixel),
+                         ::testing::Values(app::AdaptiveGoal::Mean, app::AdaptiveGoal::MeanSamples, app::AdaptiveGoal::Pixel),
                          [](const ::testing::TestParamInfo<app::AdaptiveGoal>& goal) {
-                             return std::string(app::adaptive_goal_name(goal.param));
+                             std::string name = app::adaptive_goal_name(goal.param);
+                             std::replace(name.begin(), name.end(), '-', '_'); // test names: no '-'
+                             return name;
                          });
 
 } // namespace

@@ -1,7 +1,7 @@
 #!/bin/sh
 # kiln-render --target-noise at the command line (docs/kiln-render.md, "Adaptive sampling"): option
 # errors exit 2; the same seed gives the same pixels and per-pixel counts with 1 or 2 threads (either
-# --adaptive-goal); the spp AOV and the --stats / --stats-json distribution; a render checkpointed at
+# --adaptive-goal: mean, mean-samples, pixel); the spp AOV and the --stats / --stats-json distribution; a render checkpointed at
 # 64 spp and resumed to 256 equals an uninterrupted 256 (either goal); checkpoints of another layout
 # version, without the adaptive state or of the other goal are refused. One behaviour per CASE.
 # Usage: adaptive_cli.sh CASE BUILD_DIR SOURCE_DIR
@@ -32,7 +32,7 @@ option_errors) # every misuse is a usage error (2) that says what is expected
                 "--target-noise 0.05 --min-spp 1|--min-spp: must be an integer from 2 to" \
                 "--min-spp 8|--min-spp applies only with --target-noise" \
                 "--adaptive-goal pixel|--adaptive-goal applies only with --target-noise" \
-                "--target-noise 0.05 --adaptive-goal median|--adaptive-goal: median not in {mean,pixel}" \
+                "--target-noise 0.05 --adaptive-goal median|--adaptive-goal: median not in {mean,mean-samples,pixel}" \
                 "--target-noise 0.05 --spp 32 --min-spp 64|--min-spp 64 is more than the 32 spp upper bound" \
                 "--target-noise 0.05 --gpus 2|--target-noise: adaptive sampling runs on one device in one process"; do
         opt=${args%%|*} message=${args#*|}
@@ -46,9 +46,9 @@ deterministic) # same seed: same pixels and counts, 1 or 2 threads, either goal;
     need_idiff
     # Each goal's target puts some pixels at --min-spp and some at --spp (the mean goal's E is an
     # image mean: it needs a lower one for that).
-    for goal in mean pixel; do
+    for goal in mean mean-samples pixel; do
         target=0.1
-        [ "$goal" = mean ] && target=0.05
+        [ "$goal" != pixel ] && target=0.05
         G="--adaptive-goal $goal --target-noise $target"
         # shellcheck disable=SC2086
         expect_exit 0 "$render" $A --spp 200 $G --aov spp --threads 1 -o one-$goal.exr
@@ -59,8 +59,10 @@ deterministic) # same seed: same pixels and counts, 1 or 2 threads, either goal;
         grep -q "Stats Min: 16" stats.txt || { cat stats.txt; fail "$goal: no pixel stopped at --min-spp (16)"; }
         grep -q "Stats Max: 200" stats.txt || { cat stats.txt; fail "$goal: no pixel reached --spp"; }
     done
-    # The goals allocate differently: the counts differ.
-    idiff -fail 0 -warn 0 one-mean.exr one-pixel.exr > /dev/null 2>&1 && fail "both goals gave the same counts"
+    # The goals allocate differently: the counts differ (mean against mean-samples: the cost).
+    idiff -fail 0 -warn 0 one-mean.exr one-pixel.exr > /dev/null 2>&1 && fail "mean and pixel gave the same counts"
+    idiff -fail 0 -warn 0 one-mean.exr one-mean-samples.exr > /dev/null 2>&1 &&
+        fail "mean and mean-samples gave the same counts"
     echo "deterministic: OK" ;;
 stats_and_aov) # --stats and --stats-json carry the distribution; PNG output gets an spp image
     # shellcheck disable=SC2086
@@ -107,7 +109,12 @@ resume) # checkpoint at 64 spp, resume to 256: the uninterrupted 256-spp render,
     printf 'KILNCKPT\002\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > old.ckpt
     # shellcheck disable=SC2086
     expect_exit 1 "$render" $A $T --spp 256 --resume old.ckpt -o o.exr
-    expect_err "layout version 2, this kiln-render reads version 3"
+    expect_err "layout version 2, this kiln-render reads version 4"
+    # ... and so is one of version 3 (adaptive state without the ray sums the mean goal weighs by).
+    printf 'KILNCKPT\003\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > v3.ckpt
+    # shellcheck disable=SC2086
+    expect_exit 1 "$render" $A $T --spp 256 --resume v3.ckpt -o o.exr
+    expect_err "layout version 3, this kiln-render reads version 4"
     echo "resume: OK" ;;
 *)
     fail "unknown case $case_name" ;;
