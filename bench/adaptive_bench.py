@@ -26,7 +26,8 @@ PNG chart per scene (pure Python: no plotting library on the build machine).
 
 Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 8192] [--threads 0]
        [--scenes a.json,b.json | --kiln-dir DIR] [--phase all|render|analyze] [--work DIR]
-       [--goals mean,pixel] [--clock cpu|render] [--uniform-spp ...] [--targets ...] [--max-spp N]
+       [--goals mean,mean-samples,pixel] [--clock cpu|render] [--uniform-spp ...] [--targets ...] [--max-spp N]
+       [--reuse-ref] [--repeat N] [--name BASE]
 --phase render writes only the images and stats (for a GPU machine without oiiotool: carry
 kiln-render and compiled scenes there with --kiln-dir); --phase analyze reads them back from --work.
 """
@@ -50,6 +51,7 @@ DEFAULT_SCENES = [
     "scenes/env/glossy_env.json",                         # glossy, environment-lit
     "scenes/env/rough_glass.json",                        # glass
     "../shared/assets/seed-scenes/scenes/DoFtest.json",   # depth of field
+    "bench/adaptive_scenes/sky_object.json",              # env-lit objects on a plain sky (half the image)
 ]
 # The ladders of bench/results/adaptive/2026-12-21-cpu.md (2026-12-20 used uniform to 256 spp,
 # targets 0.2-0.03, --max-spp 512 and a 2048-spp reference).
@@ -70,23 +72,37 @@ def children_cpu_seconds():
     return r.ru_utime + r.ru_stime
 
 
-def render(args, kiln, out, spp, seed, extra=()):
-    """The render's --stats-json, with "process_cpu_seconds" (the kiln-render process) added."""
+def render(args, kiln, out, spp, seed, extra=(), repeat=1):
+    """The render's --stats-json, with "process_cpu_seconds" (the kiln-render process; the least
+    of `repeat` identical runs: the image is the same, the load of the machine is not) added."""
     stats = out + ".json"
     if args.phase == "analyze":  # rendered elsewhere: read the stats back
         with open(stats) as f:
             return json.load(f)
-    before = children_cpu_seconds()
-    run([args.render, kiln, "--backend", args.backend, "--res", args.res, "--spp", str(spp),
-         "--seed", str(seed), "--threads", str(args.threads), "-q", "--stats-json", stats, "-o", out]
-        + list(extra))
-    cpu = children_cpu_seconds() - before
+    cpu = float("inf")
+    for _ in range(repeat):
+        before = children_cpu_seconds()
+        run([args.render, kiln, "--backend", args.backend, "--res", args.res, "--spp", str(spp),
+             "--seed", str(seed), "--threads", str(args.threads), "-q", "--stats-json", stats, "-o", out]
+            + list(extra))
+        cpu = min(cpu, children_cpu_seconds() - before)
     with open(stats) as f:
         s = json.load(f)
     s["process_cpu_seconds"] = cpu
     with open(stats, "w") as f:
         json.dump(s, f)
     return s
+
+
+def reference(args, kiln, ref):
+    """The reference render's stats; with --reuse-ref an existing one of REF_SPP is kept."""
+    if args.reuse_ref and os.path.exists(ref) and os.path.exists(ref + ".json"):
+        with open(ref + ".json") as f:
+            s = json.load(f)
+        if s["spp_rendered"] == args.ref_spp:
+            s.setdefault("process_cpu_seconds", float("nan"))  # rendered outside the bench
+            return s
+    return render(args, kiln, ref, args.ref_spp, 1000)
 
 
 def seconds(args, stats):
@@ -287,6 +303,9 @@ def main():
     ap.add_argument("--kiln-dir", default="", help="compiled scenes NAME.kiln here (no compile)")
     ap.add_argument("--phase", default="all", choices=["all", "render", "analyze"])
     ap.add_argument("--work", default="", help="where the images go (default BUILD_DIR/adaptive_bench)")
+    ap.add_argument("--reuse-ref", action="store_true", help="keep a reference of --ref-spp already in --work")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per uniform/adaptive point; the least CPU time counts")
+    ap.add_argument("--name", default="", help="output file base in bench/results/adaptive (default DATE-BACKEND)")
     args = ap.parse_args()
     ARGS = args
     UNIFORM_SPP = [int(v) for v in args.uniform_spp.split(",")]
@@ -309,20 +328,22 @@ def main():
         if not args.kiln_dir and args.phase != "analyze":
             run([compile_tool, os.path.join(ROOT, scene), "-o", kiln])
         ref = os.path.join(work, name + "-ref.exr")
-        ref_stats = render(args, kiln, ref, args.ref_spp, 1000)
+        ref_stats = reference(args, kiln, ref)
         uniform, adaptive = [], []
         for spp in UNIFORM_SPP:
             img = os.path.join(work, "%s-u%d.exr" % (name, spp))
-            s = render(args, kiln, img, spp, 1)
+            s = render(args, kiln, img, spp, 1, repeat=args.repeat)
             err, rms = relative_error(img, ref)
-            uniform.append({"spp": spp, "seconds": seconds(args, s), "error": err, "rms": rms})
+            uniform.append({"spp": spp, "seconds": seconds(args, s), "rays": s["rays"], "error": err, "rms": rms})
         for goal in GOALS:
             for target in TARGETS:
                 img = os.path.join(work, "%s-%s%g.exr" % (name, goal, target))
                 s = render(args, kiln, img, args.max_spp, 1, ["--target-noise", str(target), "--min-spp",
-                                                              str(args.min_spp), "--adaptive-goal", goal])
+                                                              str(args.min_spp), "--adaptive-goal", goal],
+                           repeat=args.repeat)
                 err, rms = relative_error(img, ref)
-                adaptive.append({"goal": goal, "target": target, "seconds": seconds(args, s), "error": err,
+                adaptive.append({"goal": goal, "target": target, "seconds": seconds(args, s), "rays": s["rays"],
+                                 "error": err,
                                  "rms": rms, "spp_mean": s["adaptive"]["spp_mean"],
                                  "stopped_early": s["adaptive"]["stopped_early"]})
                 print("%s %s %g: %.3f s, error %.4f (rms %.4f), mean spp %.1f" % (
@@ -338,6 +359,9 @@ def main():
                 a["speedup_" + key] = interpolate_time(uniform, a[key], key) / a["seconds"]
             # In samples: free of timing noise and of the per-sample cost differences.
             a["sample_gain"] = interpolate_time(uniform, a["error_corrected"], "error_corrected", "spp") / a["spp_mean"]
+            # In rays (closest-hit rays traced, from --stats-json): deterministic like samples, and it
+            # counts that the pixels a rule favours may trace longer paths.
+            a["ray_gain"] = interpolate_time(uniform, a["error_corrected"], "error_corrected", "rays") / a["rays"]
         top = max(uniform, key=lambda p: p["spp"])
         gain_mean, cost_pixel = ideal_gain(os.path.join(work, "%s-u%d.exr" % (name, top["spp"])), top["spp"], ref,
                                            args.ref_spp, int(args.res.split("x")[0]))
@@ -349,7 +373,8 @@ def main():
             series = [("UNIFORM", (40, 90, 200), [(p["seconds"], p[key]) for p in uniform])]
             series += [(goal.upper() + " GOAL", colours.get(goal, (120, 120, 120)),
                         [(a["seconds"], a[key]) for a in adaptive if a["goal"] == goal]) for goal in GOALS]
-            chart(os.path.join(out_dir, "%s-%s-%s%s.png" % (date, args.backend, name, "" if key == "error_corrected" else "-rms")),
+            chart(os.path.join(out_dir, "%s-%s%s.png" % (args.name or date + "-" + args.backend, name,
+                                                          "" if key == "error_corrected" else "-rms")),
                   name.replace("_", " ") + " " + args.backend + " (REFERENCE NOISE TAKEN OUT)", series, label,
                   "CPU SECONDS" if args.clock == "cpu" else "RENDER SECONDS")
     if args.phase == "render":
@@ -361,33 +386,39 @@ def main():
     meta = {"date": date, "device": device, "commit": commit, "backend": args.backend, "res": args.res, "ref_spp": args.ref_spp,
             "max_spp": args.max_spp, "min_spp": args.min_spp, "threads": args.threads, "clock": args.clock, "host": os.uname().nodename,
             "cpus": os.cpu_count(), "results": results}
-    base = os.path.join(out_dir, "%s-%s" % (date, args.backend))
+    base = os.path.join(out_dir, args.name or "%s-%s" % (date, args.backend))
     with open(base + ".json", "w") as f:
         json.dump(meta, f, indent=1)
     clock = "process CPU seconds (user + system)" if args.clock == "cpu" else "render-stage wall seconds"
+    if args.repeat > 1:
+        clock += ", the least of %d runs" % args.repeat
+    width, height = (int(v) for v in args.res.split("x"))
+    pixels = width * height
     lines = ["# Adaptive vs uniform sampling, %s backend (%s, commit %s)" % (args.backend, date, commit), "",
              "Resolution %s; reference %d spp (seed 1000); uniform %s spp; adaptive --target-noise %s for "
              "--adaptive-goal %s with --spp %d --min-spp %d (seed 1). Error: mean over pixels and channels of "
              "|I - R| / (R + 0.01); 'corr.': with the reference's own noise taken out (module doc of "
              "bench/adaptive_bench.py). Time: %s. Speed-up: uniform time interpolated (log-log) at the "
-             "adaptive error / adaptive time; sample gain: the same with samples per pixel instead of time. Host %s, %d CPUs%s." % (
+             "adaptive error / adaptive time; sample gain, ray gain: the same with samples per pixel, closest-hit rays instead of time. Host %s, %d CPUs%s." % (
                  args.res, args.ref_spp, UNIFORM_SPP, TARGETS, ", ".join(GOALS), args.max_spp, args.min_spp, clock,
                  meta["host"], meta["cpus"], ", device " + device if device else " (shared with other jobs)"),
-             "", "| scene | goal | target | s | mean spp | stopped early | mean error | corr. | speed-up | "
-             "speed-up corr. | sample gain corr. | RMS error | corr. | speed-up RMS corr. |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "", "| scene | goal | target | s | mean spp | rays/sample | stopped early | mean error | corr. | speed-up | "
+             "speed-up corr. | sample gain corr. | ray gain corr. | RMS error | corr. | speed-up RMS corr. |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         for a in r["adaptive"]:
-            lines.append("| %s | %s | %g | %.2f | %.1f | %.0f %% | %.4f | %.4f | %.2fx | **%.2fx** | %.2fx | %.4f | %.4f | %.2fx |" % (
+            lines.append("| %s | %s | %g | %.2f | %.1f | %.2f | %.0f %% | %.4f | %.4f | %.2fx | **%.2fx** | %.2fx | %.2fx | %.4f | %.4f | %.2fx |" % (
                 os.path.basename(r["scene"]), a["goal"], a["target"], a["seconds"], a["spp_mean"],
-                100 * a["stopped_early"], a["error"], a["error_corrected"], a["speedup_error"],
-                a["speedup_error_corrected"], a["sample_gain"], a["rms"], a["rms_corrected"], a["speedup_rms_corrected"]))
-    lines += ["", "| scene | uniform spp | s | mean error | corr. | RMS error | corr. |", "|---|---|---|---|---|---|---|"]
+                a["rays"] / (a["spp_mean"] * pixels), 100 * a["stopped_early"], a["error"], a["error_corrected"],
+                a["speedup_error"], a["speedup_error_corrected"], a["sample_gain"], a["ray_gain"], a["rms"],
+                a["rms_corrected"], a["speedup_rms_corrected"]))
+    lines += ["", "| scene | uniform spp | s | rays/sample | mean error | corr. | RMS error | corr. |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in results:
         for u in r["uniform"]:
-            lines.append("| %s | %d | %.2f | %.4f | %.4f | %.4f | %.4f |" % (
-                os.path.basename(r["scene"]), u["spp"], u["seconds"], u["error"], u["error_corrected"], u["rms"],
-                u["rms_corrected"]))
+            lines.append("| %s | %d | %.2f | %.2f | %.4f | %.4f | %.4f | %.4f |" % (
+                os.path.basename(r["scene"]), u["spp"], u["seconds"], u["rays"] / (u["spp"] * pixels), u["error"],
+                u["error_corrected"], u["rms"], u["rms_corrected"]))
     lines += ["", "Reference noise floor fitted on the uniform ladder; the ideal allocation (bench/adaptive_bench.py "
               "ideal_gain: spreads from the top uniform render and the reference): uniform samples over the "
               "r^(2/3) allocation's for equal mean error (the most any per-pixel allocation can gain, sample "
