@@ -226,6 +226,11 @@ bool cpu_has_avx2() {
 #endif
 }
 
+bool wide_bvh_pays(const SceneView& scene) {
+    const bool one_leaf = scene.node_count != 0 && scene.nodes[0].count != 0;
+    return !one_leaf || scene.blas_count != 0;
+}
+
 float wide_leaf_cost(uint32_t count) {
     const uint32_t n = count & format::kLeafCountMask;
     if ((count & ~format::kLeafCountMask) != 0u)

@@ -72,6 +72,15 @@ enum class CpuIsa : uint32_t {
 /// Whether this CPU runs the AVX2 + FMA traversal (and this build has it).
 bool cpu_has_avx2();
 
+/// Whether CpuBvh::Wide traces `scene` with the wide tree: not when the world tree is one leaf
+/// and there are no bottom-level trees (one sphere, one box). The wide root would hold that leaf
+/// in one of its eight slots, so every ray would pay the traversal's set-up and an eight-lane
+/// test for the one box test the reference traversal makes, and nothing could be culled: about 95
+/// more instructions per ray on the seed scene sphere.json (docs/bvh.md, "Tiny trees"). From two
+/// leaves on, the wide tree can cull and which one wins depends on the rays, not on the size.
+/// Either way the hits, and so the images, are the same.
+bool wide_bvh_pays(const SceneView& scene);
+
 /// What the collapse knows of one binary subtree (cpu_bvh.cpp).
 struct CollapseNode;
 

@@ -19,7 +19,8 @@ Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
     }
     scene_ = &scene;
     bvh_build_seconds_ = 0.0;
-    if (options.bvh == CpuBvh::Wide) {
+    // A one-leaf tree keeps the reference traversal: the wide one cannot pay there (cpu_bvh.h).
+    if (options.bvh == CpuBvh::Wide && wide_bvh_pays(scene)) {
         const auto start = std::chrono::steady_clock::now();
         wide_view_ = scene;
         KILN_TRY(wide_.build(wide_view_));

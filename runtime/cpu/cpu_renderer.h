@@ -67,9 +67,10 @@ class CpuRenderer {
     uint32_t aov_mask() const { return aov_mask_; }
     const RenderSettings& settings() const { return settings_; }
     const Camera& camera() const { return camera_; }
-    /// The scene the rays traverse: init's, with the wide tree's hook when CpuBvh::Wide.
+    /// The scene the rays traverse: init's, with the wide tree's hook when CpuBvh::Wide and
+    /// wide_bvh_pays (cpu_bvh.h).
     const SceneView& scene() const { return *scene_; }
-    /// Seconds init spent deriving the wide tree (0 for CpuBvh::Reference).
+    /// Seconds init spent deriving the wide tree (0 when the reference traversal is used).
     double bvh_build_seconds() const { return bvh_build_seconds_; }
     /// The wide tree's child-box test after init (CpuIsa::Scalar for CpuBvh::Reference).
     CpuIsa isa() const { return wide_.isa(); }

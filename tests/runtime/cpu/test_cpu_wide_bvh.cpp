@@ -322,6 +322,26 @@ TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
     EXPECT_FALSE(tree.build(bad).ok());
 }
 
+TEST(CpuWideBvh, PaysForEveryTreeButOneLeaf) {
+    format::BvhNode nodes[3] = {};
+    SceneView view;
+    EXPECT_TRUE(cpu::wide_bvh_pays(view)) << "empty: the wide tree's empty answer";
+    view.nodes = nodes;
+    view.node_count = 1;
+    nodes[0].count = 1u | format::kLeafAnalyticBit;
+    EXPECT_FALSE(cpu::wide_bvh_pays(view)) << "one analytic leaf";
+    nodes[0].count = 3u;
+    EXPECT_FALSE(cpu::wide_bvh_pays(view)) << "one triangle leaf";
+    view.blas_count = 1;
+    EXPECT_TRUE(cpu::wide_bvh_pays(view)) << "bottom-level trees are behind the leaf";
+    view.blas_count = 0;
+    nodes[0].count = 0u;
+    nodes[0].first = 1u;
+    nodes[1].count = nodes[2].count = 1u | format::kLeafAnalyticBit;
+    view.node_count = 3;
+    EXPECT_TRUE(cpu::wide_bvh_pays(view)) << "two leaves";
+}
+
 TEST(CpuWideBvh, UnreachableNodeWithWrappingChildLinkIsIgnored) {
     // A valid file may hold nodes no tree reaches; the collapse reads every node, so a garbage
     // link there must not be followed (first + 1 wrapped to 0 and read costs[UINT32_MAX]: a fuzz
@@ -454,7 +474,8 @@ INSTANTIATE_TEST_SUITE_P(Isa, CpuWideTraversal,
 
 /// A CPU render with each child-box test equals the reference traversal's image (same seed) bit
 /// for bit: the hits are the same, and a tie would have to change a sample to break it.
-void expect_same_image(const std::filesystem::path& json) {
+/// `wide_used`: whether CpuBvh::Wide is expected to trace with the wide tree (wide_bvh_pays).
+void expect_same_image(const std::filesystem::path& json, bool wide_used = true) {
     const test::LoadedScene& scene = compiled(json);
     ASSERT_NE(scene.view.settings, nullptr);
     RenderSettings rs;
@@ -473,7 +494,10 @@ void expect_same_image(const std::filesystem::path& json) {
         wide.isa = isa;
         std::unique_ptr<cpu::CpuRenderer> r;
         ASSERT_TRUE(test::render(scene.view, rs, wide, 4, r).ok());
-        EXPECT_EQ(r->scene().host_traversal != nullptr, true);
+        EXPECT_EQ(r->scene().host_traversal != nullptr, wide_used);
+        if (!wide_used) {
+            EXPECT_EQ(r->bvh_build_seconds(), 0.0) << "no wide tree is built";
+        }
         const std::vector<float>& a = base->radiance_sum();
         const std::vector<float>& b = r->radiance_sum();
         ASSERT_EQ(a.size(), b.size());
@@ -490,6 +514,11 @@ TEST(CpuWideRender, CornellImageEqualsReferenceTraversal) {
 
 TEST(CpuWideRender, InstancedImageEqualsReferenceTraversal) {
     expect_same_image(test::source_dir() / "scenes/instancing/tetra_room.json");
+}
+
+TEST(CpuWideRender, OneLeafSceneKeepsTheReferenceTraversal) {
+    KILN_REQUIRE_ASSETS(assets);
+    expect_same_image(assets / "seed-scenes/scenes/sphere.json", false);
 }
 
 } // namespace
