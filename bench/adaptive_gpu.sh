@@ -2,12 +2,13 @@
 # One device call for adaptive sampling on CUDA (kiln-render --target-noise; docs/kiln-render.md):
 #  1. CPU vs CUDA (megakernel, wavefront; --gpu-textures software) adaptive renders of the test scenes,
 #     under each --adaptive-goal: per-pixel counts and pixels, compared later on the development
-#     machine (idiff);
+#     machine (idiff; the mean goal's counts also check the CUDA ray sums it weighs by);
 #  2. the same CUDA render twice, and with --path-regen off: identical;
 #  3. a CUDA render checkpointed at 64 spp and resumed to 256 against the uninterrupted 256;
-#  4. the render phase of bench/adaptive_bench.py on the CUDA backend (both goals; its time there is
+#  4. the render phase of bench/adaptive_bench.py on the CUDA backend (every goal; its time there is
 #     the render-stage wall time, --clock render).
-# Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln;
+# Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln
+# (the bench's five: cornell, glossy_env, rough_glass, DoFtest, sky_object, and the test scenes);
 # everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
@@ -25,7 +26,7 @@ rm -rf "$W" && mkdir -p "$W/check" "$W/bench" "$OUT"
 cat "$W/machine.txt"
 A=(--spp 256 --target-noise 0.05 --min-spp 16 --aov spp,albedo --seed 3 -q)
 for s in boxes flat_noisy; do
-    for g in mean pixel; do
+    for g in mean mean-samples pixel; do
         $B "$S/$s.kiln" "${A[@]}" --adaptive-goal $g --backend cpu -o "$W/check/$s-$g-cpu.exr" || echo "FAIL $s $g cpu"
         for p in megakernel wavefront; do
             $B "$S/$s.kiln" "${A[@]}" --adaptive-goal $g --backend cuda --pipeline $p --gpu-textures software \
@@ -42,13 +43,14 @@ for s in boxes flat_noisy; do
 done
 if command -v python3 > /dev/null; then
     python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
-        --scenes cornell,glossy_env,rough_glass,DoFtest ${BENCH_ARGS:-} 2>&1 | tail -3
+        --scenes cornell,glossy_env,rough_glass,DoFtest,sky_object --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
+        2>&1 | tail -3
 else
     echo "no python3: bench phase skipped"
 fi
 # One archive per part (each file that comes back is at most 16 MiB).
 tar czf "$OUT/check.tgz" -C "$W" machine.txt check
-for s in cornell glossy_env rough_glass DoFtest; do
+for s in cornell glossy_env rough_glass DoFtest sky_object; do
     (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
 done
 ls -la "$OUT"
