@@ -10,6 +10,7 @@
 # Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln
 # (the bench's five: cornell, glossy_env, rough_glass, DoFtest, sky_object, and the test scenes);
 # everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
+# SKIP_BENCH=1: parts 1-3 only (little device time left).
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
 B=$CARRY/runtime/app/kiln-render
@@ -41,7 +42,9 @@ for s in boxes flat_noisy; do
         -o "$W/check/$s-resumed.exr" || echo "FAIL $s resume"
     rm -f "$W/check/$s.ckpt"
 done
-if command -v python3 > /dev/null; then
+if [ -n "${SKIP_BENCH:-}" ]; then
+    echo "SKIP_BENCH set: bench phase skipped"
+elif command -v python3 > /dev/null; then
     python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
         --scenes cornell,glossy_env,rough_glass,DoFtest,sky_object --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
         2>&1 | tail -3
