@@ -352,11 +352,25 @@ void CpuWideBvh::build_triangle_blocks(const SceneView& scene) {
     }
 }
 
+void CpuWideBvh::build_analytic_bounds(const SceneView& scene) {
+    for (std::vector<float>& row : analytic_bounds_)
+        row.assign(scene.analytic_count + kCpuWideWidth, 0.0f);
+    for (uint32_t i = 0; i < scene.analytic_count; ++i) {
+        const format::AnalyticPrimitive& prim = scene.analytics[i];
+        const bool box = prim.type == static_cast<uint32_t>(format::AnalyticType::Box);
+        for (uint32_t a = 0; a < 3; ++a) {
+            analytic_bounds_[kBoxLoX + a][i] = box ? prim.bounds_min[a] : -kInfinity;
+            analytic_bounds_[kBoxHiX + a][i] = box ? prim.bounds_max[a] : kInfinity;
+        }
+    }
+}
+
 Status CpuWideBvh::build(const SceneView& scene) {
     nodes_.clear();
     blocks_.clear();
     blas_roots_.clear();
     collapse_cost_ = 0.0f;
+    build_analytic_bounds(scene);
     if (scene.node_count == 0)
         return Status::success();
     // Interior binary nodes are at least (leaves - 1) and each wide node takes at least one.

@@ -99,6 +99,12 @@ class CpuWideBvh {
 
     const std::vector<CpuWideNode>& nodes() const { return nodes_; }
     const std::vector<TriangleBlock4>& triangle_blocks() const { return blocks_; }
+    /// Row `row` (as CpuWideNode::box: lower x, y, z, upper x, y, z) of the analytic primitives'
+    /// world bounds, one float per primitive, for the AVX2 leaf test: a box's are its bounds,
+    /// which intersect_analytic tests first, any other shape's are infinite, so its lane always
+    /// goes on to its own test. kCpuWideWidth floats of padding follow the last primitive, so an
+    /// 8-lane load from any primitive stays in the array.
+    const float* analytic_bounds(uint32_t row) const { return analytic_bounds_[row].data(); }
     /// The primitive index of a leaf slot's first primitive (BvhNode::first).
     uint32_t leaf_first(uint32_t child, uint32_t count) const {
         return is_triangle_leaf(count) ? blocks_[child].first : child;
@@ -108,7 +114,8 @@ class CpuWideBvh {
     }
     /// Bytes of the nodes and triangle blocks (what the tree adds to the mapped file).
     size_t memory_bytes() const {
-        return nodes_.size() * sizeof(CpuWideNode) + blocks_.size() * sizeof(TriangleBlock4);
+        return nodes_.size() * sizeof(CpuWideNode) + blocks_.size() * sizeof(TriangleBlock4) +
+               6 * analytic_bounds_[0].size() * sizeof(float);
     }
     /// The wide node of the world tree's root (0) or of Blas `b`'s root.
     uint32_t world_root() const { return 0; }
@@ -125,9 +132,11 @@ class CpuWideBvh {
     Status collapse(const SceneView& scene, const std::vector<CollapseNode>& costs,
                     uint32_t binary_root, uint32_t& wide_root);
     void build_triangle_blocks(const SceneView& scene);
+    void build_analytic_bounds(const SceneView& scene);
 
     std::vector<CpuWideNode> nodes_;
     std::vector<TriangleBlock4> blocks_;
+    std::vector<float> analytic_bounds_[6];
     std::vector<uint32_t> blas_roots_;
     HostTraversal hook_;
     CpuIsa isa_ = CpuIsa::Scalar;

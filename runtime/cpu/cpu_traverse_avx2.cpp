@@ -209,6 +209,77 @@ bool triangles_any(const SceneView& scene, const PreparedRay& r, const TriangleB
     return false;
 }
 
+/// The lanes of analytic primitives first .. first + 7 whose world bounds (CpuWideBvh's SoA rows)
+/// the ray enters before t_max: intersect_aabb operation for operation, as Avx2Boxes::test, so a
+/// box the scalar test enters is never left out (a lane of any other shape is always in).
+uint32_t analytic_lanes(const CpuWideBvh& tree, const PreparedRay& r, uint32_t first,
+                        float t_max) {
+    __m256 t_near = _mm256_setzero_ps();
+    __m256 t_far = _mm256_set1_ps(t_max);
+    for (uint32_t a = 0; a < 3; ++a) {
+        const __m256 o = _mm256_set1_ps(r.origin[static_cast<int>(a)]);
+        const __m256 inv = _mm256_set1_ps(r.inv_direction[static_cast<int>(a)]);
+        const __m256 t0 = _mm256_mul_ps(
+            _mm256_sub_ps(_mm256_loadu_ps(tree.analytic_bounds(kBoxLoX + a) + first), o), inv);
+        const __m256 t1 = _mm256_mul_ps(
+            _mm256_sub_ps(_mm256_loadu_ps(tree.analytic_bounds(kBoxHiX + a) + first), o), inv);
+        const __m256 positive = _mm256_cmp_ps(inv, _mm256_setzero_ps(), _CMP_GE_OQ);
+        t_near = _mm256_max_ps(_mm256_blendv_ps(t1, t0, positive), t_near);
+        t_far = _mm256_min_ps(_mm256_blendv_ps(t0, t1, positive), t_far);
+    }
+    const __m256 limit = _mm256_mul_ps(t_far, _mm256_set1_ps(kSlabRobustScale));
+    return static_cast<uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, limit, _CMP_LE_OQ)));
+}
+
+/// intersect_leaf_closest for an analytic leaf: the bounds of eight primitives per test, then
+/// intersect_analytic (its own bounds test included) on the lanes entered, in primitive order
+/// with the shrinking closest t, so the hits are the scalar loop's.
+bool analytic_closest(const SceneView& scene, const PreparedRay& r, uint32_t first,
+                      uint32_t count, float& closest, Hit& hit) {
+    const CpuWideBvh& tree = wide_tree(scene);
+    bool found = false;
+    for (uint32_t base = 0; base < count; base += kCpuWideWidth) {
+        uint32_t mask = lanes_below(analytic_lanes(tree, r, first + base, closest), count - base);
+        for (; mask != 0; mask &= mask - 1) {
+            const uint32_t i = first + base + static_cast<uint32_t>(__builtin_ctz(mask));
+            float t;
+            if (!intersect_analytic(r, scene.analytics[i], closest, t))
+                continue;
+            closest = t;
+            hit.t = t;
+            hit.kind = static_cast<uint32_t>(HitKind::Analytic);
+            hit.primitive = i;
+            hit.u = 0.0f;
+            hit.v = 0.0f;
+            hit.instance = kNoInstance;
+            found = true;
+        }
+    }
+    return found;
+}
+
+/// intersect_leaf_any for an analytic leaf, eight bounds per test; counts the primitives the
+/// scalar loop would have tested (up to the one hit).
+bool analytic_any(const SceneView& scene, const PreparedRay& r, uint32_t first, uint32_t count,
+                  float t_max, TraversalStats* stats) {
+    const CpuWideBvh& tree = wide_tree(scene);
+    for (uint32_t base = 0; base < count; base += kCpuWideWidth) {
+        uint32_t mask = lanes_below(analytic_lanes(tree, r, first + base, t_max), count - base);
+        for (; mask != 0; mask &= mask - 1) {
+            const uint32_t lane = base + static_cast<uint32_t>(__builtin_ctz(mask));
+            float t;
+            if (intersect_analytic(r, scene.analytics[first + lane], t_max, t)) {
+                if (stats != nullptr)
+                    stats->primitives_tested += lane + 1;
+                return true;
+            }
+        }
+    }
+    if (stats != nullptr)
+        stats->primitives_tested += count;
+    return false;
+}
+
 /// intersect_aabb (runtime/core/intersect.h) on eight children at once, operation for operation:
 /// maxps / minps return their second operand when either is NaN, as the scalar `a > b ? a : b`
 /// keeps the running bound.
@@ -254,24 +325,24 @@ struct Avx2Boxes {
         return static_cast<uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, limit, _CMP_LE_OQ)));
     }
 
-    /// Triangle leaves a TriangleBlock4 at a time; analytic leaves through the reference loop.
+    /// Triangle leaves a TriangleBlock4 at a time, analytic leaves eight bounds at a time.
     static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
                              const format::BvhNode& leaf, float& closest, Hit& hit,
                              TraversalStats* stats, uint32_t instance) {
-        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
-            return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
         const uint32_t count = leaf.count & format::kLeafCountMask;
         if (stats != nullptr)
             stats->primitives_tested += count;
+        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
+            return analytic_closest(scene, r, leaf.first, count, closest, hit);
         return triangles_closest(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,
                                  closest, hit, instance);
     }
 
     static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
                          float t_max, TraversalStats* stats, uint32_t instance) {
-        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
-            return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
         const uint32_t count = leaf.count & format::kLeafCountMask;
+        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
+            return analytic_any(scene, r, leaf.first, count, t_max, stats);
         if (stats != nullptr)
             stats->primitives_tested += count;
         return triangles_any(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,

@@ -36,8 +36,12 @@ uint32_t config_max_leaf() {
     return compiler::BvhBuildConfig{}.max_leaf_size;
 }
 
-std::unique_ptr<OrderedScene> build(const TestScene& scene) {
+/// `max_leaf_size` above the default, with a node cost that makes the SAH keep large leaves.
+std::unique_ptr<OrderedScene> build(const TestScene& scene, uint32_t max_leaf_size = config_max_leaf()) {
     compiler::BvhBuildConfig config;
+    config.max_leaf_size = max_leaf_size;
+    if (max_leaf_size > config_max_leaf())
+        config.traversal_cost = 20.0f;
     compiler::BvhBuildResult bvh;
     const Status s = compiler::build_bvh(scene.triangles, scene.analytics, config, bvh);
     EXPECT_TRUE(s.ok()) << s.message();
@@ -302,6 +306,28 @@ TEST(CpuWideBvh, TriangleBlocksHoldEachLeafsTrianglesInOrder) {
     EXPECT_GT(analytic, 0u) << "analytic leaves keep their BvhNode::first";
 }
 
+TEST(CpuWideBvh, AnalyticBoundsAreABoxsBoundsAndInfiniteForOtherShapes) {
+    TestScene scene;
+    test::add_random_analytics(scene, 300, 12u);
+    const auto s = build(scene);
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    uint32_t boxes = 0, others = 0;
+    for (uint32_t i = 0; i < s->view.analytic_count; ++i) {
+        const format::AnalyticPrimitive& prim = s->view.analytics[i];
+        const bool box = prim.type == static_cast<uint32_t>(format::AnalyticType::Box);
+        (box ? boxes : others) += 1;
+        for (uint32_t a = 0; a < 3; ++a) {
+            EXPECT_EQ(tree.analytic_bounds(cpu::kBoxLoX + a)[i], box ? prim.bounds_min[a] : -kInfinity)
+                << "primitive " << i;
+            EXPECT_EQ(tree.analytic_bounds(cpu::kBoxHiX + a)[i], box ? prim.bounds_max[a] : kInfinity)
+                << "primitive " << i;
+        }
+    }
+    EXPECT_GT(boxes, 0u);
+    EXPECT_GT(others, 0u);
+}
+
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
     SceneView empty;
     cpu::CpuWideBvh tree;
@@ -378,6 +404,21 @@ TEST_P(CpuWideTraversal, AnalyticHeavyMatchesReference) {
     const Agreement a =
         expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 20000, 2u));
     EXPECT_GT(a.hits, 2000u);
+}
+
+TEST_P(CpuWideTraversal, LargeAnalyticLeavesMatchReference) {
+    // Leaves of up to 20 primitives: the AVX2 leaf test takes their bounds eight at a time.
+    TestScene scene;
+    test::add_random_analytics(scene, 2000, 13u);
+    const auto s = build(scene, 20);
+    uint32_t largest = 0;
+    for (uint32_t i = 0; i < s->view.node_count; ++i)
+        if ((s->view.nodes[i].count & format::kLeafAnalyticBit) != 0u)
+            largest = std::max(largest, s->view.nodes[i].count & format::kLeafCountMask);
+    ASSERT_GT(largest, cpu::kCpuWideWidth) << "no leaf takes two 8-lane tests";
+    const Agreement a =
+        expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 10000, 3u));
+    EXPECT_GT(a.hits, 1000u);
 }
 
 TEST_P(CpuWideTraversal, RealMeshMatchesReference) {
