@@ -355,9 +355,11 @@ void CpuWideBvh::build_triangle_blocks(const SceneView& scene) {
 void CpuWideBvh::build_analytic_bounds(const SceneView& scene) {
     for (std::vector<float>& row : analytic_bounds_)
         row.assign(scene.analytic_count + kCpuWideWidth, 0.0f);
+    analytic_box_count_ = 0;
     for (uint32_t i = 0; i < scene.analytic_count; ++i) {
         const format::AnalyticPrimitive& prim = scene.analytics[i];
         const bool box = prim.type == static_cast<uint32_t>(format::AnalyticType::Box);
+        analytic_box_count_ += box ? 1u : 0u;
         for (uint32_t a = 0; a < 3; ++a) {
             analytic_bounds_[kBoxLoX + a][i] = box ? prim.bounds_min[a] : -kInfinity;
             analytic_bounds_[kBoxHiX + a][i] = box ? prim.bounds_max[a] : kInfinity;
@@ -406,8 +408,10 @@ Status CpuWideBvh::attach(SceneView& view, CpuIsa isa) {
     isa_ = isa == CpuIsa::Auto ? (cpu_has_avx2() ? CpuIsa::Avx2 : CpuIsa::Scalar) : isa;
 #if defined(KILN_CPU_HAVE_AVX2)
     const bool avx2 = isa_ == CpuIsa::Avx2;
-    hook_.closest = avx2 ? cpu_wide_closest_avx2 : cpu_wide_closest_scalar;
-    hook_.any = avx2 ? cpu_wide_any_avx2 : cpu_wide_any_scalar;
+    const bool boxes = has_analytic_boxes();
+    hook_.closest = !avx2 ? cpu_wide_closest_scalar
+                          : (boxes ? cpu_wide_closest_avx2 : cpu_wide_closest_avx2_no_boxes);
+    hook_.any = !avx2 ? cpu_wide_any_scalar : (boxes ? cpu_wide_any_avx2 : cpu_wide_any_avx2_no_boxes);
 #else
     hook_.closest = cpu_wide_closest_scalar;
     hook_.any = cpu_wide_any_scalar;

@@ -105,6 +105,9 @@ class CpuWideBvh {
     /// goes on to its own test. kCpuWideWidth floats of padding follow the last primitive, so an
     /// 8-lane load from any primitive stays in the array.
     const float* analytic_bounds(uint32_t row) const { return analytic_bounds_[row].data(); }
+    /// Whether any analytic primitive is a box: without boxes there are no bounds to cull by, and
+    /// attach() picks the AVX2 traversal whose analytic leaves take the scalar loop.
+    bool has_analytic_boxes() const { return analytic_box_count_ != 0; }
     /// The primitive index of a leaf slot's first primitive (BvhNode::first).
     uint32_t leaf_first(uint32_t child, uint32_t count) const {
         return is_triangle_leaf(count) ? blocks_[child].first : child;
@@ -137,6 +140,7 @@ class CpuWideBvh {
     std::vector<CpuWideNode> nodes_;
     std::vector<TriangleBlock4> blocks_;
     std::vector<float> analytic_bounds_[6];
+    uint32_t analytic_box_count_ = 0;
     std::vector<uint32_t> blas_roots_;
     HostTraversal hook_;
     CpuIsa isa_ = CpuIsa::Scalar;
@@ -151,5 +155,11 @@ bool cpu_wide_closest_scalar(const SceneView& scene, const Ray& ray, Hit& hit,
 bool cpu_wide_any_scalar(const SceneView& scene, const Ray& ray, TraversalStats* stats);
 bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit, TraversalStats* stats);
 bool cpu_wide_any_avx2(const SceneView& scene, const Ray& ray, TraversalStats* stats);
+/// The AVX2 traversals for a scene without analytic boxes: analytic leaves (spheres) take the
+/// scalar loop, as testing their infinite bounds eight at a time only costs (mats: +5.8 %
+/// instructions).
+bool cpu_wide_closest_avx2_no_boxes(const SceneView& scene, const Ray& ray, Hit& hit,
+                                    TraversalStats* stats);
+bool cpu_wide_any_avx2_no_boxes(const SceneView& scene, const Ray& ray, TraversalStats* stats);
 
 } // namespace kiln::cpu

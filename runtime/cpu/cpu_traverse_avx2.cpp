@@ -283,7 +283,7 @@ bool analytic_any(const SceneView& scene, const PreparedRay& r, uint32_t first, 
 /// intersect_aabb (runtime/core/intersect.h) on eight children at once, operation for operation:
 /// maxps / minps return their second operand when either is NaN, as the scalar `a > b ? a : b`
 /// keeps the running bound.
-struct Avx2Boxes {
+template <bool kBoxBounds> struct Avx2Boxes {
     struct RayData {
         __m256 origin[3];
         __m256 inv[3];
@@ -325,14 +325,18 @@ struct Avx2Boxes {
         return static_cast<uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, limit, _CMP_LE_OQ)));
     }
 
-    /// Triangle leaves a TriangleBlock4 at a time, analytic leaves eight bounds at a time.
+    /// Triangle leaves a TriangleBlock4 at a time; analytic leaves eight bounds at a time
+    /// (kBoxBounds) or, in a scene without boxes, through the scalar loop (cpu_bvh.h).
     static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
                              const format::BvhNode& leaf, float& closest, Hit& hit,
                              TraversalStats* stats, uint32_t instance) {
         const uint32_t count = leaf.count & format::kLeafCountMask;
+        const bool analytic = (leaf.count & format::kLeafAnalyticBit) != 0u;
+        if (!kBoxBounds && analytic)
+            return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
         if (stats != nullptr)
             stats->primitives_tested += count;
-        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
+        if (analytic)
             return analytic_closest(scene, r, leaf.first, count, closest, hit);
         return triangles_closest(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,
                                  closest, hit, instance);
@@ -341,8 +345,11 @@ struct Avx2Boxes {
     static bool leaf_any(const SceneView& scene, const PreparedRay& r, const format::BvhNode& leaf,
                          float t_max, TraversalStats* stats, uint32_t instance) {
         const uint32_t count = leaf.count & format::kLeafCountMask;
-        if ((leaf.count & format::kLeafAnalyticBit) != 0u)
+        if ((leaf.count & format::kLeafAnalyticBit) != 0u) {
+            if (!kBoxBounds)
+                return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
             return analytic_any(scene, r, leaf.first, count, t_max, stats);
+        }
         if (stats != nullptr)
             stats->primitives_tested += count;
         return triangles_any(scene, r, &wide_tree(scene).triangle_blocks()[leaf.first], count,
@@ -350,7 +357,8 @@ struct Avx2Boxes {
     }
 };
 
-using Avx2 = WideTraversal<Avx2Boxes>;
+using Avx2 = WideTraversal<Avx2Boxes<true>>;
+using Avx2NoBoxes = WideTraversal<Avx2Boxes<false>>;
 
 } // namespace
 
@@ -361,6 +369,15 @@ bool cpu_wide_closest_avx2(const SceneView& scene, const Ray& ray, Hit& hit,
 
 bool cpu_wide_any_avx2(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
     return Avx2::world_any(scene, ray, stats);
+}
+
+bool cpu_wide_closest_avx2_no_boxes(const SceneView& scene, const Ray& ray, Hit& hit,
+                                    TraversalStats* stats) {
+    return Avx2NoBoxes::world_closest(scene, ray, hit, stats);
+}
+
+bool cpu_wide_any_avx2_no_boxes(const SceneView& scene, const Ray& ray, TraversalStats* stats) {
+    return Avx2NoBoxes::world_any(scene, ray, stats);
 }
 
 } // namespace kiln::cpu

@@ -326,6 +326,7 @@ TEST(CpuWideBvh, AnalyticBoundsAreABoxsBoundsAndInfiniteForOtherShapes) {
     }
     EXPECT_GT(boxes, 0u);
     EXPECT_GT(others, 0u);
+    EXPECT_TRUE(tree.has_analytic_boxes());
 }
 
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
@@ -418,6 +419,22 @@ TEST_P(CpuWideTraversal, LargeAnalyticLeavesMatchReference) {
     ASSERT_GT(largest, cpu::kCpuWideWidth) << "no leaf takes two 8-lane tests";
     const Agreement a =
         expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 10000, 3u));
+    EXPECT_GT(a.hits, 1000u);
+}
+
+TEST_P(CpuWideTraversal, SpheresOnlyMatchReference) {
+    // No boxes: the AVX2 traversal without the analytic bounds test (cpu_bvh.h).
+    TestScene scene;
+    test::add_random_analytics(scene, 2000, 14u);
+    std::erase_if(scene.analytics, [](const format::AnalyticPrimitive& p) {
+        return p.type == static_cast<uint32_t>(format::AnalyticType::Box);
+    });
+    const auto s = build(scene);
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    EXPECT_FALSE(tree.has_analytic_boxes());
+    const Agreement a =
+        expect_reference_hits(s->view, GetParam(), test::make_rays(s->view, 10000, 4u));
     EXPECT_GT(a.hits, 1000u);
 }
 
