@@ -50,6 +50,17 @@ KILN_HD KILN_INLINE format::TrianglePositions load_triangle(const format::Triang
 #endif
 }
 
+/// Makes analytic primitive `i`, hit at `t`, the closest hit so far (world-level: no instance).
+KILN_HD KILN_INLINE void record_analytic_hit(uint32_t i, float t, float& closest, Hit& hit) {
+    closest = t;
+    hit.t = t;
+    hit.kind = static_cast<uint32_t>(HitKind::Analytic);
+    hit.primitive = i;
+    hit.u = 0.0f;
+    hit.v = 0.0f;
+    hit.instance = kNoInstance;
+}
+
 /// Tests the primitives of one leaf (triangles or analytic shapes, not instances), shrinking
 /// `closest` and filling `hit` on every nearer hit. `instance` places the leaf's triangles (a
 /// bottom-level tree's leaf, the ray in its object space) or is kNoInstance.
@@ -63,13 +74,7 @@ KILN_HD KILN_INLINE bool intersect_leaf_closest(const SceneView& scene, const Pr
         for (uint32_t i = leaf.first; i < leaf.first + count; ++i) {
             float t;
             if (intersect_analytic(r, scene.analytics[i], closest, t)) {
-                closest = t;
-                hit.t = t;
-                hit.kind = static_cast<uint32_t>(HitKind::Analytic);
-                hit.primitive = i;
-                hit.u = 0.0f;
-                hit.v = 0.0f;
-                hit.instance = kNoInstance;
+                record_analytic_hit(i, t, closest, hit);
                 found = true;
             }
         }

@@ -245,13 +245,7 @@ bool analytic_closest(const SceneView& scene, const PreparedRay& r, uint32_t fir
             float t;
             if (!intersect_analytic(r, scene.analytics[i], closest, t))
                 continue;
-            closest = t;
-            hit.t = t;
-            hit.kind = static_cast<uint32_t>(HitKind::Analytic);
-            hit.primitive = i;
-            hit.u = 0.0f;
-            hit.v = 0.0f;
-            hit.instance = kNoInstance;
+            record_analytic_hit(i, t, closest, hit);
             found = true;
         }
     }
