@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The shortest device call that still checks every CUDA change of a session (for a budget of a few
-# minutes): CPU vs GPU agreement on every pipeline and the trace kernels against the CPU reference
-# traversal (test_cuda_agreement), then the adaptive CPU vs CUDA checks of bench/adaptive_gpu.sh
+# minutes): CPU vs GPU agreement on every pipeline, the trace kernels against the CPU reference
+# traversal and adaptive sampling against the CPU's counts (test_cuda_agreement; its CudaAdaptive
+# tests read tests/data/adaptive/boxes.kiln from the repository copy), then the adaptive CPU vs CUDA checks of bench/adaptive_gpu.sh
 # (per-pixel counts, determinism, checkpoint/resume; no bench phase). Each part under its own limit.
 # Expects dist/kiln (scripts/bundle.sh), .carry/bin/test_cuda_agreement, .carry/scenes/*.kiln,
 # .carry/adaptive/{runtime/app/kiln-render,scenes/*.kiln,COMMIT}. Writes $OUT.

@@ -444,8 +444,9 @@ Status download_mean(const float* device, size_t pixels, size_t per_pixel, const
     const uint32_t* stop = stopped.empty() ? nullptr : stopped.data();
     for (size_t p = 0; p < pixels; ++p) {
         const uint32_t count = pixel_sample_count(stop, p, samples);
+        // A pixel without samples is 0, as the CPU's per_pixel_mean writes it (not sum * 0).
         const float inv = count > 0 ? 1.0f / static_cast<float>(count) : 0.0f;
-        for (size_t c = 0; c < per_pixel; ++c) out[p * per_pixel + c] *= inv;
+        for (size_t c = 0; c < per_pixel; ++c) out[p * per_pixel + c] = count > 0 ? out[p * per_pixel + c] * inv : 0.0f;
     }
     return Status::success();
 }

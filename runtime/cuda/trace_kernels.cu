@@ -81,7 +81,8 @@ Status launch_trace(const SceneView& scene, TraceLayout layout, TraceQuery query
                     TraceHit* hits, uint32_t* occluded, TraceRegisters regs) {
     KILN_TRY(check_layout(scene, layout));
     if (rays.count == 0) return Status::success();
-    const uint32_t blocks = (rays.count + kTraceBlock - 1) / kTraceBlock;
+    // In 64 bits: a count within kTraceBlock of 2^32 would wrap to 0 blocks in 32.
+    const uint32_t blocks = static_cast<uint32_t>((uint64_t{rays.count} + kTraceBlock - 1) / kTraceBlock);
     const void* fn = kernel_for(scene, layout, query, regs);
     SceneView s = scene;
     TraceRayBuffers r = rays;

@@ -1,0 +1,152 @@
+// Adaptive sampling (kiln-render --target-noise) on the CUDA backend against the CPU backend, as a
+// GPU test beside the agreement test: the same decisions from the same sums, so the same per-pixel
+// counts where the sums agree (docs/kiln-render.md, "Determinism"), the same image up to the CPU/CUDA
+// rounding bound, and the same counts for any split of the render into passes. Needs a CUDA device;
+// skips cleanly without one. The scene is tests/data/adaptive/boxes.kiln, found from the current
+// directory (a device machine runs this binary in a copy of the repository) or the source tree.
+
+#include "runtime/app/adaptive.h"
+#include "runtime/app/backend.h"
+#include "runtime/cuda/cuda_renderer.h"
+#include "runtime/host/scene_loader.h"
+#include "format/reader.h"
+#include "tests/backend_test_support.h"
+#include "tests/test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+namespace kiln {
+namespace {
+
+constexpr const char* kScene = "tests/data/adaptive/boxes.kiln";
+
+std::filesystem::path scene_path() {
+    if (std::filesystem::is_regular_file(kScene)) return kScene;
+    return test::source_dir() / kScene;
+}
+
+class CudaAdaptive : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        std::string why;
+        if (cuda::device_count(&why) == 0) GTEST_SKIP() << "no CUDA device: " << why;
+        Status s = format::KilnFile::open(scene_path().string(), file_);
+        ASSERT_TRUE(s.ok()) << s.message();
+        s = host::make_scene_view(file_, view_);
+        ASSERT_TRUE(s.ok()) << s.message();
+        settings_.width = view_.settings->width;
+        settings_.height = view_.settings->height;
+        settings_.max_depth = view_.settings->max_depth;
+        settings_.seed = 3;
+    }
+    std::unique_ptr<app::RenderBackend> backend(const char* kind, const char* pipeline = "megakernel",
+                                                bool path_regen = true) {
+        app::BackendOptions o;
+        o.path_regen = path_regen;
+        o.kind = kind;
+        o.pipeline = pipeline;
+        o.verbose = false;
+        o.adaptive = true;
+        o.hardware_textures = false; // the CPU's sampler on the device: the agreement bound of software texturing
+        o.aov_mask = host::aov_bit(host::Aov::Albedo);
+        std::unique_ptr<app::RenderBackend> b;
+        const Status s = app::make_backend(view_, settings_, o, b);
+        EXPECT_TRUE(s.ok()) << s.message();
+        return b;
+    }
+    /// kiln-render's loop: passes of at most `pass` samples, cut at the decision points.
+    static void run(app::RenderBackend& b, app::AdaptiveSampler& sampler, uint32_t spp, uint32_t pass) {
+        while (b.samples_done() < spp && !sampler.all_stopped()) {
+            const uint32_t end = sampler.clip_pass(b.samples_done(), std::min(spp, b.samples_done() + pass));
+            ASSERT_TRUE(b.render_samples(end).ok());
+            ASSERT_TRUE(sampler.after_pass(b, end).ok());
+        }
+    }
+    app::AdaptiveSampler sampler(app::AdaptiveGoal goal) const {
+        return app::AdaptiveSampler(0.05, 16, settings_.width, settings_.height, goal);
+    }
+    format::KilnFile file_;
+    SceneView view_;
+    RenderSettings settings_;
+};
+
+// Every goal, both CUDA pipelines: per-pixel counts equal the CPU's on all but the pixels whose
+// error sits on the threshold (at most 1 %), and the image differs from the CPU's by no more than
+// the agreement bound (1e-3 of its mean) on the pixels with equal counts.
+TEST_F(CudaAdaptive, CountsAndImageMatchTheCpuUnderEveryGoal) {
+    constexpr uint32_t kSpp = 256;
+    for (const app::AdaptiveGoal goal : {app::AdaptiveGoal::Mean, app::AdaptiveGoal::MeanSamples, app::AdaptiveGoal::Pixel}) {
+        SCOPED_TRACE(app::adaptive_goal_name(goal));
+        auto cpu_b = backend("cpu");
+        app::AdaptiveSampler cpu_s = sampler(goal);
+        run(*cpu_b, cpu_s, kSpp, 1024);
+        std::vector<float> cpu_img, cpu_spp;
+        ASSERT_TRUE(cpu_b->mean_radiance(cpu_img).ok());
+        ASSERT_TRUE(cpu_b->mean_aov(host::Aov::Spp, cpu_spp).ok());
+        for (const char* pipeline : {"megakernel", "wavefront"}) {
+            SCOPED_TRACE(pipeline);
+            auto gpu_b = backend("cuda", pipeline);
+            app::AdaptiveSampler gpu_s = sampler(goal);
+            run(*gpu_b, gpu_s, kSpp, 1024);
+            std::vector<float> gpu_img, gpu_spp;
+            ASSERT_TRUE(gpu_b->mean_radiance(gpu_img).ok());
+            ASSERT_TRUE(gpu_b->mean_aov(host::Aov::Spp, gpu_spp).ok());
+            ASSERT_EQ(cpu_spp.size(), gpu_spp.size());
+            ASSERT_EQ(cpu_img.size(), gpu_img.size());
+            size_t differing = 0;
+            double diff = 0.0, sum = 0.0;
+            for (size_t p = 0; p < cpu_spp.size(); ++p) {
+                for (int c = 0; c < 3; ++c) ASSERT_TRUE(std::isfinite(gpu_img[3 * p + c])) << "pixel " << p;
+                if (cpu_spp[p] != gpu_spp[p]) {
+                    ++differing;
+                    continue;
+                }
+                for (int c = 0; c < 3; ++c) {
+                    diff += std::fabs(double(cpu_img[3 * p + c]) - double(gpu_img[3 * p + c]));
+                    sum += std::fabs(double(cpu_img[3 * p + c]));
+                }
+            }
+            const double share = double(differing) / double(cpu_spp.size());
+            const double relative = sum > 0.0 ? diff / sum : 0.0;
+            std::printf("adaptive %-12s %-10s counts differ on %.2f%% of pixels, relative image difference %.3g\n",
+                        app::adaptive_goal_name(goal), pipeline, 100.0 * share, relative);
+            EXPECT_LE(share, 0.01) << "the decisions are the CPU's from the same sums";
+            EXPECT_LT(relative, 1e-3);
+            // Some pixels stopped early: the test would pass for uniform sampling otherwise.
+            EXPECT_LT(*std::min_element(gpu_spp.begin(), gpu_spp.end()), float(kSpp));
+        }
+    }
+}
+
+// The same seed gives the same counts and image bit for bit for any split into passes, and with
+// path regeneration on or off (kiln-render's --path-regen: each lane's next sample starts early).
+TEST_F(CudaAdaptive, SameCountsForAnyPassSplitAndPathRegeneration) {
+    for (const char* pipeline : {"megakernel", "wavefront"}) {
+        SCOPED_TRACE(pipeline);
+        auto whole = backend("cuda", pipeline);
+        auto split = backend("cuda", pipeline);
+        app::AdaptiveSampler sw = sampler(app::AdaptiveGoal::Mean);
+        app::AdaptiveSampler ss = sampler(app::AdaptiveGoal::Mean);
+        run(*whole, sw, 200, 1024);
+        run(*split, ss, 200, 3); // passes of 3 samples, cut at the decision points
+        EXPECT_EQ(sw.stopped_at(), ss.stopped_at());
+        test::expect_same_outputs(*whole, *split);
+    }
+    auto regen = backend("cuda", "megakernel", true);
+    auto no_regen = backend("cuda", "megakernel", false);
+    app::AdaptiveSampler sr = sampler(app::AdaptiveGoal::Mean);
+    app::AdaptiveSampler sn = sampler(app::AdaptiveGoal::Mean);
+    run(*regen, sr, 200, 1024);
+    run(*no_regen, sn, 200, 1024);
+    EXPECT_EQ(sr.stopped_at(), sn.stopped_at());
+    test::expect_same_outputs(*regen, *no_regen);
+}
+
+} // namespace
+} // namespace kiln
