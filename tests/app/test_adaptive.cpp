@@ -11,6 +11,7 @@
 #include "format/reader.h"
 #include "runtime/host/scene_loader.h"
 #include "tests/backend_test_support.h"
+#include "tests/scene_file_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -302,14 +303,8 @@ class AdaptiveRenderFixture : public ::testing::Test {
     void load(const char* name) {
         dir_ = test::temp_dir(std::string("adaptive-") +
                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        const std::string path = (test::source_dir() / "tests/data/adaptive" / (std::string(name) + ".kiln")).string();
-        Status s = format::KilnFile::open(path, file_);
-        ASSERT_TRUE(s.ok()) << s.message();
-        s = host::make_scene_view(file_, view_);
-        ASSERT_TRUE(s.ok()) << s.message();
-        settings_.width = view_.settings->width;
-        settings_.height = view_.settings->height;
-        settings_.max_depth = view_.settings->max_depth;
+        test::open_scene_file(test::source_dir() / "tests/data/adaptive" / (std::string(name) + ".kiln"), file_, view_,
+                              settings_);
     }
     std::unique_ptr<app::RenderBackend> backend(uint32_t threads, uint32_t seed) {
         RenderSettings rs = settings_;

@@ -8,9 +8,8 @@
 #include "runtime/app/adaptive.h"
 #include "runtime/app/backend.h"
 #include "runtime/cuda/cuda_renderer.h"
-#include "runtime/host/scene_loader.h"
-#include "format/reader.h"
 #include "tests/backend_test_support.h"
+#include "tests/scene_file_support.h"
 #include "tests/test_support.h"
 
 #include <gtest/gtest.h>
@@ -36,13 +35,8 @@ class CudaAdaptive : public ::testing::Test {
     void SetUp() override {
         std::string why;
         if (cuda::device_count(&why) == 0) GTEST_SKIP() << "no CUDA device: " << why;
-        Status s = format::KilnFile::open(scene_path().string(), file_);
-        ASSERT_TRUE(s.ok()) << s.message();
-        s = host::make_scene_view(file_, view_);
-        ASSERT_TRUE(s.ok()) << s.message();
-        settings_.width = view_.settings->width;
-        settings_.height = view_.settings->height;
-        settings_.max_depth = view_.settings->max_depth;
+        test::open_scene_file(scene_path(), file_, view_, settings_);
+        if (HasFatalFailure()) return;
         settings_.seed = 3;
     }
     std::unique_ptr<app::RenderBackend> backend(const char* kind, const char* pipeline = "megakernel",
