@@ -10,19 +10,10 @@ set -uo pipefail
 cd "$(dirname "$0")/.." || exit 1
 build="${1:-build}"
 out="${2:-out/cpu-bvh-render}"
-assets=../shared/assets
 render="$build/runtime/app/kiln-render"
 compile="$build/compiler/kiln-compile"
 mkdir -p "$out"
-scene_json() {
-    case $1 in
-    cornell_reference) echo "$assets/seed-scenes/reference/cornell_reference.json" ;;
-    bunny_cornell) echo "scenes/bench/bunny_cornell.json" ;;
-    *) echo "$assets/seed-scenes/scenes/$1.json" ;;
-    esac
-}
-scenes=${SCENES:-cornell_reference:path cornell_reference:bsdf cornell:path cornell:bsdf corntest:path mats:path \
-microfacets:path DoFtest:path sphere:path test:path bunny_cornell:path}
+. bench/cpu_render_scenes.sh
 echo "# $(date -u +%FT%TZ), commit $(git rev-parse --short HEAD)$(git diff --quiet || echo +dirty)," \
      "$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) hardware threads"
 echo "# ${RES:-400x400}, ${SPP:-16} spp, every hardware thread; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"

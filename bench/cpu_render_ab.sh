@@ -13,16 +13,7 @@ cd "$(dirname "$0")/.." || exit 1
 [ $# -ge 2 ] || { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 old=$1 new=$2 out=${3:-out/cpu-render-ab}
 mkdir -p "$out"
-assets=../shared/assets
-scene_json() {
-    case $1 in
-    cornell_reference) echo "$assets/seed-scenes/reference/cornell_reference.json" ;;
-    bunny_cornell) echo "scenes/bench/bunny_cornell.json" ;;
-    *) echo "$assets/seed-scenes/scenes/$1.json" ;;
-    esac
-}
-scenes=${SCENES:-cornell_reference:path cornell_reference:bsdf cornell:path cornell:bsdf corntest:path mats:path \
-microfacets:path DoFtest:path sphere:path test:path bunny_cornell:path}
+. bench/cpu_render_scenes.sh
 echo "# $(date -u +%FT%TZ), old $old ($(cat "$old/COMMIT" 2> /dev/null || echo '?')), new $new, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) hardware threads"
 echo "# ${RES:-400x400}, ${SPP:-16} spp; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 median() { sort -g | awk '{v[NR] = $1} END {print v[int((NR + 1) / 2)]}'; }
