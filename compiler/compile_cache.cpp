@@ -2,6 +2,9 @@
 
 #include "format/checksum.h"
 
+#define XXH_INLINE_ALL // XXH3 for content_hash
+#include <xxhash.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -37,18 +40,22 @@ struct EntryHeader {
     uint32_t kind;
     uint64_t key_lo, key_hi;
     uint64_t payload_size;
-    uint64_t payload_hash; ///< xxHash64 of the payload
+    uint64_t payload_hash; ///< content_hash of the payload
     uint64_t header_hash;  ///< xxHash64 of the fields above
 };
 static_assert(sizeof(EntryHeader) == 56);
 
 uint64_t header_hash(const EntryHeader& h) { return format::xxhash64(&h, offsetof(EntryHeader, header_hash)); }
 
-std::string version_folder() {
+} // namespace
+
+std::string cache_version_folder() {
     std::string name = std::to_string(kCacheFormatVersion);
     name.insert(name.begin(), 'v'); // not "v" + ...: g++ 12 warns falsely (-Wrestrict) on that
     return name;
 }
+
+namespace {
 
 /// The compiler's build id: the running executable's file identity (device, inode, size,
 /// modification and status-change times in ns), so any rebuild (a changed builder, importer or
@@ -110,10 +117,14 @@ struct EntryFile {
     size_t header_bytes = 0; ///< < sizeof(EntryHeader): the file is shorter than a header
 };
 
+/// Entry files CachedPayload holds open now (kMaxKeptEntryFiles).
+std::atomic<int> kept_entry_files{0};
+
 /// Opens `path` (false: no entry, a miss), maps the whole file read-only into `mapping` (its pages
 /// read in one go, MAP_POPULATE) and copies out its header. A file shorter than a header is not
-/// mapped; a failed mapping reads as an empty file (reported as truncated).
-bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t& mapping_size) {
+/// mapped; a failed mapping reads as an empty file (reported as truncated). A mapped file stays
+/// open in `kept` while fewer than kMaxKeptEntryFiles are (else `kept` is -1).
+bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t& mapping_size, int& kept) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return false;
     struct stat st {};
@@ -132,6 +143,11 @@ bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t
                 mapping_size = size;
                 std::memcpy(&entry.header, m, sizeof(EntryHeader));
                 entry.header_bytes = sizeof(EntryHeader);
+                if (kept_entry_files.fetch_add(1) < kMaxKeptEntryFiles) {
+                    kept = fd;
+                    return true;
+                }
+                kept_entry_files.fetch_sub(1);
             }
         }
     }
@@ -201,6 +217,8 @@ std::string CacheKey::hex() const {
     return text;
 }
 
+uint64_t content_hash(const void* data, size_t size, uint64_t seed) { return XXH3_64bits_withSeed(data, size, seed); }
+
 CacheKeyBuilder::CacheKeyBuilder(CacheKind kind) {
     value(kCacheFormatVersion);
     text(KILN_VERSION);
@@ -219,7 +237,7 @@ CacheKeyBuilder& CacheKeyBuilder::text(std::string_view s) {
 }
 
 CacheKeyBuilder& CacheKeyBuilder::bytes(const void* data, size_t size) {
-    return hashed_bytes(size, format::xxhash64(data, size));
+    return hashed_bytes(size, content_hash(data, size));
 }
 
 CacheKeyBuilder& CacheKeyBuilder::hashed_bytes(uint64_t size, uint64_t hash) {
@@ -260,7 +278,7 @@ CacheCounts CacheStats::total() const {
 
 std::unique_ptr<CompileCache> CompileCache::open(const std::string& dir, uint64_t size_limit, std::string& why) {
     std::error_code ec;
-    const fs::path root = fs::path(dir) / version_folder();
+    const fs::path root = fs::path(dir) / cache_version_folder();
     for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
         fs::create_directories(root / kKindNames[k], ec);
         if (ec) {
@@ -277,7 +295,7 @@ std::unique_ptr<CompileCache> CompileCache::open(const std::string& dir, uint64_
 }
 
 std::string CompileCache::entry_path(CacheKind kind, const CacheKey& key) const {
-    return (fs::path(dir_) / version_folder() / cache_kind_name(kind) / (key.hex() + ".entry")).string();
+    return (fs::path(dir_) / cache_version_folder() / cache_kind_name(kind) / (key.hex() + ".entry")).string();
 }
 
 void CompileCache::warn_once(const std::string& message) {
@@ -295,8 +313,18 @@ void CompileCache::bad_entry(CacheKind kind, const CacheKey& key, const std::str
     warnings_.push_back("compile cache entry " + path + " is " + why + "; removed and rebuilt");
 }
 
+format::SectionPiece CachedPayload::piece(std::span<const uint8_t> part) const {
+    if (fd_ < 0 || part.empty()) return part;
+    return {part, fd_, static_cast<uint64_t>(part.data() - static_cast<const uint8_t*>(map_))};
+}
+
 void CachedPayload::reset() {
     if (map_ != nullptr) ::munmap(map_, map_size_);
+    if (fd_ >= 0) {
+        ::close(fd_);
+        kept_entry_files.fetch_sub(1);
+    }
+    fd_ = -1;
     map_ = nullptr;
     map_size_ = 0;
     bytes_ = {};
@@ -313,7 +341,7 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
     const std::string path = entry_path(kind, key);
     EntryFile entry;
     payload.reset();
-    const bool found = map_entry(path, entry, payload.map_, payload.map_size_);
+    const bool found = map_entry(path, entry, payload.map_, payload.map_size_, payload.fd_);
     if (payload.map_ != nullptr)
         payload.bytes_ = {static_cast<const uint8_t*>(payload.map_) + sizeof(EntryHeader),
                           payload.map_size_ - sizeof(EntryHeader)};
@@ -334,7 +362,7 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
     } else if (h.payload_size != entry.file_size - sizeof(EntryHeader) || payload.bytes().size() != h.payload_size) {
         why = "truncated (" + std::to_string(entry.file_size - sizeof(EntryHeader)) + " of " +
               std::to_string(h.payload_size) + " payload bytes)";
-    } else if (format::xxhash64(payload.bytes().data(), payload.bytes().size()) != h.payload_hash) {
+    } else if (content_hash(payload.bytes().data(), payload.bytes().size()) != h.payload_hash) {
         why = "corrupt (its payload checksum does not match)";
     }
     if (!why.empty()) {
@@ -370,12 +398,12 @@ void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const ui
     h.key_lo = key.lo;
     h.key_hi = key.hi;
     h.payload_size = payload.size();
-    h.payload_hash = format::xxhash64(payload.data(), payload.size());
+    h.payload_hash = content_hash(payload.data(), payload.size());
     h.header_hash = header_hash(h);
     // The temporary file is in the cache folder, on the entry's file system, so the rename is
     // atomic: readers see the old entry, no entry or the whole new one, never a partial file.
     // No fsync: an entry torn by a crash fails its checksum and is rebuilt.
-    const std::string temp = (fs::path(dir_) / version_folder() / "tmp" / temporary_name(key)).string();
+    const std::string temp = (fs::path(dir_) / cache_version_folder() / "tmp" / temporary_name(key)).string();
     const std::string path = entry_path(kind, key);
     const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     bool ok = fd >= 0;
@@ -413,7 +441,7 @@ void CompileCache::evict() {
     std::vector<Entry> entries;
     uint64_t total = 0;
     std::error_code ec;
-    const fs::path root = fs::path(dir_) / version_folder();
+    const fs::path root = fs::path(dir_) / cache_version_folder();
     for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
         for (const fs::directory_entry& e : fs::directory_iterator(root / kKindNames[k], ec)) {
             std::error_code size_ec;
@@ -461,9 +489,9 @@ Status read_cache_info(const std::string& dir, CacheInfo& out) {
     if (!fs::is_directory(dir, ec)) return Status::error(dir + ": the compile cache is not a folder");
     for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
         const std::string name = e.path().filename().string();
-        if (e.is_directory(ec) && name.size() > 1 && name[0] == 'v' && name != version_folder()) ++out.other_versions;
+        if (e.is_directory(ec) && name.size() > 1 && name[0] == 'v' && name != cache_version_folder()) ++out.other_versions;
     }
-    const fs::path root = fs::path(dir) / version_folder();
+    const fs::path root = fs::path(dir) / cache_version_folder();
     for (size_t k = 0; k < static_cast<size_t>(CacheKind::Count); ++k) {
         for (const fs::directory_entry& e : fs::directory_iterator(root / kKindNames[k], ec)) {
             std::error_code size_ec;

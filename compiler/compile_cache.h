@@ -13,6 +13,7 @@
 /// ever rename whole files over each other (same key, same bytes). The folder is kept under a
 /// size limit by removing the least recently used entries (a hit refreshes an entry's mtime).
 
+#include "format/section_piece.h"
 #include "format/status.h"
 
 #include <cstdint>
@@ -28,7 +29,17 @@
 namespace kiln::compiler {
 
 /// Bumped whenever an entry's payload layout changes: part of every key and of the folder name.
-inline constexpr uint32_t kCacheFormatVersion = 1;
+/// 2: payload hashes and key inputs are content_hash (XXH3); decoded images carry their pixels' hash.
+inline constexpr uint32_t kCacheFormatVersion = 2;
+
+/// The hash of large content in cache keys and entry payloads, and of the compiler's own
+/// deduplication (meshes, textures): XXH3 64-bit, 1.5x xxHash64's speed on the 2-core VM (30
+/// against 20 GB/s). Never written into a .kiln, whose checksums stay xxHash64
+/// (format/checksum.h).
+uint64_t content_hash(const void* data, size_t size, uint64_t seed = 0);
+
+/// The folder of this cache format's entries inside a cache folder: "v" and kCacheFormatVersion.
+std::string cache_version_folder();
 
 /// `--cache-size` default: 4 GiB.
 inline constexpr uint64_t kDefaultCacheSizeLimit = uint64_t{4} << 30;
@@ -73,9 +84,9 @@ class CacheKeyBuilder {
         return raw(&v, sizeof(T));
     }
     CacheKeyBuilder& text(std::string_view s);
-    /// Appends the size and the xxHash64 of `size` bytes (file contents, geometry arrays).
+    /// Appends the size and the content_hash of `size` bytes (file contents, geometry arrays).
     CacheKeyBuilder& bytes(const void* data, size_t size);
-    /// What bytes() appends, for `size` bytes whose xxHash64 (seed 0) the caller already has.
+    /// What bytes() appends, for `size` bytes whose content_hash (seed 0) the caller already has.
     CacheKeyBuilder& hashed_bytes(uint64_t size, uint64_t hash);
     template <class T> CacheKeyBuilder& array(std::span<const T> a) { return bytes(a.data(), a.size_bytes()); }
     CacheKey key() const;
@@ -153,13 +164,22 @@ class CachedPayload {
     operator std::span<const uint8_t>() const { return bytes_; }
     /// Unmaps the file; bytes() is empty afterwards.
     void reset();
+    /// `part` of bytes() as a piece for the .kiln writer, which copies it from the entry file
+    /// (kept open while the payload is, up to kMaxKeptEntryFiles at once) rather than from the
+    /// mapping: see format/section_piece.h for why.
+    format::SectionPiece piece(std::span<const uint8_t> part) const;
 
   private:
     friend class CompileCache;
     void* map_ = nullptr;
     size_t map_size_ = 0;
+    int fd_ = -1;
     std::span<const uint8_t> bytes_;
 };
+
+/// The most entry files CachedPayload keeps open at once (a piece of a payload past it is written
+/// from the mapping), far below the usual 1024-descriptor limit.
+inline constexpr int kMaxKeptEntryFiles = 256;
 
 /// Per kind: what one compile did with the cache.
 struct CacheCounts {

@@ -273,10 +273,11 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
         [&](std::span<const uint8_t> payload) {
             PayloadReader r(payload);
             std::span<const uint8_t> view;
-            if (!(r.value(out.width) && r.value(out.height) && r.bytes_view(view) && r.done() &&
-                  view.size() == uint64_t{out.width} * out.height * 4u))
+            if (!(r.value(out.width) && r.value(out.height) && r.value(out.pixels_hash) && r.bytes_view(view) &&
+                  r.done() && view.size() == uint64_t{out.width} * out.height * 4u))
                 return false;
-            out.view = view;
+            out.view = mapped->piece(view);
+            out.has_pixels_hash = true; // the payload's own hash vouches for it
             return true;
         },
         [&] {
@@ -284,12 +285,15 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
             return decode_image(encoded, name_hint, where, out);
         },
         [&](PayloadWriter& w) {
+            out.pixels_hash = content_hash(out.rgba.data(), out.rgba.size());
+            out.has_pixels_hash = true;
             w.value(out.width);
             w.value(out.height);
+            w.value(out.pixels_hash);
             w.array(out.rgba);
         },
         *mapped));
-    if (out.view.data() != nullptr) out.backing = std::move(mapped);
+    if (out.view.bytes.data() != nullptr) out.backing = std::move(mapped);
     return Status::success();
 }
 
@@ -301,11 +305,11 @@ constexpr uint8_t kMipPadding[format::kMipAlignment] = {};
 /// The chain of a mip entry's hit: level 0, its padding and `below` as pieces when level 0 is a
 /// mapped cache entry too (nothing copied), else copied into out.pixels.
 void assemble_chain(const DecodedImage& image, uint64_t level1, std::span<const uint8_t> below,
-                    const std::shared_ptr<const void>& mips, TextureIR& out) {
+                    const std::shared_ptr<const CachedPayload>& mips, TextureIR& out) {
     const std::span<const uint8_t> rgba8 = image.pixels();
     const std::span<const uint8_t> padding(kMipPadding, static_cast<size_t>(level1 - rgba8.size()));
     if (image.backing != nullptr) {
-        out.pieces = {rgba8, padding, below};
+        out.pieces = {image.pixels_piece(), padding, mips->piece(below)};
         out.backing = {image.backing, mips};
         return;
     }

@@ -55,15 +55,17 @@ Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& so
 /// skipped-face count (its warning is given again on a hit).
 Status cached_parse_ply(CompileCache* cache, const std::string& path, MeshData& out, uint32_t& small_polygons);
 
-/// decode_image keyed on the encoded bytes (and the texel limit).
+/// decode_image keyed on the encoded bytes (and the texel limit). The image's pixels_hash is set
+/// (read back on a hit, computed for the entry on a miss).
 Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded, const std::string& name_hint,
                            const std::string& where, DecodedImage& out);
 
 /// build_mip_chain of `image` keyed on level 0's bytes, size and format; the entry holds the
-/// levels below level 0 (level 0 is the input). `rgba8_hash` is xxHash64 (seed 0) of the image's
-/// pixels, which the caller has already computed (add_texture's dedupe): the 4 MB-per-2K-texture
-/// level 0 is hashed once. On a hit with `image` itself read from the cache, `out` holds the chain
-/// as pieces of the two mapped entries (TextureIR::pieces), copying nothing.
+/// levels below level 0 (level 0 is the input). `rgba8_hash` is content_hash (seed 0) of the
+/// image's pixels, which the caller already has (add_texture's dedupe; an image from the cache
+/// brings it): the 4 MB-per-2K-texture level 0 is hashed at most once. On a hit with `image`
+/// itself read from the cache, `out` holds the chain as pieces of the two mapped entries
+/// (TextureIR::pieces), copying nothing.
 Status cached_mip_chain(CompileCache* cache, const DecodedImage& image, uint64_t rgba8_hash,
                         format::TextureFormat texture_format, TextureIR& out);
 

@@ -151,14 +151,14 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     // multiple of kMipAlignment, so every level stays 16-byte aligned). The chains are written in
     // place as the section's pieces, not copied together: the scene outlives the write.
     std::vector<format::TextureInfo> textures;
-    std::vector<std::span<const uint8_t>> texture_pixels;
+    std::vector<format::SectionPiece> texture_pixels;
     uint64_t texture_bytes = 0;
     for (const TextureIR& t : scene.textures) {
         format::TextureInfo info = t.info;
         for (uint32_t l = 0; l < info.mip_count && l < format::kMaxMipLevels; ++l) info.mip_offsets[l] += texture_bytes;
         info.name = strings.add(t.name);
         info.source_file = t.source_file.empty() ? format::kNone : strings.add(t.source_file);
-        for (const std::span<const uint8_t> piece : t.chain()) texture_pixels.push_back(piece);
+        for (const format::SectionPiece& piece : t.stored_pieces()) texture_pixels.push_back(piece);
         texture_bytes += t.chain_size();
         textures.push_back(info);
     }

@@ -108,10 +108,17 @@ uint64_t mix_file_identity(const char* path, uint64_t seed) {
 
 } // namespace
 
+/// The plugin's identity without reading it where it can (stable_file_identity: device, inode,
+/// size, modification and status-change times, as the compiler's own build id in compile_cache.cpp;
+/// reading and hashing its 1.8 MB was 6 % of a warm DamagedHelmet compile), else its bytes (a
+/// plugin changed within the last 2 s).
 uint64_t image_decoder_id() {
     static const uint64_t id = [] {
-        std::vector<uint8_t> bytes;
         const std::string& path = plugin_place().path;
+        FileIdentity identity;
+        if (!path.empty() && stable_file_identity(path, identity))
+            return mix_file_identity(KILN_OIIO_LIBRARY, format::xxhash64(&identity, sizeof(identity), 1));
+        std::vector<uint8_t> bytes;
         if (path.empty() || !read_whole_file(path, bytes)) return uint64_t{0};
         return mix_file_identity(KILN_OIIO_LIBRARY, format::xxhash64(bytes.data(), bytes.size()));
     }();

@@ -2,7 +2,6 @@
 
 #include "compiler/compile_cache_products.h"
 #include "compiler/transform.h"
-#include "format/checksum.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,8 +14,8 @@ namespace {
 
 template <class T> uint64_t hash_vector(const std::vector<T>& v, uint64_t seed) {
     const uint64_t n = v.size();
-    seed = format::xxhash64(&n, sizeof(n), seed);
-    return v.empty() ? seed : format::xxhash64(v.data(), v.size() * sizeof(T), seed);
+    seed = content_hash(&n, sizeof(n), seed);
+    return v.empty() ? seed : content_hash(v.data(), v.size() * sizeof(T), seed);
 }
 
 /// The material of every triangle of `source` in order (before degenerate ones are dropped).
@@ -154,9 +153,9 @@ uint64_t mesh_source_hash(const MeshSourceIR& source) {
         for (uint64_t v : {hash_vector(d.positions, h), hash_vector(d.indices, h), hash_vector(d.normals, h),
                            hash_vector(d.normal_indices, h), hash_vector(d.uvs, h), hash_vector(d.uv_indices, h),
                            hash_vector(d.tangents, h), hash_vector(d.colors, h), hash_vector(d.uvs1, h)})
-            h = format::xxhash64(&v, sizeof(v), h);
+            h = content_hash(&v, sizeof(v), h);
         const uint32_t flags[3] = {d.want_uv1 ? 1u : 0u, d.tangent_uv_set, d.want_tangents ? 1u : 0u};
-        h = format::xxhash64(flags, sizeof(flags), h);
+        h = content_hash(flags, sizeof(flags), h);
     }
     return h;
 }

@@ -6,6 +6,7 @@
 
 #include "compiler/mesh_data.h"
 #include "format/kiln_format.h"
+#include "format/section_piece.h"
 
 #include <glm/glm.hpp>
 
@@ -35,18 +36,24 @@ struct TextureIR {
     /// The same chain read back from the compile cache instead (pixels empty): level 0 in its
     /// decoded-image entry, the padding to level 1, the levels below in the mip entry; views into
     /// mapped entries that `backing` keeps, written out without a copy.
-    std::vector<std::span<const uint8_t>> pieces;
+    std::vector<format::SectionPiece> pieces;
     std::vector<std::shared_ptr<const void>> backing;
     uint64_t hash = 0;           ///< of level 0, size, format and wrap modes (deduplication)
 
-    /// The chain as the spans it is stored in (one for `pixels`).
-    std::vector<std::span<const uint8_t>> chain() const {
+    /// The chain as the pieces it is stored in (one for `pixels`), for the writer.
+    std::vector<format::SectionPiece> stored_pieces() const {
         if (pieces.empty()) return {std::span<const uint8_t>(pixels)};
         return pieces;
     }
+    /// The chain as the spans it is stored in (one for `pixels`).
+    std::vector<std::span<const uint8_t>> chain() const {
+        std::vector<std::span<const uint8_t>> out;
+        for (const format::SectionPiece& p : stored_pieces()) out.push_back(p.bytes);
+        return out;
+    }
     uint64_t chain_size() const {
         uint64_t n = pixels.size();
-        for (const std::span<const uint8_t> p : pieces) n += p.size();
+        for (const format::SectionPiece& p : pieces) n += p.bytes.size();
         return n;
     }
     /// The chain's byte at `offset` (< chain_size()).

@@ -1,7 +1,6 @@
 #include "compiler/texture_import.h"
 
 #include "compiler/compile_cache_products.h"
-#include "format/checksum.h"
 
 #include <algorithm>
 #include <cstring>
@@ -11,10 +10,11 @@ namespace kiln::compiler {
 Status add_texture(const DecodedImage& image, const TextureRequest& request, SceneIR& scene, uint32_t& index) {
     const uint32_t key[5] = {image.width, image.height, static_cast<uint32_t>(request.format),
                              static_cast<uint32_t>(request.wrap_s), static_cast<uint32_t>(request.wrap_t)};
-    // One pass over the pixels serves the dedupe below and the mip chain's cache key.
+    // One hash of the pixels serves the dedupe below and the mip chain's cache key; an image read
+    // back from the compile cache brings it along.
     const std::span<const uint8_t> pixels = image.pixels();
-    const uint64_t pixels_hash = format::xxhash64(pixels.data(), pixels.size());
-    const uint64_t hash = format::xxhash64(&pixels_hash, sizeof(pixels_hash), format::xxhash64(key, sizeof(key)));
+    const uint64_t pixels_hash = image.has_pixels_hash ? image.pixels_hash : content_hash(pixels.data(), pixels.size());
+    const uint64_t hash = content_hash(&pixels_hash, sizeof(pixels_hash), content_hash(key, sizeof(key)));
     const uint32_t flags = request.transformed ? format::kTextureTransformed : 0u;
     for (size_t i = 0; i < scene.textures.size(); ++i) {
         const TextureIR& t = scene.textures[i];

@@ -21,10 +21,16 @@ struct DecodedImage {
     uint32_t height = 0;
     std::vector<uint8_t> rgba; ///< width * height * 4 bytes, when decoded by this compile
     /// The pixels read back from the compile cache instead (rgba empty): a view into the mapped
-    /// entry that `backing` keeps, so a warm compile copies no texture (DamagedHelmet: 84 MB).
-    std::span<const uint8_t> view;
+    /// entry that `backing` keeps (and the entry file the writer copies them from), so a warm
+    /// compile copies no texture through memory (DamagedHelmet: 84 MB).
+    format::SectionPiece view;
     std::shared_ptr<const void> backing;
-    std::span<const uint8_t> pixels() const { return view.data() != nullptr ? view : std::span<const uint8_t>(rgba); }
+    std::span<const uint8_t> pixels() const { return view.bytes.data() != nullptr ? view.bytes : std::span<const uint8_t>(rgba); }
+    format::SectionPiece pixels_piece() const { return view.bytes.data() != nullptr ? view : format::SectionPiece(rgba); }
+    /// content_hash of pixels(), when known (an image from the compile cache, or one just stored
+    /// there): add_texture hashes the pixels otherwise.
+    bool has_pixels_hash = false;
+    uint64_t pixels_hash = 0;
 };
 
 /// Largest 8-bit texture decode_image accepts (16384 x 16384 texels, 1 GiB as RGBA8).

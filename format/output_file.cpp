@@ -152,6 +152,39 @@ Status AtomicFile::fail(const char* what) {
     return Status::error(path_ + ": " + what + ": " + std::strerror(err));
 }
 
+namespace {
+
+/// Puts the file `temp` in place of an existing regular file `target` by exchanging the two names
+/// (renameat2 RENAME_EXCHANGE: as atomic for readers as rename) and then removing the old file
+/// under the temporary name. False, with nothing changed, where there is no such target or the
+/// file system cannot exchange names: the caller renames instead.
+///
+/// Why: renaming a new file over an existing one makes ext4 (its default auto_da_alloc) start
+/// writing the new file to disk inside rename(). That took 0.05-0.2 s for an 89 MiB .kiln on the
+/// 2-core VM, and the exchange 0.006 s. A render or checkpoint (Durability::Synced) is fsynced
+/// before its rename anyway.
+bool exchange_into_place(const std::string& temp, const std::string& target) {
+#ifdef RENAME_EXCHANGE
+    struct stat st {};
+    if (::lstat(target.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+        return false;
+    if (::renameat2(AT_FDCWD, temp.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) != 0)
+        return false;
+    if (::unlink(temp.c_str()) == 0 || errno == ENOENT)
+        return true;
+    // The target changed into something unlink cannot remove (a folder) after the check: swap
+    // back and let rename report it.
+    (void)::renameat2(AT_FDCWD, temp.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE);
+    return false;
+#else
+    (void)temp;
+    (void)target;
+    return false;
+#endif
+}
+
+} // namespace
+
 Status AtomicFile::open(const std::string& path, Durability durability) {
     discard();
     path_ = path;
@@ -219,6 +252,24 @@ Status AtomicFile::write(std::span<const uint8_t> bytes) {
     return Status::success();
 }
 
+Status AtomicFile::write_at(uint64_t offset, std::span<const uint8_t> bytes) {
+    if (!can_write_at()) return Status::error(path_ + ": cannot rewrite bytes of a stream");
+    const uint8_t* data = bytes.data();
+    size_t size = bytes.size();
+    while (size > 0) {
+        const ssize_t n = ::pwrite(fd_, data, size, static_cast<off_t>(offset));
+        if (n < 0) {
+            if (errno == EINTR)
+                continue;
+            return fail("write failed");
+        }
+        data += n;
+        size -= static_cast<size_t>(n);
+        offset += static_cast<uint64_t>(n);
+    }
+    return Status::success();
+}
+
 Status AtomicFile::write_zeros(uint64_t count) {
     static const uint8_t kZeros[4096] = {};
     while (count > 0) {
@@ -249,6 +300,8 @@ Status AtomicFile::commit() {
         ::unlink(temp_.c_str());
         return Status::error(path_ + ": close failed: " + std::strerror(err));
     }
+    if (!synced && exchange_into_place(temp_, target_))
+        return Status::success();
     if (::rename(temp_.c_str(), target_.c_str()) != 0) {
         const int err = errno;
         ::unlink(temp_.c_str());

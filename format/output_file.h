@@ -72,6 +72,12 @@ class AtomicFile {
     Status write(std::span<const uint8_t> bytes);
     /// Writes `count` zero bytes.
     Status write_zeros(uint64_t count);
+    /// Whether write_at works: a regular file (its temporary file), not a stream or descriptor.
+    bool can_write_at() const { return fd_ >= 0 && !direct_; }
+    /// Overwrites bytes already written at `offset` (pwrite; the position of write() is kept):
+    /// for a header whose checksums are known only once the body is written. Requires
+    /// can_write_at().
+    Status write_at(uint64_t offset, std::span<const uint8_t> bytes);
     Status commit();
 
   private:

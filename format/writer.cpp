@@ -8,27 +8,66 @@
 #define XXH_INLINE_ALL // the streaming form of the section checksum, for sections in pieces
 #include <xxhash.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <cstring>
+
+#include <unistd.h>
 
 namespace kiln::format {
 
 namespace {
 
+/// What KilnWriter::write hashes and then writes at a time: small enough to stay in a core's L2
+/// cache between the two.
+constexpr size_t kWriteChunkBytes = size_t{256} << 10;
+
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 
-uint64_t total_size(const std::vector<std::span<const uint8_t>>& parts) {
+uint64_t total_size(const std::vector<SectionPiece>& parts) {
     uint64_t n = 0;
-    for (const std::span<const uint8_t> p : parts) n += p.size();
+    for (const SectionPiece& p : parts) n += p.bytes.size();
     return n;
 }
 
 /// The section checksum (format/checksum.h's xxHash64, seed 0) over `parts` as if joined.
-uint64_t checksum_of(const std::vector<std::span<const uint8_t>>& parts) {
-    if (parts.size() == 1) return xxhash64(parts[0].data(), parts[0].size());
+uint64_t checksum_of(const std::vector<SectionPiece>& parts) {
+    if (parts.size() == 1) return xxhash64(parts[0].bytes.data(), parts[0].bytes.size());
     XXH64_state_t state;
     XXH64_reset(&state, 0);
-    for (const std::span<const uint8_t> p : parts) XXH64_update(&state, p.data(), p.size());
+    for (const SectionPiece& p : parts) XXH64_update(&state, p.bytes.data(), p.bytes.size());
     return XXH64_digest(&state);
+}
+
+/// Reads `size` bytes of `fd` at `offset` into `out`; false on an error or a short file.
+bool read_exactly(int fd, uint64_t offset, uint8_t* out, size_t size) {
+    while (size > 0) {
+        const ssize_t n = ::pread(fd, out, size, static_cast<off_t>(offset));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        out += n;
+        size -= static_cast<size_t>(n);
+        offset += static_cast<uint64_t>(n);
+    }
+    return true;
+}
+
+/// Writes `piece` to `f` in chunks, each hashed into `state` first (while it is in cache). A
+/// piece in a file is read from there into `buffer` (kWriteChunkBytes); where that read fails,
+/// its bytes in memory are written instead (they are the same bytes).
+Status hash_and_write(const SectionPiece& piece, XXH64_state_t& state, std::vector<uint8_t>& buffer, AtomicFile& f) {
+    const std::span<const uint8_t> bytes = piece.bytes;
+    for (size_t at = 0; at < bytes.size(); at += kWriteChunkBytes) {
+        const size_t n = std::min(kWriteChunkBytes, bytes.size() - at);
+        std::span<const uint8_t> chunk = bytes.subspan(at, n);
+        if (piece.fd >= 0) {
+            buffer.resize(kWriteChunkBytes);
+            if (read_exactly(piece.fd, piece.offset + at, buffer.data(), n)) chunk = {buffer.data(), n};
+        }
+        XXH64_update(&state, chunk.data(), chunk.size());
+        KILN_TRY(f.write(chunk));
+    }
+    return Status::success();
 }
 
 } // namespace
@@ -61,14 +100,14 @@ void KilnWriter::add_raw_section(uint32_t kind, std::span<const uint8_t> bytes,
     sections_.push_back(std::move(s));
 }
 
-void KilnWriter::add_pieces(SectionKind kind, std::vector<std::span<const uint8_t>> pieces, uint64_t element_count,
+void KilnWriter::add_pieces(SectionKind kind, std::vector<SectionPiece> pieces, uint64_t element_count,
                             uint32_t element_stride, uint32_t flags, Compression compression) {
     Pending s{static_cast<uint32_t>(kind), flags, static_cast<uint32_t>(compression), element_stride, element_count,
               {}, {}, {}, std::move(pieces)};
     sections_.push_back(std::move(s));
 }
 
-std::vector<std::span<const uint8_t>> KilnWriter::Pending::parts() const {
+std::vector<SectionPiece> KilnWriter::Pending::parts() const {
     if (!pieces.empty()) return pieces;
     return {view.data() ? view : std::span<const uint8_t>(owned)};
 }
@@ -79,7 +118,7 @@ void KilnWriter::add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, u
                          element_count, {}, bytes, {}, {}});
 }
 
-Status KilnWriter::layout(Layout& out, int zstd_level) const {
+Status KilnWriter::layout(Layout& out, int zstd_level, bool checksums) const {
     out.table.assign(sections_.size(), SectionEntry{});
     out.compressed.assign(sections_.size(), {});
     out.stored.assign(sections_.size(), {});
@@ -98,9 +137,9 @@ Status KilnWriter::layout(Layout& out, int zstd_level) const {
             std::vector<uint8_t> joined; // zstd compresses one buffer
             if (out.stored[i].size() > 1) {
                 joined.reserve(raw_size);
-                for (const std::span<const uint8_t> p : out.stored[i]) joined.insert(joined.end(), p.begin(), p.end());
+                for (const SectionPiece& p : out.stored[i]) joined.insert(joined.end(), p.bytes.begin(), p.bytes.end());
             }
-            const std::span<const uint8_t> raw = joined.empty() ? out.stored[i][0] : std::span<const uint8_t>(joined);
+            const std::span<const uint8_t> raw = joined.empty() ? out.stored[i][0].bytes : std::span<const uint8_t>(joined);
             std::vector<uint8_t> c(ZSTD_compressBound(raw.size()));
             const size_t n = ZSTD_compress(c.data(), c.size(), raw.data(), raw.size(), zstd_level);
             if (ZSTD_isError(n)) {
@@ -116,7 +155,7 @@ Status KilnWriter::layout(Layout& out, int zstd_level) const {
             }
         }
         e.stored_size = total_size(out.stored[i]);
-        e.checksum = checksum_of(out.stored[i]);
+        if (checksums) e.checksum = checksum_of(out.stored[i]);
         e.alignment = static_cast<uint32_t>(e.stored_size >= kLargeSectionBytes ? kPageAlignment
                                                                                 : kSectionAlignment);
     }
@@ -139,14 +178,18 @@ Status KilnWriter::layout(Layout& out, int zstd_level) const {
     h.section_count = static_cast<uint32_t>(out.table.size());
     h.section_entry_size = sizeof(SectionEntry);
     h.section_table_offset = table_offset;
-    h.section_table_checksum = xxhash64(out.table.data(), out.table.size() * sizeof(SectionEntry));
-    h.header_checksum = xxhash64(&h, offsetof(FileHeader, header_checksum));
+    if (checksums) seal(out);
     return Status::success();
+}
+
+void KilnWriter::seal(Layout& l) {
+    l.header.section_table_checksum = xxhash64(l.table.data(), l.table.size() * sizeof(SectionEntry));
+    l.header.header_checksum = xxhash64(&l.header, offsetof(FileHeader, header_checksum));
 }
 
 Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
     Layout l;
-    KILN_TRY(layout(l, zstd_level));
+    KILN_TRY(layout(l, zstd_level, true));
     out.assign(l.header.file_size, 0);
     std::memcpy(out.data(), &l.header, sizeof(l.header));
     if (!l.table.empty()) {
@@ -155,31 +198,54 @@ Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
     }
     for (size_t i = 0; i < l.table.size(); ++i) {
         uint64_t at = l.table[i].offset;
-        for (const std::span<const uint8_t> p : l.stored[i]) {
-            if (!p.empty()) std::memcpy(out.data() + at, p.data(), p.size());
-            at += p.size();
+        for (const SectionPiece& p : l.stored[i]) {
+            if (!p.bytes.empty()) std::memcpy(out.data() + at, p.bytes.data(), p.bytes.size());
+            at += p.bytes.size();
         }
     }
     return Status::success();
 }
 
 Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file_bytes) const {
-    Layout l;
-    KILN_TRY(layout(l, zstd_level));
     AtomicFile f;
     KILN_TRY(f.open(path, Durability::RenameOnly)); // rebuildable: no fsync (output_file.h)
+    // A regular file gets each section's checksum while the section is written, one chunk at a
+    // time (the hash reads the chunk from memory, write(2) then copies it from the cache: one pass
+    // over the bytes instead of two), and its header and table last. A stream needs them first.
+    const bool hash_while_writing = f.can_write_at();
+    Layout l;
+    KILN_TRY(layout(l, zstd_level, !hash_while_writing));
     f.reserve(l.header.file_size);
-    KILN_TRY(f.write({reinterpret_cast<const uint8_t*>(&l.header), sizeof(l.header)}));
-    uint64_t cursor = sizeof(l.header);
-    KILN_TRY(f.write_zeros(l.header.section_table_offset - cursor));
-    KILN_TRY(f.write({reinterpret_cast<const uint8_t*>(l.table.data()), l.table.size() * sizeof(SectionEntry)}));
-    cursor = l.header.section_table_offset + l.table.size() * sizeof(SectionEntry);
+    const std::span<const uint8_t> header(reinterpret_cast<const uint8_t*>(&l.header), sizeof(l.header));
+    const std::span<const uint8_t> table(reinterpret_cast<const uint8_t*>(l.table.data()),
+                                         l.table.size() * sizeof(SectionEntry));
+    uint64_t cursor = l.header.section_table_offset + table.size();
+    std::vector<uint8_t> buffer; // for pieces read from their files
+    if (hash_while_writing) {
+        KILN_TRY(f.write_zeros(cursor)); // header and table, written once the checksums are known
+    } else {
+        KILN_TRY(f.write(header));
+        KILN_TRY(f.write_zeros(l.header.section_table_offset - header.size()));
+        KILN_TRY(f.write(table));
+    }
     for (size_t i = 0; i < l.table.size(); ++i) {
         KILN_TRY(f.write_zeros(l.table[i].offset - cursor));
-        for (const std::span<const uint8_t> p : l.stored[i]) KILN_TRY(f.write(p));
+        if (hash_while_writing) {
+            XXH64_state_t state;
+            XXH64_reset(&state, 0);
+            for (const SectionPiece& p : l.stored[i]) KILN_TRY(hash_and_write(p, state, buffer, f));
+            l.table[i].checksum = XXH64_digest(&state);
+        } else {
+            for (const SectionPiece& p : l.stored[i]) KILN_TRY(f.write(p.bytes));
+        }
         cursor = l.table[i].offset + l.table[i].stored_size;
     }
     KILN_TRY(f.write_zeros(l.header.file_size - cursor));
+    if (hash_while_writing) {
+        seal(l);
+        KILN_TRY(f.write_at(0, header));
+        KILN_TRY(f.write_at(l.header.section_table_offset, table));
+    }
     KILN_TRY(f.commit());
     if (file_bytes != nullptr) *file_bytes = l.header.file_size;
     return Status::success();

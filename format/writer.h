@@ -6,6 +6,7 @@
 
 #include "format/kiln_format.h"
 #include "format/output_file.h"
+#include "format/section_piece.h"
 #include "format/status.h"
 
 #include <cstdint>
@@ -67,13 +68,14 @@ class KilnWriter {
     /// Adds a section made of `pieces`, in order, WITHOUT copying them together (a blob of many
     /// arrays, e.g. every texture's mip chain): each must stay alive and unchanged until the last
     /// to_bytes / write. A compressed one is joined first (zstd takes one buffer).
-    void add_pieces(SectionKind kind, std::vector<std::span<const uint8_t>> pieces, uint64_t element_count,
+    void add_pieces(SectionKind kind, std::vector<SectionPiece> pieces, uint64_t element_count,
                     uint32_t element_stride, uint32_t flags = kSectionRequired,
                     Compression compression = Compression::None);
 
     /// Serialises the whole file image (zstd level `zstd_level` for compressed sections).
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
-    /// Writes the file atomically, streaming the sections (no whole-file image in memory).
+    /// Writes the file atomically, streaming the sections (no whole-file image in memory); a regular
+    /// file's checksums are computed as its sections are written, its header and table last.
     /// `file_bytes` receives the size written.
     Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr) const;
 
@@ -87,20 +89,23 @@ class KilnWriter {
         std::vector<uint8_t> owned;     ///< copied bytes, or
         std::span<const uint8_t> view;  ///< the caller's bytes (add_view), or
         std::shared_ptr<const void> keep_alive; ///< the moved-in array `view` points into (add_owned), or
-        std::vector<std::span<const uint8_t>> pieces; ///< the caller's bytes in order (add_pieces)
-        /// The section's bytes, one span per piece.
-        std::vector<std::span<const uint8_t>> parts() const;
+        std::vector<SectionPiece> pieces; ///< the caller's bytes in order (add_pieces)
+        /// The section's bytes, one per piece.
+        std::vector<SectionPiece> parts() const;
     };
     /// The file's layout: header, table, and the bytes each section stores.
     struct Layout {
         FileHeader header{};
         std::vector<SectionEntry> table;
         std::vector<std::vector<uint8_t>> compressed; ///< per section, empty when stored raw
-        std::vector<std::vector<std::span<const uint8_t>>> stored; ///< per section, its pieces
+        std::vector<std::vector<SectionPiece>> stored; ///< per section, its pieces
     };
     void add_view_bytes(uint32_t kind, std::span<const uint8_t> bytes, uint64_t element_count,
                         uint32_t element_stride, uint32_t flags, Compression compression);
-    Status layout(Layout& out, int zstd_level) const;
+    /// Lays the file out; `checksums` false leaves every checksum 0 (write fills them in).
+    Status layout(Layout& out, int zstd_level, bool checksums) const;
+    /// Sets the header's table and header checksums (the table's section checksums first).
+    static void seal(Layout& l);
 
     std::vector<Pending> sections_;
 };

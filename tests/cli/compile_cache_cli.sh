@@ -58,12 +58,12 @@ parallel) # 6 compiles on one empty folder, then 6 on the warm one: the same fil
     echo "6 parallel compiles cold and warm on one cache: identical outputs, no bad entries: OK" ;;
 eviction) # a limit of half the scene's entries: kept under it, also with 4 compiles evicting at once
     expect_exit 0 "$compile" tetra_room.json --env env_placeholder.hdr -v --cache big -o a.kiln
-    total=$(find big/v1 -name '*.entry' -exec cat {} + | wc -c)
+    total=$(find big -name '*.entry' -exec cat {} + | wc -c)
     limit=$((total / 2))
     parallel 4 small --cache small --cache-size "$limit"
     same_files a.kiln small.*.kiln
     no_warnings small.*.txt
-    entries=$(find small/v1 -name '*.entry' -exec cat {} + | wc -c)
+    entries=$(find small -name '*.entry' -exec cat {} + | wc -c)
     [ "$entries" -le "$limit" ] || fail "the entries hold $entries bytes, over the $limit limit"
     evicted=0
     for f in small.*.txt; do evicted=$((evicted + $(cache_count evicted "$f"))); done

@@ -3,6 +3,7 @@
 
 #include "compiler/compile.h"
 #include "compiler/compile_cache.h"
+#include "compiler/compile_cache_products.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_ir.h"
 
@@ -76,7 +77,7 @@ std::unique_ptr<CompileCache> open_cache(const fs::path& dir, uint64_t limit = k
 /// The only entry file of `kind` under `dir`.
 fs::path only_entry(const fs::path& dir, CacheKind kind) {
     std::vector<fs::path> found;
-    for (const auto& e : fs::directory_iterator(dir / "v1" / kiln::compiler::cache_kind_name(kind))) found.push_back(e.path());
+    for (const auto& e : fs::directory_iterator(dir / kiln::compiler::cache_version_folder() / kiln::compiler::cache_kind_name(kind))) found.push_back(e.path());
     EXPECT_EQ(found.size(), 1u);
     return found.empty() ? fs::path() : found[0];
 }
@@ -162,7 +163,7 @@ TEST(CompileCache, EvictionRemovesLeastRecentlyUsedFirst) {
     auto cache = open_cache(dir.path(), 3 * entry_bytes);
     for (int i = 0; i < 5; ++i) cache->store(CacheKind::WorldTree, key_of(i), bytes_of(1000, static_cast<uint8_t>(i)));
     // Distinct ages, entry 0 the oldest; then a hit on entry 1 makes it the most recent.
-    const fs::path folder = dir.path() / "v1" / "world-tree";
+    const fs::path folder = dir.path() / kiln::compiler::cache_version_folder() / "world-tree";
     for (int i = 0; i < 5; ++i) {
         const std::string p = (folder / (key_of(i).hex() + ".entry")).string();
         const timespec times[2] = {{1000000 + i * 10, 0}, {1000000 + i * 10, 0}};
@@ -350,7 +351,7 @@ TEST(CompileWithCache, CorruptedEntryWarnsRebuildsAndGivesTheSameFile) {
     compile(dir, scene, "a.kiln", cache.string());
     // Damage every Blas entry: one truncated, the other with a flipped byte.
     std::vector<fs::path> entries;
-    for (const auto& e : fs::directory_iterator(cache / "v1" / "blas-tree")) entries.push_back(e.path());
+    for (const auto& e : fs::directory_iterator(cache / kiln::compiler::cache_version_folder() / "blas-tree")) entries.push_back(e.path());
     ASSERT_EQ(entries.size(), 2u);
     fs::resize_file(entries[0], fs::file_size(entries[0]) / 2);
     {
@@ -403,7 +404,7 @@ TEST(CompileWithCache, CorruptedMeshTrianglesAreRebuiltToTheSameFile) {
     const std::string scene = scene_text({});
     compile(dir, scene, "a.kiln", cache.string());
     std::vector<fs::path> entries;
-    for (const auto& e : fs::directory_iterator(cache / "v1" / "mesh-triangles")) entries.push_back(e.path());
+    for (const auto& e : fs::directory_iterator(cache / kiln::compiler::cache_version_folder() / "mesh-triangles")) entries.push_back(e.path());
     ASSERT_EQ(entries.size(), 2u);
     fs::resize_file(entries[0], 20); // shorter than an entry header
     {
@@ -538,7 +539,43 @@ TEST(CompileWithCache, WarmTextureChainIsWrittenFromTheMappedEntries) {
         EXPECT_EQ(joined, c.pixels);
         EXPECT_EQ(w.chain_size(), c.chain_size());
         EXPECT_EQ(w.byte_at(c.chain_size() - 1), c.pixels.back());
+        // Level 0 and the levels below name their entry files, which the writer copies them from
+        // (the padding between is in memory only); the file holds the same bytes at that offset.
+        for (const size_t k : {size_t{0}, size_t{2}}) {
+            const kiln::format::SectionPiece& p = w.pieces[k];
+            ASSERT_GE(p.fd, 0) << "piece " << k;
+            std::vector<uint8_t> in_file(p.bytes.size());
+            ASSERT_EQ(::pread(p.fd, in_file.data(), in_file.size(), static_cast<off_t>(p.offset)),
+                      static_cast<ssize_t>(in_file.size()));
+            EXPECT_TRUE(std::equal(in_file.begin(), in_file.end(), p.bytes.begin())) << "piece " << k;
+        }
+        EXPECT_LT(w.pieces[1].fd, 0);
     }
+}
+
+TEST(CompileWithCache, DecodedImageBringsItsPixelsHash) {
+    // The texture-image entry stores the pixels' content_hash, so a warm compile does not hash
+    // level 0 again for the dedupe and the mip key: cold and warm give the hash of the pixels.
+    const fs::path png = fs::path(KILN_SHARED_ASSETS_DIR) / "gltf/BoxTextured/CesiumLogoFlat.png";
+    if (!fs::exists(png)) GTEST_SKIP() << "SKIP: " << png << " missing (shared assets)";
+    const std::string text = read_bytes(png);
+    const std::vector<uint8_t> encoded(text.begin(), text.end());
+    TempDir dir;
+    std::string why;
+    const std::unique_ptr<CompileCache> cache =
+        CompileCache::open((dir.path() / "cache").string(), kiln::compiler::kDefaultCacheSizeLimit, why);
+    ASSERT_NE(cache, nullptr) << why;
+    for (const char* run : {"cold", "warm"}) {
+        kiln::compiler::DecodedImage image;
+        const kiln::Status s = kiln::compiler::cached_decode_image(cache.get(), encoded, "logo.png", run, image);
+        ASSERT_TRUE(s.ok()) << s.message();
+        const std::span<const uint8_t> pixels = image.pixels();
+        ASSERT_EQ(pixels.size(), uint64_t{image.width} * image.height * 4u);
+        EXPECT_TRUE(image.has_pixels_hash) << run;
+        EXPECT_EQ(image.pixels_hash, kiln::compiler::content_hash(pixels.data(), pixels.size())) << run;
+        EXPECT_EQ(image.view.bytes.data() != nullptr, std::string(run) == "warm"); // a hit is a view
+    }
+    EXPECT_EQ(cache->stats().kinds[static_cast<size_t>(CacheKind::TextureImage)].hits, 1u);
 }
 
 } // namespace

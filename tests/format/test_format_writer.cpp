@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -98,6 +101,72 @@ TEST(FormatWriter, SectionInPiecesEqualsTheJoinedSection) {
         ASSERT_TRUE(pieced.write(path.string()).ok());
         EXPECT_EQ(read_all(path), a);
     }
+}
+
+TEST(FormatWriter, PiecesInFilesAreCopiedFromThemAndFallBackToMemory) {
+    // A piece that names a file (a compile cache entry) is written from the file; where the file
+    // cannot be read (a closed descriptor, a file shorter than the piece) its bytes in memory are.
+    // The two differ in one byte here, to see which was written.
+    std::vector<uint8_t> blob(700000); // several of the writer's 256 KiB chunks
+    for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<uint8_t>(i * 2654435761u >> 13);
+    const auto dir = temp_dir("writer-file-pieces");
+    const auto source = dir / "source.bin";
+    {
+        std::ofstream f(source, std::ios::binary);
+        f.write(std::string(5000, '\0').data(), 5000); // the piece starts at offset 5000
+        f.write(reinterpret_cast<const char*>(blob.data()), 600000);
+    }
+    const int file = ::open(source.c_str(), O_RDONLY | O_CLOEXEC);
+    ASSERT_GE(file, 0);
+    std::vector<uint8_t> memory = blob;
+    memory[10] ^= 0xff;
+    const auto image_of = [](const std::vector<uint8_t>& bytes) {
+        format::KilnWriter w;
+        w.add_section(SectionKind::TexturePixels, bytes.data(), bytes.size(), 1, 0);
+        std::vector<uint8_t> out;
+        EXPECT_TRUE(w.to_bytes(out).ok());
+        return out;
+    };
+    const std::span<const uint8_t> mem(memory);
+    struct Case {
+        const char* what;
+        int fd;
+        std::vector<uint8_t> expected;
+    };
+    for (const Case& c : {Case{"from the file", file, image_of(blob)}, Case{"closed descriptor", 1 << 20, image_of(memory)}}) {
+        format::KilnWriter pieced;
+        // 650000 bytes named in the file, whose last 50000 it does not hold (that chunk comes from
+        // memory), then the rest in memory only.
+        pieced.add_pieces(SectionKind::TexturePixels,
+                          {format::SectionPiece(mem.subspan(0, 650000), c.fd, 5000), mem.subspan(650000)},
+                          memory.size(), 1, 0);
+        const auto path = dir / "pieces.kiln";
+        ASSERT_TRUE(pieced.write(path.string()).ok()) << c.what;
+        EXPECT_EQ(read_all(path), c.expected) << c.what; // checksums included: of what was written
+    }
+    ::close(file);
+}
+
+TEST(FormatWriter, StreamGetsItsChecksumsFirstAndEqualsTheFile) {
+    // A pipe cannot be rewritten, so its header and table are written first with every checksum
+    // computed up front; a file gets them last. Both give the same bytes.
+    const TinyScene s = make_tiny_scene();
+    const format::KilnWriter w = make_writer(s);
+    std::vector<uint8_t> image;
+    ASSERT_TRUE(w.to_bytes(image).ok());
+    ASSERT_LT(image.size(), 60000u); // within a pipe's buffer: the reader can wait
+    int pipe_ends[2];
+    ASSERT_EQ(::pipe(pipe_ends), 0);
+    const Status st = w.write("/dev/fd/" + std::to_string(pipe_ends[1]));
+    ::close(pipe_ends[1]);
+    std::vector<uint8_t> streamed(image.size() + 1);
+    size_t got = 0;
+    for (ssize_t n; (n = ::read(pipe_ends[0], streamed.data() + got, streamed.size() - got)) > 0;)
+        got += static_cast<size_t>(n);
+    ::close(pipe_ends[0]);
+    ASSERT_TRUE(st.ok()) << st.message();
+    streamed.resize(got);
+    EXPECT_EQ(streamed, image);
 }
 
 TEST(FormatWriter, FailedStreamedWriteLeavesNoFile) {

@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -95,6 +96,43 @@ TEST(OutputFile, RenameOnlyStillReplacesAtomicallyAndKeepsPermissions) {
     EXPECT_EQ(fs::status(dir / "scene.kiln").permissions() & fs::perms::all,
               fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
     EXPECT_EQ(entry_count(dir), 1u);
+}
+
+TEST(OutputFile, RenameOnlyReplacesOnlyTheNameAsRenameDoes) {
+    // RenameOnly puts the new file in place by exchanging names and removing the old file under
+    // the temporary name: another hard link to the old file keeps the old bytes, as with rename.
+    const fs::path dir = temp_dir("output-exchange");
+    write_text(dir / "scene.kiln", "old bytes");
+    fs::create_hard_link(dir / "scene.kiln", dir / "kept.kiln");
+    for (const char* text : {"new", "newer"}) {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "scene.kiln").string(), format::Durability::RenameOnly).ok());
+        ASSERT_TRUE(f.write({reinterpret_cast<const uint8_t*>(text), std::strlen(text)}).ok());
+        ASSERT_TRUE(f.commit().ok());
+        EXPECT_EQ(read_text(dir / "scene.kiln"), text);
+        EXPECT_EQ(read_text(dir / "kept.kiln"), "old bytes");
+        EXPECT_EQ(fs::hard_link_count(dir / "kept.kiln"), 1u);
+        EXPECT_EQ(entry_count(dir), 2u); // no temporary left, under either name
+    }
+}
+
+TEST(OutputFile, WriteAtRewritesBytesOfAFileButNotOfAStream) {
+    const fs::path dir = temp_dir("output-write-at");
+    {
+        format::AtomicFile f;
+        ASSERT_TRUE(f.open((dir / "out.bin").string(), format::Durability::RenameOnly).ok());
+        ASSERT_TRUE(f.can_write_at());
+        ASSERT_TRUE(f.write({reinterpret_cast<const uint8_t*>("....body"), 8}).ok());
+        ASSERT_TRUE(f.write_at(0, {reinterpret_cast<const uint8_t*>("head"), 4}).ok());
+        ASSERT_TRUE(f.write({reinterpret_cast<const uint8_t*>("!"), 1}).ok()); // still appends
+        ASSERT_TRUE(f.commit().ok());
+    }
+    EXPECT_EQ(read_text(dir / "out.bin"), "headbody!");
+    format::AtomicFile stream;
+    ASSERT_TRUE(stream.open("/dev/null").ok());
+    EXPECT_FALSE(stream.can_write_at());
+    EXPECT_FALSE(stream.write_at(0, {reinterpret_cast<const uint8_t*>("x"), 1}).ok());
+    EXPECT_TRUE(stream.commit().ok());
 }
 
 TEST(OutputFile, ReserveChangesNoByteOfTheFile) {
