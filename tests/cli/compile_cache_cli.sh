@@ -73,7 +73,7 @@ info_and_options) # --cache-info summary, --no-cache, and usage errors exit 2
     expect_exit 0 "$compile" tetra_room.json --cache c -o a.kiln -v
     expect_text "cache: 0 hits, 5 misses (0 rebuilt), 5 stored"
     expect_exit 0 "$compile" --cache-info --cache c
-    expect_text "compile cache c (format v1)"
+    expect_text "compile cache c (format v2)"
     expect_text "5 entries"
     expect_text "world-tree *1 entries"
     expect_text "blas-tree *2 entries"
