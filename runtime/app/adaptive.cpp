@@ -149,13 +149,13 @@ uint64_t stop_converged_pixels(const std::vector<float>& error, float target, ui
     return stopped;
 }
 
-void cost_map(const std::vector<uint32_t>& ray_sum, const std::vector<uint32_t>& stopped_at,
+void cost_map(const std::vector<uint32_t>& cost_sum, const std::vector<uint32_t>& stopped_at,
               uint32_t samples_done, std::vector<float>& cost) {
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
-    cost.resize(ray_sum.size());
-    for (size_t p = 0; p < ray_sum.size(); ++p) {
+    cost.resize(cost_sum.size());
+    for (size_t p = 0; p < cost_sum.size(); ++p) {
         const uint32_t count = pixel_sample_count(stop, p, samples_done);
-        const double per_sample = count != 0 ? static_cast<double>(ray_sum[p]) / count : 0.0;
+        const double per_sample = count != 0 ? static_cast<double>(cost_sum[p]) / count : 0.0;
         cost[p] = static_cast<float>(std::max(1.0, per_sample));
     }
 }
@@ -212,11 +212,11 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
     if (goal_ != AdaptiveGoal::Pixel) {
         cost_.clear();
         if (goal_ == AdaptiveGoal::Mean) {
-            KILN_TRY(backend.ray_sums(rays_));
-            if (rays_.size() != pixels) {
-                return Status::error("adaptive sampling: the backend's ray sums do not match the image");
+            KILN_TRY(backend.cost_sums(cost_sums_));
+            if (cost_sums_.size() != pixels) {
+                return Status::error("adaptive sampling: the backend's cost sums do not match the image");
             }
-            cost_map(rays_, stopped_at_, samples_done, cost_);
+            cost_map(cost_sums_, stopped_at_, samples_done, cost_);
         }
         relative_spread_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
         stopped = stop_for_mean_error(error_, target_, samples_done, stopped_at_, cost_);

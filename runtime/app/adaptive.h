@@ -33,10 +33,13 @@
 /// r_i / sqrt(n_i) = E r_i^(2/3) c_i^(1/3) / M', and it stops once err_i <= E r_i^(2/3) c_i^(1/3) / M'
 /// (c = 1 everywhere is the rule above; a common factor of c cancels, only relative cost counts).
 /// Time spent: sum c_i n_i = N M'^3 / E^2, never more than the equal-cost rule's
-/// N mean(c r^(2/3)) M^2 / E^2 for the same mean error E. c_i is the pixel's mean number of
-/// closest-hit rays per sample (the film's exact integer ray sum over its count, at least 1): it
-/// is the same on every backend and every run, so decisions stay deterministic, and a ray with its
-/// shading and light sample is most of a sample's time (a path tracer's work is per bounce).
+/// N mean(c r^(2/3)) M^2 / E^2 for the same mean error E. c_i is the pixel's mean cost per sample
+/// in cost units (the film's exact integer cost sum over its count, at least 1): each closest-hit
+/// ray that finds a surface counts kHitCostUnits (runtime/core/path.h) and the one that escapes 1,
+/// as a hit with its shading, light sample and shadow ray costs several escapes (5-6 on the CPU in
+/// sky_object). It is the same on every backend and every run, so decisions stay deterministic.
+/// (Version 4 checkpoints and before counted every ray as 1: sky_object's mean-goal renders cost
+/// 1.4-1.9x fewer rays than uniform ones of equal error but only 0.89-1.19x less CPU time.)
 ///
 /// Determinism: the rule runs only at fixed sample counts (decision points: --min-spp, then each
 /// point plus max(8, point / 8)), from the accumulated sums alone, never from timing; a pixel keeps
@@ -81,8 +84,8 @@ inline constexpr float kDarkFloor = 1e-3f;
 inline constexpr float kMeanGoalFloor = 1e-2f;
 
 /// Host words per pixel adaptive sampling adds (counted by kiln-render's memory check): the CPU
-/// film's odd sums (3), stop word (1) and ray sum (1), and the rule's copies of the sums (3), odd
-/// sums (3), error (1), stop words (1), ray sums (1) and cost (1).
+/// film's odd sums (3), stop word (1) and cost sum (1), and the rule's copies of the sums (3), odd
+/// sums (3), error (1), stop words (1), cost sums (1) and cost (1).
 inline constexpr uint32_t kAdaptiveHostFloats = 15;
 
 /// The default --min-spp: max(16, spp / 16), at most spp. Sixteen samples give each half eight,
@@ -118,9 +121,9 @@ void relative_spread_map(uint32_t width, uint32_t height, const std::vector<floa
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
                                std::vector<uint32_t>& stopped_at);
 
-/// Each pixel's cost per sample: its ray sum over its own sample count, at least 1 (a pixel
+/// Each pixel's cost per sample: its cost sum over its own sample count, at least 1 (a pixel
 /// without samples, or a path without rays, still costs its camera sample).
-void cost_map(const std::vector<uint32_t>& ray_sum, const std::vector<uint32_t>& stopped_at,
+void cost_map(const std::vector<uint32_t>& cost_sum, const std::vector<uint32_t>& stopped_at,
               uint32_t samples_done, std::vector<float>& cost);
 
 /// M' = mean over the pixels with a finite spread of spread^(2/3) cost^(1/3) (`cost` empty: 1
@@ -171,8 +174,8 @@ class AdaptiveSampler {
     std::vector<uint32_t> stopped_at_;
     std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions (error_: the
                                            ///< spread map under the mean goals)
-    std::vector<uint32_t> rays_;           ///< scratch: the backend's ray sums (mean goal)
-    std::vector<float> cost_;              ///< scratch: cost_map of rays_
+    std::vector<uint32_t> cost_sums_;      ///< scratch: the backend's cost sums (mean goal)
+    std::vector<float> cost_;              ///< scratch: cost_map of cost_sums_
 };
 
 /// The distribution over `pixels` pixels of stop words `stopped_at` (empty: none stopped).

@@ -46,7 +46,7 @@ class CpuBackend final : public RenderBackend {
         for (uint32_t i = 0; i < host::kAovCount; ++i) out.aovs[i] = renderer_.aov_sum(static_cast<host::Aov>(i));
         out.radiance_odd = renderer_.radiance_odd_sum();
         out.stopped_at = renderer_.stopped_at();
-        out.ray_sum = renderer_.ray_sum();
+        out.cost_sum = renderer_.cost_sum();
         return Status::success();
     }
     Status load_state(const AccumulationState& in) override {
@@ -55,15 +55,15 @@ class CpuBackend final : public RenderBackend {
         totals.rays = in.rays;
         totals.nonfinite_samples = in.nonfinite;
         KILN_TRY(renderer_.restore(in.samples_done, totals, in.radiance, in.aovs));
-        return renderer_.restore_adaptive(in.radiance_odd, in.stopped_at, in.ray_sum);
+        return renderer_.restore_adaptive(in.radiance_odd, in.stopped_at, in.cost_sum);
     }
     Status radiance_halves(std::vector<float>& sum, std::vector<float>& odd_sum) const override {
         sum = renderer_.radiance_sum();
         odd_sum = renderer_.radiance_odd_sum();
         return Status::success();
     }
-    Status ray_sums(std::vector<uint32_t>& out) const override {
-        out = renderer_.ray_sum();
+    Status cost_sums(std::vector<uint32_t>& out) const override {
+        out = renderer_.cost_sum();
         return Status::success();
     }
     Status set_stopped(const std::vector<uint32_t>& stopped_at) override {
@@ -131,11 +131,11 @@ class CudaBackend final : public RenderBackend {
             }
         }
         out.radiance_odd.clear();
-        out.ray_sum.clear();
+        out.cost_sum.clear();
         out.stopped_at = renderer_.stopped_at();
         if (options_.adaptive) {
             KILN_TRY(renderer_.channel_sums("radiance_odd", out.radiance_odd));
-            KILN_TRY(renderer_.ray_sums(out.ray_sum));
+            KILN_TRY(renderer_.cost_sums(out.cost_sum));
         }
         return Status::success();
     }
@@ -155,7 +155,7 @@ class CudaBackend final : public RenderBackend {
         }
         if (options_.adaptive) {
             KILN_TRY(renderer_.set_channel_sums("radiance_odd", in.radiance_odd));
-            KILN_TRY(renderer_.set_ray_sums(in.ray_sum));
+            KILN_TRY(renderer_.set_cost_sums(in.cost_sum));
             KILN_TRY(renderer_.set_stopped(in.stopped_at));
         }
         return renderer_.set_progress(in.samples_done, in.rays);
@@ -164,7 +164,7 @@ class CudaBackend final : public RenderBackend {
         KILN_TRY(renderer_.channel_sums("radiance", sum));
         return renderer_.channel_sums("radiance_odd", odd_sum);
     }
-    Status ray_sums(std::vector<uint32_t>& out) const override { return renderer_.ray_sums(out); }
+    Status cost_sums(std::vector<uint32_t>& out) const override { return renderer_.cost_sums(out); }
     Status set_stopped(const std::vector<uint32_t>& stopped_at) override { return renderer_.set_stopped(stopped_at); }
     void fill_stats(RenderStats& s) const override {
         s.cuda = renderer_.start_stats();

@@ -29,10 +29,10 @@ struct AccumulationState {
     std::vector<float> aovs[host::kAovCount];    ///< per enabled AOV (MaterialId: sample 0's value)
     /// Adaptive renders only (empty otherwise, runtime/core/adaptive.h): the odd-index samples'
     /// radiance sums (3 floats per pixel), each pixel's stop word (0 = still sampling) and its
-    /// closest-hit rays over its samples.
+    /// cost units over its samples (runtime/core/path.h path_cost_units).
     std::vector<float> radiance_odd;
     std::vector<uint32_t> stopped_at;
-    std::vector<uint32_t> ray_sum;
+    std::vector<uint32_t> cost_sum;
 };
 
 class RenderBackend {
@@ -63,8 +63,9 @@ class RenderBackend {
         (void)odd_sum;
         return Status::error(std::string(name()) + " backend: no adaptive sampling");
     }
-    /// Adaptive renders: each pixel's closest-hit rays over its samples (its cost per sample).
-    virtual Status ray_sums(std::vector<uint32_t>& out) const {
+    /// Adaptive renders: each pixel's cost units over its samples (path_cost_units; its cost per
+    /// sample once divided by its count).
+    virtual Status cost_sums(std::vector<uint32_t>& out) const {
         (void)out;
         return Status::error(std::string(name()) + " backend: no adaptive sampling");
     }

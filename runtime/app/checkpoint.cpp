@@ -26,7 +26,7 @@ namespace {
 //   u32 n + tool_version bytes | u32 n + settings bytes
 //   u32 aov_mask | u64 n + radiance floats | per AOV bit set: u64 n + floats
 //   u32 adaptive (0 or 1) | if 1: u64 n + odd-sample radiance floats | u64 n + u32 stop words
-//                                 | u64 n + u32 ray sums
+//                                 | u64 n + u32 cost sums
 //   u64 xxHash64 (seed 0) of every byte before it
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'K', 'P', 'T'};
 constexpr uint32_t kMaxString = 1u << 16;
@@ -196,7 +196,7 @@ Status write_checkpoint(const std::string& path, const Checkpoint& c) {
     if (adaptive) {
         KILN_TRY(w.floats(s.radiance_odd));
         KILN_TRY(w.array(s.stopped_at));
-        KILN_TRY(w.array(s.ray_sum));
+        KILN_TRY(w.array(s.cost_sum));
     }
     KILN_TRY(w.finish());
     return file.commit();
@@ -243,7 +243,7 @@ Status read_checkpoint(const std::string& path, Checkpoint& out) {
     uint32_t adaptive = 0;
     if (!r.value(adaptive) || adaptive > 1) return bad("truncated or invalid adaptive-sampling flag");
     if (adaptive == 1 && (!r.floats(s.radiance_odd, pixels * 3) || !r.array(s.stopped_at, pixels) ||
-                          !r.array(s.ray_sum, pixels))) {
+                          !r.array(s.cost_sum, pixels))) {
         return bad("adaptive-sampling buffers do not match the image size");
     }
     for (const uint32_t stop : s.stopped_at) { // a stopped pixel holds at most every sample done

@@ -23,7 +23,8 @@ namespace kiln::app {
 /// means. 2: the albedo sums hold the denoiser albedo (base colour in [0, 1], not emission).
 /// 3: the adaptive-sampling state (odd-sample radiance sums, stop words) after the AOVs.
 /// 4: the adaptive state also holds each pixel's ray sum (the mean goal's cost per sample).
-inline constexpr uint32_t kCheckpointVersion = 4;
+/// 5: that sum is in cost units (runtime/core/path.h path_cost_units), no longer rays.
+inline constexpr uint32_t kCheckpointVersion = 5;
 
 /// Everything a checkpoint file holds.
 struct Checkpoint {

@@ -92,7 +92,7 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
         ->check(integer(2, kInt, "samples before a pixel may stop"));
     cli.add_option("--adaptive-goal", opt.adaptive_goal,
                    "With --target-noise: mean (default: the image's mean relative error reaches "
-                   "the target for the least cost, each pixel's rays per sample counted), "
+                   "the target for the least cost, each pixel's cost per sample counted), "
                    "mean-samples (the same for the fewest samples) or pixel (every pixel's own "
                    "error does)")
         ->check(CLI::IsMember({"mean", "mean-samples", "pixel"}));

@@ -3,7 +3,7 @@
 /// The per-pixel pieces of adaptive sampling (kiln-render --target-noise, docs/kiln-render.md) that
 /// the CPU tile loop, the CUDA kernels and the host-side stopping rule share: which pixels still
 /// take samples, how many a pixel holds, the two half-buffer means its error comes from, and the
-/// exact sum of its rays (film.h: its cost per sample).
+/// exact sum of its cost units (film.h: its cost per sample).
 ///
 /// A pixel's state is one 32-bit word, `stopped_at`: 0 while it still takes samples, else the
 /// number of samples [0, stopped_at) its sums hold. Samples keep their global index, so a pixel
@@ -27,7 +27,7 @@ KILN_HD KILN_INLINE uint32_t pixel_sample_count(const uint32_t* stopped_at, size
     return pixel_sampling(stopped_at, p) ? samples_done : stopped_at[p];
 }
 
-/// a + b, held at UINT32_MAX instead of wrapping (a pixel's ray sum past 2^32 rays: its cost
+/// a + b, held at UINT32_MAX instead of wrapping (a pixel's cost sum past 2^32 units: its cost
 /// then reads too low, never as a tiny number).
 KILN_HD KILN_INLINE uint32_t saturating_add(uint32_t a, uint32_t b) {
     const uint32_t s = a + b;

@@ -26,10 +26,10 @@ struct FilmView {
     /// odd index (the second half-buffer), and each pixel's stop word; a stopped pixel takes none.
     float* radiance_odd = nullptr;
     const uint32_t* stopped_at = nullptr;
-    /// Adaptive sampling, null otherwise: the closest-hit rays of every sample added (a pixel's
-    /// cost per sample for the mean goal's allocation, runtime/app/adaptive.h); integers, so the
-    /// sum is exact and the same in any order.
-    uint32_t* ray_sum = nullptr;
+    /// Adaptive sampling, null otherwise: the cost units (path.h path_cost_units) of every sample
+    /// added, a pixel's cost per sample for the mean goal's allocation (runtime/app/adaptive.h);
+    /// integers, so the sum is exact and the same in any order.
+    uint32_t* cost_sum = nullptr;
 };
 
 /// Adds sample `sample_index` of pixel `p`. Callers add a pixel's samples in index order.
@@ -45,7 +45,8 @@ KILN_HD KILN_INLINE void film_add(const FilmView& film, size_t p, const PixelSam
         film.radiance_odd[3 * p + 1] += r.radiance.y;
         film.radiance_odd[3 * p + 2] += r.radiance.z;
     }
-    if (film.ray_sum != nullptr) film.ray_sum[p] = saturating_add(film.ray_sum[p], r.ray_count);
+    if (film.cost_sum != nullptr)
+        film.cost_sum[p] = saturating_add(film.cost_sum[p], path_cost_units(r.path_depth, r.path_flags));
     if (film.albedo != nullptr) {
         film.albedo[3 * p] += r.albedo.x;
         film.albedo[3 * p + 1] += r.albedo.y;

@@ -94,6 +94,21 @@ KILN_HD KILN_INLINE uint32_t path_ray_count(uint32_t depth, uint32_t flags) {
     return depth + ((flags & kPathEscaped) != 0u ? 1u : 0u);
 }
 
+/// What one closest-hit ray that finds a surface weighs in a path's cost, against 1 for the ray
+/// that escapes: a hit is shaded, samples a light and traces its shadow ray. Measured on the CPU
+/// (1 thread, bench/adaptive_scenes/sky_object.json at 128x128, 256 spp, 2026-12-21): an escape
+/// and its environment lookup take 0.19 us; a sample of one hit and one escape takes 1.27-1.29 us
+/// on the diffuse and plastic objects, so a hit costs 5-6 escapes where traversal is nearly free.
+/// 4 leaves room for scenes whose traversal makes every ray dearer.
+inline constexpr uint32_t kHitCostUnits = 4;
+
+/// A path's cost in the units above, from its depth and flags at its end (path_ray_count's rays,
+/// each surface found counted kHitCostUnits): what adaptive sampling's mean goal weighs a pixel's
+/// samples by (film.h cost_sum, runtime/app/adaptive.h).
+KILN_HD KILN_INLINE uint32_t path_cost_units(uint32_t depth, uint32_t flags) {
+    return depth * kHitCostUnits + ((flags & kPathEscaped) != 0u ? 1u : 0u);
+}
+
 /// The random-number key of a path.
 KILN_HD KILN_INLINE RngKey path_rng_key(const RenderSettings& settings, const PathState& state) {
     return {settings.seed, state.pixel_y * settings.width + state.pixel_x, state.sample_index};

@@ -49,7 +49,7 @@ Status CpuRenderer::init(const SceneView& scene, const RenderSettings& settings,
     radiance_.assign(pixels * 3, 0.0f);
     radiance_odd_.assign(options.adaptive ? pixels * 3 : 0, 0.0f);
     stopped_at_.assign(options.adaptive ? pixels : 0, 0u);
-    ray_sum_.assign(options.adaptive ? pixels : 0, 0u);
+    cost_sum_.assign(options.adaptive ? pixels : 0, 0u);
     for (uint32_t i = 0; i < host::kAovCount; ++i) {
         if (aov_mask_ & (1u << i)) {
             // Material ids start at "miss" so a pixel never rendered reads as background.
@@ -82,7 +82,7 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
     film.bvh_heat = aov(host::Aov::BvhHeat);
     film.radiance_odd = radiance_odd_.empty() ? nullptr : radiance_odd_.data();
     film.stopped_at = stopped_at_.empty() ? nullptr : stopped_at_.data();
-    film.ray_sum = ray_sum_.empty() ? nullptr : ray_sum_.data();
+    film.cost_sum = cost_sum_.empty() ? nullptr : cost_sum_.data();
     uint64_t rays = 0;
     uint64_t samples = 0;
     uint64_t nonfinite = 0;
@@ -191,18 +191,18 @@ Status CpuRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
 }
 
 Status CpuRenderer::restore_adaptive(const std::vector<float>& radiance_odd,
-                                     const std::vector<uint32_t>& stopped_at, const std::vector<uint32_t>& ray_sum) {
+                                     const std::vector<uint32_t>& stopped_at, const std::vector<uint32_t>& cost_sum) {
     if (radiance_odd.size() != radiance_odd_.size()) {
         return Status::error("CPU renderer: saved odd-sample radiance has " + std::to_string(radiance_odd.size()) +
                              " floats, this render needs " + std::to_string(radiance_odd_.size()));
     }
-    if (ray_sum.size() != ray_sum_.size()) {
-        return Status::error("CPU renderer: saved ray sums cover " + std::to_string(ray_sum.size()) +
-                             " pixels, this render needs " + std::to_string(ray_sum_.size()));
+    if (cost_sum.size() != cost_sum_.size()) {
+        return Status::error("CPU renderer: saved cost sums cover " + std::to_string(cost_sum.size()) +
+                             " pixels, this render needs " + std::to_string(cost_sum_.size()));
     }
     KILN_TRY(set_stopped(stopped_at));
     radiance_odd_ = radiance_odd;
-    ray_sum_ = ray_sum;
+    cost_sum_ = cost_sum;
     return Status::success();
 }
 

@@ -33,7 +33,7 @@ struct CpuRenderOptions {
     uint32_t tile_size = 16; ///< tile edge in pixels (> 0)
     uint32_t aov_mask = 0;  ///< host::aov_bit() of every AOV to accumulate
     /// Keep the adaptive-sampling state (runtime/core/adaptive.h): the odd samples' radiance sum,
-    /// the ray sum and a stop word per pixel; stopped pixels (set_stopped) take no more samples.
+    /// the cost sum and a stop word per pixel; stopped pixels (set_stopped) take no more samples.
     bool adaptive = false;
     CpuBvh bvh = CpuBvh::Wide;
     CpuIsa isa = CpuIsa::Auto; ///< the wide tree's child-box test (Scalar: tests force it)
@@ -91,14 +91,14 @@ class CpuRenderer {
     /// still sampling, else the samples it holds); both empty otherwise.
     const std::vector<float>& radiance_odd_sum() const { return radiance_odd_; }
     const std::vector<uint32_t>& stopped_at() const { return stopped_at_; }
-    /// Adaptive renders: each pixel's closest-hit rays over its samples (empty otherwise).
-    const std::vector<uint32_t>& ray_sum() const { return ray_sum_; }
+    /// Adaptive renders: each pixel's cost units over its samples (empty otherwise).
+    const std::vector<uint32_t>& cost_sum() const { return cost_sum_; }
     /// Replaces the stop words (the stopping rule's decision, runtime/app/adaptive.h).
     Status set_stopped(const std::vector<uint32_t>& stopped_at);
-    /// Continues an adaptive render from a checkpoint's odd sums, stop words and ray sums (with
+    /// Continues an adaptive render from a checkpoint's odd sums, stop words and cost sums (with
     /// restore()).
     Status restore_adaptive(const std::vector<float>& radiance_odd, const std::vector<uint32_t>& stopped_at,
-                            const std::vector<uint32_t>& ray_sum);
+                            const std::vector<uint32_t>& cost_sum);
     /// Mean radiance (each pixel's sum / its own sample count), 3 floats per pixel; zeros before
     /// the first pass.
     std::vector<float> mean_radiance() const;
@@ -127,7 +127,7 @@ class CpuRenderer {
     std::vector<float> aovs_[host::kAovCount];
     std::vector<float> radiance_odd_;
     std::vector<uint32_t> stopped_at_;
-    std::vector<uint32_t> ray_sum_;
+    std::vector<uint32_t> cost_sum_;
     alignas(64) std::atomic_uint32_t next_tile_{0};
 };
 

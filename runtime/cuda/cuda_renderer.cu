@@ -193,7 +193,7 @@ uint64_t device_scene_bytes(const SceneView& s) {
 
 /// Device bytes of the accumulation buffers init allocates.
 uint64_t film_bytes(const RenderSettings& settings, const CudaRenderOptions& o) {
-    // Adaptive: odd sums (3), stop word and ray sum (1 + 1, 4-byte words like the floats).
+    // Adaptive: odd sums (3), stop word and cost sum (1 + 1, 4-byte words like the floats).
     const uint64_t floats = 3 + (o.adaptive ? 5 : 0) + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
                             (o.material_id ? 1 : 0) + (o.metal_rough ? 2 : 0) + (o.bvh_heat ? 1 : 0);
     return uint64_t{settings.width} * settings.height * floats * sizeof(float);
@@ -356,11 +356,11 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
         m.stopped_device = static_cast<uint32_t*>(stops);
         m.stopped_host.assign(m.pixels, 0u);
         m.film.stopped_at = m.stopped_device;
-        void* ray_sums = nullptr;
-        KILN_TRY(m.allocate(&ray_sums, m.pixels * sizeof(uint32_t)));
-        KILN_CUDA_TRY(cudaMemset(ray_sums, 0, m.pixels * sizeof(uint32_t)));
+        void* cost_sums = nullptr;
+        KILN_TRY(m.allocate(&cost_sums, m.pixels * sizeof(uint32_t)));
+        KILN_CUDA_TRY(cudaMemset(cost_sums, 0, m.pixels * sizeof(uint32_t)));
         m.start.film_bytes += m.pixels * sizeof(uint32_t);
-        m.film.ray_sum = static_cast<uint32_t*>(ray_sums);
+        m.film.cost_sum = static_cast<uint32_t*>(cost_sums);
     }
     m.rays = static_cast<unsigned long long*>(rays);
     m.options = options;
@@ -521,24 +521,24 @@ Status CudaRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
 
 const std::vector<uint32_t>& CudaRenderer::stopped_at() const { return impl_->stopped_host; }
 
-Status CudaRenderer::ray_sums(std::vector<uint32_t>& out) const {
+Status CudaRenderer::cost_sums(std::vector<uint32_t>& out) const {
     const Impl& m = *impl_;
-    if (m.film.ray_sum == nullptr) return Status::error("CUDA renderer: no ray sums without adaptive sampling");
+    if (m.film.cost_sum == nullptr) return Status::error("CUDA renderer: no cost sums without adaptive sampling");
     KILN_CUDA_TRY(cudaSetDevice(m.options.device));
     out.resize(m.pixels);
-    KILN_CUDA_TRY(cudaMemcpy(out.data(), m.film.ray_sum, m.pixels * sizeof(uint32_t), cudaMemcpyDeviceToHost));
+    KILN_CUDA_TRY(cudaMemcpy(out.data(), m.film.cost_sum, m.pixels * sizeof(uint32_t), cudaMemcpyDeviceToHost));
     return Status::success();
 }
 
-Status CudaRenderer::set_ray_sums(const std::vector<uint32_t>& in) {
+Status CudaRenderer::set_cost_sums(const std::vector<uint32_t>& in) {
     Impl& m = *impl_;
-    if (m.film.ray_sum == nullptr || in.size() != m.pixels) {
-        return Status::error("CUDA renderer: saved ray sums cover " + std::to_string(in.size()) + " pixels, " +
-                             (m.film.ray_sum ? "this image has " + std::to_string(m.pixels)
+    if (m.film.cost_sum == nullptr || in.size() != m.pixels) {
+        return Status::error("CUDA renderer: saved cost sums cover " + std::to_string(in.size()) + " pixels, " +
+                             (m.film.cost_sum ? "this image has " + std::to_string(m.pixels)
                                              : std::string("this render has no adaptive sampling")));
     }
     KILN_CUDA_TRY(cudaSetDevice(m.options.device));
-    KILN_CUDA_TRY(cudaMemcpy(m.film.ray_sum, in.data(), m.pixels * sizeof(uint32_t), cudaMemcpyHostToDevice));
+    KILN_CUDA_TRY(cudaMemcpy(m.film.cost_sum, in.data(), m.pixels * sizeof(uint32_t), cudaMemcpyHostToDevice));
     return Status::success();
 }
 

@@ -139,10 +139,10 @@ class CudaRenderer {
     Status set_stopped(const std::vector<uint32_t>& stopped_at);
     /// The stop words (empty unless adaptive).
     const std::vector<uint32_t>& stopped_at() const;
-    /// Adaptive renders: each pixel's closest-hit rays over its samples (runtime/core/film.h), and
+    /// Adaptive renders: each pixel's cost units over its samples (runtime/core/film.h), and
     /// their replacement from a checkpoint (before rendering; the size must match).
-    Status ray_sums(std::vector<uint32_t>& out) const;
-    Status set_ray_sums(const std::vector<uint32_t>& in);
+    Status cost_sums(std::vector<uint32_t>& out) const;
+    Status set_cost_sums(const std::vector<uint32_t>& in);
     /// Pixel samples in the sums (every pixel's own count added up).
     uint64_t pixel_samples() const;
 

@@ -43,8 +43,8 @@ Status CudaRenderer::set_channel_sums(const std::string&, const std::vector<floa
 }
 Status CudaRenderer::set_progress(uint32_t, uint64_t) { return Status::error("CUDA backend not built"); }
 Status CudaRenderer::set_stopped(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
-Status CudaRenderer::ray_sums(std::vector<uint32_t>&) const { return Status::error("CUDA backend not built"); }
-Status CudaRenderer::set_ray_sums(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
+Status CudaRenderer::cost_sums(std::vector<uint32_t>&) const { return Status::error("CUDA backend not built"); }
+Status CudaRenderer::set_cost_sums(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
 const std::vector<uint32_t>& CudaRenderer::stopped_at() const {
     static const std::vector<uint32_t> none;
     return none;

@@ -470,8 +470,8 @@ TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     const Status rs = app::read_checkpoint(path, read);
     ASSERT_TRUE(rs.ok()) << rs.message();
     EXPECT_EQ(read.state.stopped_at, c.state.stopped_at);
-    ASSERT_EQ(read.state.ray_sum.size(), c.state.stopped_at.size());
-    EXPECT_EQ(read.state.ray_sum, c.state.ray_sum);
+    ASSERT_EQ(read.state.cost_sum.size(), c.state.stopped_at.size());
+    EXPECT_EQ(read.state.cost_sum, c.state.cost_sum);
 
     auto second = backend(2, 2);
     ASSERT_TRUE(second->load_state(read.state).ok());
@@ -481,20 +481,21 @@ TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     EXPECT_EQ(sw.stopped_at(), ss.stopped_at());
     test::expect_same_outputs(*whole, *second);
     std::vector<uint32_t> rays_whole, rays_second;
-    ASSERT_TRUE(whole->ray_sums(rays_whole).ok());
-    ASSERT_TRUE(second->ray_sums(rays_second).ok());
+    ASSERT_TRUE(whole->cost_sums(rays_whole).ok());
+    ASSERT_TRUE(second->cost_sums(rays_second).ok());
     EXPECT_EQ(rays_whole, rays_second);
 }
 
-TEST_F(AdaptiveGoalRender, RaySumsAreEachPixelsClosestHitRaysOnTheCpu) {
-    // The CPU film's ray sums against the integrator's own count, sample by sample, and the
-    // wavefront pipeline's path_ray_count against the megakernel's count on every sample.
+TEST_F(AdaptiveGoalRender, CostSumsAreEachPixelsCostUnitsOnTheCpu) {
+    // The CPU film's cost sums against the integrator's own paths, sample by sample (every hit
+    // kHitCostUnits, the escape 1), and the wavefront pipeline's path_ray_count against the
+    // megakernel's ray count on every sample.
     load("boxes");
     auto b = backend(2, 7);
     const uint32_t spp = 6;
     ASSERT_TRUE(b->render_samples(spp).ok());
     std::vector<uint32_t> sums;
-    ASSERT_TRUE(b->ray_sums(sums).ok());
+    ASSERT_TRUE(b->cost_sums(sums).ok());
     ASSERT_EQ(sums.size(), size_t{settings_.width} * settings_.height);
     RenderSettings rs = settings_;
     rs.seed = 7;
@@ -502,13 +503,16 @@ TEST_F(AdaptiveGoalRender, RaySumsAreEachPixelsClosestHitRaysOnTheCpu) {
     uint64_t total = 0, longest = 0;
     for (uint32_t y = 0; y < rs.height; ++y) {
         for (uint32_t x = 0; x < rs.width; ++x) {
-            uint32_t rays = 0;
+            uint32_t rays = 0, units = 0;
             for (uint32_t s = 0; s < spp; ++s) {
                 const PixelSample r = render_pixel_sample(view_, camera, rs, x, y, s);
                 ASSERT_EQ(path_ray_count(r.path_depth, r.path_flags), r.ray_count) << x << "," << y << " sample " << s;
+                const uint32_t escaped = (r.path_flags & kPathEscaped) != 0u ? 1u : 0u;
+                ASSERT_LE(escaped, r.ray_count);
                 rays += r.ray_count;
+                units += (r.ray_count - escaped) * kHitCostUnits + escaped;
             }
-            EXPECT_EQ(sums[size_t{y} * rs.width + x], rays) << x << "," << y;
+            EXPECT_EQ(sums[size_t{y} * rs.width + x], units) << x << "," << y;
             total += rays;
             longest = std::max<uint64_t>(longest, rays);
         }
@@ -535,7 +539,7 @@ TEST_F(AdaptiveGoalRender, CostWeightedMeanGoalGivesCostlyPixelsFewerSamplesThan
     const std::vector<float> weighted = render(app::AdaptiveGoal::Mean, weighted_b);
     const std::vector<float> equal = render(app::AdaptiveGoal::MeanSamples, equal_b);
     std::vector<uint32_t> rays;
-    ASSERT_TRUE(equal_b->ray_sums(rays).ok());
+    ASSERT_TRUE(equal_b->cost_sums(rays).ok());
     std::vector<float> cost;
     std::vector<uint32_t> stops(equal.size());
     for (size_t p = 0; p < equal.size(); ++p) stops[p] = static_cast<uint32_t>(equal[p]);

@@ -109,12 +109,17 @@ resume) # checkpoint at 64 spp, resume to 256: the uninterrupted 256-spp render,
     printf 'KILNCKPT\002\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > old.ckpt
     # shellcheck disable=SC2086
     expect_exit 1 "$render" $A $T --spp 256 --resume old.ckpt -o o.exr
-    expect_err "layout version 2, this kiln-render reads version 4"
+    expect_err "layout version 2, this kiln-render reads version 5"
     # ... and so is one of version 3 (adaptive state without the ray sums the mean goal weighs by).
     printf 'KILNCKPT\003\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > v3.ckpt
     # shellcheck disable=SC2086
     expect_exit 1 "$render" $A $T --spp 256 --resume v3.ckpt -o o.exr
-    expect_err "layout version 3, this kiln-render reads version 4"
+    expect_err "layout version 3, this kiln-render reads version 5"
+    # ... and one of version 4 (its sums count rays, not the cost units the mean goal now weighs).
+    printf 'KILNCKPT\004\000\000\000\000\000\000\000\000\000\000\000\000\000\000\000' > v4.ckpt
+    # shellcheck disable=SC2086
+    expect_exit 1 "$render" $A $T --spp 256 --resume v4.ckpt -o o.exr
+    expect_err "layout version 4, this kiln-render reads version 5"
     echo "resume: OK" ;;
 *)
     fail "unknown case $case_name" ;;
