@@ -236,28 +236,18 @@ void AtomicFile::reserve(uint64_t bytes) {
 #endif
 }
 
-Status AtomicFile::write(std::span<const uint8_t> bytes) {
-    const uint8_t* data = bytes.data();
-    size_t size = bytes.size();
-    while (size > 0) {
-        const ssize_t n = ::write(fd_, data, size);
-        if (n < 0) {
-            if (errno == EINTR)
-                continue;
-            return fail("write failed");
-        }
-        data += n;
-        size -= static_cast<size_t>(n);
-    }
-    return Status::success();
-}
+Status AtomicFile::write(std::span<const uint8_t> bytes) { return write_all(bytes, -1); }
 
 Status AtomicFile::write_at(uint64_t offset, std::span<const uint8_t> bytes) {
     if (!can_write_at()) return Status::error(path_ + ": cannot rewrite bytes of a stream");
+    return write_all(bytes, static_cast<int64_t>(offset));
+}
+
+Status AtomicFile::write_all(std::span<const uint8_t> bytes, int64_t offset) {
     const uint8_t* data = bytes.data();
     size_t size = bytes.size();
     while (size > 0) {
-        const ssize_t n = ::pwrite(fd_, data, size, static_cast<off_t>(offset));
+        const ssize_t n = offset < 0 ? ::write(fd_, data, size) : ::pwrite(fd_, data, size, static_cast<off_t>(offset));
         if (n < 0) {
             if (errno == EINTR)
                 continue;
@@ -265,7 +255,7 @@ Status AtomicFile::write_at(uint64_t offset, std::span<const uint8_t> bytes) {
         }
         data += n;
         size -= static_cast<size_t>(n);
-        offset += static_cast<uint64_t>(n);
+        if (offset >= 0) offset += n;
     }
     return Status::success();
 }

@@ -81,6 +81,9 @@ class AtomicFile {
     Status commit();
 
   private:
+    /// Writes all of `bytes`: at the file position when `offset` < 0 (write), else at `offset`
+    /// (pwrite).
+    Status write_all(std::span<const uint8_t> bytes, int64_t offset);
     Status open_temporary();
     Status fail(const char* what);
     void discard();
