@@ -371,36 +371,35 @@ Status cached_environment_image(CompileCache* cache, const std::string& path, En
     k.value(image_decoder_id());
     k.text(path);
     k.array(std::span<const uint8_t>(file));
-    const CacheKey key = k.key();
-    CachedPayload payload;
-    std::vector<std::string> own;
-    if (cache->load(CacheKind::EnvironmentImage, key, payload)) {
-        PayloadReader r(payload);
-        uint64_t warning_count = 0;
-        bool ok = r.value(out.width) && r.value(out.height) && r.array(out.texels) && r.value(warning_count) &&
-                  warning_count < 16;
-        for (uint64_t i = 0; ok && i < warning_count; ++i) {
-            std::vector<char> text;
-            ok = r.array(text);
-            own.emplace_back(text.begin(), text.end());
-        }
-        if (ok && r.done() && out.texels.size() == uint64_t{out.width} * out.height * 3u) {
+    std::vector<std::string> own; // this image's warnings: kept in the entry, given on every compile
+    KILN_TRY(load_or_build(
+        *cache, CacheKind::EnvironmentImage, k.key(), "an environment image",
+        [&](std::span<const uint8_t> payload) {
+            PayloadReader r(payload);
+            uint64_t warning_count = 0;
+            bool ok = r.value(out.width) && r.value(out.height) && r.array(out.texels) && r.value(warning_count) &&
+                      warning_count < 16;
+            for (uint64_t i = 0; ok && i < warning_count; ++i) {
+                std::vector<char> text;
+                ok = r.array(text);
+                own.emplace_back(text.begin(), text.end());
+            }
+            if (!(ok && r.done() && out.texels.size() == uint64_t{out.width} * out.height * 3u)) {
+                own.clear();
+                return false;
+            }
             out.name = std::filesystem::path(path).stem().string();
             out.source_file = path;
-            if (warnings != nullptr) warnings->insert(warnings->end(), own.begin(), own.end());
-            return Status::success();
-        }
-        own.clear();
-        cache->reject(CacheKind::EnvironmentImage, key, "not an environment image of the expected layout");
-    }
-    KILN_TRY(load_environment_image(path, out, &own));
-    PayloadWriter w;
-    w.value(out.width);
-    w.value(out.height);
-    w.array(out.texels);
-    w.value(uint64_t{own.size()});
-    for (const std::string& s : own) w.array(std::span<const char>(s.data(), s.size()));
-    cache->store(CacheKind::EnvironmentImage, key, w.bytes());
+            return true;
+        },
+        [&] { return load_environment_image(path, out, &own); },
+        [&](PayloadWriter& w) {
+            w.value(out.width);
+            w.value(out.height);
+            w.array(out.texels);
+            w.value(uint64_t{own.size()});
+            for (const std::string& s : own) w.array(std::span<const char>(s.data(), s.size()));
+        }));
     if (warnings != nullptr) warnings->insert(warnings->end(), own.begin(), own.end());
     return Status::success();
 }
