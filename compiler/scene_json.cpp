@@ -621,6 +621,8 @@ Status Loader::light(const Json& v, const std::string& ptr, const std::string& n
     ir.name = name;
     ir.material = make_material(format::MaterialType::Emitting, radiance ? glm::min(color, glm::vec3(1.0f)) : color);
     for (int i = 0; i < 3; ++i) ir.material.emission[i] = color[i] * strength;
+    if (!all_finite(ir.material.emission, 3))
+        return ctx.error(ptr, "the light's radiance (colour x strength) does not fit a 32-bit float");
     const uint32_t material = static_cast<uint32_t>(out.materials.size());
     out.materials.push_back(ir);
 

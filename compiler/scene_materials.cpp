@@ -451,6 +451,9 @@ Status read_course_material(const Context& ctx, const Json& v, const std::string
     if (type != MaterialType::Emitting && (rgb.x > 1.0f || rgb.y > 1.0f || rgb.z > 1.0f))
         ctx.warn(q.color ? q.color_p : ptr, "RGB above 1 on a non-emitting material reflects more light than it receives");
     out = build(type, name->family, q, rgb);
+    for (const float e : out.emission)
+        if (!std::isfinite(e))
+            return ctx.error(ptr, "the emitted radiance (colour x EMITTANCE) does not fit a 32-bit float");
     KILN_TRY(read_odds(m, out));
     if (!name->kiln || kiln_type(name->family) != type || !m.notes.empty()) {
         const std::string head = name->kiln && kiln_type(name->family) == type

@@ -314,6 +314,16 @@ INSTANTIATE_TEST_SUITE_P(
                 "/Materials/white/RGB", ">= 0"},
         BadCase{"EmittingWithoutEmittance", scene(R"("white": {"TYPE": "Emitting", "RGB": [1, 1, 1]})", kCamera, kCube),
                 "/Materials/white", "EMITTANCE"},
+        // Each factor is a finite float, their product is not (found by the scene_txt fuzz target:
+        // the compiler wrote a file the validator refused, "Materials[0]: non-finite colour").
+        BadCase{"EmissionOverflowsFloat",
+                scene(R"("white": {"TYPE": "Emitting", "RGB": [1e30, 1, 1], "EMITTANCE": 1e30})", kCamera, kCube),
+                "/Materials/white", "does not fit a 32-bit float"},
+        BadCase{"LightRadianceOverflowsFloat",
+                scene(kMaterials, kCamera, kCube,
+                      R"(, "Lights": [{"TYPE": "AREA", "GEOMTYPE": "SPHERE", "RGB": [1, 1e30, 1], "EMITTANCE": 1e30,
+                                       "TRANS": [0, 8, 0], "SCALE": [1, 1, 1]}])"),
+                "/Lights/0", "does not fit a 32-bit float"},
         BadCase{"EmptyScene", scene(kMaterials, kCamera, ""), "no primitives", "no primitives"},
         BadCase{"DuplicateKey", scene(kMaterials, kCamera + R"(, "FOVY": 30)", kCube), "/Camera/FOVY", "duplicate"},
         BadCase{"CaseDuplicateKey", scene(kMaterials, kCamera + R"(, "fovy": 30)", kCube), "/Camera",
