@@ -57,13 +57,11 @@ bool read_exactly(int fd, uint64_t offset, uint8_t* out, size_t size) {
 /// its bytes in memory are written instead (they are the same bytes).
 Status hash_and_write(const SectionPiece& piece, XXH64_state_t& state, std::vector<uint8_t>& buffer, AtomicFile& f) {
     const std::span<const uint8_t> bytes = piece.bytes;
+    if (piece.fd >= 0) buffer.resize(kWriteChunkBytes);
     for (size_t at = 0; at < bytes.size(); at += kWriteChunkBytes) {
         const size_t n = std::min(kWriteChunkBytes, bytes.size() - at);
         std::span<const uint8_t> chunk = bytes.subspan(at, n);
-        if (piece.fd >= 0) {
-            buffer.resize(kWriteChunkBytes);
-            if (read_exactly(piece.fd, piece.offset + at, buffer.data(), n)) chunk = {buffer.data(), n};
-        }
+        if (piece.fd >= 0 && read_exactly(piece.fd, piece.offset + at, buffer.data(), n)) chunk = {buffer.data(), n};
         XXH64_update(&state, chunk.data(), chunk.size());
         KILN_TRY(f.write(chunk));
     }

@@ -88,8 +88,8 @@ struct PathState {
 
 /// Closest-hit rays a path traced, from its depth and flags at its end: one per intersection
 /// found and the one that missed when it escaped. Equals PixelSample::ray_count of the megakernel
-/// form (integrator.h) for every path of a validated file; the wavefront pipeline, which keeps no
-/// per-path ray count, reads its paths' cost from it (adaptive sampling's ray sums).
+/// form (integrator.h) for every path of a validated file (tests check it): so depth counts the
+/// surfaces found, what path_cost_units below weighs, in both pipelines.
 KILN_HD KILN_INLINE uint32_t path_ray_count(uint32_t depth, uint32_t flags) {
     return depth + ((flags & kPathEscaped) != 0u ? 1u : 0u);
 }

@@ -184,7 +184,6 @@ __global__ void accumulate_kernel(const PathState* states, const PixelSample* fi
         const uint32_t idx = k * pixels + p;
         PixelSample r = firsts != nullptr ? firsts[idx] : PixelSample{};
         r.radiance = states[idx].radiance;
-        r.ray_count = path_ray_count(states[idx].depth, states[idx].flags); // no per-path counter here
         r.path_depth = states[idx].depth; // what film_add's cost units are counted from
         r.path_flags = states[idx].flags;
         film_add(film, p, r, first + k);
