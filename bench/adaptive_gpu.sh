@@ -10,7 +10,8 @@
 # Expects CARRY (default build-ad-cuda/carry) to hold runtime/app/kiln-render (CUDA build) and scenes/*.kiln
 # (the bench's five: cornell, glossy_env, rough_glass, DoFtest, sky_object, and the test scenes);
 # everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
-# SKIP_BENCH=1: parts 1-3 only (little device time left).
+# SKIP_BENCH=1: parts 1-3 only (little device time left); SKIP_CHECKS=1: part 4 only; BENCH_SECONDS:
+# a limit for part 4 alone, so the archives of what it finished still get written.
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
 B=$CARRY/runtime/app/kiln-render
@@ -27,6 +28,7 @@ rm -rf "$W" && mkdir -p "$W/check" "$W/bench" "$OUT"
 cat "$W/machine.txt"
 A=(--spp 256 --target-noise 0.05 --min-spp 16 --aov spp,albedo --seed 3 -q)
 for s in boxes flat_noisy; do
+    [ -n "${SKIP_CHECKS:-}" ] && break
     for g in mean mean-samples pixel; do
         $B "$S/$s.kiln" "${A[@]}" --adaptive-goal $g --backend cpu -o "$W/check/$s-$g-cpu.exr" || echo "FAIL $s $g cpu"
         for p in megakernel wavefront; do
@@ -45,14 +47,14 @@ done
 if [ -n "${SKIP_BENCH:-}" ]; then
     echo "SKIP_BENCH set: bench phase skipped"
 elif command -v python3 > /dev/null; then
-    python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
+    timeout "${BENCH_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
         --scenes cornell,glossy_env,rough_glass,DoFtest,sky_object --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
         2>&1 | tail -3
 else
     echo "no python3: bench phase skipped"
 fi
 # One archive per part (each file that comes back is at most 16 MiB).
-tar czf "$OUT/check.tgz" -C "$W" machine.txt check
+[ -z "${SKIP_CHECKS:-}" ] && tar czf "$OUT/check.tgz" -C "$W" machine.txt check
 for s in cornell glossy_env rough_glass DoFtest sky_object; do
     (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
 done

@@ -6,6 +6,9 @@
 # (per-pixel counts, determinism, checkpoint/resume; no bench phase). Each part under its own limit.
 # Expects dist/kiln (scripts/bundle.sh), .carry/bin/test_cuda_agreement, .carry/scenes/*.kiln,
 # .carry/adaptive/{runtime/app/kiln-render,scenes/*.kiln,COMMIT}. Writes $OUT.
+# BENCH_SECONDS set: then the render phase of bench/adaptive_bench.py on CUDA (bench/adaptive_gpu.sh's
+# part 4, under that limit; the five bench scenes in .carry/adaptive/scenes), and the check outputs
+# packed into $OUT/checks.tgz so that what comes back stays within the device's 8 files.
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -25,3 +28,11 @@ SKIP_BENCH=1 CARRY=.carry/adaptive OUT=$OUT/adaptive timeout "${ADAPTIVE_SECONDS
     bash bench/adaptive_gpu.sh > "$OUT/adaptive.log" 2>&1
 echo "== adaptive exit $?" | tee -a "$OUT/parts.txt"
 tail -15 "$OUT/adaptive.log"
+if [ -n "${BENCH_SECONDS:-}" ]; then
+    SKIP_CHECKS=1 CARRY=.carry/adaptive OUT=$OUT/bench BENCH_SECONDS=$BENCH_SECONDS \
+        BENCH_ARGS="--res 128x128 --ref-spp 65536 --goals mean,pixel" bash bench/adaptive_gpu.sh > "$OUT/bench.log" 2>&1
+    echo "== bench exit $?" | tee -a "$OUT/parts.txt"
+    tail -25 "$OUT/bench.log"
+    (cd "$OUT" && tar czf checks.tgz machine.txt compile.txt agreement.txt adaptive.log bench.log adaptive \
+        && rm -rf machine.txt compile.txt agreement.txt adaptive.log bench.log adaptive)
+fi
