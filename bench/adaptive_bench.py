@@ -27,7 +27,7 @@ PNG chart per scene (pure Python: no plotting library on the build machine).
 Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 8192] [--threads 0]
        [--scenes a.json,b.json | --kiln-dir DIR] [--phase all|render|analyze] [--work DIR]
        [--goals mean,mean-samples,pixel] [--clock cpu|render] [--uniform-spp ...] [--targets ...] [--max-spp N]
-       [--reuse-ref] [--repeat N] [--name BASE]
+       [--reuse-ref] [--repeat N] [--name BASE] [--render-args "ARGS"]
 --phase render writes only the images and stats (for a GPU machine without oiiotool: carry
 kiln-render and compiled scenes there with --kiln-dir); --phase analyze reads them back from --work.
 """
@@ -84,7 +84,7 @@ def render(args, kiln, out, spp, seed, extra=(), repeat=1):
         before = children_cpu_seconds()
         run([args.render, kiln, "--backend", args.backend, "--res", args.res, "--spp", str(spp),
              "--seed", str(seed), "--threads", str(args.threads), "-q", "--stats-json", stats, "-o", out]
-            + list(extra))
+            + args.render_args.split() + list(extra))
         cpu = min(cpu, children_cpu_seconds() - before)
     with open(stats) as f:
         s = json.load(f)
@@ -306,6 +306,7 @@ def main():
     ap.add_argument("--reuse-ref", action="store_true", help="keep a reference of --ref-spp already in --work")
     ap.add_argument("--repeat", type=int, default=1, help="runs per uniform/adaptive point; the least CPU time counts")
     ap.add_argument("--name", default="", help="output file base in bench/results/adaptive (default DATE-BACKEND)")
+    ap.add_argument("--render-args", default="", help="more kiln-render options for every render (e.g. --spread-samples off)")
     args = ap.parse_args()
     ARGS = args
     UNIFORM_SPP = [int(v) for v in args.uniform_spp.split(",")]
@@ -385,7 +386,7 @@ def main():
             device = json.load(f).get("cuda", {}).get("device", "")
     meta = {"date": date, "device": device, "commit": commit, "backend": args.backend, "res": args.res, "ref_spp": args.ref_spp,
             "max_spp": args.max_spp, "min_spp": args.min_spp, "threads": args.threads, "clock": args.clock, "host": os.uname().nodename,
-            "cpus": os.cpu_count(), "results": results}
+            "cpus": os.cpu_count(), "render_args": args.render_args, "results": results}
     base = os.path.join(out_dir, args.name or "%s-%s" % (date, args.backend))
     with open(base + ".json", "w") as f:
         json.dump(meta, f, indent=1)
@@ -401,7 +402,8 @@ def main():
              "bench/adaptive_bench.py). Time: %s. Speed-up: uniform time interpolated (log-log) at the "
              "adaptive error / adaptive time; sample gain, ray gain: the same with samples per pixel, closest-hit rays instead of time. Host %s, %d CPUs%s." % (
                  args.res, args.ref_spp, UNIFORM_SPP, TARGETS, ", ".join(GOALS), args.max_spp, args.min_spp, clock,
-                 meta["host"], meta["cpus"], ", device " + device if device else " (shared with other jobs)"),
+                 meta["host"], meta["cpus"], ", device " + device if device else " (shared with other jobs)")
+             + (" kiln-render options: `%s`." % args.render_args if args.render_args else ""),
              "", "| scene | goal | target | s | mean spp | rays/sample | stopped early | mean error | corr. | speed-up | "
              "speed-up corr. | sample gain corr. | ray gain corr. | RMS error | corr. | speed-up RMS corr. |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -11,7 +11,9 @@
 # (the bench's five: cornell, glossy_env, rough_glass, DoFtest, sky_object, and the test scenes);
 # everything goes into $OUT/*.tgz (analyse with adaptive_bench.py --phase analyze --work DIR).
 # SKIP_BENCH=1: parts 1-3 only (little device time left); SKIP_CHECKS=1: part 4 only; BENCH_SECONDS:
-# a limit for part 4 alone, so the archives of what it finished still get written.
+# a limit for part 4 alone, so the archives of what it finished still get written. BASELINE_ARGS
+# (e.g. "--spread-samples off"): part 4 again with these kiln-render options, for a before/after in
+# one call (BASELINE_SECONDS its limit).
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
 B=$CARRY/runtime/app/kiln-render
@@ -44,18 +46,32 @@ for s in boxes flat_noisy; do
         -o "$W/check/$s-resumed.exr" || echo "FAIL $s resume"
     rm -f "$W/check/$s.ckpt"
 done
+SCENES=cornell,glossy_env,rough_glass,DoFtest,sky_object
 if [ -n "${SKIP_BENCH:-}" ]; then
     echo "SKIP_BENCH set: bench phase skipped"
 elif command -v python3 > /dev/null; then
     timeout "${BENCH_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
-        --scenes cornell,glossy_env,rough_glass,DoFtest,sky_object --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
+        --scenes $SCENES --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
         2>&1 | tail -3
+    if [ -n "${BASELINE_ARGS:-}" ]; then # the same bench with these kiln-render options, the same references
+        mkdir -p "$W/baseline" && cp "$W"/bench/*-ref.exr* "$W/baseline/" 2> /dev/null
+        timeout "${BASELINE_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" \
+            --work "$W/baseline" --reuse-ref --render-args "$BASELINE_ARGS" --scenes $SCENES --goals mean,mean-samples,pixel \
+            ${BENCH_ARGS:-} 2>&1 | tail -3
+        rm -f "$W"/baseline/*-ref.exr*
+    fi
 else
     echo "no python3: bench phase skipped"
 fi
-# One archive per part (each file that comes back is at most 16 MiB).
+# One archive per part (each file that comes back is at most 16 MiB): per scene, or with a baseline
+# one for each side (the references in bench.tgz only).
 [ -z "${SKIP_CHECKS:-}" ] && tar czf "$OUT/check.tgz" -C "$W" machine.txt check
-for s in cornell glossy_env rough_glass DoFtest sky_object; do
-    (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
-done
+if [ -n "${BASELINE_ARGS:-}" ]; then
+    (cd "$W/bench" && ls | grep -q . && tar czf "$OUT/bench.tgz" .)
+    (cd "$W/baseline" && ls | grep -q . && tar czf "$OUT/baseline.tgz" .)
+else
+    for s in ${SCENES//,/ }; do
+        (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
+    done
+fi
 ls -la "$OUT"

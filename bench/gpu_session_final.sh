@@ -8,7 +8,8 @@
 # .carry/adaptive/{runtime/app/kiln-render,scenes/*.kiln,COMMIT}. Writes $OUT.
 # BENCH_SECONDS set: then the render phase of bench/adaptive_bench.py on CUDA (bench/adaptive_gpu.sh's
 # part 4, under that limit; the five bench scenes in .carry/adaptive/scenes), and the check outputs
-# packed into $OUT/checks.tgz so that what comes back stays within the device's 8 files.
+# packed into $OUT/checks.tgz so that what comes back stays within the device's 8 files;
+# BASELINE_ARGS (and BASELINE_SECONDS): the same bench with these kiln-render options too.
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -29,7 +30,7 @@ SKIP_BENCH=1 CARRY=.carry/adaptive OUT=$OUT/adaptive timeout "${ADAPTIVE_SECONDS
 echo "== adaptive exit $?" | tee -a "$OUT/parts.txt"
 tail -15 "$OUT/adaptive.log"
 if [ -n "${BENCH_SECONDS:-}" ]; then
-    SKIP_CHECKS=1 CARRY=.carry/adaptive OUT=$OUT/bench BENCH_SECONDS=$BENCH_SECONDS \
+    SKIP_CHECKS=1 CARRY=.carry/adaptive OUT=$OUT/bench BENCH_SECONDS=$BENCH_SECONDS BASELINE_ARGS="${BASELINE_ARGS:-}" \
         BENCH_ARGS="--res 128x128 --ref-spp 65536 --goals mean,pixel" bash bench/adaptive_gpu.sh > "$OUT/bench.log" 2>&1
     echo "== bench exit $?" | tee -a "$OUT/parts.txt"
     tail -25 "$OUT/bench.log"

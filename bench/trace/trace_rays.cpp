@@ -244,7 +244,8 @@ double trace_cpu(const SceneView& scene, CpuLayout layout, const RaySet& set, ui
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t) {
+HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t,
+                             std::vector<size_t>* disagreeing) {
     HitAgreement g;
     g.rays = oracle.size();
     for (size_t i = 0; i < oracle.size(); ++i) {
@@ -257,12 +258,14 @@ HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const T
         }
         if (ho != hg) {
             ++g.mismatches;
+            if (disagreeing) disagreeing->push_back(i);
             continue;
         }
         const double a = oracle[i].t, b = got[i].t;
         const double rel = std::fabs(a - b) / std::max(a, b);
         if (rel > static_cast<double>(relative_t)) {
             ++g.mismatches;
+            if (disagreeing) disagreeing->push_back(i);
             continue;
         }
         g.max_relative_t = std::max(g.max_relative_t, rel);
@@ -275,7 +278,8 @@ HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const T
     return g;
 }
 
-HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint32_t> got) {
+HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint32_t> got,
+                         std::vector<size_t>* disagreeing) {
     HitAgreement g;
     g.rays = oracle.size();
     for (size_t i = 0; i < oracle.size(); ++i) {
@@ -284,9 +288,49 @@ HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint3
             ++g.same;
         } else {
             ++g.mismatches;
+            if (disagreeing) disagreeing->push_back(i);
         }
     }
     return g;
+}
+
+namespace {
+
+std::string describe_hit(std::span<const TraceHit> hits, size_t i) {
+    if (i >= hits.size()) return "(none)";
+    const TraceHit& h = hits[i];
+    if (h.primitive == format::kNone) return "miss";
+    char text[96];
+    std::snprintf(text, sizeof text, "%s %u inst %u t %.9g", (h.primitive & kTraceHitAnalytic) ? "analytic" : "triangle",
+                  h.primitive & ~kTraceHitAnalytic, h.instance, static_cast<double>(h.t));
+    return text;
+}
+
+} // namespace
+
+std::string describe_rays(const RaySet& set, std::span<const size_t> which, std::span<const TraceHit> oracle,
+                          std::span<const TraceHit> got, std::span<const uint32_t> oracle_occluded,
+                          std::span<const uint32_t> got_occluded, size_t max) {
+    std::string out;
+    for (size_t k = 0; k < which.size() && k < max; ++k) {
+        const size_t i = which[k];
+        const Ray& r = set.rays[i];
+        char text[256];
+        std::snprintf(text, sizeof text, "ray %zu o (%.9g %.9g %.9g) d (%.9g %.9g %.9g) t_max %.9g: ", i,
+                      static_cast<double>(r.origin.x), static_cast<double>(r.origin.y), static_cast<double>(r.origin.z),
+                      static_cast<double>(r.direction.x), static_cast<double>(r.direction.y),
+                      static_cast<double>(r.direction.z), static_cast<double>(r.t_max));
+        out += text;
+        if (set.any_hit) {
+            out += "oracle " + std::string(i < oracle_occluded.size() && oracle_occluded[i] ? "occluded" : "clear") +
+                   ", got " + (i < got_occluded.size() && got_occluded[i] ? "occluded" : "clear");
+        } else {
+            out += "oracle " + describe_hit(oracle, i) + ", got " + describe_hit(got, i);
+        }
+        out += "\n";
+    }
+    if (which.size() > max) out += "... and " + std::to_string(which.size() - max) + " more\n";
+    return out;
 }
 
 } // namespace kiln::bench

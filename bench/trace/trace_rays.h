@@ -68,7 +68,15 @@ struct HitAgreement {
     uint64_t mismatches = 0;
     double max_relative_t = 0.0; ///< largest relative t difference among agreeing hits
 };
-HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t);
-HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint32_t> got);
+/// `disagreeing`, where given, receives the indices of the mismatching rays.
+HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t,
+                             std::vector<size_t>* disagreeing = nullptr);
+HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint32_t> got,
+                         std::vector<size_t>* disagreeing = nullptr);
+/// One line per listed ray (at most `max`): its origin, direction and t_max, and both sides' hits
+/// (primitive, instance, t) or occlusion, for a failing agreement test's message.
+std::string describe_rays(const RaySet& set, std::span<const size_t> which, std::span<const TraceHit> oracle,
+                          std::span<const TraceHit> got, std::span<const uint32_t> oracle_occluded,
+                          std::span<const uint32_t> got_occluded, size_t max);
 
 } // namespace kiln::bench

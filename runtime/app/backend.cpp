@@ -93,6 +93,10 @@ class CudaBackend final : public RenderBackend {
         co.wide_ordered = o.wide_ordered;
         co.trace_bvh = o.trace_bvh;
         co.regenerate = o.path_regen;
+        co.spread_samples = o.spread_samples == "on"    ? cuda::SpreadSamples::On
+                            : o.spread_samples == "off" ? cuda::SpreadSamples::Off
+                                                        : cuda::SpreadSamples::Automatic;
+        co.spread_buffer_samples = o.spread_buffer_samples;
         co.compact = o.compact;
         co.max_samples_per_wave = o.samples_per_wave;
         co.adaptive = o.adaptive;

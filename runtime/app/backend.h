@@ -49,7 +49,10 @@ class RenderBackend {
     virtual uint64_t rays_traced() const = 0;
     virtual uint64_t nonfinite_samples() const = 0;
     virtual uint32_t thread_count() const = 0;
+    /// Per-pixel means: each pixel's sums over its own sample count (0 for a pixel without samples).
     virtual Status mean_radiance(std::vector<float>& out) const = 0;
+    /// As mean_radiance for one AOV; empty for an AOV this render does not record (the spp AOV is
+    /// always there).
     virtual Status mean_aov(host::Aov aov, std::vector<float>& out) const = 0;
     /// Copies the sums and counters out (radiance and every enabled AOV).
     virtual Status save_state(AccumulationState& out) const = 0;
@@ -96,6 +99,8 @@ struct BackendOptions {
     bool wide_bvh = false;     ///< CUDA: closest-hit rays traverse WideBvhNodes when the file has them (--gpu-bvh)
     bool trace_bvh = true;     ///< CUDA: rays traverse TraceBvhNodes when the file has them (--gpu-bvh trace)
     bool path_regen = true;    ///< CUDA megakernel: path regeneration (--path-regen)
+    std::string spread_samples = "auto"; ///< CUDA megakernel: auto, on or off (--spread-samples)
+    uint32_t spread_buffer_samples = 0;  ///< CUDA: CudaRenderOptions::spread_buffer_samples (tests)
     bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
     bool cpu_wide_bvh = true;  ///< CPU: the wide tree derived at load (else the reference traversal; --cpu-bvh)
     int device = 0;            ///< CUDA device index (--gpus, MPI local rank)

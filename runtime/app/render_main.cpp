@@ -285,6 +285,7 @@ int run(int argc, char** argv) {
     bo.wide_bvh = opt.gpu_bvh == "wide";
     bo.trace_bvh = opt.gpu_bvh == "trace";
     bo.path_regen = opt.path_regen == "on";
+    bo.spread_samples = opt.spread_samples;
     bo.wide_ordered = opt.gpu_bvh_order == "octant";
     bo.cpu_wide_bvh = opt.cpu_bvh == "wide";
     bo.samples_per_wave = opt.samples_per_wave;

@@ -27,7 +27,7 @@ CLI::Validator seconds(bool allow_zero) {
 /// Options only the CUDA backend reads; given to a CPU render they are ignored (with a warning).
 constexpr const char* kCudaOnlyOptions[] = {
     "--pipeline",     "--sort",    "--shade-kernels", "--compact",    "--samples-per-wave",
-    "--gpu-textures", "--gpu-bvh", "--gpu-bvh-order", "--path-regen", "--gpus"};
+    "--gpu-textures", "--gpu-bvh", "--gpu-bvh-order", "--path-regen", "--spread-samples", "--gpus"};
 
 /// --display-server and its companions (docs/kiln-render.md, "Live view in tev").
 void add_display_options(CLI::App& cli, RenderOptions& opt) {
@@ -167,6 +167,11 @@ void add_render_options(CLI::App& cli, RenderOptions& opt) {
                    "ends, default) or off "
                    "(each sample waits for the warp's longest path); the same image either way")
         ->check(CLI::IsMember({"on", "off"}));
+    cli.add_option("--spread-samples", opt.spread_samples,
+                   "CUDA megakernel: auto (trace a pixel's samples on several threads while fewer "
+                   "pixels are sampling than the GPU holds threads, default), on or off (one thread "
+                   "per pixel); the same image either way")
+        ->check(CLI::IsMember({"auto", "on", "off"}));
     cli.add_option("--compact", opt.compact,
                    "CUDA wavefront: compact ended paths out of the queue (default on)")
         ->check(CLI::IsMember({"on", "off"}));

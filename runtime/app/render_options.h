@@ -41,6 +41,7 @@ struct RenderOptions {
     std::string gpu_bvh = "trace";
     std::string cpu_bvh = "wide";
     std::string path_regen = "on";
+    std::string spread_samples = "auto";
     std::string gpu_bvh_order = "octant";
     std::string compact = "on";
     uint32_t samples_per_wave = 4;

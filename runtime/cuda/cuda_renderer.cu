@@ -5,6 +5,7 @@
 #include "runtime/cuda/cuda_textures.h"
 #include "runtime/cuda/wavefront.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <system_error>
@@ -56,6 +57,33 @@ __global__ void render_regenerated_kernel(SceneView scene, Camera camera, Render
     atomicAdd(rays, static_cast<unsigned long long>(local_rays));
 }
 
+/// SpreadSamples: one thread per (sampling pixel, sample) of samples [first, first + count), thread i
+/// on pixel `active[i / count]` and sample first + i % count (a pixel's samples side by side, so a
+/// warp shares its pixels' first bounces); the result goes to out[i] for add_spread_samples_kernel.
+__global__ void render_spread_kernel(SceneView scene, Camera camera, RenderSettings settings, const uint32_t* active,
+                                     uint32_t active_count, uint32_t first, uint32_t count, PixelSample* out,
+                                     unsigned long long* rays) {
+    const uint64_t i = uint64_t{blockIdx.x} * blockDim.x + threadIdx.x;
+    if (i >= uint64_t{active_count} * count) return;
+    const uint32_t p = active[i / count];
+    const uint32_t s = first + static_cast<uint32_t>(i % count);
+    const PixelSample r = render_pixel_sample(scene, camera, settings, p % settings.width, p / settings.width, s);
+    out[i] = r;
+    const unsigned lanes = __activemask();
+    const unsigned warp_rays = __reduce_add_sync(lanes, r.ray_count);
+    if ((threadIdx.x & 31u) == static_cast<unsigned>(__ffs(lanes) - 1)) atomicAdd(rays, static_cast<unsigned long long>(warp_rays));
+}
+
+/// One thread per sampling pixel: its `count` samples of render_spread_kernel added to the film in
+/// index order, the adds render_kernel makes (so the same sums, bit for bit).
+__global__ void add_spread_samples_kernel(FilmView film, const uint32_t* active, uint32_t active_count, uint32_t first,
+                                          uint32_t count, const PixelSample* samples) {
+    const uint32_t a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= active_count) return;
+    const PixelSample* mine = samples + uint64_t{a} * count;
+    for (uint32_t k = 0; k < count; ++k) film_add(film, active[a], mine[k], first + k);
+}
+
 /// Copies host memory (possibly a file mapping) to the device through two pinned staging buffers, so
 /// the host copy of one chunk overlaps the DMA of the previous one.
 class Uploader {
@@ -102,6 +130,20 @@ class Uploader {
     int next_ = 0;
 };
 
+/// A begin and an end event for timing one stage, destroyed on every return path.
+struct Events {
+    cudaEvent_t begin = nullptr;
+    cudaEvent_t end = nullptr;
+    cudaError_t create() {
+        const cudaError_t e = cudaEventCreate(&begin);
+        return e != cudaSuccess ? e : cudaEventCreate(&end);
+    }
+    ~Events() {
+        if (begin != nullptr) cudaEventDestroy(begin);
+        if (end != nullptr) cudaEventDestroy(end);
+    }
+};
+
 } // namespace
 
 struct CudaRenderer::Impl {
@@ -116,6 +158,15 @@ struct CudaRenderer::Impl {
     FilmView film;
     uint32_t* stopped_device = nullptr;  ///< adaptive: the stop words the kernels read
     std::vector<uint32_t> stopped_host;  ///< adaptive: the same words, for the means
+    /// SpreadSamples: the pixels still sampling (rebuilt after set_stopped), the results of one
+    /// launch (spread_capacity samples), and the device's resident threads (Automatic's bound).
+    uint32_t* active_device = nullptr;
+    uint32_t active_count = 0;
+    bool active_stale = true;
+    bool active_uploaded = false;
+    PixelSample* spread_buffer = nullptr;
+    uint32_t spread_capacity = 0;
+    uint32_t resident_threads = 0;
     size_t pixels = 0;
     unsigned long long* rays = nullptr;
     uint32_t samples_done = 0;
@@ -153,6 +204,54 @@ struct CudaRenderer::Impl {
         start.upload_bytes += bytes;
         start.scene_bytes += bytes;
         device = static_cast<const T*>(d);
+        return Status::success();
+    }
+
+    /// The pixels still sampling: their count after the stop words changed, and with `upload` their
+    /// list on the device (for SpreadSamples).
+    Status update_active(bool upload) {
+        if (active_stale) {
+            const uint32_t* stop = stopped_host.empty() ? nullptr : stopped_host.data();
+            size_t n = 0;
+            for (size_t p = 0; p < pixels; ++p) n += pixel_sampling(stop, p) ? 1u : 0u;
+            active_count = static_cast<uint32_t>(n);
+            active_stale = false;
+            active_uploaded = false;
+        }
+        if (!upload || active_uploaded) return Status::success();
+        if (active_device == nullptr) {
+            void* d = nullptr;
+            KILN_TRY(allocate(&d, pixels * sizeof(uint32_t)));
+            active_device = static_cast<uint32_t*>(d);
+        }
+        std::vector<uint32_t> list;
+        list.reserve(active_count);
+        const uint32_t* stop = stopped_host.empty() ? nullptr : stopped_host.data();
+        for (size_t p = 0; p < pixels; ++p) {
+            if (pixel_sampling(stop, p)) list.push_back(static_cast<uint32_t>(p));
+        }
+        if (!list.empty()) {
+            KILN_CUDA_TRY(cudaMemcpy(active_device, list.data(), list.size() * sizeof(uint32_t), cudaMemcpyHostToDevice));
+        }
+        active_uploaded = true;
+        return Status::success();
+    }
+
+    /// The results buffer of SpreadSamples: a few times the device's resident threads (at least
+    /// 2^16 samples), less where free memory says so.
+    Status reserve_spread_buffer() {
+        if (spread_buffer != nullptr) return Status::success();
+        size_t free_bytes = 0, total = 0;
+        KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
+        uint64_t samples = options.spread_buffer_samples != 0
+                               ? options.spread_buffer_samples
+                               : std::max<uint64_t>(uint64_t{4} * resident_threads, uint64_t{1} << 16);
+        samples = std::min<uint64_t>(samples, free_bytes / 4 / sizeof(PixelSample));
+        if (samples == 0) return Status::error("CUDA renderer: no device memory for the spread samples' buffer");
+        void* d = nullptr;
+        KILN_TRY(allocate(&d, samples * sizeof(PixelSample)));
+        spread_buffer = static_cast<PixelSample*>(d);
+        spread_capacity = static_cast<uint32_t>(samples);
         return Status::success();
     }
 
@@ -276,6 +375,7 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
     cudaDeviceProp prop{};
     KILN_CUDA_TRY(cudaGetDeviceProperties(&prop, options.device));
     m.start.device_name = prop.name;
+    m.resident_threads = static_cast<uint32_t>(prop.multiProcessorCount) * static_cast<uint32_t>(prop.maxThreadsPerMultiProcessor);
     size_t free_bytes = 0, total = 0;
     KILN_CUDA_TRY(cudaMemGetInfo(&free_bytes, &total));
     m.start.device_free_before = free_bytes;
@@ -399,25 +499,51 @@ Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
         m.rays_total = m.rays_before + m.wavefront->rays();
         return Status::success();
     }
-    cudaEvent_t begin = nullptr, stop = nullptr;
-    KILN_CUDA_TRY(cudaEventCreate(&begin));
-    KILN_CUDA_TRY(cudaEventCreate(&stop));
-    KILN_CUDA_TRY(cudaEventRecord(begin));
-    const dim3 block(16, 8);
-    const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
-    if (m.options.regenerate) {
-        render_regenerated_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
-    } else {
-        render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+    KILN_TRY(m.update_active(false));
+    // The spread kernels index pixels with 32 bits.
+    const bool spread = m.pixels <= 0xffffffffu &&
+                        (m.options.spread_samples == SpreadSamples::On ||
+                         (m.options.spread_samples == SpreadSamples::Automatic && m.active_count < m.resident_threads));
+    if (spread) {
+        KILN_TRY(m.update_active(true));
+        KILN_TRY(m.reserve_spread_buffer());
     }
-    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_kernel");
-    KILN_CUDA_TRY(cudaEventRecord(stop));
-    KILN_CUDA_KERNEL_TRY(cudaDeviceSynchronize(), "render_kernel");
+    Events events;
+    KILN_CUDA_TRY(events.create());
+    KILN_CUDA_TRY(cudaEventRecord(events.begin));
+    if (spread && m.active_count > 0) {
+        // As many samples per launch as the buffer holds for the pixels still sampling; with more
+        // pixels than the buffer holds, one sample of a slice of them per launch.
+        const uint32_t count = std::max<uint32_t>(1u, std::min<uint32_t>(end - first, m.spread_capacity / m.active_count));
+        const uint32_t slice = std::min<uint32_t>(m.active_count, m.spread_capacity / count);
+        for (uint32_t s = first; s < end; s += std::min(count, end - s)) {
+            const uint32_t n = std::min(count, end - s);
+            for (uint32_t a = 0; a < m.active_count; a += slice) {
+                const uint32_t pixels = std::min(slice, m.active_count - a);
+                const uint64_t threads = uint64_t{pixels} * n;
+                render_spread_kernel<<<static_cast<unsigned>((threads + 127) / 128), 128>>>(
+                    m.device_scene, m.camera, m.settings, m.active_device + a, pixels, s, n, m.spread_buffer, m.rays);
+                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_spread_kernel");
+                add_spread_samples_kernel<<<(pixels + 127) / 128, 128>>>(m.film, m.active_device + a, pixels, s, n,
+                                                                        m.spread_buffer);
+                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "add_spread_samples_kernel");
+            }
+        }
+    } else if (!spread) {
+        const dim3 block(16, 8);
+        const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
+        if (m.options.regenerate) {
+            render_regenerated_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+        } else {
+            render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+        }
+        KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_kernel");
+    }
+    KILN_CUDA_TRY(cudaEventRecord(events.end));
+    KILN_CUDA_KERNEL_TRY(cudaDeviceSynchronize(), spread ? "render_spread_kernel" : "render_kernel");
     float ms = 0.0f;
-    KILN_CUDA_TRY(cudaEventElapsedTime(&ms, begin, stop));
+    KILN_CUDA_TRY(cudaEventElapsedTime(&ms, events.begin, events.end));
     m.megakernel_times.shade_ms += static_cast<double>(ms);
-    cudaEventDestroy(begin);
-    cudaEventDestroy(stop);
     unsigned long long rays = 0;
     KILN_CUDA_TRY(cudaMemcpy(&rays, m.rays, sizeof(rays), cudaMemcpyDeviceToHost));
     m.rays_total = m.rays_before + rays;
@@ -487,6 +613,7 @@ Status CudaRenderer::channel_sums(const std::string& name, std::vector<float>& o
 }
 
 Status CudaRenderer::set_channel_sums(const std::string& name, const std::vector<float>& in) {
+    KILN_CUDA_TRY(cudaSetDevice(impl_->options.device));
     size_t per_pixel = 0;
     float* p = channel_pointer(impl_->film, name, per_pixel);
     if (p == nullptr) return Status::error("CUDA renderer: channel " + name + " not enabled");
@@ -516,6 +643,7 @@ Status CudaRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
     KILN_CUDA_TRY(cudaSetDevice(m.options.device));
     KILN_CUDA_TRY(cudaMemcpy(m.stopped_device, stopped_at.data(), m.pixels * sizeof(uint32_t), cudaMemcpyHostToDevice));
     m.stopped_host = stopped_at;
+    m.active_stale = true;
     return Status::success();
 }
 
@@ -552,6 +680,7 @@ uint64_t CudaRenderer::pixel_samples() const {
 }
 
 Status CudaRenderer::mean_radiance(std::vector<float>& out) const {
+    KILN_CUDA_TRY(cudaSetDevice(impl_->options.device));
     return download_mean(impl_->film.radiance, impl_->pixels, 3, impl_->stopped_host, impl_->samples_done, true, out);
 }
 
@@ -566,6 +695,11 @@ Status CudaRenderer::mean_channel(const std::string& name, std::vector<float>& o
     size_t per_pixel = 0;
     const float* p = channel_pointer(m.film, name, per_pixel);
     if (per_pixel == 0 || name == "radiance_odd") return Status::error("CUDA renderer: unknown channel " + name);
+    if (p == nullptr) { // a channel this render does not record, as the CPU renderer gives it
+        out.clear();
+        return Status::success();
+    }
+    KILN_CUDA_TRY(cudaSetDevice(m.options.device));
     return download_mean(p, m.pixels, per_pixel, m.stopped_host, m.samples_done, name != "material_id", out);
 }
 

@@ -50,6 +50,17 @@ struct StageTimes {
 
 enum class Pipeline { Wavefront, Megakernel };
 
+/// Megakernel: how samples map to threads (`kiln-render --spread-samples`). One thread per pixel
+/// runs that pixel's samples one after another, which leaves the device mostly idle when fewer
+/// pixels are sampling than it holds threads (a small image, or adaptive sampling's last pixels);
+/// spread, each thread traces one (pixel, sample) and a second kernel adds every pixel's samples to
+/// the film in index order, so the image is bit-identical either way.
+enum class SpreadSamples {
+    Automatic, ///< spread while fewer pixels are sampling than the device holds resident threads
+    On,        ///< always spread
+    Off,       ///< one thread per pixel
+};
+
 struct CudaRenderOptions {
     int device = 0;
     Pipeline pipeline = Pipeline::Megakernel; ///< fastest on the bench (bench/results)
@@ -71,6 +82,10 @@ struct CudaRenderOptions {
     /// Megakernel: path regeneration (a lane starts its pixel's next sample when its path ends;
     /// `--path-regen on|off`). Same image either way.
     bool regenerate = true;
+    SpreadSamples spread_samples = SpreadSamples::Automatic; ///< megakernel
+    /// Spread samples per launch (the results buffer); 0: about 4x the device's resident threads.
+    /// Tests make it small so that one pass takes several launches.
+    uint32_t spread_buffer_samples = 0;
     /// wavefront: most sample indices of every pixel in one wave (the queues hold pixels * this
     /// many paths, fewer when free device memory says so).
     uint32_t max_samples_per_wave = 4;
@@ -124,7 +139,8 @@ class CudaRenderer {
     /// Mean radiance, 3 floats per pixel, rows top to bottom.
     Status mean_radiance(std::vector<float>& out) const;
     /// Mean of one first-hit channel (by name: albedo, normal, depth, material_id, metal_rough,
-    /// bvh_heat); material_id is sample 0's value.
+    /// bvh_heat, spp); material_id is sample 0's value; empty for a channel this render does not
+    /// record.
     Status mean_channel(const std::string& name, std::vector<float>& out) const;
 
     /// The raw sums of one channel ("radiance" or a first-hit channel name), for checkpoints.

@@ -40,13 +40,16 @@ class CudaAdaptive : public ::testing::Test {
         settings_.seed = 3;
     }
     std::unique_ptr<app::RenderBackend> backend(const char* kind, const char* pipeline = "megakernel",
-                                                bool path_regen = true) {
+                                                bool path_regen = true, const char* spread = "auto",
+                                                uint32_t spread_buffer = 0, bool adaptive = true) {
         app::BackendOptions o;
         o.path_regen = path_regen;
+        o.spread_samples = spread;
+        o.spread_buffer_samples = spread_buffer;
         o.kind = kind;
         o.pipeline = pipeline;
         o.verbose = false;
-        o.adaptive = true;
+        o.adaptive = adaptive;
         o.hardware_textures = false; // the CPU's sampler on the device: the agreement bound of software texturing
         o.aov_mask = host::aov_bit(host::Aov::Albedo);
         std::unique_ptr<app::RenderBackend> b;
@@ -140,6 +143,43 @@ TEST_F(CudaAdaptive, SameCountsForAnyPassSplitAndPathRegeneration) {
     run(*no_regen, sn, 200, 1024);
     EXPECT_EQ(sr.stopped_at(), sn.stopped_at());
     test::expect_same_outputs(*regen, *no_regen);
+}
+
+// Spread samples (--spread-samples on: a thread per pixel and sample, then each pixel's samples
+// added in index order) give the one-thread-per-pixel kernel's sums bit for bit, uniform and
+// adaptive (where the pixels still sampling change after every decision), with results buffers so
+// small that a pass takes several launches: 1000 samples (2 samples of the 384 pixels per launch)
+// and 100 (a slice of 100 pixels, one sample, per launch).
+TEST_F(CudaAdaptive, SpreadSamplesGiveTheSameSums) {
+    for (const bool adaptive : {true, false}) {
+        SCOPED_TRACE(adaptive ? "adaptive" : "uniform");
+        auto per_pixel = backend("cuda", "megakernel", true, "off", 0, adaptive);
+        app::AdaptiveSampler sp = sampler(app::AdaptiveGoal::Mean);
+        if (adaptive) {
+            run(*per_pixel, sp, 200, 7);
+        } else {
+            for (uint32_t end : {3u, 10u, 50u}) ASSERT_TRUE(per_pixel->render_samples(end).ok());
+        }
+        for (const uint32_t buffer : {1000u, 100u, 0u}) {
+            SCOPED_TRACE(buffer);
+            auto spread = backend("cuda", "megakernel", true, "on", buffer, adaptive);
+            app::AdaptiveSampler ss = sampler(app::AdaptiveGoal::Mean);
+            if (adaptive) {
+                run(*spread, ss, 200, 7);
+                EXPECT_EQ(sp.stopped_at(), ss.stopped_at());
+            } else {
+                for (uint32_t end : {3u, 10u, 50u}) ASSERT_TRUE(spread->render_samples(end).ok());
+            }
+            test::expect_same_outputs(*per_pixel, *spread);
+        }
+    }
+    // The adaptive render stopped some pixels early: the test covers a shrinking pixel list.
+    auto b = backend("cuda", "megakernel", true, "on", 1000, true);
+    app::AdaptiveSampler s = sampler(app::AdaptiveGoal::Mean);
+    run(*b, s, 200, 7);
+    std::vector<float> counts;
+    ASSERT_TRUE(b->mean_aov(host::Aov::Spp, counts).ok());
+    EXPECT_LT(*std::min_element(counts.begin(), counts.end()), 200.0f);
 }
 
 } // namespace

@@ -47,6 +47,9 @@ struct Variant {
     bool hardware_textures = false; ///< texture units instead of the CPU's sampler
     bool trace_bvh = true;          ///< the GPU trace layout (default); false: the reference traversal of BvhNodes
     bool regenerate = true;         ///< megakernel path regeneration (default)
+    /// Megakernel sample mapping: Automatic spreads at this test's 160x120 (fewer pixels than a
+    /// GPU's resident threads), so the Off variants run the one-thread-per-pixel kernels.
+    cuda::SpreadSamples spread = cuda::SpreadSamples::Automatic;
 };
 
 constexpr Variant kVariants[] = {
@@ -60,7 +63,10 @@ constexpr Variant kVariants[] = {
     {"megakernel+hwtex", cuda::Pipeline::Megakernel, false, false, 1, false, false, true},
     {"megakernel+reference", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, false},
     {"wavefront+reference", cuda::Pipeline::Wavefront, false, true, 4, false, false, false, false},
-    {"megakernel-regen", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, true, false},
+    {"megakernel-regen", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, true, false,
+     cuda::SpreadSamples::Off},
+    {"megakernel-nospread", cuda::Pipeline::Megakernel, false, false, 1, false, false, false, true, true,
+     cuda::SpreadSamples::Off},
 };
 
 /// Bound on the relative image difference of a variant. Software texturing runs the CPU's code:
@@ -83,6 +89,7 @@ cuda::CudaRenderOptions options_for(const Variant& v) {
     o.wide_bvh = v.wide_bvh;
     o.trace_bvh = v.trace_bvh;
     o.regenerate = v.regenerate;
+    o.spread_samples = v.spread;
     o.hardware_textures = v.hardware_textures;
     return o;
 }

@@ -48,11 +48,14 @@ TEST(CudaTrace, EveryLayoutMatchesTheCpuReference) {
                 for (bool loose : {false, true}) {
                     const Status s = gpu.run(layout, loose, set, 0, 1, run);
                     ASSERT_TRUE(s.ok()) << s.message();
-                    const bench::HitAgreement g = set.any_hit ? bench::compare_any(oracle_occ, run.occluded)
-                                                              : bench::compare_closest(oracle, run.hits, 1e-5f);
+                    std::vector<size_t> which;
+                    const bench::HitAgreement g = set.any_hit ? bench::compare_any(oracle_occ, run.occluded, &which)
+                                                              : bench::compare_closest(oracle, run.hits, 1e-5f, &which);
                     // Device rounding (FMA contraction) may move a hit across a silhouette edge: at
                     // most one ray in 10^4 of a set, and never more than a handful.
-                    EXPECT_LE(g.mismatches, 2u + set.rays.size() / 10000) << g.mismatches << " of " << set.rays.size();
+                    EXPECT_LE(g.mismatches, 2u + set.rays.size() / 10000)
+                        << g.mismatches << " of " << set.rays.size() << "\n"
+                        << bench::describe_rays(set, which, oracle, run.hits, oracle_occ, run.occluded, 8);
                 }
             }
         }
