@@ -99,6 +99,7 @@ add_subdirectory(bench/bvh_build)
 add_subdirectory(bench/bvh) # optional Embree peer benchmark, not in the default build
 add_subdirectory(bench/nee_efficiency)
 add_subdirectory(bench/trace)
+add_subdirectory(bench/exr_error)
 
 if(KILN_BUILD_TESTS)
     enable_testing()

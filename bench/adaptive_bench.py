@@ -27,7 +27,7 @@ PNG chart per scene (pure Python: no plotting library on the build machine).
 Usage: adaptive_bench.py BUILD_DIR [--backend cpu|cuda] [--res 64x64] [--ref-spp 8192] [--threads 0]
        [--scenes a.json,b.json | --kiln-dir DIR] [--phase all|render|analyze] [--work DIR]
        [--goals mean,mean-samples,pixel] [--clock cpu|render] [--uniform-spp ...] [--targets ...] [--max-spp N]
-       [--reuse-ref] [--repeat N] [--name BASE] [--render-args "ARGS"]
+       [--reuse-ref] [--repeat N] [--name BASE] [--render-args "ARGS"] [--error-tool kiln-exr-error]
 --phase render writes only the images and stats (for a GPU machine without oiiotool: carry
 kiln-render and compiled scenes there with --kiln-dir); --phase analyze reads them back from --work.
 """
@@ -121,9 +121,32 @@ def corrected(error, floor2):
 
 
 def relative_error(image, reference):
-    """(mean, root mean square) over pixels and channels of |I - R| / (R + 0.01)."""
-    if ARGS.phase == "render":
-        return float("nan"), float("nan")
+    """(mean, root mean square) over pixels and channels of |I - R| / (R + 0.01): by --error-tool
+    (kiln-exr-error) where given, else oiiotool; kept in the image's stats JSON ("bench_error"), so
+    a render phase with the tool can send back numbers instead of images and analyze reads them."""
+    stats = image + ".json"
+    if os.path.exists(image) and (ARGS.error_tool or ARGS.phase != "render"):
+        mean, rms = (tool_error if ARGS.error_tool else oiiotool_error)(image, reference)
+        with open(stats) as f:
+            s = json.load(f)
+        s["bench_error"] = [mean, rms]
+        with open(stats, "w") as f:
+            json.dump(s, f)
+        return mean, rms
+    if os.path.exists(stats):
+        with open(stats) as f:
+            kept = json.load(f).get("bench_error")
+        if kept:
+            return kept[0], kept[1]
+    return float("nan"), float("nan")
+
+
+def tool_error(image, reference):
+    fields = run([ARGS.error_tool, reference, image]).split()
+    return float(fields[1]), float(fields[2])
+
+
+def oiiotool_error(image, reference):
     rel = [image, reference, "--absdiff", reference, "--addc", "0.01", "--div"]
     means = []
     for square in (False, True):
@@ -148,7 +171,10 @@ def ideal_gain(a, spp_a, b, spp_b, width, floor=0.01):
     pooled over 3x3 against max(mean, floor) as the mean goal pools it; returns (mean(r)^2 / M^3,
     mean(r^2) / mean(r)^2): the uniform samples over the r^(2/3) allocation's for equal mean error,
     and the pixel goal's samples over uniform's. The pooling smooths real variation (an
-    underestimate), the one pair per pixel adds noise (an overestimate)."""
+    underestimate), the one pair per pixel adds noise (an overestimate). NaN without the images
+    (a render phase that kept only the numbers)."""
+    if not (os.path.exists(a) and os.path.exists(b)):
+        return float("nan"), float("nan")
     pa, pb = pixel_means(a), pixel_means(b)
     height = len(pa) // width
     scale = 1.0 / (1.0 / spp_a + 1.0 / spp_b)
@@ -306,6 +332,7 @@ def main():
     ap.add_argument("--reuse-ref", action="store_true", help="keep a reference of --ref-spp already in --work")
     ap.add_argument("--repeat", type=int, default=1, help="runs per uniform/adaptive point; the least CPU time counts")
     ap.add_argument("--name", default="", help="output file base in bench/results/adaptive (default DATE-BACKEND)")
+    ap.add_argument("--error-tool", default="", help="kiln-exr-error (bench/exr_error) instead of oiiotool for the errors")
     ap.add_argument("--render-args", default="", help="more kiln-render options for every render (e.g. --spread-samples off)")
     args = ap.parse_args()
     ARGS = args

@@ -47,17 +47,21 @@ for s in boxes flat_noisy; do
     rm -f "$W/check/$s.ckpt"
 done
 SCENES=cornell,glossy_env,rough_glass,DoFtest,sky_object
+# With CARRY/bench/kiln-exr-error the errors are computed here and only the stats JSONs come back
+# (what a resolution of more than 128x128 needs: its images would exceed what the device returns).
+TOOL=()
+[ -x "$CARRY/bench/kiln-exr-error" ] && TOOL=(--error-tool "$CARRY/bench/kiln-exr-error")
 if [ -n "${SKIP_BENCH:-}" ]; then
     echo "SKIP_BENCH set: bench phase skipped"
 elif command -v python3 > /dev/null; then
     timeout "${BENCH_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
-        --scenes $SCENES --goals mean,mean-samples,pixel ${BENCH_ARGS:-} \
+        --scenes $SCENES --goals mean,mean-samples,pixel "${TOOL[@]}" ${BENCH_ARGS:-} \
         2>&1 | tail -3
     if [ -n "${BASELINE_ARGS:-}" ]; then # the same bench with these kiln-render options, the same references
         mkdir -p "$W/baseline" && cp "$W"/bench/*-ref.exr* "$W/baseline/" 2> /dev/null
         timeout "${BASELINE_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" \
             --work "$W/baseline" --reuse-ref --render-args "$BASELINE_ARGS" --scenes $SCENES --goals mean,mean-samples,pixel \
-            ${BENCH_ARGS:-} 2>&1 | tail -3
+            "${TOOL[@]}" ${BENCH_ARGS:-} 2>&1 | tail -3
         rm -f "$W"/baseline/*-ref.exr*
     fi
 else
@@ -66,6 +70,7 @@ fi
 # One archive per part (each file that comes back is at most 16 MiB): per scene, or with a baseline
 # one for each side (the references in bench.tgz only).
 [ -z "${SKIP_CHECKS:-}" ] && tar czf "$OUT/check.tgz" -C "$W" machine.txt check
+[ ${#TOOL[@]} -gt 0 ] && rm -f "$W"/bench/*.exr "$W"/baseline/*.exr
 if [ -n "${BASELINE_ARGS:-}" ]; then
     (cd "$W/bench" && ls | grep -q . && tar czf "$OUT/bench.tgz" .)
     (cd "$W/baseline" && ls | grep -q . && tar czf "$OUT/baseline.tgz" .)

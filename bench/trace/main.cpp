@@ -145,7 +145,7 @@ Status bench_scene(const Options& o, const std::string& path, GpuTracer* gpu, st
         std::vector<uint32_t> oracle_occ, occ;
         const double oracle_s = trace_cpu(view, CpuLayout::Reference, set, threads, oracle_hits, oracle_occ);
         auto check = [&](Row& r, const std::vector<TraceHit>& h, const std::vector<uint32_t>& a) {
-            set_agreement(r, set.any_hit ? compare_any(oracle_occ, a) : compare_closest(oracle_hits, h, o.tolerance));
+            set_agreement(r, set.any_hit ? compare_any(oracle_occ, a) : compare_closest(set.rays, oracle_hits, h, o.tolerance));
         };
         for (const Variant& v : kVariants) {
             const int l = v.layout;
@@ -232,7 +232,7 @@ int run(int argc, char** argv) {
     cli.add_option("--threads", o.threads, "CPU threads (default all)");
     cli.add_option("--repeats", o.repeats, "timed CUDA launches after a warm-up (default 5)")->check(CLI::Range(1, 1000));
     cli.add_option("--min-launch", o.min_launch, "rays per CUDA launch at least (the set repeated; default 4194304)");
-    cli.add_option("--tolerance", o.tolerance, "relative t difference accepted against the CPU reference (default 1e-5)");
+    cli.add_option("--tolerance", o.tolerance, "t difference accepted against the CPU reference, relative to t + |origin| / |direction| (default 1e-5)");
     cli.add_option("--max-mismatch", o.max_mismatch, "share of a set's rays that may disagree with the reference (default 1e-5)");
     cli.add_flag("--cpu-reference-only", o.cpu_reference_only, "on the CPU time only the reference traversal (the oracle)");
     cli.add_option("--out", o.out, "writes OUT.md and OUT.json (default out/trace_bench)");

@@ -244,8 +244,8 @@ double trace_cpu(const SceneView& scene, CpuLayout layout, const RaySet& set, ui
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t,
-                             std::vector<size_t>* disagreeing) {
+HitAgreement compare_closest(std::span<const Ray> rays, std::span<const TraceHit> oracle, std::span<const TraceHit> got,
+                             float relative_t, std::vector<size_t>* disagreeing) {
     HitAgreement g;
     g.rays = oracle.size();
     for (size_t i = 0; i < oracle.size(); ++i) {
@@ -262,7 +262,14 @@ HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const T
             continue;
         }
         const double a = oracle[i].t, b = got[i].t;
-        const double rel = std::fabs(a - b) / std::max(a, b);
+        double reach = 0.0; // |o| / |d| in max norms: the origin's distance in t units
+        if (i < rays.size()) {
+            const Ray& r = rays[i];
+            const double d = std::max({std::fabs(r.direction.x), std::fabs(r.direction.y), std::fabs(r.direction.z)});
+            const double o = std::max({std::fabs(r.origin.x), std::fabs(r.origin.y), std::fabs(r.origin.z)});
+            reach = d > 0.0 ? o / d : 0.0;
+        }
+        const double rel = std::fabs(a - b) / (std::max(a, b) + reach);
         if (rel > static_cast<double>(relative_t)) {
             ++g.mismatches;
             if (disagreeing) disagreeing->push_back(i);

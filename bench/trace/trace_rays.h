@@ -59,18 +59,21 @@ double trace_cpu(const SceneView& scene, CpuLayout layout, const RaySet& set, ui
 
 /// How two hit lists agree. Closest hits: the same primitive with t within `relative_t`, or a
 /// different primitive at a t within it (a tie: shared edges, coincident surfaces); otherwise a
-/// mismatch (one misses, or t differs). Any-hit: equal flags or a mismatch.
+/// mismatch (one misses, or t differs). The t difference is taken relative to t + |o| / |d| (max
+/// norms of the ray's origin and direction): a hit point carries the rounding of its coordinates,
+/// so a short hit far from the world's origin (a ray leaving one wall for the next, at a corner)
+/// differs by a few ulps of those coordinates, not of t. Any-hit: equal flags or a mismatch.
 struct HitAgreement {
     uint64_t rays = 0;
     uint64_t hits = 0;       ///< rays the oracle finds a hit for
     uint64_t same = 0;
     uint64_t ties = 0;
     uint64_t mismatches = 0;
-    double max_relative_t = 0.0; ///< largest relative t difference among agreeing hits
+    double max_relative_t = 0.0; ///< largest relative t difference (above) among agreeing hits
 };
 /// `disagreeing`, where given, receives the indices of the mismatching rays.
-HitAgreement compare_closest(std::span<const TraceHit> oracle, std::span<const TraceHit> got, float relative_t,
-                             std::vector<size_t>* disagreeing = nullptr);
+HitAgreement compare_closest(std::span<const Ray> rays, std::span<const TraceHit> oracle, std::span<const TraceHit> got,
+                             float relative_t, std::vector<size_t>* disagreeing = nullptr);
 HitAgreement compare_any(std::span<const uint32_t> oracle, std::span<const uint32_t> got,
                          std::vector<size_t>* disagreeing = nullptr);
 /// One line per listed ray (at most `max`): its origin, direction and t_max, and both sides' hits

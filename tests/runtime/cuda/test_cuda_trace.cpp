@@ -50,9 +50,11 @@ TEST(CudaTrace, EveryLayoutMatchesTheCpuReference) {
                     ASSERT_TRUE(s.ok()) << s.message();
                     std::vector<size_t> which;
                     const bench::HitAgreement g = set.any_hit ? bench::compare_any(oracle_occ, run.occluded, &which)
-                                                              : bench::compare_closest(oracle, run.hits, 1e-5f, &which);
+                                                              : bench::compare_closest(set.rays, oracle, run.hits, 1e-5f, &which);
                     // Device rounding (FMA contraction) may move a hit across a silhouette edge: at
-                    // most one ray in 10^4 of a set, and never more than a handful.
+                    // most one ray in 10^4 of a set, and never more than a handful. (t is compared
+                    // relative to t + |o| / |d|: short hits near a room's corner differ by ulps of
+                    // the coordinates, 5e-5 of t on microfacets.)
                     EXPECT_LE(g.mismatches, 2u + set.rays.size() / 10000)
                         << g.mismatches << " of " << set.rays.size() << "\n"
                         << bench::describe_rays(set, which, oracle, run.hits, oracle_occ, run.occluded, 8);
