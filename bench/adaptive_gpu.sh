@@ -13,7 +13,8 @@
 # SKIP_BENCH=1: parts 1-3 only (little device time left); SKIP_CHECKS=1: part 4 only; BENCH_SECONDS:
 # a limit for part 4 alone, so the archives of what it finished still get written. BASELINE_ARGS
 # (e.g. "--spread-samples off"): part 4 again with these kiln-render options, for a before/after in
-# one call (BASELINE_SECONDS its limit).
+# one call (BASELINE_SECONDS its limit); BASELINE_CARRY: that directory's runtime/app/kiln-render
+# for it instead (an earlier commit's build).
 set -uo pipefail
 CARRY=${CARRY:-build-ad-cuda/carry}
 B=$CARRY/runtime/app/kiln-render
@@ -57,9 +58,9 @@ elif command -v python3 > /dev/null; then
     timeout "${BENCH_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" --work "$W/bench" \
         --scenes $SCENES --goals mean,mean-samples,pixel "${TOOL[@]}" ${BENCH_ARGS:-} \
         2>&1 | tail -3
-    if [ -n "${BASELINE_ARGS:-}" ]; then # the same bench with these kiln-render options, the same references
+    if [ -n "${BASELINE_ARGS:-}${BASELINE_CARRY:-}" ]; then # the same bench with these options or that build, the same references
         mkdir -p "$W/baseline" && cp "$W"/bench/*-ref.exr* "$W/baseline/" 2> /dev/null
-        timeout "${BASELINE_SECONDS:-100000}" python3 bench/adaptive_bench.py "$CARRY" --phase render --backend cuda --kiln-dir "$S" \
+        timeout "${BASELINE_SECONDS:-100000}" python3 bench/adaptive_bench.py "${BASELINE_CARRY:-$CARRY}" --phase render --backend cuda --kiln-dir "$S" \
             --work "$W/baseline" --reuse-ref --render-args "$BASELINE_ARGS" --scenes $SCENES --goals mean,mean-samples,pixel \
             "${TOOL[@]}" ${BENCH_ARGS:-} 2>&1 | tail -3
         rm -f "$W"/baseline/*-ref.exr*
@@ -71,7 +72,7 @@ fi
 # one for each side (the references in bench.tgz only).
 [ -z "${SKIP_CHECKS:-}" ] && tar czf "$OUT/check.tgz" -C "$W" machine.txt check
 [ ${#TOOL[@]} -gt 0 ] && rm -f "$W"/bench/*.exr "$W"/baseline/*.exr
-if [ -n "${BASELINE_ARGS:-}" ]; then
+if [ -n "${BASELINE_ARGS:-}${BASELINE_CARRY:-}" ]; then
     (cd "$W/bench" && ls | grep -q . && tar czf "$OUT/bench.tgz" .)
     (cd "$W/baseline" && ls | grep -q . && tar czf "$OUT/baseline.tgz" .)
 else

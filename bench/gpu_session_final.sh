@@ -30,7 +30,7 @@ SKIP_BENCH=1 CARRY=.carry/adaptive OUT=$OUT/adaptive timeout "${ADAPTIVE_SECONDS
 echo "== adaptive exit $?" | tee -a "$OUT/parts.txt"
 tail -15 "$OUT/adaptive.log"
 if [ -n "${BENCH_SECONDS:-}" ]; then
-    SKIP_CHECKS=1 CARRY=.carry/adaptive OUT=$OUT/bench BENCH_SECONDS=$BENCH_SECONDS BASELINE_ARGS="${BASELINE_ARGS:-}" \
+    SKIP_CHECKS=1 CARRY=.carry/adaptive OUT=$OUT/bench BENCH_SECONDS=$BENCH_SECONDS BASELINE_ARGS="${BASELINE_ARGS:-}" BASELINE_CARRY="${BASELINE_CARRY:-}" \
         BENCH_ARGS="${BENCH_ARGS:---res 128x128 --ref-spp 65536 --goals mean,pixel}" bash bench/adaptive_gpu.sh > "$OUT/bench.log" 2>&1
     echo "== bench exit $?" | tee -a "$OUT/parts.txt"
     tail -25 "$OUT/bench.log"

@@ -1,11 +1,14 @@
 #include "runtime/app/adaptive.h"
 
+#include "format/parallel.h"
 #include "runtime/core/adaptive.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <thread>
 
 namespace kiln::app {
 
@@ -16,6 +19,24 @@ constexpr uint32_t kStepDivisor = 8;  ///< later steps: an eighth of the samples
 constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
 
 uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
+
+constexpr size_t kBlock = 4096;          ///< pixels per block of the decision loops
+constexpr size_t kBlocksPerThread = 16;  ///< a thread for every 64K pixels, at most one per core
+
+/// Calls body(first, end, block) for the blocks of kBlock pixels of [0, n), on several threads for
+/// a large image: a decision then costs a fraction of a GPU pass instead of several passes (the
+/// GPU waits for it). The blocks do not depend on the thread count, so sums taken per block and
+/// added in block order are the same on every machine (the same decisions on every backend).
+template <class Body>
+void for_blocks(size_t n, Body&& body) {
+    const size_t blocks = (n + kBlock - 1) / kBlock;
+    const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+    const auto parts = static_cast<uint32_t>(std::min(cores, blocks / kBlocksPerThread + 1));
+    std::atomic<size_t> next{0};
+    format::run_on_threads(parts, [&](uint32_t) {
+        for (size_t b = next.fetch_add(1); b < blocks; b = next.fetch_add(1)) body(b * kBlock, std::min(n, (b + 1) * kBlock), b);
+    });
+}
 
 /// Pixel p's cost per sample (1 without a cost map).
 double pixel_cost(const std::vector<float>& cost, size_t p) {
@@ -31,26 +52,29 @@ void half_statistics(const std::vector<float>& sum, const std::vector<float>& od
     diff2.resize(pixels);
     total.resize(pixels);
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
-    for (size_t p = 0; p < pixels; ++p) {
-        const uint32_t count = pixel_sample_count(stop, p, samples_done);
-        if (count < 2) { // no pair of halves yet: never converged
-            diff2[p] = std::numeric_limits<float>::infinity();
-            total[p] = 0.0f;
-            continue;
+    for_blocks(pixels, [&](size_t first, size_t end, size_t) {
+        for (size_t p = first; p < end; ++p) {
+            const uint32_t count = pixel_sample_count(stop, p, samples_done);
+            if (count < 2) { // no pair of halves yet: never converged
+                diff2[p] = std::numeric_limits<float>::infinity();
+                total[p] = 0.0f;
+                continue;
+            }
+            const HalfMeans h = half_means(&sum[3 * p], &odd_sum[3 * p], count);
+            diff2[p] = (h.even - h.odd) * (h.even - h.odd);
+            total[p] = h.even + h.odd;
         }
-        const HalfMeans h = half_means(&sum[3 * p], &odd_sum[3 * p], count);
-        diff2[p] = (h.even - h.odd) * (h.even - h.odd);
-        total[p] = h.even + h.odd;
-    }
+    });
 }
 
 /// Per pixel: the root mean square of `diff2` over the 3x3 window, against the window's mean of
 /// `total` (A + B: twice the pixel mean) floored at twice `floor`.
 void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& diff2,
                   const std::vector<float>& total, float floor, std::vector<float>& ratio) {
-    ratio.assign(size_t{width} * height, 0.0f);
-    for (uint32_t y = 0; y < height; ++y) {
-        for (uint32_t x = 0; x < width; ++x) {
+    ratio.resize(size_t{width} * height);
+    for_blocks(ratio.size(), [&](size_t first, size_t end, size_t) {
+        for (size_t p = first; p < end; ++p) {
+            const auto y = static_cast<uint32_t>(p / width), x = static_cast<uint32_t>(p % width);
             double d2 = 0.0, s = 0.0;
             uint32_t n = 0;
             const uint32_t y0 = y > kWindowRadius ? y - kWindowRadius : 0;
@@ -67,9 +91,9 @@ void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& dif
             }
             const double rms = std::sqrt(d2 / n);
             const double mean = std::max(s / n, 2.0 * static_cast<double>(floor));
-            ratio[size_t{y} * width + x] = static_cast<float>(rms / mean);
+            ratio[p] = static_cast<float>(rms / mean);
         }
-    }
+    });
 }
 
 } // namespace
@@ -131,21 +155,26 @@ void relative_spread_map(uint32_t width, uint32_t height, const std::vector<floa
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
     // Scaled by each pixel's own count, the squared half differences of pixels stopped at other
     // counts estimate the same 4 sigma^2 and pool fairly (inf * n stays inf).
-    for (size_t p = 0; p < diff2.size(); ++p)
-        diff2[p] *= static_cast<float>(pixel_sample_count(stop, p, samples_done));
+    for_blocks(diff2.size(), [&](size_t first, size_t end, size_t) {
+        for (size_t p = first; p < end; ++p) diff2[p] *= static_cast<float>(pixel_sample_count(stop, p, samples_done));
+    });
     pooled_ratio(width, height, diff2, total, kMeanGoalFloor, spread);
 }
 
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
                                std::vector<uint32_t>& stopped_at) {
-    uint64_t stopped = 0;
-    for (size_t p = 0; p < stopped_at.size(); ++p) {
-        // NaN (a non-finite sample) compares false and keeps the pixel sampling.
-        if (stopped_at[p] == 0 && error[p] <= target) {
-            stopped_at[p] = samples_done;
-            ++stopped;
+    std::atomic<uint64_t> stopped{0};
+    for_blocks(stopped_at.size(), [&](size_t first, size_t end, size_t) {
+        uint64_t n = 0;
+        for (size_t p = first; p < end; ++p) {
+            // NaN (a non-finite sample) compares false and keeps the pixel sampling.
+            if (stopped_at[p] == 0 && error[p] <= target) {
+                stopped_at[p] = samples_done;
+                ++n;
+            }
         }
-    }
+        stopped += n;
+    });
     return stopped;
 }
 
@@ -153,21 +182,32 @@ void cost_map(const std::vector<uint32_t>& cost_sum, const std::vector<uint32_t>
               uint32_t samples_done, std::vector<float>& cost) {
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
     cost.resize(cost_sum.size());
-    for (size_t p = 0; p < cost_sum.size(); ++p) {
-        const uint32_t count = pixel_sample_count(stop, p, samples_done);
-        const double per_sample = count != 0 ? static_cast<double>(cost_sum[p]) / count : 0.0;
-        cost[p] = static_cast<float>(std::max(1.0, per_sample));
-    }
+    for_blocks(cost.size(), [&](size_t first, size_t end, size_t) {
+        for (size_t p = first; p < end; ++p) {
+            const uint32_t count = pixel_sample_count(stop, p, samples_done);
+            const double per_sample = count != 0 ? static_cast<double>(cost_sum[p]) / count : 0.0;
+            cost[p] = static_cast<float>(std::max(1.0, per_sample));
+        }
+    });
 }
 
 double mean_spread_power(const std::vector<float>& spread, const std::vector<float>& cost) {
+    // Per block, then the blocks in order: the same sum for any thread count.
+    std::vector<double> sums((spread.size() + kBlock - 1) / kBlock, 0.0);
+    std::vector<uint64_t> counts(sums.size(), 0);
+    for_blocks(spread.size(), [&](size_t first, size_t end, size_t b) {
+        for (size_t p = first; p < end; ++p) {
+            if (!std::isfinite(spread[p])) continue;
+            const double r = static_cast<double>(spread[p]);
+            sums[b] += std::cbrt(r * r * pixel_cost(cost, p));
+            ++counts[b];
+        }
+    });
     double sum = 0.0;
     uint64_t n = 0;
-    for (size_t p = 0; p < spread.size(); ++p) {
-        if (!std::isfinite(spread[p])) continue;
-        const double r = static_cast<double>(spread[p]);
-        sum += std::cbrt(r * r * pixel_cost(cost, p));
-        ++n;
+    for (size_t b = 0; b < sums.size(); ++b) {
+        sum += sums[b];
+        n += counts[b];
     }
     return n != 0 ? sum / static_cast<double>(n) : 0.0;
 }
@@ -178,15 +218,19 @@ uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uin
     // r / sqrt(n) <= E r^(2/3) c^(1/3) / M', multiplied out: (r / c)^(1/3) M' <= E sqrt(n) (true
     // for r = 0).
     const double bound = static_cast<double>(target) * std::sqrt(static_cast<double>(samples_done));
-    uint64_t stopped = 0;
-    for (size_t p = 0; p < stopped_at.size(); ++p) {
-        const float r = spread[p];
-        if (stopped_at[p] == 0 && std::isfinite(r) &&
-            std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound) {
-            stopped_at[p] = samples_done;
-            ++stopped;
+    std::atomic<uint64_t> stopped{0};
+    for_blocks(stopped_at.size(), [&](size_t first, size_t end, size_t) {
+        uint64_t n = 0;
+        for (size_t p = first; p < end; ++p) {
+            const float r = spread[p];
+            if (stopped_at[p] == 0 && std::isfinite(r) &&
+                std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound) {
+                stopped_at[p] = samples_done;
+                ++n;
+            }
         }
-    }
+        stopped += n;
+    });
     return stopped;
 }
 
