@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -21,7 +22,7 @@ constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
 uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
 
 constexpr size_t kBlock = 4096;          ///< pixels per block of the decision loops
-constexpr size_t kBlocksPerThread = 16;  ///< a thread for every 64K pixels, at most one per core
+constexpr size_t kBlocksPerThread = 4;   ///< a thread for every 16K pixels, at most one per core
 
 /// Calls body(first, end, block) for the blocks of kBlock pixels of [0, n), on several threads for
 /// a large image: a decision then costs a fraction of a GPU pass instead of several passes (the
@@ -247,7 +248,14 @@ uint32_t AdaptiveSampler::clip_pass(uint32_t samples_done, uint32_t end) const {
 
 Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done) {
     if (!enabled() || !is_decision_point(min_spp_, samples_done)) return Status::success();
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    ++times_.decisions;
+    Clock::time_point t = Clock::now();
     KILN_TRY(backend.radiance_halves(sum_, odd_));
+    if (goal_ == AdaptiveGoal::Mean) KILN_TRY(backend.cost_sums(cost_sums_));
+    times_.read_s += since(t);
+    t = Clock::now();
     const size_t pixels = size_t{width_} * height_;
     if (sum_.size() != pixels * 3 || odd_.size() != pixels * 3) {
         return Status::error("adaptive sampling: the backend's radiance buffers do not match the image");
@@ -256,7 +264,6 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
     if (goal_ != AdaptiveGoal::Pixel) {
         cost_.clear();
         if (goal_ == AdaptiveGoal::Mean) {
-            KILN_TRY(backend.cost_sums(cost_sums_));
             if (cost_sums_.size() != pixels) {
                 return Status::error("adaptive sampling: the backend's cost sums do not match the image");
             }
@@ -268,8 +275,12 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
         relative_error_map(width_, height_, sum_, odd_, stopped_at_, samples_done, error_);
         stopped = stop_converged_pixels(error_, target_, samples_done, stopped_at_);
     }
+    times_.rule_s += since(t);
     if (stopped == 0) return Status::success();
-    return backend.set_stopped(stopped_at_);
+    t = Clock::now();
+    const Status s = backend.set_stopped(stopped_at_);
+    times_.write_s += since(t);
+    return s;
 }
 
 bool AdaptiveSampler::all_stopped() const {

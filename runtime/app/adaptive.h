@@ -165,6 +165,14 @@ class AdaptiveSampler {
     bool all_stopped() const;
     /// The stop words (empty when not adaptive).
     const std::vector<uint32_t>& stopped_at() const { return stopped_at_; }
+    /// Host time of the decisions so far (the GPU waits for it; --stats).
+    struct DecisionTimes {
+        uint32_t decisions = 0;
+        double read_s = 0.0;  ///< the backend's sums (a device download on CUDA)
+        double rule_s = 0.0;  ///< the error maps and the stopping rule
+        double write_s = 0.0; ///< the new stop words to the backend
+    };
+    const DecisionTimes& decision_times() const { return times_; }
 
   private:
     float target_;
@@ -176,6 +184,7 @@ class AdaptiveSampler {
                                            ///< spread map under the mean goals)
     std::vector<uint32_t> cost_sums_;      ///< scratch: the backend's cost sums (mean goal)
     std::vector<float> cost_;              ///< scratch: cost_map of cost_sums_
+    DecisionTimes times_;
 };
 
 /// The distribution over `pixels` pixels of stop words `stopped_at` (empty: none stopped).

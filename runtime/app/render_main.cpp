@@ -523,6 +523,11 @@ int run(int argc, char** argv) {
         stats.adaptive_goal = app::adaptive_goal_name(goal);
         stats.spp = app::spp_distribution(sampler.stopped_at(), uint64_t{rs.width} * rs.height,
                                           renderer.samples_done(), spp);
+        const app::AdaptiveSampler::DecisionTimes& dt = sampler.decision_times();
+        stats.spp.decisions = dt.decisions;
+        stats.spp.read_s = dt.read_s;
+        stats.spp.rule_s = dt.rule_s;
+        stats.spp.write_s = dt.write_s;
         if (progress_on && sampler.all_stopped()) {
             std::fprintf(stderr, "kiln-render: every pixel stopped (%s noise %g) by %u spp\n",
                          goal == app::AdaptiveGoal::Mean ? "image mean" : "per pixel",

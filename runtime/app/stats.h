@@ -17,6 +17,9 @@ struct SppDistribution {
     uint32_t min = 0, max = 0;
     double mean = 0.0, median = 0.0, p90 = 0.0;
     double stopped_early = 0.0; ///< share of pixels with fewer samples than --spp
+    uint32_t decisions = 0;     ///< decision points run
+    /// Host seconds of the decisions: reading the sums, the rule, writing the stop words.
+    double read_s = 0.0, rule_s = 0.0, write_s = 0.0;
 };
 
 struct RenderStats {

@@ -372,6 +372,18 @@ TEST_P(AdaptiveRender, FlatHalfGetsFewerSamples) {
     EXPECT_GT(noisy, 4.0 * flat);
 }
 
+// --stats counts the decision points run (16, 24, ..., 64 for --min-spp 16 and 64 spp, whatever
+// the passes) and times their host work.
+TEST_P(AdaptiveRender, DecisionsAreCountedOncePerPoint) {
+    load("flat_noisy");
+    auto b = backend(1, 1);
+    app::AdaptiveSampler sampler(1e-6, 16, settings_.width, settings_.height, GetParam());
+    run(*b, sampler, 64, 5);
+    const app::AdaptiveSampler::DecisionTimes& t = sampler.decision_times();
+    EXPECT_EQ(t.decisions, 7u);
+    for (double v : {t.read_s, t.rule_s, t.write_s}) EXPECT_TRUE(v >= 0.0 && v < 60.0) << v;
+}
+
 TEST_P(AdaptiveRender, MeanAgreesWithAUniformRenderWithinItsVariance) {
     load("boxes");
     // Reference: a uniform render of another seed (independent noise), its halves kept.
