@@ -1,15 +1,20 @@
 #include "runtime/app/adaptive.h"
 
-#include "format/parallel.h"
 #include "runtime/core/adaptive.h"
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <exception>
+#include <functional>
 #include <limits>
+#include <mutex>
+#include <system_error>
 #include <thread>
+#include <utility>
 
 namespace kiln::app {
 
@@ -21,8 +26,95 @@ constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
 
 uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
 
-constexpr size_t kBlock = 4096;          ///< pixels per block of the decision loops
-constexpr size_t kBlocksPerThread = 4;   ///< a thread for every 16K pixels, at most one per core
+constexpr size_t kBlock = 4096;         ///< pixels per block of the decision loops
+constexpr size_t kBlocksPerThread = 2;  ///< a thread for every 8K pixels, at most one per core
+
+/// Threads kept for the decision loops. Starting a thread per loop cost more than the loop: on
+/// the H100's 16-core host a mean-goal decision at 512x512 took 11 ms, 80 thread starts of it.
+/// Parked on a condition variable between decisions; joined at exit.
+class DecisionThreads {
+  public:
+    static DecisionThreads& instance() {
+        static DecisionThreads pool(std::max(1u, std::thread::hardware_concurrency()) - 1);
+        return pool;
+    }
+    size_t size() const { return threads_.size(); }
+    /// Runs work() on the caller and on `helpers` of the pool's threads; returns when all have
+    /// returned, rethrowing the first exception.
+    void run(size_t helpers, const std::function<void()>& work) {
+        helpers = std::min(helpers, threads_.size());
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            work_ = &work;
+            wanted_ = helpers;
+            running_ = helpers;
+            ++generation_;
+        }
+        start_.notify_all();
+        std::exception_ptr mine;
+        try {
+            work();
+        } catch (...) {
+            mine = std::current_exception();
+        }
+        std::unique_lock<std::mutex> lock(mutex_);
+        done_.wait(lock, [&] { return running_ == 0; });
+        work_ = nullptr;
+        std::exception_ptr theirs = std::exchange(error_, nullptr);
+        lock.unlock();
+        if (mine) std::rethrow_exception(mine);
+        if (theirs) std::rethrow_exception(theirs);
+    }
+    ~DecisionThreads() {
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            quit_ = true;
+        }
+        start_.notify_all();
+        for (std::thread& t : threads_) t.join();
+    }
+
+  private:
+    explicit DecisionThreads(unsigned count) {
+        for (unsigned i = 0; i < count; ++i) {
+            try {
+                threads_.emplace_back([this] { park(); });
+            } catch (const std::system_error&) { // no memory for a stack: fewer helpers
+                break;
+            }
+        }
+    }
+    void park() {
+        uint64_t seen = 0;
+        for (;;) {
+            const std::function<void()>* work = nullptr;
+            {
+                std::unique_lock<std::mutex> lock(mutex_);
+                start_.wait(lock, [&] { return quit_ || (generation_ != seen && wanted_ > 0); });
+                if (quit_) return;
+                seen = generation_;
+                --wanted_;
+                work = work_;
+            }
+            try {
+                (*work)();
+            } catch (...) {
+                std::lock_guard<std::mutex> lock(mutex_);
+                if (!error_) error_ = std::current_exception();
+            }
+            std::lock_guard<std::mutex> lock(mutex_);
+            if (--running_ == 0) done_.notify_one();
+        }
+    }
+    std::vector<std::thread> threads_;
+    std::mutex mutex_;
+    std::condition_variable start_, done_;
+    const std::function<void()>* work_ = nullptr;
+    size_t wanted_ = 0, running_ = 0; ///< helpers still to start, and not yet finished
+    uint64_t generation_ = 0;
+    bool quit_ = false;
+    std::exception_ptr error_;
+};
 
 /// Calls body(first, end, block) for the blocks of kBlock pixels of [0, n), on several threads for
 /// a large image: a decision then costs a fraction of a GPU pass instead of several passes (the
@@ -31,12 +123,16 @@ constexpr size_t kBlocksPerThread = 4;   ///< a thread for every 16K pixels, at 
 template <class Body>
 void for_blocks(size_t n, Body&& body) {
     const size_t blocks = (n + kBlock - 1) / kBlock;
-    const size_t cores = std::max(1u, std::thread::hardware_concurrency());
-    const auto parts = static_cast<uint32_t>(std::min(cores, blocks / kBlocksPerThread + 1));
     std::atomic<size_t> next{0};
-    format::run_on_threads(parts, [&](uint32_t) {
+    const std::function<void()> work = [&] {
         for (size_t b = next.fetch_add(1); b < blocks; b = next.fetch_add(1)) body(b * kBlock, std::min(n, (b + 1) * kBlock), b);
-    });
+    };
+    const size_t helpers = blocks / kBlocksPerThread;
+    if (helpers == 0) {
+        work();
+        return;
+    }
+    DecisionThreads::instance().run(helpers, work);
 }
 
 /// Pixel p's cost per sample (1 without a cost map).
