@@ -293,12 +293,16 @@ double mean_spread_power(const std::vector<float>& spread, const std::vector<flo
     std::vector<double> sums((spread.size() + kBlock - 1) / kBlock, 0.0);
     std::vector<uint64_t> counts(sums.size(), 0);
     for_blocks(spread.size(), [&](size_t first, size_t end, size_t b) {
+        double block_sum = 0.0; // in registers: neighbouring blocks' sums share a cache line
+        uint64_t block_count = 0;
         for (size_t p = first; p < end; ++p) {
             if (!std::isfinite(spread[p])) continue;
             const double r = static_cast<double>(spread[p]);
-            sums[b] += std::cbrt(r * r * pixel_cost(cost, p));
-            ++counts[b];
+            block_sum += std::cbrt(r * r * pixel_cost(cost, p));
+            ++block_count;
         }
+        sums[b] = block_sum;
+        counts[b] = block_count;
     });
     double sum = 0.0;
     uint64_t n = 0;
