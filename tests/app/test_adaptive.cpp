@@ -168,6 +168,53 @@ TEST(AdaptiveGoal, SpreadIsTheErrorTimesTheRootOfEachPixelsOwnCount) {
     for (float r : spread) EXPECT_NEAR(r, 0.4f, 1e-4f);
 }
 
+// Above 8K pixels the decision loops run on several threads over blocks of 4096 pixels: the
+// image mean is the blocks' sums added in block order (so the same on any machine), and every
+// call gives the same maps and stop words.
+TEST(AdaptiveGoal, LargeImageDecisionsAreBlockOrderedAndRepeatable) {
+    constexpr uint32_t kW = 320, kH = 240;
+    const size_t pixels = size_t{kW} * kH;
+    std::vector<float> sum(3 * pixels), odd(3 * pixels);
+    uint32_t state = 12345u;
+    auto next = [&] { // a small LCG: any values with spread across the image
+        state = state * 1664525u + 1013904223u;
+        return static_cast<float>(state >> 8) / 16777216.0f;
+    };
+    for (size_t i = 0; i < 3 * pixels; ++i) {
+        odd[i] = 8.0f * (0.5f + next());
+        sum[i] = odd[i] + 8.0f * (0.5f + next());
+    }
+    std::vector<float> spread;
+    const std::vector<uint32_t> none(pixels, 0u);
+    app::relative_spread_map(kW, kH, sum, odd, none, 16, spread);
+    double reference = 0.0;
+    uint64_t finite = 0;
+    for (size_t first = 0; first < pixels; first += 4096) {
+        double block = 0.0;
+        for (size_t p = first; p < std::min(pixels, first + 4096); ++p) {
+            if (!std::isfinite(spread[p])) continue;
+            block += std::cbrt(double(spread[p]) * double(spread[p]));
+            ++finite;
+        }
+        reference += block;
+    }
+    const double m = app::mean_spread_power(spread);
+    EXPECT_EQ(m, reference / double(finite));
+    std::vector<uint32_t> first_stops = none;
+    const uint64_t stopped = app::stop_for_mean_error(spread, 0.1f, 16, first_stops);
+    EXPECT_GT(stopped, 0u);
+    EXPECT_LT(stopped, pixels);
+    for (int i = 0; i < 20; ++i) {
+        std::vector<float> again;
+        app::relative_spread_map(kW, kH, sum, odd, none, 16, again);
+        ASSERT_EQ(again, spread);
+        ASSERT_EQ(app::mean_spread_power(again), m);
+        std::vector<uint32_t> stops = none;
+        ASSERT_EQ(app::stop_for_mean_error(again, 0.1f, 16, stops), stopped);
+        ASSERT_EQ(stops, first_stops);
+    }
+}
+
 TEST(AdaptiveGoal, MeanRuleStopsWhereTheErrorReachesTargetTimesSpreadPowerOverM) {
     // Spreads 0, 1, 8 and NaN: M = (0 + 1 + 4) / 3 (NaN left out). At n = 100, E = 0.5: the bound
     // E sqrt(n) = 5 against r^(1/3) M = 0, 5/3, 10/3 -> all three stop; NaN keeps sampling.
