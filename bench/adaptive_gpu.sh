@@ -73,8 +73,8 @@ fi
 [ -z "${SKIP_CHECKS:-}" ] && tar czf "$OUT/check.tgz" -C "$W" machine.txt check
 [ ${#TOOL[@]} -gt 0 ] && rm -f "$W"/bench/*.exr "$W"/baseline/*.exr
 if [ -n "${BASELINE_ARGS:-}${BASELINE_CARRY:-}" ]; then
-    (cd "$W/bench" && ls | grep -q . && tar czf "$OUT/bench.tgz" .)
-    (cd "$W/baseline" && ls | grep -q . && tar czf "$OUT/baseline.tgz" .)
+    [ -d "$W/bench" ] && (cd "$W/bench" && ls | grep -q . && tar czf "$OUT/bench.tgz" .)
+    [ -d "$W/baseline" ] && (cd "$W/baseline" && ls | grep -q . && tar czf "$OUT/baseline.tgz" .)
 else
     for s in ${SCENES//,/ }; do
         (cd "$W/bench" && ls $s-* > /dev/null 2>&1 && tar czf "$OUT/bench-$s.tgz" $s-*)
