@@ -38,7 +38,6 @@ class DecisionThreads {
         static DecisionThreads pool(std::max(1u, std::thread::hardware_concurrency()) - 1);
         return pool;
     }
-    size_t size() const { return threads_.size(); }
     /// Runs work() on the caller and on `helpers` of the pool's threads; returns when all have
     /// returned, rethrowing the first exception.
     void run(size_t helpers, const std::function<void()>& work) {
@@ -133,6 +132,23 @@ void for_blocks(size_t n, Body&& body) {
         return;
     }
     DecisionThreads::instance().run(helpers, work);
+}
+
+/// Stops every pixel still sampling for which stops(p) holds, at `samples_done`; the count.
+template <class Stops>
+uint64_t stop_where(std::vector<uint32_t>& stopped_at, uint32_t samples_done, Stops&& stops) {
+    std::atomic<uint64_t> stopped{0};
+    for_blocks(stopped_at.size(), [&](size_t first, size_t end, size_t) {
+        uint64_t n = 0;
+        for (size_t p = first; p < end; ++p) {
+            if (stopped_at[p] == 0 && stops(p)) {
+                stopped_at[p] = samples_done;
+                ++n;
+            }
+        }
+        stopped += n;
+    });
+    return stopped;
 }
 
 /// Pixel p's cost per sample (1 without a cost map).
@@ -260,19 +276,8 @@ void relative_spread_map(uint32_t width, uint32_t height, const std::vector<floa
 
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
                                std::vector<uint32_t>& stopped_at) {
-    std::atomic<uint64_t> stopped{0};
-    for_blocks(stopped_at.size(), [&](size_t first, size_t end, size_t) {
-        uint64_t n = 0;
-        for (size_t p = first; p < end; ++p) {
-            // NaN (a non-finite sample) compares false and keeps the pixel sampling.
-            if (stopped_at[p] == 0 && error[p] <= target) {
-                stopped_at[p] = samples_done;
-                ++n;
-            }
-        }
-        stopped += n;
-    });
-    return stopped;
+    // NaN (a non-finite sample) compares false and keeps the pixel sampling.
+    return stop_where(stopped_at, samples_done, [&](size_t p) { return error[p] <= target; });
 }
 
 void cost_map(const std::vector<uint32_t>& cost_sum, const std::vector<uint32_t>& stopped_at,
@@ -319,20 +324,10 @@ uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uin
     // r / sqrt(n) <= E r^(2/3) c^(1/3) / M', multiplied out: (r / c)^(1/3) M' <= E sqrt(n) (true
     // for r = 0).
     const double bound = static_cast<double>(target) * std::sqrt(static_cast<double>(samples_done));
-    std::atomic<uint64_t> stopped{0};
-    for_blocks(stopped_at.size(), [&](size_t first, size_t end, size_t) {
-        uint64_t n = 0;
-        for (size_t p = first; p < end; ++p) {
-            const float r = spread[p];
-            if (stopped_at[p] == 0 && std::isfinite(r) &&
-                std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound) {
-                stopped_at[p] = samples_done;
-                ++n;
-            }
-        }
-        stopped += n;
+    return stop_where(stopped_at, samples_done, [&](size_t p) {
+        const float r = spread[p];
+        return std::isfinite(r) && std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound;
     });
-    return stopped;
 }
 
 AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height,
