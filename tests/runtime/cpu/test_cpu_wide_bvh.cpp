@@ -519,6 +519,7 @@ TEST_P(CpuWideTraversal, NonFiniteRaysThroughInstancesEnd) {
 }
 
 TEST_P(CpuWideTraversal, AlphaInstancedSceneMatchesReference) {
+    KILN_REQUIRE_ASSETS(assets); // the scene instances ../shared/assets/gltf/AlphaBlendModeTest
     expect_compiled_scene_matches(test::source_dir() / "scenes/instancing/alpha_pair.json",
                                   GetParam(), 1000, 2);
 }
