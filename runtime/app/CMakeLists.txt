@@ -32,6 +32,9 @@ add_library(kiln_render_app STATIC
 target_link_libraries(kiln_render_app PUBLIC kiln_runtime_host kiln_runtime_cpu kiln_runtime_cuda kiln_image kiln_format_io
                                       PRIVATE CLI11::CLI11 Threads::Threads)
 add_dependencies(kiln_render_app kiln_commit_id)
+# The stopping rule must round as the CUDA decision kernels do (runtime/core/adaptive_rule.h): no
+# fused multiply-adds even where the compiler targets FMA.
+set_source_files_properties(adaptive.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 target_include_directories(kiln_render_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
 add_executable(kiln-render render_main.cpp render_group_single.cpp)

@@ -1,6 +1,7 @@
 #include "runtime/app/adaptive.h"
 
 #include "runtime/core/adaptive.h"
+#include "runtime/core/adaptive_rule.h"
 
 #include <algorithm>
 #include <atomic>
@@ -10,7 +11,6 @@
 #include <cstdio>
 #include <exception>
 #include <functional>
-#include <limits>
 #include <mutex>
 #include <system_error>
 #include <thread>
@@ -22,11 +22,10 @@ namespace {
 
 constexpr uint32_t kMinStep = 8;      ///< fewest samples between two decision points
 constexpr uint32_t kStepDivisor = 8;  ///< later steps: an eighth of the samples so far
-constexpr int kWindowRadius = 1;      ///< 3x3 pooling window
 
 uint32_t decision_step(uint32_t point) { return std::max(kMinStep, point / kStepDivisor); }
 
-constexpr size_t kBlock = 4096;         ///< pixels per block of the decision loops
+constexpr size_t kBlock = kDecisionBlock; ///< pixels per block of the decision loops
 constexpr size_t kBlocksPerThread = 2;  ///< a thread for every 8K pixels, at most one per core
 
 /// Threads kept for the decision loops. Starting a thread per loop cost more than the loop: on
@@ -152,59 +151,27 @@ uint64_t stop_where(std::vector<uint32_t>& stopped_at, uint32_t samples_done, St
 }
 
 /// Pixel p's cost per sample (1 without a cost map).
-double pixel_cost(const std::vector<float>& cost, size_t p) {
-    return cost.empty() ? 1.0 : static_cast<double>(cost[p]);
-}
+float pixel_cost(const std::vector<float>& cost, size_t p) { return cost.empty() ? 1.0f : cost[p]; }
 
-/// Per pixel: the squared half difference and the half sum (A - B)^2, A + B, or NaN/inf markers
-/// for pixels with too few samples.
+/// Every pixel's HalfStatistic (runtime/core/adaptive_rule.h).
 void half_statistics(const std::vector<float>& sum, const std::vector<float>& odd_sum,
-                     const std::vector<uint32_t>& stopped_at, uint32_t samples_done,
-                     std::vector<float>& diff2, std::vector<float>& total) {
-    const size_t pixels = sum.size() / 3;
-    diff2.resize(pixels);
-    total.resize(pixels);
+                     const std::vector<uint32_t>& stopped_at, uint32_t samples_done, bool scaled,
+                     std::vector<HalfStatistic>& stats) {
+    stats.resize(sum.size() / 3);
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
-    for_blocks(pixels, [&](size_t first, size_t end, size_t) {
-        for (size_t p = first; p < end; ++p) {
-            const uint32_t count = pixel_sample_count(stop, p, samples_done);
-            if (count < 2) { // no pair of halves yet: never converged
-                diff2[p] = std::numeric_limits<float>::infinity();
-                total[p] = 0.0f;
-                continue;
-            }
-            const HalfMeans h = half_means(&sum[3 * p], &odd_sum[3 * p], count);
-            diff2[p] = (h.even - h.odd) * (h.even - h.odd);
-            total[p] = h.even + h.odd;
-        }
+    for_blocks(stats.size(), [&](size_t first, size_t end, size_t) {
+        for (size_t p = first; p < end; ++p) stats[p] = half_statistic(sum.data(), odd_sum.data(), stop, p, samples_done, scaled);
     });
 }
 
-/// Per pixel: the root mean square of `diff2` over the 3x3 window, against the window's mean of
-/// `total` (A + B: twice the pixel mean) floored at twice `floor`.
-void pooled_ratio(uint32_t width, uint32_t height, const std::vector<float>& diff2,
-                  const std::vector<float>& total, float floor, std::vector<float>& ratio) {
+/// Every pixel's pooled_ratio_at over `stats`.
+void pooled_ratio(uint32_t width, uint32_t height, const std::vector<HalfStatistic>& stats, float floor,
+                  std::vector<float>& ratio) {
     ratio.resize(size_t{width} * height);
     for_blocks(ratio.size(), [&](size_t first, size_t end, size_t) {
         for (size_t p = first; p < end; ++p) {
             const auto y = static_cast<uint32_t>(p / width), x = static_cast<uint32_t>(p % width);
-            double d2 = 0.0, s = 0.0;
-            uint32_t n = 0;
-            const uint32_t y0 = y > kWindowRadius ? y - kWindowRadius : 0;
-            const uint32_t x0 = x > kWindowRadius ? x - kWindowRadius : 0;
-            const uint32_t y1 = std::min(height - 1, y + kWindowRadius);
-            const uint32_t x1 = std::min(width - 1, x + kWindowRadius);
-            for (uint32_t v = y0; v <= y1; ++v) {
-                for (uint32_t u = x0; u <= x1; ++u) {
-                    const size_t q = size_t{v} * width + u;
-                    d2 += static_cast<double>(diff2[q]);
-                    s += static_cast<double>(total[q]);
-                    ++n;
-                }
-            }
-            const double rms = std::sqrt(d2 / n);
-            const double mean = std::max(s / n, 2.0 * static_cast<double>(floor));
-            ratio[p] = static_cast<float>(rms / mean);
+            ratio[p] = pooled_ratio_at(width, height, x, y, floor, [&](size_t q) { return stats[q]; });
         }
     });
 }
@@ -255,23 +222,17 @@ bool is_decision_point(uint32_t min_spp, uint32_t samples_done) {
 void relative_error_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
                         const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
                         uint32_t samples_done, std::vector<float>& error) {
-    std::vector<float> diff2, total;
-    half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
-    pooled_ratio(width, height, diff2, total, kDarkFloor, error);
+    std::vector<HalfStatistic> stats;
+    half_statistics(sum, odd_sum, stopped_at, samples_done, false, stats);
+    pooled_ratio(width, height, stats, kDarkFloor, error);
 }
 
 void relative_spread_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
                          const std::vector<float>& odd_sum, const std::vector<uint32_t>& stopped_at,
                          uint32_t samples_done, std::vector<float>& spread) {
-    std::vector<float> diff2, total;
-    half_statistics(sum, odd_sum, stopped_at, samples_done, diff2, total);
-    const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
-    // Scaled by each pixel's own count, the squared half differences of pixels stopped at other
-    // counts estimate the same 4 sigma^2 and pool fairly (inf * n stays inf).
-    for_blocks(diff2.size(), [&](size_t first, size_t end, size_t) {
-        for (size_t p = first; p < end; ++p) diff2[p] *= static_cast<float>(pixel_sample_count(stop, p, samples_done));
-    });
-    pooled_ratio(width, height, diff2, total, kMeanGoalFloor, spread);
+    std::vector<HalfStatistic> stats;
+    half_statistics(sum, odd_sum, stopped_at, samples_done, true, stats);
+    pooled_ratio(width, height, stats, kMeanGoalFloor, spread);
 }
 
 uint64_t stop_converged_pixels(const std::vector<float>& error, float target, uint32_t samples_done,
@@ -285,49 +246,36 @@ void cost_map(const std::vector<uint32_t>& cost_sum, const std::vector<uint32_t>
     const uint32_t* stop = stopped_at.empty() ? nullptr : stopped_at.data();
     cost.resize(cost_sum.size());
     for_blocks(cost.size(), [&](size_t first, size_t end, size_t) {
-        for (size_t p = first; p < end; ++p) {
-            const uint32_t count = pixel_sample_count(stop, p, samples_done);
-            const double per_sample = count != 0 ? static_cast<double>(cost_sum[p]) / count : 0.0;
-            cost[p] = static_cast<float>(std::max(1.0, per_sample));
-        }
+        for (size_t p = first; p < end; ++p) cost[p] = pixel_cost_per_sample(cost_sum.data(), stop, p, samples_done);
     });
 }
 
 double mean_spread_power(const std::vector<float>& spread, const std::vector<float>& cost) {
-    // Per block, then the blocks in order: the same sum for any thread count.
+    // Per block in lanes and a tree, then the blocks in order: the sum the CUDA kernel makes, for
+    // any thread count (runtime/core/adaptive_rule.h).
     std::vector<double> sums((spread.size() + kBlock - 1) / kBlock, 0.0);
-    std::vector<uint64_t> counts(sums.size(), 0);
+    std::vector<uint32_t> counts(sums.size(), 0);
     for_blocks(spread.size(), [&](size_t first, size_t end, size_t b) {
-        double block_sum = 0.0; // in registers: neighbouring blocks' sums share a cache line
-        uint64_t block_count = 0;
-        for (size_t p = first; p < end; ++p) {
-            if (!std::isfinite(spread[p])) continue;
-            const double r = static_cast<double>(spread[p]);
-            block_sum += std::cbrt(r * r * pixel_cost(cost, p));
-            ++block_count;
+        double lanes[kDecisionLanes];
+        uint32_t block_count = 0;
+        for (uint32_t l = 0; l < kDecisionLanes; ++l) {
+            uint32_t n = 0;
+            lanes[l] = decision_lane_sum(first, end, l, [&](size_t p, bool& counted) {
+                return spread_power_term(spread[p], pixel_cost(cost, p), counted);
+            }, n);
+            block_count += n;
         }
-        sums[b] = block_sum;
+        sums[b] = decision_tree_sum(lanes);
         counts[b] = block_count;
     });
-    double sum = 0.0;
-    uint64_t n = 0;
-    for (size_t b = 0; b < sums.size(); ++b) {
-        sum += sums[b];
-        n += counts[b];
-    }
-    return n != 0 ? sum / static_cast<double>(n) : 0.0;
+    return ordered_block_mean(sums.data(), counts.data(), sums.size());
 }
 
 uint64_t stop_for_mean_error(const std::vector<float>& spread, float target, uint32_t samples_done,
                              std::vector<uint32_t>& stopped_at, const std::vector<float>& cost) {
-    const double m = mean_spread_power(spread, cost);
-    // r / sqrt(n) <= E r^(2/3) c^(1/3) / M', multiplied out: (r / c)^(1/3) M' <= E sqrt(n) (true
-    // for r = 0).
-    const double bound = static_cast<double>(target) * std::sqrt(static_cast<double>(samples_done));
-    return stop_where(stopped_at, samples_done, [&](size_t p) {
-        const float r = spread[p];
-        return std::isfinite(r) && std::cbrt(static_cast<double>(r) / pixel_cost(cost, p)) * m <= bound;
-    });
+    const MeanRuleBounds bounds = mean_rule_bounds(mean_spread_power(spread, cost), target, samples_done);
+    return stop_where(stopped_at, samples_done,
+                      [&](size_t p) { return mean_rule_stops(spread[p], pixel_cost(cost, p), bounds); });
 }
 
 AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width, uint32_t height,
@@ -341,12 +289,32 @@ uint32_t AdaptiveSampler::clip_pass(uint32_t samples_done, uint32_t end) const {
     return enabled() ? std::min(end, next_decision_point(min_spp_, samples_done)) : end;
 }
 
+StopRule AdaptiveSampler::rule() const {
+    StopRule r;
+    r.kind = goal_ == AdaptiveGoal::Pixel ? StopRuleKind::PixelError : StopRuleKind::MeanError;
+    r.target = target_;
+    r.cost = goal_ == AdaptiveGoal::Mean;
+    return r;
+}
+
 Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done) {
     if (!enabled() || !is_decision_point(min_spp_, samples_done)) return Status::success();
     using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     ++times_.decisions;
     Clock::time_point t = Clock::now();
+    uint64_t stopped = 0;
+    bool decided = false;
+    KILN_TRY(backend.decide_stops(rule(), samples_done, stopped, decided));
+    if (decided) {
+        times_.device_s += since(t);
+        ++times_.on_device;
+        stopped_count_ += stopped;
+        words_stale_ = words_stale_ || stopped != 0;
+        return Status::success();
+    }
+    KILN_TRY(sync_stop_words(backend));
+    t = Clock::now();
     KILN_TRY(backend.radiance_halves(sum_, odd_));
     if (goal_ == AdaptiveGoal::Mean) KILN_TRY(backend.cost_sums(cost_sums_));
     times_.read_s += since(t);
@@ -355,7 +323,6 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
     if (sum_.size() != pixels * 3 || odd_.size() != pixels * 3) {
         return Status::error("adaptive sampling: the backend's radiance buffers do not match the image");
     }
-    uint64_t stopped = 0;
     if (goal_ != AdaptiveGoal::Pixel) {
         cost_.clear();
         if (goal_ == AdaptiveGoal::Mean) {
@@ -371,6 +338,7 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
         stopped = stop_converged_pixels(error_, target_, samples_done, stopped_at_);
     }
     times_.rule_s += since(t);
+    stopped_count_ += stopped;
     if (stopped == 0) return Status::success();
     t = Clock::now();
     const Status s = backend.set_stopped(stopped_at_);
@@ -378,8 +346,25 @@ Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done
     return s;
 }
 
+void AdaptiveSampler::restore(const std::vector<uint32_t>& stopped_at) {
+    stopped_at_ = stopped_at;
+    stopped_count_ = static_cast<uint64_t>(
+        std::count_if(stopped_at_.begin(), stopped_at_.end(), [](uint32_t s) { return s != 0; }));
+    words_stale_ = false;
+}
+
 bool AdaptiveSampler::all_stopped() const {
-    return enabled() && std::all_of(stopped_at_.begin(), stopped_at_.end(), [](uint32_t s) { return s != 0; });
+    return enabled() && stopped_count_ == uint64_t{width_} * height_;
+}
+
+Status AdaptiveSampler::sync_stop_words(const RenderBackend& backend) {
+    if (!words_stale_) return Status::success();
+    KILN_TRY(backend.stop_words(stopped_at_));
+    if (stopped_at_.size() != size_t{width_} * height_) {
+        return Status::error("adaptive sampling: the backend's stop words do not match the image");
+    }
+    words_stale_ = false;
+    return Status::success();
 }
 
 SppDistribution spp_distribution(const std::vector<uint32_t>& stopped_at, uint64_t pixels,

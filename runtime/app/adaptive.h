@@ -47,6 +47,7 @@
 
 #include "format/status.h"
 #include "runtime/app/backend.h"
+#include "runtime/core/adaptive_rule.h"
 
 #include <cstdint>
 #include <string>
@@ -71,17 +72,13 @@ const char* adaptive_goal_name(AdaptiveGoal goal);
 /// Parses "mean" / "mean-samples" / "pixel"; false for anything else.
 bool adaptive_goal_from_name(const std::string& name, AdaptiveGoal& goal);
 
-/// Pixel means below this (linear radiance, about 3/255 after the sRGB curve) count as this bright
-/// in the relative error: a black pixel converges on absolute noise under E * kDarkFloor.
-inline constexpr float kDarkFloor = 1e-3f;
-
-/// The mean goal's floor: its error is issue 18's image metric, mean over the pixels of
-/// |I - R| / (R + 0.01), so pixels darker than 0.01 (about 25/255 after the sRGB curve) count by
-/// their absolute noise against 0.01. With kDarkFloor instead, the darkest pixels' large relative
-/// spread drew samples that metric does not reward (the ideal r^(2/3) allocation's gain over
-/// uniform in that metric, from two 1024-spp renders' spreads at 64x64: 1.05-1.07x instead of
-/// 1.15-1.17x on the cornell, rough_glass and DoFtest bench scenes; 1.78x either way on glossy_env).
-inline constexpr float kMeanGoalFloor = 1e-2f;
+// The floors (kDarkFloor for the pixel goal, kMeanGoalFloor for the mean goals) are in
+// runtime/core/adaptive_rule.h, with the rest of the rule's arithmetic the CUDA backend shares.
+// Why the mean goals' floor is 0.01 and not kDarkFloor: with kDarkFloor, the darkest pixels' large
+// relative spread drew samples issue 18's metric (|I - R| / (R + 0.01)) does not reward (the ideal
+// r^(2/3) allocation's gain over uniform in that metric, from two 1024-spp renders' spreads at
+// 64x64: 1.05-1.07x instead of 1.15-1.17x on the cornell, rough_glass and DoFtest bench scenes;
+// 1.78x either way on glossy_env).
 
 /// Host words per pixel adaptive sampling adds (counted by kiln-render's memory check): the CPU
 /// film's odd sums (3), stop word (1) and cost sum (1), and the rule's copies of the sums (3), odd
@@ -156,30 +153,32 @@ class AdaptiveSampler {
     AdaptiveGoal goal() const { return goal_; }
     /// `end` clipped to the next decision point after `samples_done`.
     uint32_t clip_pass(uint32_t samples_done, uint32_t end) const;
-    /// Runs the stopping rule when `samples_done` is a decision point and gives the backend the
-    /// new stop words.
+    /// Runs the stopping rule when `samples_done` is a decision point: on the backend where it
+    /// can (RenderBackend::decide_stops), else here, giving the backend the new stop words.
     Status after_pass(RenderBackend& backend, uint32_t samples_done);
     /// Continues from a checkpoint's stop words (their size is checked by the backend).
-    void restore(const std::vector<uint32_t>& stopped_at) { stopped_at_ = stopped_at; }
+    void restore(const std::vector<uint32_t>& stopped_at);
     /// True once every pixel has stopped (the render is done before --spp).
     bool all_stopped() const;
-    /// The stop words (empty when not adaptive).
+    /// Reads the backend's stop words back when its own decisions changed them (a device
+    /// download); stopped_at() is current after it.
+    Status sync_stop_words(const RenderBackend& backend);
+    /// The stop words (empty when not adaptive), as of the last sync_stop_words when the backend
+    /// decides.
     const std::vector<uint32_t>& stopped_at() const { return stopped_at_; }
-    /// Host time of the decisions so far (the GPU waits for it; --stats).
-    struct DecisionTimes {
-        uint32_t decisions = 0;
-        double read_s = 0.0;  ///< the backend's sums (a device download on CUDA)
-        double rule_s = 0.0;  ///< the error maps and the stopping rule
-        double write_s = 0.0; ///< the new stop words to the backend
-    };
+    /// The decisions so far and their seconds (--stats).
     const DecisionTimes& decision_times() const { return times_; }
 
   private:
+    StopRule rule() const;
+
     float target_;
     uint32_t min_spp_;
     uint32_t width_, height_;
     AdaptiveGoal goal_;
     std::vector<uint32_t> stopped_at_;
+    uint64_t stopped_count_ = 0; ///< pixels stopped so far
+    bool words_stale_ = false;   ///< the backend decided since stopped_at_ was read
     std::vector<float> sum_, odd_, error_; ///< scratch, kept between decisions (error_: the
                                            ///< spread map under the mean goals)
     std::vector<uint32_t> cost_sums_;      ///< scratch: the backend's cost sums (mean goal)

@@ -69,6 +69,10 @@ class CpuBackend final : public RenderBackend {
     Status set_stopped(const std::vector<uint32_t>& stopped_at) override {
         return renderer_.set_stopped(stopped_at);
     }
+    Status stop_words(std::vector<uint32_t>& out) const override {
+        out = renderer_.stopped_at();
+        return Status::success();
+    }
 
   private:
     cpu::CpuRenderer renderer_;
@@ -136,8 +140,9 @@ class CudaBackend final : public RenderBackend {
         }
         out.radiance_odd.clear();
         out.cost_sum.clear();
-        out.stopped_at = renderer_.stopped_at();
+        out.stopped_at.clear();
         if (options_.adaptive) {
+            KILN_TRY(renderer_.stop_words(out.stopped_at));
             KILN_TRY(renderer_.channel_sums("radiance_odd", out.radiance_odd));
             KILN_TRY(renderer_.cost_sums(out.cost_sum));
         }
@@ -170,6 +175,12 @@ class CudaBackend final : public RenderBackend {
     }
     Status cost_sums(std::vector<uint32_t>& out) const override { return renderer_.cost_sums(out); }
     Status set_stopped(const std::vector<uint32_t>& stopped_at) override { return renderer_.set_stopped(stopped_at); }
+    Status decide_stops(const StopRule& rule, uint32_t samples_done, uint64_t& stopped_now, bool& decided) override {
+        stopped_now = 0;
+        decided = options_.device_decisions;
+        return decided ? renderer_.decide_stops(rule, samples_done, stopped_now) : Status::success();
+    }
+    Status stop_words(std::vector<uint32_t>& out) const override { return renderer_.stop_words(out); }
     void fill_stats(RenderStats& s) const override {
         s.cuda = renderer_.start_stats();
         s.stage_ms = renderer_.stage_times();

@@ -5,6 +5,7 @@
 
 #include "format/status.h"
 #include "runtime/app/stats.h"
+#include "runtime/core/adaptive_rule.h"
 #include "runtime/core/integrator.h"
 #include "runtime/core/scene_view.h"
 #include "runtime/host/aov.h"
@@ -78,6 +79,23 @@ class RenderBackend {
         (void)stopped_at;
         return Status::error(std::string(name()) + " backend: no adaptive sampling");
     }
+    /// Adaptive renders: runs the stopping rule at `samples_done` on the backend's own sums and
+    /// stop words where the backend can (CUDA: kernels, so only a count crosses the bus), making
+    /// the decisions the host's rule makes from the same sums (runtime/core/adaptive_rule.h).
+    /// `decided` false: it cannot, and the caller runs the rule on the host (radiance_halves,
+    /// cost_sums, set_stopped). `stopped_now`: the pixels it stopped.
+    virtual Status decide_stops(const StopRule& rule, uint32_t samples_done, uint64_t& stopped_now, bool& decided) {
+        (void)rule;
+        (void)samples_done;
+        stopped_now = 0;
+        decided = false;
+        return Status::success();
+    }
+    /// Adaptive renders: every pixel's stop word as the backend holds it.
+    virtual Status stop_words(std::vector<uint32_t>& out) const {
+        (void)out;
+        return Status::error(std::string(name()) + " backend: no adaptive sampling");
+    }
     /// Adds backend-specific figures (device, upload, stage times) to the statistics; call it
     /// after rendering.
     virtual void fill_stats(RenderStats&) const {}
@@ -104,6 +122,7 @@ struct BackendOptions {
     bool wide_ordered = true;  ///< CUDA wide traversal: visit children by ray octant (--gpu-bvh-order)
     bool cpu_wide_bvh = true;  ///< CPU: the wide tree derived at load (else the reference traversal; --cpu-bvh)
     int device = 0;            ///< CUDA device index (--gpus, MPI local rank)
+    bool device_decisions = true; ///< CUDA: adaptive sampling's rule on the device (tests: false, the host's)
 };
 
 /// Creates and initialises the backend `options.kind` names; auto takes CUDA when a device is

@@ -521,13 +521,10 @@ int run(int argc, char** argv) {
         stats.target_noise = opt.target_noise;
         stats.min_spp = min_spp;
         stats.adaptive_goal = app::adaptive_goal_name(goal);
+        if (Status s = sampler.sync_stop_words(renderer); !s.ok()) return fail(s.message());
         stats.spp = app::spp_distribution(sampler.stopped_at(), uint64_t{rs.width} * rs.height,
                                           renderer.samples_done(), spp);
-        const app::AdaptiveSampler::DecisionTimes& dt = sampler.decision_times();
-        stats.spp.decisions = dt.decisions;
-        stats.spp.read_s = dt.read_s;
-        stats.spp.rule_s = dt.rule_s;
-        stats.spp.write_s = dt.write_s;
+        stats.spp.timing = sampler.decision_times();
         if (progress_on && sampler.all_stopped()) {
             std::fprintf(stderr, "kiln-render: every pixel stopped (%s noise %g) by %u spp\n",
                          goal == app::AdaptiveGoal::Mean ? "image mean" : "per pixel",

@@ -66,8 +66,14 @@ std::string format_stats(const RenderStats& s) {
             s.adaptive_goal.c_str());
         add("spp per pixel    min %u, mean %.1f, median %.0f, p90 %.0f, max %u; %.1f %% stopped early\n",
             s.spp.min, s.spp.mean, s.spp.median, s.spp.p90, s.spp.max, 100.0 * s.spp.stopped_early);
-        add("decisions        %u, %.3f s on the host (sums %.3f, rule %.3f, stop words %.3f)\n", s.spp.decisions,
-            s.spp.read_s + s.spp.rule_s + s.spp.write_s, s.spp.read_s, s.spp.rule_s, s.spp.write_s);
+        const DecisionTimes& d = s.spp.timing;
+        if (d.on_device != 0) {
+            add("decisions        %u, %u on the device: %.3f s\n", d.decisions, d.on_device, d.device_s);
+        }
+        if (d.on_device != d.decisions || d.decisions == 0) {
+            add("decisions        %u on the host: %.3f s (sums %.3f, rule %.3f, stop words %.3f)\n",
+                d.decisions - d.on_device, d.read_s + d.rule_s + d.write_s, d.read_s, d.rule_s, d.write_s);
+        }
     }
     add("backend          %s, %u threads\n", s.backend.c_str(), s.threads);
     add("rays traced      %srays (%llu samples)\n", rays, static_cast<unsigned long long>(s.samples));
@@ -129,9 +135,11 @@ std::string stats_json(const RenderStats& s) {
                               ", \"spp_median\": " + num(s.spp.median) + ", \"spp_p90\": " + num(s.spp.p90) +
                               ", \"spp_max\": " + num(uint64_t{s.spp.max}) +
                               ", \"stopped_early\": " + num(s.spp.stopped_early) +
-                              ", \"decisions\": " + num(uint64_t{s.spp.decisions}) +
-                              ", \"decision_seconds\": {\"read\": " + num(s.spp.read_s) + ", \"rule\": " +
-                              num(s.spp.rule_s) + ", \"write\": " + num(s.spp.write_s) + "}" +
+                              ", \"decisions\": " + num(uint64_t{s.spp.timing.decisions}) +
+                              ", \"decisions_on_device\": " + num(uint64_t{s.spp.timing.on_device}) +
+                              ", \"decision_seconds\": {\"read\": " + num(s.spp.timing.read_s) + ", \"rule\": " +
+                              num(s.spp.timing.rule_s) + ", \"write\": " + num(s.spp.timing.write_s) +
+                              ", \"device\": " + num(s.spp.timing.device_s) + "}" +
                               ", \"goal\": \"" + s.adaptive_goal + "\"}");
     }
     field("max_depth", num(uint64_t{s.max_depth}));

@@ -12,14 +12,22 @@
 
 namespace kiln::app {
 
+/// The decision points of an adaptive render and their seconds (the GPU waits for them).
+struct DecisionTimes {
+    uint32_t decisions = 0; ///< decision points run
+    uint32_t on_device = 0; ///< of them, decided by the backend (RenderBackend::decide_stops)
+    double read_s = 0.0;    ///< host rule: the backend's sums (a device download on CUDA)
+    double rule_s = 0.0;    ///< host rule: the error maps and the stopping rule
+    double write_s = 0.0;   ///< host rule: the new stop words to the backend
+    double device_s = 0.0;  ///< backend rule: its kernels and the count read back
+};
+
 /// How many samples the pixels of an adaptive render got (runtime/app/adaptive.h).
 struct SppDistribution {
     uint32_t min = 0, max = 0;
     double mean = 0.0, median = 0.0, p90 = 0.0;
     double stopped_early = 0.0; ///< share of pixels with fewer samples than --spp
-    uint32_t decisions = 0;     ///< decision points run
-    /// Host seconds of the decisions: reading the sums, the rule, writing the stop words.
-    double read_s = 0.0, rule_s = 0.0, write_s = 0.0;
+    DecisionTimes timing;
 };
 
 struct RenderStats {

@@ -34,6 +34,17 @@ KILN_HD KILN_INLINE uint32_t saturating_add(uint32_t a, uint32_t b) {
     return s < a ? UINT32_MAX : s;
 }
 
+/// a * b rounded once, never fused into a following add (nvcc contracts a * b + c into one
+/// rounding by default; the host does not): what the stopping rule computes on the device must
+/// round as on the host (runtime/core/adaptive_rule.h).
+KILN_HD KILN_INLINE float mul_rounded(float a, float b) {
+#ifdef __CUDA_ARCH__
+    return __fmul_rn(a, b);
+#else
+    return a * b;
+#endif
+}
+
 /// The two independent half estimates of one pixel, as the mean over the colour channels: `even`
 /// from the samples of even index, `odd` from the odd ones (the film keeps the odd samples' sum
 /// beside the total, so even = total - odd).
@@ -46,8 +57,8 @@ struct HalfMeans {
 KILN_HD KILN_INLINE HalfMeans half_means(const float* sum, const float* odd_sum, uint32_t count) {
     const uint32_t odd_count = count / 2u; // odd indices in [0, count)
     const uint32_t even_count = count - odd_count;
-    const float odd = (odd_sum[0] + odd_sum[1] + odd_sum[2]) * (1.0f / 3.0f);
-    const float total = (sum[0] + sum[1] + sum[2]) * (1.0f / 3.0f);
+    const float odd = mul_rounded(odd_sum[0] + odd_sum[1] + odd_sum[2], 1.0f / 3.0f);
+    const float total = mul_rounded(sum[0] + sum[1] + sum[2], 1.0f / 3.0f);
     HalfMeans h;
     h.odd = odd_count != 0u ? odd / static_cast<float>(odd_count) : 0.0f;
     h.even = (total - odd) / static_cast<float>(even_count);

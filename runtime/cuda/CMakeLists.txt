@@ -2,7 +2,8 @@
 # "not built", so kiln-render links either way. cudart is linked statically: the binary needs only
 # the CUDA driver on the machine it runs on.
 if(KILN_HAVE_CUDA)
-    add_library(kiln_runtime_cuda STATIC cuda_renderer.cu cuda_textures.cu trace_kernels.cu wavefront.cu)
+    add_library(kiln_runtime_cuda STATIC adaptive_decisions.cu cuda_renderer.cu cuda_textures.cu trace_kernels.cu
+                                         wavefront.cu)
     set_target_properties(kiln_runtime_cuda PROPERTIES CUDA_RUNTIME_LIBRARY Static)
     target_compile_definitions(kiln_runtime_cuda PUBLIC KILN_HAVE_CUDA=1)
     find_package(CUDAToolkit REQUIRED)

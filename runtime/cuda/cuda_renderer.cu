@@ -1,6 +1,7 @@
 #include "runtime/cuda/cuda_renderer.h"
 
 #include "runtime/core/film.h"
+#include "runtime/cuda/adaptive_decisions.h"
 #include "runtime/cuda/cuda_check.h"
 #include "runtime/cuda/cuda_textures.h"
 #include "runtime/cuda/wavefront.h"
@@ -157,10 +158,16 @@ struct CudaRenderer::Impl {
     Camera camera;
     FilmView film;
     uint32_t* stopped_device = nullptr;  ///< adaptive: the stop words the kernels read
-    std::vector<uint32_t> stopped_host;  ///< adaptive: the same words, for the means
-    /// SpreadSamples: the pixels still sampling (rebuilt after set_stopped), the results of one
-    /// launch (spread_capacity samples), and the device's resident threads (Automatic's bound).
-    uint32_t* active_device = nullptr;
+    /// Adaptive: the same words on the host, for the means; stale after decisions on the device
+    /// changed them (sync_stops reads them back).
+    std::vector<uint32_t> stopped_host;
+    bool stopped_host_stale = false;
+    uint64_t stopped_pixels = 0;     ///< adaptive: pixels stopped
+    uint64_t stopped_samples = 0;    ///< adaptive: the stopped pixels' samples (their stop words' sum)
+    DeviceDecisions decisions;       ///< adaptive: the rule's kernels and buffers
+    /// SpreadSamples: the pixels still sampling (rebuilt after the stop words change), the results
+    /// of one launch (spread_capacity samples), and the device's resident threads (Automatic's bound).
+    const uint32_t* active_device = nullptr;
     uint32_t active_count = 0;
     bool active_stale = true;
     bool active_uploaded = false;
@@ -208,32 +215,35 @@ struct CudaRenderer::Impl {
     }
 
     /// The pixels still sampling: their count after the stop words changed, and with `upload` their
-    /// list on the device (for SpreadSamples).
+    /// list on the device (for SpreadSamples: selected on the device in an adaptive render).
     Status update_active(bool upload) {
         if (active_stale) {
-            const uint32_t* stop = stopped_host.empty() ? nullptr : stopped_host.data();
-            size_t n = 0;
-            for (size_t p = 0; p < pixels; ++p) n += pixel_sampling(stop, p) ? 1u : 0u;
-            active_count = static_cast<uint32_t>(n);
+            active_count = static_cast<uint32_t>(pixels - stopped_pixels);
             active_stale = false;
             active_uploaded = false;
         }
         if (!upload || active_uploaded) return Status::success();
-        if (active_device == nullptr) {
+        if (stopped_device != nullptr) {
+            KILN_TRY(decisions.list_sampling(stopped_device, active_count));
+            active_device = decisions.active();
+        } else if (active_device == nullptr) { // every pixel, once
             void* d = nullptr;
             KILN_TRY(allocate(&d, pixels * sizeof(uint32_t)));
-            active_device = static_cast<uint32_t*>(d);
-        }
-        std::vector<uint32_t> list;
-        list.reserve(active_count);
-        const uint32_t* stop = stopped_host.empty() ? nullptr : stopped_host.data();
-        for (size_t p = 0; p < pixels; ++p) {
-            if (pixel_sampling(stop, p)) list.push_back(static_cast<uint32_t>(p));
-        }
-        if (!list.empty()) {
-            KILN_CUDA_TRY(cudaMemcpy(active_device, list.data(), list.size() * sizeof(uint32_t), cudaMemcpyHostToDevice));
+            std::vector<uint32_t> list(pixels);
+            for (size_t p = 0; p < pixels; ++p) list[p] = static_cast<uint32_t>(p);
+            KILN_CUDA_TRY(cudaMemcpy(d, list.data(), list.size() * sizeof(uint32_t), cudaMemcpyHostToDevice));
+            active_device = static_cast<const uint32_t*>(d);
         }
         active_uploaded = true;
+        return Status::success();
+    }
+
+    /// stopped_host as the device holds it.
+    Status sync_stops() {
+        if (!stopped_host_stale) return Status::success();
+        KILN_CUDA_TRY(cudaSetDevice(options.device));
+        KILN_CUDA_TRY(cudaMemcpy(stopped_host.data(), stopped_device, pixels * sizeof(uint32_t), cudaMemcpyDeviceToHost));
+        stopped_host_stale = false;
         return Status::success();
     }
 
@@ -292,8 +302,9 @@ uint64_t device_scene_bytes(const SceneView& s) {
 
 /// Device bytes of the accumulation buffers init allocates.
 uint64_t film_bytes(const RenderSettings& settings, const CudaRenderOptions& o) {
-    // Adaptive: odd sums (3), stop word and cost sum (1 + 1, 4-byte words like the floats).
-    const uint64_t floats = 3 + (o.adaptive ? 5 : 0) + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
+    // Adaptive: odd sums (3), stop word and cost sum (1 + 1, 4-byte words like the floats), and the
+    // decisions' error and cost maps and list of pixels still sampling (3, DeviceDecisions).
+    const uint64_t floats = 3 + (o.adaptive ? 8 : 0) + (o.albedo ? 3 : 0) + (o.normal ? 3 : 0) + (o.depth ? 1 : 0) +
                             (o.material_id ? 1 : 0) + (o.metal_rough ? 2 : 0) + (o.bvh_heat ? 1 : 0);
     return uint64_t{settings.width} * settings.height * floats * sizeof(float);
 }
@@ -461,6 +472,8 @@ Status CudaRenderer::init(const SceneView& host, const RenderSettings& settings,
         KILN_CUDA_TRY(cudaMemset(cost_sums, 0, m.pixels * sizeof(uint32_t)));
         m.start.film_bytes += m.pixels * sizeof(uint32_t);
         m.film.cost_sum = static_cast<uint32_t*>(cost_sums);
+        KILN_TRY(m.decisions.init(settings.width, settings.height));
+        m.start.film_bytes += m.decisions.allocated_bytes();
     }
     m.rays = static_cast<unsigned long long*>(rays);
     m.options = options;
@@ -609,6 +622,7 @@ Status CudaRenderer::channel_sums(const std::string& name, std::vector<float>& o
     size_t per_pixel = 0;
     const float* p = channel_pointer(impl_->film, name, per_pixel);
     if (p == nullptr) return Status::error("CUDA renderer: channel " + name + " not enabled");
+    KILN_TRY(impl_->sync_stops());
     return download_mean(p, impl_->pixels, per_pixel, impl_->stopped_host, impl_->samples_done, false, out);
 }
 
@@ -643,11 +657,36 @@ Status CudaRenderer::set_stopped(const std::vector<uint32_t>& stopped_at) {
     KILN_CUDA_TRY(cudaSetDevice(m.options.device));
     KILN_CUDA_TRY(cudaMemcpy(m.stopped_device, stopped_at.data(), m.pixels * sizeof(uint32_t), cudaMemcpyHostToDevice));
     m.stopped_host = stopped_at;
+    m.stopped_host_stale = false;
+    m.stopped_pixels = 0;
+    m.stopped_samples = 0;
+    for (uint32_t s : stopped_at) {
+        m.stopped_pixels += s != 0 ? 1u : 0u;
+        m.stopped_samples += s;
+    }
     m.active_stale = true;
     return Status::success();
 }
 
-const std::vector<uint32_t>& CudaRenderer::stopped_at() const { return impl_->stopped_host; }
+Status CudaRenderer::decide_stops(const StopRule& rule, uint32_t samples_done, uint64_t& stopped_now) {
+    Impl& m = *impl_;
+    stopped_now = 0;
+    if (m.stopped_device == nullptr) return Status::error("CUDA renderer: no adaptive sampling in this render");
+    KILN_CUDA_TRY(cudaSetDevice(m.options.device));
+    KILN_TRY(m.decisions.decide(m.film, m.stopped_device, rule, samples_done, stopped_now));
+    if (stopped_now == 0) return Status::success();
+    m.stopped_pixels += stopped_now;
+    m.stopped_samples += stopped_now * samples_done;
+    m.stopped_host_stale = true;
+    m.active_stale = true;
+    return Status::success();
+}
+
+Status CudaRenderer::stop_words(std::vector<uint32_t>& out) const {
+    KILN_TRY(impl_->sync_stops());
+    out = impl_->stopped_host;
+    return Status::success();
+}
 
 Status CudaRenderer::cost_sums(std::vector<uint32_t>& out) const {
     const Impl& m = *impl_;
@@ -672,20 +711,18 @@ Status CudaRenderer::set_cost_sums(const std::vector<uint32_t>& in) {
 
 uint64_t CudaRenderer::pixel_samples() const {
     const Impl& m = *impl_;
-    const uint32_t* stop = m.stopped_host.empty() ? nullptr : m.stopped_host.data();
-    if (stop == nullptr) return uint64_t{m.pixels} * m.samples_done;
-    uint64_t total = 0;
-    for (size_t p = 0; p < m.pixels; ++p) total += pixel_sample_count(stop, p, m.samples_done);
-    return total;
+    return (uint64_t{m.pixels} - m.stopped_pixels) * m.samples_done + m.stopped_samples;
 }
 
 Status CudaRenderer::mean_radiance(std::vector<float>& out) const {
     KILN_CUDA_TRY(cudaSetDevice(impl_->options.device));
+    KILN_TRY(impl_->sync_stops());
     return download_mean(impl_->film.radiance, impl_->pixels, 3, impl_->stopped_host, impl_->samples_done, true, out);
 }
 
 Status CudaRenderer::mean_channel(const std::string& name, std::vector<float>& out) const {
-    const Impl& m = *impl_;
+    Impl& m = *impl_;
+    KILN_TRY(m.sync_stops());
     if (name == "spp") { // counts, not sums (host::Aov::Spp)
         out.resize(m.pixels);
         const uint32_t* stop = m.stopped_host.empty() ? nullptr : m.stopped_host.data();

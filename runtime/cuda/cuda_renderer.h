@@ -5,6 +5,7 @@
 /// header has no CUDA types, so kiln-render compiles against it with or without nvcc.
 
 #include "format/status.h"
+#include "runtime/core/adaptive_rule.h"
 #include "runtime/core/integrator.h"
 #include "runtime/core/scene_view.h"
 
@@ -153,8 +154,13 @@ class CudaRenderer {
     /// Adaptive renders: replaces every pixel's stop word (the host's decision); means divide by
     /// each pixel's own count from then on. The sums of the odd samples are channel "radiance_odd".
     Status set_stopped(const std::vector<uint32_t>& stopped_at);
-    /// The stop words (empty unless adaptive).
-    const std::vector<uint32_t>& stopped_at() const;
+    /// Adaptive renders: runs the stopping rule at `samples_done` on the device's sums
+    /// (runtime/cuda/adaptive_decisions.h), the decisions the host's rule makes from them;
+    /// `stopped_now`: the pixels it stopped.
+    Status decide_stops(const StopRule& rule, uint32_t samples_done, uint64_t& stopped_now);
+    /// The stop words (empty unless adaptive), read back from the device when its decisions
+    /// changed them.
+    Status stop_words(std::vector<uint32_t>& out) const;
     /// Adaptive renders: each pixel's cost units over its samples (runtime/core/film.h), and
     /// their replacement from a checkpoint (before rendering; the size must match).
     Status cost_sums(std::vector<uint32_t>& out) const;

@@ -45,10 +45,10 @@ Status CudaRenderer::set_progress(uint32_t, uint64_t) { return Status::error("CU
 Status CudaRenderer::set_stopped(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
 Status CudaRenderer::cost_sums(std::vector<uint32_t>&) const { return Status::error("CUDA backend not built"); }
 Status CudaRenderer::set_cost_sums(const std::vector<uint32_t>&) { return Status::error("CUDA backend not built"); }
-const std::vector<uint32_t>& CudaRenderer::stopped_at() const {
-    static const std::vector<uint32_t> none;
-    return none;
+Status CudaRenderer::decide_stops(const StopRule&, uint32_t, uint64_t&) {
+    return Status::error("CUDA backend not built");
 }
+Status CudaRenderer::stop_words(std::vector<uint32_t>&) const { return Status::error("CUDA backend not built"); }
 uint64_t CudaRenderer::pixel_samples() const { return 0; }
 
 } // namespace kiln::cuda

@@ -8,6 +8,7 @@
 #include "runtime/app/backend.h"
 #include "runtime/app/checkpoint.h"
 #include "runtime/core/adaptive.h"
+#include "runtime/core/adaptive_rule.h"
 #include "format/reader.h"
 #include "runtime/host/scene_loader.h"
 #include "tests/backend_test_support.h"
@@ -187,19 +188,28 @@ TEST(AdaptiveGoal, LargeImageDecisionsAreBlockOrderedAndRepeatable) {
     std::vector<float> spread;
     const std::vector<uint32_t> none(pixels, 0u);
     app::relative_spread_map(kW, kH, sum, odd, none, 16, spread);
-    double reference = 0.0;
+    // The documented order (runtime/core/adaptive_rule.h), written out: 256 lanes per block of
+    // 4096 pixels, lane l over pixels l, l + 256, ...; the lanes pairwise in a tree; blocks in order.
+    double reference = 0.0, naive = 0.0;
     uint64_t finite = 0;
     for (size_t first = 0; first < pixels; first += 4096) {
-        double block = 0.0;
-        for (size_t p = first; p < std::min(pixels, first + 4096); ++p) {
-            if (!std::isfinite(spread[p])) continue;
-            block += std::cbrt(double(spread[p]) * double(spread[p]));
-            ++finite;
+        std::vector<double> lanes(256, 0.0);
+        for (size_t l = 0; l < 256; ++l) {
+            for (size_t p = first + l; p < std::min(pixels, first + 4096); p += 256) {
+                if (!std::isfinite(spread[p])) continue;
+                lanes[l] += kiln::cube_root(double(spread[p]) * double(spread[p]));
+                naive += std::cbrt(double(spread[p]) * double(spread[p]));
+                ++finite;
+            }
         }
-        reference += block;
+        for (size_t half = 128; half > 0; half /= 2) {
+            for (size_t l = 0; l < half; ++l) lanes[l] += lanes[l + half];
+        }
+        reference += lanes[0];
     }
     const double m = app::mean_spread_power(spread);
     EXPECT_EQ(m, reference / double(finite));
+    EXPECT_NEAR(m, naive / double(finite), 1e-12 * m);
     std::vector<uint32_t> first_stops = none;
     const uint64_t stopped = app::stop_for_mean_error(spread, 0.1f, 16, first_stops);
     EXPECT_GT(stopped, 0u);
@@ -213,6 +223,53 @@ TEST(AdaptiveGoal, LargeImageDecisionsAreBlockOrderedAndRepeatable) {
         ASSERT_EQ(app::stop_for_mean_error(again, 0.1f, 16, stops), stopped);
         ASSERT_EQ(stops, first_stops);
     }
+}
+
+// The rule's cube root (runtime/core/adaptive_rule.h) is Newton's iteration on IEEE operations, so
+// the host and the GPU get the same bits; it must still be the cube root.
+TEST(AdaptiveRule, CubeRootIsWithinFourUlpOfCbrt) {
+    EXPECT_EQ(kiln::cube_root(0.0), 0.0);
+    EXPECT_EQ(kiln::cube_root(HUGE_VAL), HUGE_VAL);
+    uint64_t state = 777u;
+    double worst = 0.0;
+    for (int i = 0; i < 200000; ++i) {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        const double x = std::ldexp(1.0 + static_cast<double>(state >> 11) * 0x1p-53, static_cast<int>(state % 2000) - 1000);
+        const double want = std::cbrt(x), got = kiln::cube_root(x);
+        worst = std::max(worst, std::fabs(got - want) / (std::nextafter(want, HUGE_VAL) - want));
+    }
+    for (double x : {1e-310, 5e-324, 1e308, 8.0, 27.0, 1.0}) {
+        const double want = std::cbrt(x), got = kiln::cube_root(x);
+        worst = std::max(worst, std::fabs(got - want) / (std::nextafter(want, HUGE_VAL) - want));
+    }
+    std::cout << "[ cbrt     ] worst " << worst << " ulp\n";
+    EXPECT_LE(worst, 4.0);
+}
+
+// The mean rule compares (r / c) M'^3 with (E sqrt(n))^3 instead of taking a cube root per pixel:
+// the same decisions as r / sqrt(n) <= E r^(2/3) c^(1/3) / M' wherever rounding cannot tip them.
+TEST(AdaptiveRule, CubedMeanTestDecidesAsTheRootForm) {
+    uint32_t state = 99u;
+    auto next = [&] {
+        state = state * 1664525u + 1013904223u;
+        return static_cast<double>(state >> 8) / 16777216.0;
+    };
+    int compared = 0;
+    for (int i = 0; i < 100000; ++i) {
+        const auto r = static_cast<float>(std::pow(10.0, 4.0 * next() - 2.0));
+        const auto c = static_cast<float>(1.0 + 20.0 * next());
+        const double m = 0.2 + 3.0 * next();
+        const auto target = static_cast<float>(0.005 + 0.2 * next());
+        const uint32_t n = 16 + static_cast<uint32_t>(1000.0 * next());
+        const double lhs = std::cbrt(double(r) / double(c)) * m, rhs = double(target) * std::sqrt(double(n));
+        if (std::fabs(lhs - rhs) <= 1e-9 * rhs) continue; // on the boundary either answer is right
+        ++compared;
+        ASSERT_EQ(kiln::mean_rule_stops(r, c, kiln::mean_rule_bounds(m, target, n)), lhs <= rhs) << r << " " << c;
+    }
+    EXPECT_GT(compared, 99000);
+    EXPECT_FALSE(kiln::mean_rule_stops(NAN, 1.0f, kiln::mean_rule_bounds(1.0, 0.1f, 16)));
+    EXPECT_FALSE(kiln::mean_rule_stops(HUGE_VALF, 1.0f, kiln::mean_rule_bounds(1.0, 0.1f, 16)));
+    EXPECT_TRUE(kiln::mean_rule_stops(0.0f, 1.0f, kiln::mean_rule_bounds(1.0, 0.1f, 16)));
 }
 
 TEST(AdaptiveGoal, MeanRuleStopsWhereTheErrorReachesTargetTimesSpreadPowerOverM) {
@@ -426,9 +483,11 @@ TEST_P(AdaptiveRender, DecisionsAreCountedOncePerPoint) {
     auto b = backend(1, 1);
     app::AdaptiveSampler sampler(1e-6, 16, settings_.width, settings_.height, GetParam());
     run(*b, sampler, 64, 5);
-    const app::AdaptiveSampler::DecisionTimes& t = sampler.decision_times();
+    const app::DecisionTimes& t = sampler.decision_times();
     EXPECT_EQ(t.decisions, 7u);
+    EXPECT_EQ(t.on_device, 0u) << "the CPU backend leaves the rule to the host";
     for (double v : {t.read_s, t.rule_s, t.write_s}) EXPECT_TRUE(v >= 0.0 && v < 60.0) << v;
+    EXPECT_EQ(t.device_s, 0.0);
 }
 
 TEST_P(AdaptiveRender, MeanAgreesWithAUniformRenderWithinItsVariance) {
@@ -543,6 +602,84 @@ TEST_P(AdaptiveRender, CheckpointResumeEqualsAnUninterruptedRender) {
     ASSERT_TRUE(whole->cost_sums(rays_whole).ok());
     ASSERT_TRUE(second->cost_sums(rays_second).ok());
     EXPECT_EQ(rays_whole, rays_second);
+}
+
+/// A backend that runs the stopping rule itself, as the CUDA backend does on the device: here the
+/// host's rule functions over the wrapped CPU backend's sums. The sampler's bookkeeping of backend
+/// decisions (counts, all_stopped, stop words read back only when asked) must give the render the
+/// host path gives.
+class DecidingBackend final : public app::RenderBackend {
+  public:
+    explicit DecidingBackend(std::unique_ptr<app::RenderBackend> inner) : inner_(std::move(inner)) {}
+    const char* name() const override { return "deciding"; }
+    Status render_samples(uint32_t end) override { return inner_->render_samples(end); }
+    Status render_range(uint32_t first, uint32_t end) override { return inner_->render_range(first, end); }
+    uint32_t samples_done() const override { return inner_->samples_done(); }
+    uint64_t samples_traced() const override { return inner_->samples_traced(); }
+    uint64_t rays_traced() const override { return inner_->rays_traced(); }
+    uint64_t nonfinite_samples() const override { return inner_->nonfinite_samples(); }
+    uint32_t thread_count() const override { return inner_->thread_count(); }
+    Status mean_radiance(std::vector<float>& out) const override { return inner_->mean_radiance(out); }
+    Status mean_aov(host::Aov aov, std::vector<float>& out) const override { return inner_->mean_aov(aov, out); }
+    Status save_state(app::AccumulationState& out) const override { return inner_->save_state(out); }
+    Status load_state(const app::AccumulationState& in) override { return inner_->load_state(in); }
+    Status stop_words(std::vector<uint32_t>& out) const override {
+        ++reads_;
+        return inner_->stop_words(out);
+    }
+    Status decide_stops(const StopRule& rule, uint32_t n, uint64_t& stopped_now, bool& decided) override {
+        decided = true;
+        ++decisions_;
+        std::vector<float> sum, odd, map, cost;
+        std::vector<uint32_t> stops, cost_sums;
+        KILN_TRY(inner_->radiance_halves(sum, odd));
+        KILN_TRY(inner_->stop_words(stops));
+        const uint32_t w = width_, h = static_cast<uint32_t>(stops.size() / width_);
+        if (rule.kind == StopRuleKind::MeanError) {
+            if (rule.cost) {
+                KILN_TRY(inner_->cost_sums(cost_sums));
+                app::cost_map(cost_sums, stops, n, cost);
+            }
+            app::relative_spread_map(w, h, sum, odd, stops, n, map);
+            stopped_now = app::stop_for_mean_error(map, rule.target, n, stops, cost);
+        } else {
+            app::relative_error_map(w, h, sum, odd, stops, n, map);
+            stopped_now = app::stop_converged_pixels(map, rule.target, n, stops);
+        }
+        return stopped_now != 0 ? inner_->set_stopped(stops) : Status::success();
+    }
+    void set_width(uint32_t w) { width_ = w; }
+    uint32_t decisions() const { return decisions_; }
+    uint32_t reads() const { return reads_; }
+
+  private:
+    std::unique_ptr<app::RenderBackend> inner_;
+    uint32_t width_ = 1;
+    uint32_t decisions_ = 0;
+    mutable uint32_t reads_ = 0;
+};
+
+TEST_P(AdaptiveRender, BackendDecisionsGiveTheHostRulesRender) {
+    load("boxes");
+    for (const double target : {0.1, 1e3}) { // 1e3: every pixel stops at the first point
+        auto host = backend(2, 3);
+        DecidingBackend deciding(backend(2, 3));
+        deciding.set_width(settings_.width);
+        app::AdaptiveSampler sh(target, 16, settings_.width, settings_.height, GetParam());
+        app::AdaptiveSampler sd(target, 16, settings_.width, settings_.height, GetParam());
+        run(*host, sh, 300, 7);
+        run(deciding, sd, 300, 7);
+        EXPECT_EQ(sd.decision_times().on_device, sd.decision_times().decisions);
+        EXPECT_EQ(sd.decision_times().decisions, sh.decision_times().decisions);
+        EXPECT_EQ(deciding.decisions(), sd.decision_times().decisions);
+        EXPECT_EQ(deciding.reads(), 0u) << "no stop words read back while rendering";
+        EXPECT_EQ(sd.all_stopped(), sh.all_stopped());
+        EXPECT_EQ(sd.all_stopped(), target > 1.0);
+        EXPECT_EQ(deciding.samples_done(), host->samples_done());
+        ASSERT_TRUE(sd.sync_stop_words(deciding).ok());
+        EXPECT_EQ(sd.stopped_at(), sh.stopped_at());
+        test::expect_same_outputs(*host, deciding);
+    }
 }
 
 TEST_F(AdaptiveGoalRender, CostSumsAreEachPixelsCostUnitsOnTheCpu) {

@@ -41,8 +41,10 @@ class CudaAdaptive : public ::testing::Test {
     }
     std::unique_ptr<app::RenderBackend> backend(const char* kind, const char* pipeline = "megakernel",
                                                 bool path_regen = true, const char* spread = "auto",
-                                                uint32_t spread_buffer = 0, bool adaptive = true) {
+                                                uint32_t spread_buffer = 0, bool adaptive = true,
+                                                bool device_decisions = true) {
         app::BackendOptions o;
+        o.device_decisions = device_decisions;
         o.path_regen = path_regen;
         o.spread_samples = spread;
         o.spread_buffer_samples = spread_buffer;
@@ -57,13 +59,17 @@ class CudaAdaptive : public ::testing::Test {
         EXPECT_TRUE(s.ok()) << s.message();
         return b;
     }
-    /// kiln-render's loop: passes of at most `pass` samples, cut at the decision points.
+    /// kiln-render's loop: passes of at most `pass` samples, cut at the decision points; then the
+    /// sampler's stop words read back from the backend.
     static void run(app::RenderBackend& b, app::AdaptiveSampler& sampler, uint32_t spp, uint32_t pass) {
         while (b.samples_done() < spp && !sampler.all_stopped()) {
             const uint32_t end = sampler.clip_pass(b.samples_done(), std::min(spp, b.samples_done() + pass));
             ASSERT_TRUE(b.render_samples(end).ok());
-            ASSERT_TRUE(sampler.after_pass(b, end).ok());
+            const Status s = sampler.after_pass(b, end);
+            ASSERT_TRUE(s.ok()) << s.message();
         }
+        const Status s = sampler.sync_stop_words(b);
+        ASSERT_TRUE(s.ok()) << s.message();
     }
     app::AdaptiveSampler sampler(app::AdaptiveGoal goal) const {
         return app::AdaptiveSampler(0.05, 16, settings_.width, settings_.height, goal);
@@ -143,6 +149,36 @@ TEST_F(CudaAdaptive, SameCountsForAnyPassSplitAndPathRegeneration) {
     run(*no_regen, sn, 200, 1024);
     EXPECT_EQ(sr.stopped_at(), sn.stopped_at());
     test::expect_same_outputs(*regen, *no_regen);
+}
+
+// The rule on the device (runtime/cuda/adaptive_decisions.cu) makes the host rule's decisions from
+// the same sums: a render deciding on the device and one reading its sums back to the host's rule
+// give the same stop words and outputs bit for bit, under every goal, on an image of several
+// 4096-pixel blocks (the last one partial) so the mean goals' block and lane sums are exercised.
+TEST_F(CudaAdaptive, DeviceDecisionsEqualTheHostRuleOnTheSameSums) {
+    settings_.width = 160;
+    settings_.height = 120;
+    for (const app::AdaptiveGoal goal : {app::AdaptiveGoal::Mean, app::AdaptiveGoal::MeanSamples, app::AdaptiveGoal::Pixel}) {
+        for (const char* pipeline : {"megakernel", "wavefront"}) {
+            SCOPED_TRACE(std::string(app::adaptive_goal_name(goal)) + " " + pipeline);
+            auto device = backend("cuda", pipeline, true, "auto", 0, true, true);
+            auto host = backend("cuda", pipeline, true, "auto", 0, true, false);
+            app::AdaptiveSampler sd(0.05, 16, settings_.width, settings_.height, goal);
+            app::AdaptiveSampler sh(0.05, 16, settings_.width, settings_.height, goal);
+            run(*device, sd, 256, 64);
+            run(*host, sh, 256, 64);
+            EXPECT_EQ(sd.decision_times().on_device, sd.decision_times().decisions);
+            EXPECT_EQ(sh.decision_times().on_device, 0u);
+            EXPECT_GT(sd.decision_times().decisions, 10u);
+            EXPECT_EQ(sd.stopped_at(), sh.stopped_at());
+            test::expect_same_outputs(*device, *host);
+            EXPECT_EQ(device->samples_traced(), host->samples_traced());
+            const app::SppDistribution d = app::spp_distribution(sd.stopped_at(), sd.stopped_at().size(),
+                                                                 device->samples_done(), 256);
+            EXPECT_GT(d.stopped_early, 0.05) << "the test needs pixels stopped at many counts";
+            EXPECT_LT(d.min, d.max);
+        }
+    }
 }
 
 // Spread samples (--spread-samples on: a thread per pixel and sample, then each pixel's samples
