@@ -61,7 +61,7 @@ elif command -v python3 > /dev/null; then
     if [ -n "${BASELINE_ARGS:-}${BASELINE_CARRY:-}" ]; then # the same bench with these options or that build, the same references
         mkdir -p "$W/baseline" && cp "$W"/bench/*-ref.exr* "$W/baseline/" 2> /dev/null
         timeout "${BASELINE_SECONDS:-100000}" python3 bench/adaptive_bench.py "${BASELINE_CARRY:-$CARRY}" --phase render --backend cuda --kiln-dir "$S" \
-            --work "$W/baseline" --reuse-ref --render-args "$BASELINE_ARGS" --scenes $SCENES --goals mean,mean-samples,pixel \
+            --work "$W/baseline" --reuse-ref --render-args "${BASELINE_ARGS:-}" --scenes $SCENES --goals mean,mean-samples,pixel \
             "${TOOL[@]}" ${BENCH_ARGS:-} 2>&1 | tail -3
         rm -f "$W"/baseline/*-ref.exr*
     fi
