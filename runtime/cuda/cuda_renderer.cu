@@ -524,25 +524,27 @@ Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
     Events events;
     KILN_CUDA_TRY(events.create());
     KILN_CUDA_TRY(cudaEventRecord(events.begin));
-    if (spread && m.active_count > 0) {
-        // As many samples per launch as the buffer holds for the pixels still sampling; with more
-        // pixels than the buffer holds, one sample of a slice of them per launch.
-        const uint32_t count = std::max<uint32_t>(1u, std::min<uint32_t>(end - first, m.spread_capacity / m.active_count));
-        const uint32_t slice = std::min<uint32_t>(m.active_count, m.spread_capacity / count);
-        for (uint32_t s = first; s < end; s += std::min(count, end - s)) {
-            const uint32_t n = std::min(count, end - s);
-            for (uint32_t a = 0; a < m.active_count; a += slice) {
-                const uint32_t pixels = std::min(slice, m.active_count - a);
-                const uint64_t threads = uint64_t{pixels} * n;
-                render_spread_kernel<<<static_cast<unsigned>((threads + 127) / 128), 128>>>(
-                    m.device_scene, m.camera, m.settings, m.active_device + a, pixels, s, n, m.spread_buffer, m.rays);
-                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_spread_kernel");
-                add_spread_samples_kernel<<<(pixels + 127) / 128, 128>>>(m.film, m.active_device + a, pixels, s, n,
-                                                                        m.spread_buffer);
-                KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "add_spread_samples_kernel");
+    if (spread) {
+        if (m.active_count > 0) { // none left sampling: nothing to launch
+            // As many samples per launch as the buffer holds for the pixels still sampling; with more
+            // pixels than the buffer holds, one sample of a slice of them per launch.
+            const uint32_t count = std::max<uint32_t>(1u, std::min<uint32_t>(end - first, m.spread_capacity / m.active_count));
+            const uint32_t slice = std::min<uint32_t>(m.active_count, m.spread_capacity / count);
+            for (uint32_t s = first; s < end; s += std::min(count, end - s)) {
+                const uint32_t n = std::min(count, end - s);
+                for (uint32_t a = 0; a < m.active_count; a += slice) {
+                    const uint32_t pixels = std::min(slice, m.active_count - a);
+                    const uint64_t threads = uint64_t{pixels} * n;
+                    render_spread_kernel<<<static_cast<unsigned>((threads + 127) / 128), 128>>>(
+                        m.device_scene, m.camera, m.settings, m.active_device + a, pixels, s, n, m.spread_buffer, m.rays);
+                    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_spread_kernel");
+                    add_spread_samples_kernel<<<(pixels + 127) / 128, 128>>>(m.film, m.active_device + a, pixels, s, n,
+                                                                            m.spread_buffer);
+                    KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "add_spread_samples_kernel");
+                }
             }
         }
-    } else if (!spread) {
+    } else {
         const dim3 block(16, 8);
         const dim3 grid((m.settings.width + block.x - 1) / block.x, (m.settings.height + block.y - 1) / block.y);
         if (m.options.regenerate) {
