@@ -3,8 +3,10 @@
 /// Adaptive sampling to a noise target (kiln-render --target-noise E --min-spp N, docs/kiln-render.md):
 /// the error estimate, the stopping rule and when it runs. Both backends keep the same state (the
 /// odd-index samples' radiance sum beside the total, and a stop word per pixel:
-/// runtime/core/adaptive.h); the rule runs here, on the host, on sums read back from the backend,
-/// so the CPU and the GPU make the same decisions from the same sums.
+/// runtime/core/adaptive.h). The rule runs here, on the host, on sums read back from the CPU
+/// backend, and as kernels over its own sums on the CUDA backend (runtime/cuda/adaptive_decisions.h);
+/// both use runtime/core/adaptive_rule.h's arithmetic and order of sums, so the CPU and the GPU
+/// make the same decisions from the same sums.
 ///
 /// Estimator: the "two half-buffers" idea of Dammertz, Hanika, Keller and Lensch, "A Hierarchical
 /// Automatic Stopping Condition for Monte Carlo Global Illumination" (WSCG 2010), which Cycles'
