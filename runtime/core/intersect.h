@@ -202,6 +202,23 @@ KILN_HD KILN_INLINE bool intersect_unit_box(Vec3 o, Vec3 d, float t_max, float& 
     return false;
 }
 
+/// The object-space test of intersect_analytic (below), without the box's world-bounds test: for
+/// a caller that knows intersect_aabb(r, prim.bounds_min, prim.bounds_max, t_max) passes, the same
+/// result in fewer operations. The CPU wide BVH gives each primitive of a small analytic leaf a
+/// slot of its own whose box is these bounds, so its eight-lane slab test (the same operations)
+/// has passed them before the primitive is reached (runtime/cpu/cpu_bvh.h).
+KILN_HD KILN_INLINE bool intersect_analytic_in_bounds(const PreparedRay& r,
+                                                      const format::AnalyticPrimitive& prim,
+                                                      float t_max, float& t) {
+    const Vec3 o = transform_point(prim.object_from_world, r.origin);
+    const Vec3 d = transform_vector(prim.object_from_world, r.direction);
+    if (prim.type == static_cast<uint32_t>(format::AnalyticType::Box))
+        return intersect_unit_box(o, d, t_max, t);
+    if (prim.type == static_cast<uint32_t>(format::AnalyticType::Sphere))
+        return intersect_unit_sphere(o, d, t_max, t);
+    return false;
+}
+
 /// Ray against a sphere or box: the ray is moved into object space by object_from_world; the
 /// direction is transformed too (not renormalised), so t is the world ray's parameter.
 /// A box is first tested against its world-space bounds, a slab test on the prepared ray without
@@ -210,16 +227,14 @@ KILN_HD KILN_INLINE bool intersect_unit_box(Vec3 o, Vec3 d, float t_max, float& 
 /// These are the bounds the BVH is built from and this is the test a binary-BVH leaf holding only
 /// this box gets: it culls no hit the traversal would keep there. Spheres go straight to their own
 /// test, which rejects about as cheaply (with the slab test, mats took 2.7 % more instructions).
-KILN_HD KILN_INLINE bool intersect_analytic(const PreparedRay& r, const format::AnalyticPrimitive& prim,
-                                            float t_max, float& t) {
-    const bool box = prim.type == static_cast<uint32_t>(format::AnalyticType::Box);
+KILN_HD KILN_INLINE bool intersect_analytic(const PreparedRay& r,
+                                            const format::AnalyticPrimitive& prim, float t_max,
+                                            float& t) {
     float t_entry;
-    if (box && !intersect_aabb(r, prim.bounds_min, prim.bounds_max, t_max, t_entry)) return false;
-    const Vec3 o = transform_point(prim.object_from_world, r.origin);
-    const Vec3 d = transform_vector(prim.object_from_world, r.direction);
-    if (box) return intersect_unit_box(o, d, t_max, t);
-    if (prim.type == static_cast<uint32_t>(format::AnalyticType::Sphere)) return intersect_unit_sphere(o, d, t_max, t);
-    return false;
+    if (prim.type == static_cast<uint32_t>(format::AnalyticType::Box) &&
+        !intersect_aabb(r, prim.bounds_min, prim.bounds_max, t_max, t_entry))
+        return false;
+    return intersect_analytic_in_bounds(r, prim, t_max, t);
 }
 
 } // namespace kiln

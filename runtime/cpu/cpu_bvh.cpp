@@ -20,6 +20,9 @@ struct CollapseNode {
     uint32_t run_first, run_count;
     bool valid;   ///< children in range and after the node, all the way down
     bool as_leaf; ///< in one slot, the subtree is cheaper as one leaf than as a wide node
+    /// An analytic leaf that costs less split into leaves of one primitive: its primitive count
+    /// (from that many slots on it is split, cost[] counts it so), else 0.
+    uint8_t split_slots;
 };
 static_assert(sizeof(CollapseNode) == 44, "docs/bvh.md gives the collapse's memory per node");
 
@@ -85,7 +88,37 @@ void merge_runs(const CollapseNode& a, const CollapseNode& b, CollapseNode& n) {
     n.run_count = a.run_count + b.run_count;
 }
 
-CollapseNode collapse_leaf(const format::BvhNode& leaf) {
+/// The surface area of analytic primitive `i`'s world bounds.
+float analytic_area(const SceneView& scene, uint32_t i) {
+    format::BvhNode n{};
+    for (uint32_t a = 0; a < 3; ++a) {
+        n.bounds_min[a] = scene.analytics[i].bounds_min[a];
+        n.bounds_max[a] = scene.analytics[i].bounds_max[a];
+    }
+    return surface_area(n);
+}
+
+/// An analytic leaf of one primitive: the slot's count.
+constexpr uint32_t kSingleAnalytic = format::kLeafAnalyticBit | 1u;
+
+/// The cost of analytic leaf `leaf` split into leaves of one primitive, each in a slot whose box
+/// is its world bounds; kInfinity when it cannot be split (more primitives than a node's slots,
+/// or out of range: such a file fails validation).
+float split_leaf_cost(const SceneView& scene, const format::BvhNode& leaf) {
+    const uint32_t count = leaf.count & format::kLeafCountMask;
+    if ((leaf.count & format::kLeafAnalyticBit) == 0u || count < 2 || count > kCpuWideWidth ||
+        leaf.first > scene.analytic_count || count > scene.analytic_count - leaf.first)
+        return kInfinity;
+    float cost = 0.0f;
+    for (uint32_t i = leaf.first; i < leaf.first + count; ++i)
+        cost += analytic_area(scene, i) * wide_leaf_cost(kSingleAnalytic);
+    return cost;
+}
+
+/// A leaf's costs: the same in any number of slots, except that an analytic leaf given as many
+/// slots as it has primitives is split where that costs less (each primitive then costs its own
+/// bounds' area instead of the leaf's).
+CollapseNode collapse_leaf(const SceneView& scene, const format::BvhNode& leaf) {
     CollapseNode c{};
     c.valid = true;
     c.as_leaf = true;
@@ -93,8 +126,11 @@ CollapseNode collapse_leaf(const format::BvhNode& leaf) {
     c.run_first = leaf.first;
     c.run_count = triangles && leaf.count <= kMergedLeafMax ? leaf.count : kNoRun;
     const float cost = surface_area(leaf) * wide_leaf_cost(leaf.count);
-    for (float& k : c.cost)
-        k = cost;
+    const float split = split_leaf_cost(scene, leaf);
+    if (split < cost)
+        c.split_slots = static_cast<uint8_t>(leaf.count & format::kLeafCountMask);
+    for (uint32_t k = 0; k < kCpuWideWidth; ++k)
+        c.cost[k] = c.split_slots != 0 && k + 1 >= c.split_slots ? split : cost;
     return c;
 }
 
@@ -123,7 +159,7 @@ std::vector<CollapseNode> collapse_costs(const SceneView& scene) {
     for (uint32_t i = scene.node_count; i-- > 0;) {
         const format::BvhNode& n = scene.nodes[i];
         if (n.count != 0)
-            out[i] = collapse_leaf(n);
+            out[i] = collapse_leaf(scene, n);
         else if (n.first > i && n.first < scene.node_count - 1) // no n.first + 1: it may wrap
             out[i] = collapse_interior(n, out[n.first], out[n.first + 1]);
         else
@@ -133,18 +169,22 @@ std::vector<CollapseNode> collapse_costs(const SceneView& scene) {
 }
 
 /// One child of a wide node being gathered: a binary node, and its run of primitives when it is
-/// a leaf slot.
+/// a leaf slot (`split`: an analytic leaf given a slot for each of its primitives).
 struct Gathered {
     uint32_t binary;
     bool is_leaf;
+    bool split;
     format::BvhNode leaf;
 };
 
-Gathered gathered(const SceneView& scene, const std::vector<CollapseNode>& costs, uint32_t i) {
-    Gathered g{i, costs[i].as_leaf, scene.nodes[i]};
+/// Binary node `i` gathered into `slots` slots.
+Gathered gathered(const SceneView& scene, const std::vector<CollapseNode>& costs, uint32_t i,
+                  uint32_t slots) {
+    const CollapseNode& c = costs[i];
+    Gathered g{i, c.as_leaf, c.split_slots != 0 && slots >= c.split_slots, scene.nodes[i]};
     if (g.is_leaf && scene.nodes[i].count == 0) {
-        g.leaf.first = costs[i].run_first;
-        g.leaf.count = costs[i].run_count;
+        g.leaf.first = c.run_first;
+        g.leaf.count = c.run_count;
     }
     return g;
 }
@@ -164,7 +204,7 @@ void gather_slots(const SceneView& scene, const std::vector<CollapseNode>& costs
         gather_slots(scene, costs, a + 1, slots - split, out, size);
         return;
     }
-    out[size++] = gathered(scene, costs, i);
+    out[size++] = gathered(scene, costs, i, slots);
 }
 
 /// The binary descendants of interior node `parent` that become one wide node's children.
@@ -176,6 +216,30 @@ uint32_t gather_children(const SceneView& scene, const std::vector<CollapseNode>
     gather_slots(scene, costs, a, split, out, size);
     gather_slots(scene, costs, a + 1, kCpuWideWidth - split, out, size);
     return size;
+}
+
+/// Writes leaf `g` into `node` from slot `slot` on (advanced past it): one slot with the binary
+/// leaf's box, or a split analytic leaf's primitives in order (or a lone one), a slot each with
+/// its world bounds.
+void set_leaf_slots(const SceneView& scene, const Gathered& g, CpuWideNode& node, uint32_t& slot) {
+    // A leaf of one analytic primitive gets its bounds too (the builder's leaf box is them):
+    // the traversal counts on that box for every such slot (cpu_traverse_avx2.cpp).
+    const bool single = g.leaf.count == kSingleAnalytic && g.leaf.first < scene.analytic_count;
+    if (!g.split && !single) {
+        set_slot_box(node, slot, scene.nodes[g.binary]);
+        node.child[slot] = g.leaf.first;
+        node.count[slot++] = g.leaf.count;
+        return;
+    }
+    const uint32_t count = g.leaf.count & format::kLeafCountMask;
+    for (uint32_t i = g.leaf.first; i < g.leaf.first + count; ++i, ++slot) {
+        for (uint32_t a = 0; a < 3; ++a) {
+            node.box[kBoxLoX + a][slot] = scene.analytics[i].bounds_min[a];
+            node.box[kBoxHiX + a][slot] = scene.analytics[i].bounds_max[a];
+        }
+        node.child[slot] = i;
+        node.count[slot] = kSingleAnalytic;
+    }
 }
 
 uint32_t used_slots(const CpuWideNode& node) {
@@ -266,12 +330,11 @@ Status CpuWideBvh::collapse(const SceneView& scene, const std::vector<CollapseNo
     wide_root = static_cast<uint32_t>(nodes_.size());
     nodes_.emplace_back();
     if (costs[binary_root].as_leaf) { // the whole tree is one leaf: one slot holds it
-        const Gathered root = gathered(scene, costs, binary_root);
+        const Gathered root = gathered(scene, costs, binary_root, kCpuWideWidth);
         for (uint32_t s = 0; s < kCpuWideWidth; ++s)
             clear_slot(nodes_[wide_root], s);
-        set_slot_box(nodes_[wide_root], 0, scene.nodes[binary_root]);
-        nodes_[wide_root].child[0] = root.leaf.first;
-        nodes_[wide_root].count[0] = root.leaf.count;
+        uint32_t slot = 0;
+        set_leaf_slots(scene, root, nodes_[wide_root], slot);
         return Status::success();
     }
     struct Work {
@@ -285,20 +348,20 @@ Status CpuWideBvh::collapse(const SceneView& scene, const std::vector<CollapseNo
             return Status::error("CPU wide BVH: the tree is deeper than 64 levels");
         Gathered children[kCpuWideWidth];
         const uint32_t n = gather_children(scene, costs, w.binary, children);
-        for (uint32_t s = 0; s < kCpuWideWidth; ++s) {
+        for (uint32_t s = 0; s < kCpuWideWidth; ++s)
             clear_slot(nodes_[w.wide], s);
-            if (s >= n)
-                continue;
-            set_slot_box(nodes_[w.wide], s, scene.nodes[children[s].binary]);
-            if (children[s].is_leaf) {
-                nodes_[w.wide].child[s] = children[s].leaf.first;
-                nodes_[w.wide].count[s] = children[s].leaf.count;
+        // Split leaves take a slot per primitive: the costs gave them that many, so all fit.
+        uint32_t slot = 0;
+        for (uint32_t k = 0; k < n; ++k) {
+            if (children[k].is_leaf) {
+                set_leaf_slots(scene, children[k], nodes_[w.wide], slot);
                 continue;
             }
+            set_slot_box(nodes_[w.wide], slot, scene.nodes[children[k].binary]);
             const uint32_t child = static_cast<uint32_t>(nodes_.size());
             nodes_.emplace_back();
-            nodes_[w.wide].child[s] = child;
-            work.push_back({children[s].binary, child, w.depth + 1});
+            nodes_[w.wide].child[slot++] = child;
+            work.push_back({children[k].binary, child, w.depth + 1});
         }
     }
     return Status::success();

@@ -4,7 +4,9 @@
 /// plane, so one AVX2 register tests a plane of all eight children), derived at load time by an
 /// SAH-driven collapse of the file's binary BvhNodes. A leaf is a binary leaf or a small binary
 /// subtree whose leaves are adjacent runs of triangles (at most 8), so the primitives, their order
-/// and the triangle test are those of the reference traversal (runtime/core/traverse.h).
+/// and the triangle test are those of the reference traversal (runtime/core/traverse.h). An
+/// analytic leaf that the collapse gives as many slots as it has primitives is split into leaves
+/// of one primitive, each slot's box that primitive's world bounds.
 /// docs/bvh.md ("The CPU wide BVH") gives the layout and the measured load cost.
 
 #include "format/kiln_format.h"

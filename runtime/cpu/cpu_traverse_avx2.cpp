@@ -274,6 +274,23 @@ bool analytic_any(const SceneView& scene, const PreparedRay& r, uint32_t first, 
     return false;
 }
 
+/// intersect_leaf_closest for an analytic leaf of one primitive in a slot whose box is its world
+/// bounds (cpu_bvh.h): the node's test entered that box before the closest t of then, and the
+/// traversal reaches the slot only while its entry distance is within the slab margin of the
+/// closest t of now, which together are intersect_aabb's test at the closest t of now (its far
+/// bound is min(t_max, the slabs' far distances) times the margin). So intersect_analytic's own
+/// bounds test would pass, and only its object-space test runs.
+bool analytic_single_closest(const SceneView& scene, const PreparedRay& r, uint32_t i,
+                             float& closest, Hit& hit, TraversalStats* stats) {
+    if (stats != nullptr)
+        ++stats->primitives_tested;
+    float t;
+    if (!intersect_analytic_in_bounds(r, scene.analytics[i], closest, t))
+        return false;
+    record_analytic_hit(i, t, closest, hit);
+    return true;
+}
+
 /// intersect_aabb (runtime/core/intersect.h) on eight children at once, operation for operation:
 /// maxps / minps return their second operand when either is NaN, as the scalar `a > b ? a : b`
 /// keeps the running bound.
@@ -319,13 +336,17 @@ template <bool kBoxBounds> struct Avx2Boxes {
         return static_cast<uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(t_near, limit, _CMP_LE_OQ)));
     }
 
-    /// Triangle leaves a TriangleBlock4 at a time; analytic leaves eight bounds at a time
-    /// (kBoxBounds) or, in a scene without boxes, through the scalar loop (cpu_bvh.h).
+    /// Triangle leaves a TriangleBlock4 at a time; an analytic leaf of one primitive (its slot's
+    /// box is the primitive's bounds, which the node's test passed: cpu_bvh.h) by its object-space
+    /// test alone; larger analytic leaves eight bounds at a time (kBoxBounds) or, in a scene
+    /// without boxes, through the scalar loop (cpu_bvh.h).
     static bool leaf_closest(const SceneView& scene, const PreparedRay& r,
                              const format::BvhNode& leaf, float& closest, Hit& hit,
                              TraversalStats* stats, uint32_t instance) {
         const uint32_t count = leaf.count & format::kLeafCountMask;
         const bool analytic = (leaf.count & format::kLeafAnalyticBit) != 0u;
+        if (analytic && count == 1)
+            return analytic_single_closest(scene, r, leaf.first, closest, hit, stats);
         if (!kBoxBounds && analytic)
             return intersect_leaf_closest(scene, r, leaf, closest, hit, stats, instance);
         if (stats != nullptr)
@@ -340,6 +361,12 @@ template <bool kBoxBounds> struct Avx2Boxes {
                          float t_max, TraversalStats* stats, uint32_t instance) {
         const uint32_t count = leaf.count & format::kLeafCountMask;
         if ((leaf.count & format::kLeafAnalyticBit) != 0u) {
+            if (count == 1) {
+                if (stats != nullptr)
+                    ++stats->primitives_tested;
+                float t;
+                return intersect_analytic_in_bounds(r, scene.analytics[leaf.first], t_max, t);
+            }
             if (!kBoxBounds)
                 return intersect_leaf_any(scene, r, leaf, t_max, stats, instance);
             return analytic_any(scene, r, leaf.first, count, t_max, stats);

@@ -329,6 +329,34 @@ TEST(CpuWideBvh, AnalyticBoundsAreABoxsBoundsAndInfiniteForOtherShapes) {
     EXPECT_TRUE(tree.has_analytic_boxes());
 }
 
+TEST(CpuWideBvh, SmallAnalyticLeavesTakeASlotPerPrimitiveBoxedByItsBounds) {
+    TestScene scene;
+    test::add_random_analytics(scene, 300, 15u);
+    const auto s = build(scene);
+    uint32_t binary_single = 0;
+    for (uint32_t i = 0; i < s->view.node_count; ++i)
+        binary_single += s->view.nodes[i].count == (format::kLeafAnalyticBit | 1u) ? 1u : 0u;
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    uint32_t wide_single = 0;
+    for (const cpu::CpuWideNode& n : tree.nodes()) {
+        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
+            if (n.count[k] != (format::kLeafAnalyticBit | 1u))
+                continue;
+            ++wide_single;
+            // The AVX2 traversal skips intersect_analytic's bounds test in these slots.
+            const format::AnalyticPrimitive& prim = s->view.analytics[n.child[k]];
+            for (uint32_t a = 0; a < 3; ++a) {
+                EXPECT_EQ(n.box[cpu::kBoxLoX + a][k], prim.bounds_min[a])
+                    << "primitive " << n.child[k];
+                EXPECT_EQ(n.box[cpu::kBoxHiX + a][k], prim.bounds_max[a])
+                    << "primitive " << n.child[k];
+            }
+        }
+    }
+    EXPECT_GT(wide_single, binary_single) << "some leaves of several primitives are split";
+}
+
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
     SceneView empty;
     cpu::CpuWideBvh tree;
@@ -569,6 +597,13 @@ void expect_same_image(const std::filesystem::path& json, bool wide_used = true)
 TEST(CpuWideRender, CornellImageEqualsReferenceTraversal) {
     KILN_REQUIRE_ASSETS(assets);
     expect_same_image(assets / "seed-scenes/scenes/cornell.json");
+}
+
+TEST(CpuWideRender, AnalyticSeedScenesEqualReferenceTraversal) {
+    // Boxes and spheres only: analytic leaves split into slots of one primitive (cpu_bvh.h).
+    KILN_REQUIRE_ASSETS(assets);
+    expect_same_image(assets / "seed-scenes/reference/cornell_reference.json");
+    expect_same_image(assets / "seed-scenes/scenes/microfacets.json");
 }
 
 TEST(CpuWideRender, InstancedImageEqualsReferenceTraversal) {
