@@ -34,12 +34,20 @@ struct PreparedRay {
     uint32_t alpha_seed = 0; ///< Ray::alpha_seed
 };
 
-KILN_HD KILN_INLINE PreparedRay prepare_ray(const Ray& ray) {
+/// The ray with its inverse direction only, the shear left at its defaults: what the slab and
+/// analytic tests read. For a scene without triangles, where no triangle test reads the shear: two
+/// divisions and the axis choice fewer per ray.
+KILN_HD KILN_INLINE PreparedRay prepare_ray_slabs(const Ray& ray) {
     PreparedRay r;
     r.origin = ray.origin;
     r.direction = ray.direction;
     r.alpha_seed = ray.alpha_seed;
     r.inv_direction = {1.0f / ray.direction.x, 1.0f / ray.direction.y, 1.0f / ray.direction.z};
+    return r;
+}
+
+KILN_HD KILN_INLINE PreparedRay prepare_ray(const Ray& ray) {
+    PreparedRay r = prepare_ray_slabs(ray);
     r.kz = max_dimension(vabs(ray.direction));
     r.kx = r.kz == 2 ? 0 : r.kz + 1;
     r.ky = r.kx == 2 ? 0 : r.kx + 1;
@@ -50,8 +58,13 @@ KILN_HD KILN_INLINE PreparedRay prepare_ray(const Ray& ray) {
     }
     r.sx = ray.direction[r.kx] / ray.direction[r.kz];
     r.sy = ray.direction[r.ky] / ray.direction[r.kz];
-    r.sz = 1.0f / ray.direction[r.kz];
+    r.sz = r.inv_direction[r.kz]; // 1 / direction[kz], already divided
     return r;
+}
+
+/// prepare_ray, or prepare_ray_slabs where the scene has no triangles (`triangles` false).
+KILN_HD KILN_INLINE PreparedRay prepare_ray(const Ray& ray, bool triangles) {
+    return triangles ? prepare_ray(ray) : prepare_ray_slabs(ray);
 }
 
 /// A product the compiler may not fuse into an FMA: the triangle edge functions must be exact

@@ -144,7 +144,7 @@ struct BvhBottom {
 template <bool kTop>
 KILN_HD inline bool bvh_closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
                                 float& closest, Hit& hit, TraversalStats* stats) {
-    const PreparedRay r = prepare_ray(ray);
+    const PreparedRay r = prepare_ray(ray, scene.triangle_count != 0u);
     float t_entry;
     if (!intersect_aabb(r, scene.nodes[root].bounds_min, scene.nodes[root].bounds_max, closest, t_entry)) {
         if (stats != nullptr) ++stats->nodes_visited;
@@ -203,7 +203,7 @@ KILN_HD inline bool bvh_closest(const SceneView& scene, uint32_t root, const Ray
 template <bool kTop>
 KILN_HD inline bool bvh_any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
                             TraversalStats* stats) {
-    const PreparedRay r = prepare_ray(ray);
+    const PreparedRay r = prepare_ray(ray, scene.triangle_count != 0u);
     const float t_max = ray.t_max;
     float t_entry;
     if (stats != nullptr) ++stats->nodes_visited;

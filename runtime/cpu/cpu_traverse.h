@@ -113,7 +113,7 @@ template <class Boxes> struct WideTraversal {
     template <bool kTop>
     static bool closest(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
                         float& closest_t, Hit& hit, TraversalStats* stats) {
-        const PreparedRay r = prepare_ray(ray);
+        const PreparedRay r = prepare_ray(ray, scene.triangle_count != 0u);
         const typename Boxes::RayData rd = Boxes::prepare(r);
         const CpuWideNode* nodes = tree(scene).nodes().data();
         Entry stack[kStackSize];
@@ -155,7 +155,7 @@ template <class Boxes> struct WideTraversal {
     template <bool kTop>
     static bool any(const SceneView& scene, uint32_t root, const Ray& ray, uint32_t instance,
                     TraversalStats* stats) {
-        const PreparedRay r = prepare_ray(ray);
+        const PreparedRay r = prepare_ray(ray, scene.triangle_count != 0u);
         const typename Boxes::RayData rd = Boxes::prepare(r);
         const float t_max = ray.t_max;
         const CpuWideNode* nodes = tree(scene).nodes().data();
