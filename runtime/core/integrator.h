@@ -94,13 +94,18 @@ KILN_HD KILN_INLINE void path_finish(const PathState& state, PixelSample& out) {
     out.path_depth = state.depth;
 }
 
+/// Whether `scene` is alpha-tested: the camera ray's alpha seed is read (path_begin).
+KILN_HD KILN_INLINE bool alpha_tested(const SceneView& scene) {
+    return (scene.flags & kSceneAlphaTested) != 0u;
+}
+
 /// Traces one path for pixel (x, y) (row 0 = top of the saved image) and sample `sample_index`.
 /// The result depends only on (scene, camera, settings, x, y, sample_index).
 KILN_HD inline PixelSample render_pixel_sample(const SceneView& scene, const Camera& camera,
                                                const RenderSettings& settings, uint32_t x,
                                                uint32_t y, uint32_t sample_index) {
     PixelSample out;
-    PathState state = path_begin(camera, settings, x, y, sample_index);
+    PathState state = path_begin(camera, settings, x, y, sample_index, alpha_tested(scene));
     TraversalStats stats;
     while (state.active()) {
         const bool first_hit = out.ray_count == 0;
@@ -123,7 +128,7 @@ KILN_HD inline void render_pixel_samples_regenerated(const SceneView& scene, con
                                                      uint32_t first, uint32_t end, bool count_nodes, Sink&& sink) {
     if (first >= end) return;
     uint32_t s = first;
-    PathState state = path_begin(camera, settings, x, y, s);
+    PathState state = path_begin(camera, settings, x, y, s, alpha_tested(scene));
     PixelSample out;
     TraversalStats stats;
     for (;;) {
@@ -132,7 +137,7 @@ KILN_HD inline void render_pixel_samples_regenerated(const SceneView& scene, con
             path_finish(state, out);
             sink(s, out);
             if (++s >= end) return;
-            state = path_begin(camera, settings, x, y, s);
+            state = path_begin(camera, settings, x, y, s, alpha_tested(scene));
             out = PixelSample{};
         }
     }

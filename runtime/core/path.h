@@ -125,9 +125,12 @@ KILN_HD KILN_INLINE void path_end(PathState& state, uint32_t reason) {
     state.flags = (state.flags & ~kPathActive) | reason;
 }
 
-/// Stage 0: the camera ray of pixel (x, y), sample `sample_index`.
+/// Stage 0: the camera ray of pixel (x, y), sample `sample_index`. `alpha_tested`: whether the
+/// scene has kSceneAlphaTested; without it nothing reads the ray's alpha seed, which is left 0
+/// (path_alpha_seed's rule for the bounces).
 KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSettings& settings,
-                                         uint32_t x, uint32_t y, uint32_t sample_index) {
+                                         uint32_t x, uint32_t y, uint32_t sample_index,
+                                         bool alpha_tested = true) {
     PathState s;
     s.pixel_x = x;
     s.pixel_y = y;
@@ -137,7 +140,8 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
     // camera_ray reads the lens dimensions only through a lens: a pinhole skips their two hashes.
     const Sample2 lens = camera.lens_radius > 0.0f ? rng_uniform2(key, 2u) : Sample2{};
     s.ray = camera_ray(camera, x, y, jitter.x, jitter.y, lens.x, lens.y);
-    s.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u);
+    s.ray.alpha_seed =
+        alpha_tested ? hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u) : 0u;
     s.cone.spread = camera.pixel_spread;
     s.rng_dimension = kCameraDimensions;
     s.flags = settings.max_depth > 0u ? kPathActive : kPathTruncated;
