@@ -100,15 +100,19 @@ KILN_HD KILN_INLINE bool alpha_tested(const SceneView& scene) {
 }
 
 /// Traces one path for pixel (x, y) (row 0 = top of the saved image) and sample `sample_index`.
-/// The result depends only on (scene, camera, settings, x, y, sample_index).
+/// The result depends only on (scene, camera, settings, x, y, sample_index). `first_hit_channels`
+/// false leaves the first-hit channels (albedo to bvh_nodes) at their defaults, for a film that
+/// records none of them: the same radiance and counts without their work (and without counting
+/// the camera ray's nodes).
 KILN_HD inline PixelSample render_pixel_sample(const SceneView& scene, const Camera& camera,
                                                const RenderSettings& settings, uint32_t x,
-                                               uint32_t y, uint32_t sample_index) {
+                                               uint32_t y, uint32_t sample_index,
+                                               bool first_hit_channels = true) {
     PixelSample out;
     PathState state = path_begin(camera, settings, x, y, sample_index, alpha_tested(scene));
     TraversalStats stats;
     while (state.active()) {
-        const bool first_hit = out.ray_count == 0;
+        const bool first_hit = first_hit_channels && out.ray_count == 0;
         path_advance(scene, settings, state, first_hit, first_hit ? &stats : nullptr, out);
     }
     path_finish(state, out);

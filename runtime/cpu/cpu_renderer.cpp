@@ -86,6 +86,8 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
     uint64_t rays = 0;
     uint64_t samples = 0;
     uint64_t nonfinite = 0;
+    // The first-hit channels only where an AOV records one (film_add reads no other).
+    const bool first_hit_channels = aov_mask_ != 0;
 
     for (uint32_t y = y0; y < y1; ++y) {
         for (uint32_t x = x0; x < x1; ++x) {
@@ -96,7 +98,8 @@ void CpuRenderer::render_tile(uint32_t tile, uint32_t first, uint32_t end, PassS
             // add them in index order, so the sums do not depend on how samples are split into
             // passes, on the tile size or on the thread count.
             for (uint32_t s = first; s < end; ++s) {
-                const PixelSample r = render_pixel_sample(scene, camera_, settings_, x, y, s);
+                const PixelSample r =
+                    render_pixel_sample(scene, camera_, settings_, x, y, s, first_hit_channels);
                 film_add(film, p, r, s);
                 rays += r.ray_count;
                 nonfinite += is_finite(r.radiance) ? 0u : 1u;
