@@ -23,6 +23,7 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -500,14 +501,22 @@ TEST_P(CpuWideTraversal, NonFiniteRaysEndWithTheReferenceAnswer) {
     expect_reference_hits(s->view, GetParam(), non_finite_rays(s->view));
 }
 
-/// `json` compiled and opened once for the whole program (both ISAs and the render tests use it).
+/// `json` compiled and opened once for the whole program (both ISAs and the render tests use it),
+/// in a folder named after the first test that asks: ctest -j runs each test as a process of its
+/// own, two at once, and one folder for both ISAs' tests let one's temp_dir empty it while the
+/// other loaded from it (CornellMatchesReference and NonFiniteRaysThroughInstancesEnd failed now
+/// and then under ctest -j2).
 const test::LoadedScene& compiled(const std::filesystem::path& json) {
     static std::map<std::string, std::unique_ptr<test::LoadedScene>> scenes;
     std::unique_ptr<test::LoadedScene>& scene = scenes[json.string()];
     if (scene == nullptr) {
         scene = std::make_unique<test::LoadedScene>();
-        const Status s =
-            test::load_scene(json, test::temp_dir("cpu-wide-" + json.stem().string()), *scene);
+        const Status s = test::load_scene(
+            json,
+            test::temp_dir(
+                "cpu-wide-" + json.stem().string() + "-" +
+                test::param_name(::testing::UnitTest::GetInstance()->current_test_info()->name())),
+            *scene);
         EXPECT_TRUE(s.ok()) << s.message();
     }
     return *scene;
