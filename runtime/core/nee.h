@@ -56,15 +56,9 @@ KILN_HD KILN_INLINE float nee_environment_pdf(const SceneView& scene, const Ligh
     return sel.env_probability * environment_pdf(scene, *sel.env, w);
 }
 
-/// Emitted radiance at a sampled light point, exactly as path_shade finds it when a BSDF ray from
-/// `origin` along the same segment hits the point: the material's emission, times its emission
-/// texture for triangles read at that ray's cone level of detail (`cone` is the cone leaving the
-/// vertex after a non-delta bounce, path.h). Both MIS strategies must estimate the same integrand:
-/// a filtered level's value is not the finest level's value at a point (and under alpha cut-outs
-/// not even its mean over the covered area), so reading another level biases the combination.
-KILN_HD inline Vec3 light_emission(const SceneView& scene, const format::Light& light, const LightPoint& lp,
-                                   Vec3 origin, RayCone cone) {
-    if (!light_is_triangle(light)) return make_vec3(scene.materials[scene.analytics[light.index].material].emission);
+/// light_emission of a triangle light (below).
+KILN_HD inline Vec3 triangle_light_emission(const SceneView& scene, const format::Light& light,
+                                            const LightPoint& lp, Vec3 origin, RayCone cone) {
     const uint32_t instance = light_instance(light);
     const format::Material& m =
         scene.materials[placed_material(scene, instance, scene.triangle_attributes[light.index].material)];
@@ -82,6 +76,20 @@ KILN_HD inline Vec3 light_emission(const SceneView& scene, const format::Light& 
     const float lod = cone_lod(sp, cone, distance, d * (1.0f / distance));
     Vec3 n;
     return make_vec3(textured_material(scene, m, sp, lod, n).emission);
+}
+
+/// Emitted radiance at a sampled light point, exactly as path_shade finds it when a BSDF ray from
+/// `origin` along the same segment hits the point: the material's emission, times its emission
+/// texture for triangles read at that ray's cone level of detail (`cone` is the cone leaving the
+/// vertex after a non-delta bounce, path.h). Both MIS strategies must estimate the same integrand:
+/// a filtered level's value is not the finest level's value at a point (and under alpha cut-outs
+/// not even its mean over the covered area), so reading another level biases the combination.
+/// Inline for the analytic lights (a material lookup), out of line for triangles.
+KILN_HD KILN_INLINE Vec3 light_emission(const SceneView& scene, const format::Light& light,
+                                        const LightPoint& lp, Vec3 origin, RayCone cone) {
+    if (!light_is_triangle(light))
+        return make_vec3(scene.materials[scene.analytics[light.index].material].emission);
+    return triangle_light_emission(scene, light, lp, origin, cone);
 }
 
 /// Random numbers one light sample consumes: the light (or environment) pick and a 2D point.
