@@ -49,6 +49,15 @@ KILN_HD KILN_INLINE uint32_t light_pick(const SceneView& scene, float u, float& 
     return picked;
 }
 
+/// Whether light_pick's random number can change what next-event estimation samples: not where
+/// the environment is never picked and the one light's alias entry is its own, which light_pick
+/// then returns for every number (path.h skips the hash there).
+KILN_HD KILN_INLINE bool light_pick_is_random(const SceneView& scene, const LightSelection& sel) {
+    if (sel.env_probability > 0.0f || !sel.lights)
+        return true;
+    return scene.light_count != 1u || scene.light_alias[0].alias != 0u;
+}
+
 /// The index in Lights of primitive (kind, index), or kNone: Lights is sorted by (kind, index)
 /// whenever LightSampling is present.
 KILN_HD KILN_INLINE uint32_t light_find(const SceneView& scene, uint32_t kind, uint32_t index) {

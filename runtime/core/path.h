@@ -281,13 +281,16 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
     const Vec3 n_wo = wo_above_ng ? ng : -ng;
     const Vec3 origin_wo = offset_ray_origin(sp.position, n_wo);
     if (mis) {
-        const NeeRandom un{rng_uniform(key, dim + 4u), rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
+        const LightSelection sel = light_selection(scene, settings.environment);
+        // The pick's hash only where the pick can depend on it (one light, no environment: not).
+        const float pick = light_pick_is_random(scene, sel) ? rng_uniform(key, dim + 4u) : 0.0f;
+        const NeeRandom un{pick, rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
         // The cone of a non-delta BSDF ray from here: the light sample reads emission textures as
         // that ray would (light_emission).
         const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
         const NeeVertex vertex{sp.position, n_wo, origin_wo, dielectric};
-        const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
-                                       vertex, cone, un, path_alpha_seed(scene, key, dim + 4u));
+        const Vec3 direct = nee_sample(scene, sel, m, frame, wo_local, vertex, cone, un,
+                                       path_alpha_seed(scene, key, dim + 4u));
         state.radiance += state.throughput * direct;
     }
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),
