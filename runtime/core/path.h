@@ -125,9 +125,12 @@ KILN_HD KILN_INLINE void path_end(PathState& state, uint32_t reason) {
     state.flags = (state.flags & ~kPathActive) | reason;
 }
 
-/// Stage 0: the camera ray of pixel (x, y), sample `sample_index`.
+/// Stage 0: the camera ray of pixel (x, y), sample `sample_index`. `alpha_tested`: whether the
+/// scene has kSceneAlphaTested; without it nothing reads the ray's alpha seed, which is left 0
+/// (path_alpha_seed's rule for the bounces).
 KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSettings& settings,
-                                         uint32_t x, uint32_t y, uint32_t sample_index) {
+                                         uint32_t x, uint32_t y, uint32_t sample_index,
+                                         bool alpha_tested = true) {
     PathState s;
     s.pixel_x = x;
     s.pixel_y = y;
@@ -137,7 +140,8 @@ KILN_HD KILN_INLINE PathState path_begin(const Camera& camera, const RenderSetti
     // camera_ray reads the lens dimensions only through a lens: a pinhole skips their two hashes.
     const Sample2 lens = camera.lens_radius > 0.0f ? rng_uniform2(key, 2u) : Sample2{};
     s.ray = camera_ray(camera, x, y, jitter.x, jitter.y, lens.x, lens.y);
-    s.ray.alpha_seed = hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u);
+    s.ray.alpha_seed =
+        alpha_tested ? hash4(key.pixel, key.sample_index, key.seed, 0x636f7665u) : 0u;
     s.cone.spread = camera.pixel_spread;
     s.rng_dimension = kCameraDimensions;
     s.flags = settings.max_depth > 0u ? kPathActive : kPathTruncated;
@@ -277,13 +281,16 @@ KILN_HD inline void path_shade_at(const SceneView& scene, const RenderSettings& 
     const Vec3 n_wo = wo_above_ng ? ng : -ng;
     const Vec3 origin_wo = offset_ray_origin(sp.position, n_wo);
     if (mis) {
-        const NeeRandom un{rng_uniform(key, dim + 4u), rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
+        const LightSelection sel = light_selection(scene, settings.environment);
+        // The pick's hash only where the pick can depend on it (one light, no environment: not).
+        const float pick = light_pick_is_random(scene, sel) ? rng_uniform(key, dim + 4u) : 0.0f;
+        const NeeRandom un{pick, rng_uniform(key, dim + 5u), rng_uniform(key, dim + 6u)};
         // The cone of a non-delta BSDF ray from here: the light sample reads emission textures as
         // that ray would (light_emission).
         const RayCone cone = cone_after_bounce(state.cone, shading.distance, false, alpha);
         const NeeVertex vertex{sp.position, n_wo, origin_wo, dielectric};
-        const Vec3 direct = nee_sample(scene, light_selection(scene, settings.environment), m, frame, wo_local,
-                                       vertex, cone, un, path_alpha_seed(scene, key, dim + 4u));
+        const Vec3 direct = nee_sample(scene, sel, m, frame, wo_local, vertex, cone, un,
+                                       path_alpha_seed(scene, key, dim + 4u));
         state.radiance += state.throughput * direct;
     }
     const BsdfRandom u{rng_uniform(key, dim + 1u), rng_uniform(key, dim + 2u),

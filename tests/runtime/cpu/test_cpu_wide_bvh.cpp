@@ -23,6 +23,7 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -329,6 +330,34 @@ TEST(CpuWideBvh, AnalyticBoundsAreABoxsBoundsAndInfiniteForOtherShapes) {
     EXPECT_TRUE(tree.has_analytic_boxes());
 }
 
+TEST(CpuWideBvh, SmallAnalyticLeavesTakeASlotPerPrimitiveBoxedByItsBounds) {
+    TestScene scene;
+    test::add_random_analytics(scene, 300, 15u);
+    const auto s = build(scene);
+    uint32_t binary_single = 0;
+    for (uint32_t i = 0; i < s->view.node_count; ++i)
+        binary_single += s->view.nodes[i].count == (format::kLeafAnalyticBit | 1u) ? 1u : 0u;
+    cpu::CpuWideBvh tree;
+    ASSERT_TRUE(tree.build(s->view).ok());
+    uint32_t wide_single = 0;
+    for (const cpu::CpuWideNode& n : tree.nodes()) {
+        for (uint32_t k = 0; k < cpu::kCpuWideWidth; ++k) {
+            if (n.count[k] != (format::kLeafAnalyticBit | 1u))
+                continue;
+            ++wide_single;
+            // The AVX2 traversal skips intersect_analytic's bounds test in these slots.
+            const format::AnalyticPrimitive& prim = s->view.analytics[n.child[k]];
+            for (uint32_t a = 0; a < 3; ++a) {
+                EXPECT_EQ(n.box[cpu::kBoxLoX + a][k], prim.bounds_min[a])
+                    << "primitive " << n.child[k];
+                EXPECT_EQ(n.box[cpu::kBoxHiX + a][k], prim.bounds_max[a])
+                    << "primitive " << n.child[k];
+            }
+        }
+    }
+    EXPECT_GT(wide_single, binary_single) << "some leaves of several primitives are split";
+}
+
 TEST(CpuWideBvh, EmptySceneMissesAndMalformedTreeFails) {
     SceneView empty;
     cpu::CpuWideBvh tree;
@@ -472,14 +501,22 @@ TEST_P(CpuWideTraversal, NonFiniteRaysEndWithTheReferenceAnswer) {
     expect_reference_hits(s->view, GetParam(), non_finite_rays(s->view));
 }
 
-/// `json` compiled and opened once for the whole program (both ISAs and the render tests use it).
+/// `json` compiled and opened once for the whole program (both ISAs and the render tests use it),
+/// in a folder named after the first test that asks: ctest -j runs each test as a process of its
+/// own, two at once, and one folder for both ISAs' tests let one's temp_dir empty it while the
+/// other loaded from it (CornellMatchesReference and NonFiniteRaysThroughInstancesEnd failed now
+/// and then under ctest -j2).
 const test::LoadedScene& compiled(const std::filesystem::path& json) {
     static std::map<std::string, std::unique_ptr<test::LoadedScene>> scenes;
     std::unique_ptr<test::LoadedScene>& scene = scenes[json.string()];
     if (scene == nullptr) {
         scene = std::make_unique<test::LoadedScene>();
-        const Status s =
-            test::load_scene(json, test::temp_dir("cpu-wide-" + json.stem().string()), *scene);
+        const Status s = test::load_scene(
+            json,
+            test::temp_dir(
+                "cpu-wide-" + json.stem().string() + "-" +
+                test::param_name(::testing::UnitTest::GetInstance()->current_test_info()->name())),
+            *scene);
         EXPECT_TRUE(s.ok()) << s.message();
     }
     return *scene;
@@ -569,6 +606,13 @@ void expect_same_image(const std::filesystem::path& json, bool wide_used = true)
 TEST(CpuWideRender, CornellImageEqualsReferenceTraversal) {
     KILN_REQUIRE_ASSETS(assets);
     expect_same_image(assets / "seed-scenes/scenes/cornell.json");
+}
+
+TEST(CpuWideRender, AnalyticSeedScenesEqualReferenceTraversal) {
+    // Boxes and spheres only: analytic leaves split into slots of one primitive (cpu_bvh.h).
+    KILN_REQUIRE_ASSETS(assets);
+    expect_same_image(assets / "seed-scenes/reference/cornell_reference.json");
+    expect_same_image(assets / "seed-scenes/scenes/microfacets.json");
 }
 
 TEST(CpuWideRender, InstancedImageEqualsReferenceTraversal) {
