@@ -238,6 +238,19 @@ struct CudaRenderer::Impl {
         return Status::success();
     }
 
+    /// The scene render_kernel (`--path-regen off`) traverses. On instanced scenes the trace
+    /// layout faults there with an illegal address after some tens of millions of samples
+    /// (spheres1m, dragons7m, dragons_box7m at 800x800 x 64 on an H200,
+    /// bench/results/2026-12-21-h200-trace-only.md; not reproduced on the CPU under ASan or
+    /// valgrind), while the regenerated kernel renders the same samples cleanly and the binary
+    /// tree renders them cleanly in render_kernel: until the fault is found, render_kernel takes
+    /// the binary tree there (the same hits but for ties).
+    SceneView per_sample_scene() const {
+        SceneView s = device_scene;
+        if (s.instance_count != 0 && (s.flags & kSceneTraceBvh) != 0u && s.node_count != 0) s.flags &= ~kSceneTraceBvh;
+        return s;
+    }
+
     /// stopped_host as the device holds it.
     Status sync_stops() {
         if (!stopped_host_stale) return Status::success();
@@ -513,10 +526,15 @@ Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
         return Status::success();
     }
     KILN_TRY(m.update_active(false));
-    // The spread kernels index pixels with 32 bits.
+    // The spread kernels index pixels with 32 bits. Automatic leaves instanced scenes to the
+    // per-pixel kernels: render_spread_kernel faults on them with an illegal address after some
+    // millions of samples, with either tree (spheres1m, dragons7m on an H200,
+    // bench/results/2026-12-21-h200-trace-only.md), where the regenerated kernel renders the same
+    // samples cleanly; `--spread-samples on` still spreads them.
+    const bool automatic = m.active_count < m.resident_threads && m.device_scene.instance_count == 0;
     const bool spread = m.pixels <= 0xffffffffu &&
                         (m.options.spread_samples == SpreadSamples::On ||
-                         (m.options.spread_samples == SpreadSamples::Automatic && m.active_count < m.resident_threads));
+                         (m.options.spread_samples == SpreadSamples::Automatic && automatic));
     if (spread) {
         KILN_TRY(m.update_active(true));
         KILN_TRY(m.reserve_spread_buffer());
@@ -550,7 +568,7 @@ Status CudaRenderer::render_range(uint32_t first, uint32_t end) {
         if (m.options.regenerate) {
             render_regenerated_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
         } else {
-            render_kernel<<<grid, block>>>(m.device_scene, m.camera, m.settings, m.film, first, end, m.rays);
+            render_kernel<<<grid, block>>>(m.per_sample_scene(), m.camera, m.settings, m.film, first, end, m.rays);
         }
         KILN_CUDA_KERNEL_TRY(cudaGetLastError(), "render_kernel");
     }
