@@ -209,14 +209,24 @@ std::string adaptive_settings_text(double target, uint32_t min_spp, AdaptiveGoal
 
 uint32_t default_min_spp(uint32_t spp) { return std::min(spp, std::max(16u, spp / 16u)); }
 
-uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done) {
+uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done, uint32_t stride) {
+    stride = std::max(stride, 1u);
     uint64_t point = std::max(min_spp, 1u);
-    while (point <= samples_done) point += decision_step(static_cast<uint32_t>(point));
+    for (uint64_t index = 0; point <= samples_done || index % stride != 0; ++index) {
+        if (point >= UINT32_MAX) return UINT32_MAX;
+        point += decision_step(static_cast<uint32_t>(point));
+    }
     return static_cast<uint32_t>(std::min<uint64_t>(point, UINT32_MAX));
 }
 
-bool is_decision_point(uint32_t min_spp, uint32_t samples_done) {
-    return samples_done != 0 && next_decision_point(min_spp, samples_done - 1) == samples_done;
+bool is_decision_point(uint32_t min_spp, uint32_t samples_done, uint32_t stride) {
+    return samples_done != 0 && next_decision_point(min_spp, samples_done - 1, stride) == samples_done;
+}
+
+uint32_t decision_stride(uint64_t sampling, uint64_t pixels) {
+    uint32_t stride = 1;
+    for (uint64_t bound = pixels / 16; stride < 8 && sampling < bound; bound /= 4) stride *= 2;
+    return stride;
 }
 
 void relative_error_map(uint32_t width, uint32_t height, const std::vector<float>& sum,
@@ -285,8 +295,13 @@ AdaptiveSampler::AdaptiveSampler(double target, uint32_t min_spp, uint32_t width
     if (enabled()) stopped_at_.assign(size_t{width} * height, 0u);
 }
 
+uint32_t AdaptiveSampler::stride() const {
+    const uint64_t pixels = uint64_t{width_} * height_;
+    return decision_stride(pixels - stopped_count_, pixels);
+}
+
 uint32_t AdaptiveSampler::clip_pass(uint32_t samples_done, uint32_t end) const {
-    return enabled() ? std::min(end, next_decision_point(min_spp_, samples_done)) : end;
+    return enabled() ? std::min(end, next_decision_point(min_spp_, samples_done, stride())) : end;
 }
 
 StopRule AdaptiveSampler::rule() const {
@@ -298,7 +313,7 @@ StopRule AdaptiveSampler::rule() const {
 }
 
 Status AdaptiveSampler::after_pass(RenderBackend& backend, uint32_t samples_done) {
-    if (!enabled() || !is_decision_point(min_spp_, samples_done)) return Status::success();
+    if (!enabled() || !is_decision_point(min_spp_, samples_done, stride())) return Status::success();
     using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     ++times_.decisions;

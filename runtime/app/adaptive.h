@@ -92,11 +92,22 @@ inline constexpr uint32_t kAdaptiveHostFloats = 15;
 /// (a rare caustic) can lose: it gets at least a uniform render's spp / 16.
 uint32_t default_min_spp(uint32_t spp);
 
-/// The first decision point after `samples_done` (points: min_spp, then p + max(8, p / 8)).
-uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done);
+/// The first decision point after `samples_done` among the points of the schedule's lattice
+/// (min_spp, then p + max(8, p / 8)) whose index is a multiple of `stride` (decision_stride).
+uint32_t next_decision_point(uint32_t min_spp, uint32_t samples_done, uint32_t stride = 1);
 
-/// True when `samples_done` is a decision point.
-bool is_decision_point(uint32_t min_spp, uint32_t samples_done);
+/// True when `samples_done` is a decision point (see next_decision_point).
+bool is_decision_point(uint32_t min_spp, uint32_t samples_done, uint32_t stride = 1);
+
+/// Which lattice points decide while `sampling` of `pixels` pixels still sample: every one down to
+/// pixels / 16, then every 2nd, below pixels / 64 every 4th, below pixels / 256 every 8th. A
+/// decision reads every pixel's sums, and on a GPU each pass launches and synchronises, whatever
+/// the pixels left: when few pixels remain, that fixed cost outweighed their samples (glossy_env
+/// on an H200, bench/results/adaptive/2026-12-21-cuda-summary.md), while the samples a thinned
+/// schedule adds go to those few pixels only. The count changes only at a decision, so the
+/// schedule follows from the stop words (a resumed checkpoint's included) and is the same on every
+/// backend.
+uint32_t decision_stride(uint64_t sampling, uint64_t pixels);
 
 /// The windowed relative error of every pixel (width x height), from the radiance sums, the
 /// odd-index sums and the stop words (empty: no pixel stopped) after `samples_done` samples of the
@@ -153,7 +164,8 @@ class AdaptiveSampler {
     bool enabled() const { return target_ > 0.0f; }
     uint32_t min_spp() const { return min_spp_; }
     AdaptiveGoal goal() const { return goal_; }
-    /// `end` clipped to the next decision point after `samples_done`.
+    /// `end` clipped to the next decision point after `samples_done` (decision_stride of the
+    /// pixels still sampling).
     uint32_t clip_pass(uint32_t samples_done, uint32_t end) const;
     /// Runs the stopping rule when `samples_done` is a decision point: on the backend where it
     /// can (RenderBackend::decide_stops), else here, giving the backend the new stop words.
@@ -173,6 +185,7 @@ class AdaptiveSampler {
 
   private:
     StopRule rule() const;
+    uint32_t stride() const;
 
     float target_;
     uint32_t min_spp_;

@@ -37,6 +37,32 @@ TEST(AdaptiveSchedule, NoDecisionBeforeMinSppAndFixedSteps) {
     EXPECT_FALSE(app::is_decision_point(16, 65));
 }
 
+TEST(AdaptiveSchedule, AStrideKeepsEveryNthPointOfTheLattice) {
+    // The lattice for min-spp 16: 16, 24, 32, 40, 48, 56, 64, 72, 81, 91, 102, ...
+    EXPECT_EQ(app::next_decision_point(16, 0, 2), 16u);  // index 0 decides for any stride
+    EXPECT_EQ(app::next_decision_point(16, 16, 2), 32u); // index 2
+    EXPECT_EQ(app::next_decision_point(16, 24, 2), 32u);
+    EXPECT_EQ(app::next_decision_point(16, 32, 4), 48u); // index 4
+    EXPECT_EQ(app::next_decision_point(16, 48, 8), 81u); // index 8
+    EXPECT_FALSE(app::is_decision_point(16, 24, 2));
+    EXPECT_TRUE(app::is_decision_point(16, 64, 2));
+    EXPECT_FALSE(app::is_decision_point(16, 64, 4));
+    EXPECT_EQ(app::next_decision_point(16, 90, 1), 91u);
+    EXPECT_EQ(app::next_decision_point(16, UINT32_MAX - 1, 8), UINT32_MAX); // no overflow
+}
+
+TEST(AdaptiveSchedule, StrideGrowsAsThePixelsStillSamplingFall) {
+    const uint64_t pixels = 1u << 20;
+    EXPECT_EQ(app::decision_stride(pixels, pixels), 1u);
+    EXPECT_EQ(app::decision_stride(pixels / 16, pixels), 1u);
+    EXPECT_EQ(app::decision_stride(pixels / 16 - 1, pixels), 2u);
+    EXPECT_EQ(app::decision_stride(pixels / 64, pixels), 2u);
+    EXPECT_EQ(app::decision_stride(pixels / 64 - 1, pixels), 4u);
+    EXPECT_EQ(app::decision_stride(pixels / 256 - 1, pixels), 8u);
+    EXPECT_EQ(app::decision_stride(1, pixels), 8u); // at most 8
+    EXPECT_EQ(app::decision_stride(1, 8), 1u);      // an image too small to thin
+}
+
 TEST(AdaptiveSchedule, DefaultMinSpp) {
     EXPECT_EQ(app::default_min_spp(4096), 256u);
     EXPECT_EQ(app::default_min_spp(64), 16u);
@@ -824,3 +850,48 @@ INSTANTIATE_TEST_SUITE_P(Goals, AdaptiveRender,
                          });
 
 } // namespace
+TEST_P(AdaptiveRender, DecisionsThinOutAsPixelsStopAndAResumeFromASkippedPointAgrees) {
+    load("boxes");
+    // Targets at which this scene ends with fewer than 1/16 of its pixels sampling (the pixel
+    // goal bounds every pixel's error, so it needs a looser one).
+    const double target = GetParam() == app::AdaptiveGoal::Pixel ? 1.0 : 0.1;
+    const uint32_t spp = 512, min_spp = 16;
+    const uint64_t pixels = uint64_t{settings_.width} * settings_.height;
+    auto whole = backend(2, 2);
+    app::AdaptiveSampler sw(target, min_spp, settings_.width, settings_.height, GetParam());
+    std::vector<uint32_t> decided; // the samples_done of every decision
+    uint64_t sampling = pixels;    // pixels still sampling before the pass
+    while (whole->samples_done() < spp && !sw.all_stopped()) {
+        const uint32_t end = sw.clip_pass(whole->samples_done(), spp);
+        EXPECT_EQ(end, std::min(spp, app::next_decision_point(min_spp, whole->samples_done(),
+                                                              app::decision_stride(sampling, pixels))));
+        ASSERT_TRUE(whole->render_samples(end).ok());
+        const uint32_t before = sw.decision_times().decisions;
+        ASSERT_TRUE(sw.after_pass(*whole, end).ok());
+        if (sw.decision_times().decisions != before) decided.push_back(end);
+        sampling = pixels - static_cast<uint64_t>(std::count_if(sw.stopped_at().begin(), sw.stopped_at().end(),
+                                                                [](uint32_t s) { return s != 0; }));
+    }
+    // The first lattice point after a decision that the thinned schedule skipped.
+    uint32_t skipped = 0;
+    for (size_t i = 0; i + 1 < decided.size() && skipped == 0; ++i) {
+        const uint32_t next = app::next_decision_point(min_spp, decided[i]);
+        if (next != decided[i + 1]) skipped = next;
+    }
+    ASSERT_NE(skipped, 0u) << "the render never thinned its decisions (" << decided.size() << " decisions)";
+
+    // Interrupted exactly at the skipped point and resumed from the saved state.
+    auto first = backend(1, 2);
+    app::AdaptiveSampler sf(target, min_spp, settings_.width, settings_.height, GetParam());
+    run(*first, sf, skipped);
+    app::AccumulationState state;
+    ASSERT_TRUE(first->save_state(state).ok());
+    auto second = backend(2, 2);
+    ASSERT_TRUE(second->load_state(state).ok());
+    app::AdaptiveSampler ss(target, min_spp, settings_.width, settings_.height, GetParam());
+    ss.restore(state.stopped_at);
+    run(*second, ss, spp);
+    EXPECT_EQ(sw.stopped_at(), ss.stopped_at());
+    test::expect_same_outputs(*whole, *second);
+    EXPECT_EQ(sf.decision_times().decisions + ss.decision_times().decisions, decided.size());
+}
