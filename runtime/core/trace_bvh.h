@@ -125,6 +125,14 @@ struct TraceRef {
     }
 };
 
+/// Slot 1 (`second`) or slot 0 of node `n` as a reference, chosen by selects. Indexing the node's
+/// arrays with a run-time slot (`n.child[s]`) made nvcc keep the node in local memory; in
+/// render_spread_kernel on instanced scenes (sm_90, nvcc 13.0) compute-sanitizer caught that load
+/// reading a misaligned local address (docs/cuda-backend.md "Known fault").
+KILN_HD KILN_INLINE TraceRef trace_slot(const format::TraceNode& n, bool second) {
+    return {second ? n.child[1] : n.child[0], second ? n.count[1] : n.count[0]};
+}
+
 /// Stack entries for trace_closest / trace_any of a tree `depth` levels deep.
 KILN_HD KILN_INLINE constexpr uint32_t trace_stack_size(uint32_t depth) { return depth > 0u ? depth : 1u; }
 
@@ -212,16 +220,14 @@ KILN_HD KILN_INLINE bool trace_closest_tree(const SceneView& scene, const Ray& r
             float t0, t1;
             trace_children(r, n, closest, hit0, hit1, first_near, t0, t1);
             if (hit0 && hit1) {
-                const int near = first_near ? 0 : 1;
-                const int far = 1 - near;
-                ref = {n.child[near], n.count[near]};
+                const TraceRef far = trace_slot(n, first_near);
+                ref = trace_slot(n, !first_near);
                 if (size < kStack) {
-                    const bool far_leaf = (n.child[far] & format::kTraceLeafBit) != 0u;
-                    stack[size++] = {n.child[far], far_leaf ? n.count[far] : trace_float_bits(first_near ? t1 : t0)};
+                    const bool far_leaf = (far.child & format::kTraceLeafBit) != 0u;
+                    stack[size++] = {far.child, far_leaf ? far.count : trace_float_bits(first_near ? t1 : t0)};
                 }
             } else if (hit0 || hit1) {
-                const int s = hit0 ? 0 : 1;
-                ref = {n.child[s], n.count[s]};
+                ref = trace_slot(n, !hit0);
             } else {
                 ref.child = format::kNone; // nothing entered: pop below
                 break;
@@ -268,12 +274,10 @@ KILN_HD KILN_INLINE bool trace_any_tree(const SceneView& scene, const Ray& ray, 
             float t0, t1;
             trace_children(r, n, t_max, hit0, hit1, first_near, t0, t1);
             if (hit0 && hit1) {
-                const int near = first_near ? 0 : 1;
-                ref = {n.child[near], n.count[near]};
-                if (size < kStack) stack[size++] = {n.child[1 - near], n.count[1 - near]};
+                ref = trace_slot(n, !first_near);
+                if (size < kStack) stack[size++] = trace_slot(n, first_near);
             } else if (hit0 || hit1) {
-                const int s = hit0 ? 0 : 1;
-                ref = {n.child[s], n.count[s]};
+                ref = trace_slot(n, !hit0);
             } else {
                 ref.child = format::kNone;
                 break;
