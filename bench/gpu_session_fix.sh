@@ -10,7 +10,8 @@
 #     and the previous one, against the same references.
 #   tar xzf .carry/fix.tgz && OUT=$OUT bash bench/gpu_session_fix.sh
 # Expects .carry/{kiln (scripts/bundle.sh), bin/test_cuda_agreement, scenes, adaptive, base}. Writes
-# fault.txt (parts 1-3) and gpu_session_final.sh's files to $OUT.
+# fault.txt (parts 1-3) and gpu_session_final.sh's files to $OUT. LEAN=1: fewer memcheck runs;
+# BENCH_SECONDS= (empty): no bench; BENCH_SCENES: the bench's scenes (default glossy_env,cornell).
 set -uo pipefail
 OUT=${OUT:-out/gpu}
 mkdir -p "$OUT"
@@ -79,7 +80,7 @@ for cfg in "dragons7m 512x512 256 --spread-samples on" "spheres1m 800x800 16 --s
 done
 echo "== 3. plain renders in $((SECONDS - t0)) s" | tee -a "$F"
 grep -E "^== |^rc |Invalid|ERROR SUMMARY|plain rc" "$F"
-AGREE_SECONDS=${AGREE_SECONDS:-150} ADAPTIVE_SECONDS=${ADAPTIVE_SECONDS:-70} BENCH_SECONDS=${BENCH_SECONDS:-110} \
+AGREE_SECONDS=${AGREE_SECONDS:-150} ADAPTIVE_SECONDS=${ADAPTIVE_SECONDS:-70} BENCH_SECONDS=${BENCH_SECONDS-110} \
     BASELINE_CARRY=.carry/base BASELINE_SECONDS=${BASELINE_SECONDS:-90} \
     BENCH_ARGS="--res 512x512 --ref-spp 8192 --goals mean --scenes ${BENCH_SCENES:-glossy_env,cornell}" \
     OUT=$OUT bash bench/gpu_session_final.sh
