@@ -30,15 +30,6 @@ uint64_t total_size(const std::vector<SectionPiece>& parts) {
     return n;
 }
 
-/// The section checksum (format/checksum.h's xxHash64, seed 0) over `parts` as if joined.
-uint64_t checksum_of(const std::vector<SectionPiece>& parts) {
-    if (parts.size() == 1) return xxhash64(parts[0].bytes.data(), parts[0].bytes.size());
-    XXH64_state_t state;
-    XXH64_reset(&state, 0);
-    for (const SectionPiece& p : parts) XXH64_update(&state, p.bytes.data(), p.bytes.size());
-    return XXH64_digest(&state);
-}
-
 /// Reads `size` bytes of `fd` at `offset` into `out`; false on an error or a short file.
 bool read_exactly(int fd, uint64_t offset, uint8_t* out, size_t size) {
     while (size > 0) {
@@ -52,20 +43,60 @@ bool read_exactly(int fd, uint64_t offset, uint8_t* out, size_t size) {
     return true;
 }
 
+/// kWriteChunkBytes, cut to whole elements for a piece with a rewrite.
+size_t chunk_bytes(const SectionPiece& piece) {
+    if (!piece.rewrite || piece.rewrite_stride <= 1) return kWriteChunkBytes;
+    return std::max<size_t>(1, kWriteChunkBytes / piece.rewrite_stride) * piece.rewrite_stride;
+}
+
+/// Calls `use` with the stored bytes of `piece` in order, a chunk (at most chunk_bytes) at a
+/// time: read from the piece's file when `from_file` and it names one (its bytes in memory where
+/// that read fails: they are the same bytes), then passed through its rewrite, if any, in
+/// `buffer`. Stops at the first failure of `use`.
+template <class Use>
+Status for_each_chunk(const SectionPiece& piece, bool from_file, std::vector<uint8_t>& buffer, Use&& use) {
+    const std::span<const uint8_t> bytes = piece.bytes;
+    const bool file = from_file && piece.fd >= 0;
+    const size_t step = chunk_bytes(piece);
+    if ((file || piece.rewrite) && buffer.size() < step) buffer.resize(step);
+    for (size_t at = 0; at < bytes.size(); at += step) {
+        const size_t n = std::min(step, bytes.size() - at);
+        std::span<const uint8_t> chunk = bytes.subspan(at, n);
+        if (file && read_exactly(piece.fd, piece.offset + at, buffer.data(), n)) chunk = {buffer.data(), n};
+        if (piece.rewrite) {
+            if (chunk.data() != buffer.data()) std::memcpy(buffer.data(), chunk.data(), n);
+            piece.rewrite(at, std::span<uint8_t>(buffer.data(), n));
+            chunk = {buffer.data(), n};
+        }
+        KILN_TRY(use(chunk));
+    }
+    return Status::success();
+}
+
+/// The section checksum (format/checksum.h's xxHash64, seed 0) over `parts` as if joined, from
+/// memory.
+uint64_t checksum_of(const std::vector<SectionPiece>& parts) {
+    if (parts.size() == 1 && !parts[0].rewrite) return xxhash64(parts[0].bytes.data(), parts[0].bytes.size());
+    XXH64_state_t state;
+    XXH64_reset(&state, 0);
+    std::vector<uint8_t> buffer;
+    for (const SectionPiece& p : parts) {
+        (void)for_each_chunk(p, false, buffer, [&](std::span<const uint8_t> chunk) {
+            XXH64_update(&state, chunk.data(), chunk.size());
+            return Status::success();
+        });
+    }
+    return XXH64_digest(&state);
+}
+
 /// Writes `piece` to `f` in chunks, each hashed into `state` first (while it is in cache). A
 /// piece in a file is read from there into `buffer` (kWriteChunkBytes); where that read fails,
 /// its bytes in memory are written instead (they are the same bytes).
 Status hash_and_write(const SectionPiece& piece, XXH64_state_t& state, std::vector<uint8_t>& buffer, AtomicFile& f) {
-    const std::span<const uint8_t> bytes = piece.bytes;
-    if (piece.fd >= 0) buffer.resize(kWriteChunkBytes);
-    for (size_t at = 0; at < bytes.size(); at += kWriteChunkBytes) {
-        const size_t n = std::min(kWriteChunkBytes, bytes.size() - at);
-        std::span<const uint8_t> chunk = bytes.subspan(at, n);
-        if (piece.fd >= 0 && read_exactly(piece.fd, piece.offset + at, buffer.data(), n)) chunk = {buffer.data(), n};
+    return for_each_chunk(piece, true, buffer, [&](std::span<const uint8_t> chunk) {
         XXH64_update(&state, chunk.data(), chunk.size());
-        KILN_TRY(f.write(chunk));
-    }
-    return Status::success();
+        return f.write(chunk);
+    });
 }
 
 } // namespace
@@ -133,9 +164,15 @@ Status KilnWriter::layout(Layout& out, int zstd_level, bool checksums) const {
         e.compression = static_cast<uint32_t>(Compression::None);
         if (s.compression == static_cast<uint32_t>(Compression::Zstd) && raw_size != 0) {
             std::vector<uint8_t> joined; // zstd compresses one buffer
-            if (out.stored[i].size() > 1) {
+            if (out.stored[i].size() > 1 || out.stored[i][0].rewrite) {
                 joined.reserve(raw_size);
-                for (const SectionPiece& p : out.stored[i]) joined.insert(joined.end(), p.bytes.begin(), p.bytes.end());
+                std::vector<uint8_t> buffer;
+                for (const SectionPiece& p : out.stored[i]) {
+                    (void)for_each_chunk(p, false, buffer, [&](std::span<const uint8_t> chunk) {
+                        joined.insert(joined.end(), chunk.begin(), chunk.end());
+                        return Status::success();
+                    });
+                }
             }
             const std::span<const uint8_t> raw = joined.empty() ? out.stored[i][0].bytes : std::span<const uint8_t>(joined);
             std::vector<uint8_t> c(ZSTD_compressBound(raw.size()));
@@ -194,11 +231,15 @@ Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
         std::memcpy(out.data() + l.header.section_table_offset, l.table.data(),
                     l.table.size() * sizeof(SectionEntry));
     }
+    std::vector<uint8_t> buffer;
     for (size_t i = 0; i < l.table.size(); ++i) {
         uint64_t at = l.table[i].offset;
         for (const SectionPiece& p : l.stored[i]) {
-            if (!p.bytes.empty()) std::memcpy(out.data() + at, p.bytes.data(), p.bytes.size());
-            at += p.bytes.size();
+            (void)for_each_chunk(p, false, buffer, [&](std::span<const uint8_t> chunk) {
+                std::memcpy(out.data() + at, chunk.data(), chunk.size());
+                at += chunk.size();
+                return Status::success();
+            });
         }
     }
     return Status::success();
@@ -234,7 +275,8 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
             for (const SectionPiece& p : l.stored[i]) KILN_TRY(hash_and_write(p, state, buffer, f));
             l.table[i].checksum = XXH64_digest(&state);
         } else {
-            for (const SectionPiece& p : l.stored[i]) KILN_TRY(f.write(p.bytes));
+            for (const SectionPiece& p : l.stored[i])
+                KILN_TRY(for_each_chunk(p, false, buffer, [&](std::span<const uint8_t> chunk) { return f.write(chunk); }));
         }
         cursor = l.table[i].offset + l.table[i].stored_size;
     }

@@ -72,6 +72,10 @@ class KilnWriter {
                     uint32_t element_stride, uint32_t flags = kSectionRequired,
                     Compression compression = Compression::None);
 
+    /// Keeps `object` alive as long as the writer: for what views and pieces of several sections
+    /// point into (arrays built only to be written).
+    void keep(std::shared_ptr<const void> object) { kept_.push_back(std::move(object)); }
+
     /// Serialises the whole file image (zstd level `zstd_level` for compressed sections).
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
     /// Writes the file atomically, streaming the sections (no whole-file image in memory); a regular
@@ -108,6 +112,7 @@ class KilnWriter {
     static void seal(Layout& l);
 
     std::vector<Pending> sections_;
+    std::vector<std::shared_ptr<const void>> kept_;
 };
 
 } // namespace kiln::format

@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -143,6 +144,60 @@ TEST(FormatWriter, PiecesInFilesAreCopiedFromThemAndFallBackToMemory) {
         const auto path = dir / "pieces.kiln";
         ASSERT_TRUE(pieced.write(path.string()).ok()) << c.what;
         EXPECT_EQ(read_all(path), c.expected) << c.what; // checksums included: of what was written
+    }
+    ::close(file);
+}
+
+TEST(FormatWriter, RewrittenPiecesAreStoredRewrittenInEveryPath) {
+    // A piece with a rewrite is stored as its bytes passed through it, chunk by chunk in whole
+    // elements (80 bytes here, which 256 KiB is not a multiple of), read from memory or from its
+    // file: the same bytes as the rewritten array written whole, to a file, to a pipe, in memory
+    // and compressed.
+    constexpr uint32_t kStride = 80;
+    std::vector<uint32_t> words(kStride / 4 * 9000); // 720 000 bytes: several chunks
+    for (size_t i = 0; i < words.size(); ++i) words[i] = static_cast<uint32_t>(i % 977);
+    std::vector<uint32_t> rebased = words;
+    for (size_t e = 0; e < rebased.size() / (kStride / 4); ++e) rebased[e * (kStride / 4)] += 1000 + static_cast<uint32_t>(e);
+    const auto rewrite = [](uint64_t offset, std::span<uint8_t> bytes) {
+        ASSERT_EQ(offset % kStride, 0u);
+        ASSERT_EQ(bytes.size() % kStride, 0u);
+        for (size_t at = 0; at < bytes.size(); at += kStride) {
+            uint32_t w;
+            std::memcpy(&w, bytes.data() + at, 4);
+            w += 1000 + static_cast<uint32_t>((offset + at) / kStride);
+            std::memcpy(bytes.data() + at, &w, 4);
+        }
+    };
+    const std::span<const uint8_t> raw(reinterpret_cast<const uint8_t*>(words.data()), words.size() * 4);
+    const auto dir = temp_dir("writer-rewrite");
+    const auto source = dir / "source.bin";
+    {
+        std::ofstream f(source, std::ios::binary);
+        f.write(reinterpret_cast<const char*>(raw.data()), static_cast<std::streamsize>(raw.size()));
+    }
+    const int file = ::open(source.c_str(), O_RDONLY | O_CLOEXEC);
+    ASSERT_GE(file, 0);
+    const std::vector<uint8_t> head(1000, 7);
+    for (const Compression c : {Compression::None, Compression::Zstd}) {
+        for (const int fd : {-1, file}) {
+            format::KilnWriter whole, pieced;
+            std::vector<uint8_t> joined(head);
+            const auto* r = reinterpret_cast<const uint8_t*>(rebased.data());
+            joined.insert(joined.end(), r, r + rebased.size() * 4);
+            whole.add_section(SectionKind::WideBvhNodes, joined.data(), joined.size() / 8, 8, 0, c);
+            format::SectionPiece piece(raw, fd, 0);
+            piece.rewrite = rewrite;
+            piece.rewrite_stride = kStride;
+            pieced.add_pieces(SectionKind::WideBvhNodes, {std::span<const uint8_t>(head), piece}, joined.size() / 8, 8, 0,
+                              c);
+            std::vector<uint8_t> expected, image;
+            ASSERT_TRUE(whole.to_bytes(expected).ok());
+            ASSERT_TRUE(pieced.to_bytes(image).ok());
+            EXPECT_EQ(image, expected) << "to_bytes, compression " << static_cast<int>(c) << ", fd " << fd;
+            const auto path = dir / "rewritten.kiln";
+            ASSERT_TRUE(pieced.write(path.string()).ok());
+            EXPECT_EQ(read_all(path), expected) << "write, compression " << static_cast<int>(c) << ", fd " << fd;
+        }
     }
     ::close(file);
 }
