@@ -203,7 +203,12 @@ Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& so
     }
     CacheKeyBuilder k(CacheKind::MeshTriangles);
     k.value(source_hash).value(uint64_t{source.parts.size()});
-    for (const MeshPartIR& part : source.parts) k.value(part.material);
+    for (const MeshPartIR& part : source.parts) {
+        k.value(part.material);
+        // The per-triangle materials are scene material ids (an OBJ's usemtl, a glTF's
+        // primitives), which another Materials list renumbers; source_hash leaves them out.
+        k.array(std::span<const uint32_t>(part.data->materials));
+    }
     return load_or_build(
         *cache, CacheKind::MeshTriangles, k.key(), "mesh triangles",
         [&](std::span<const uint8_t> payload) { return parse_mesh_triangles(payload, out, dropped); },

@@ -42,7 +42,8 @@ Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, con
 inline constexpr size_t kCachedLayoutMinNodes = 4096;
 
 /// object_space_triangles (compiler/instancing.h) of a mesh placed more than once, keyed on its
-/// parsed arrays' content hash `source_hash` (mesh_source_hash) and each part's material; the
+/// parsed arrays' content hash `source_hash` (mesh_source_hash) and each part's material and
+/// per-triangle materials (MeshData::materials, scene material ids); the
 /// entry holds the rows and the dropped count. Skips append_mesh's copy (normals computed,
 /// degenerate triangles dropped) of every instanced mesh on a warm compile.
 Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& source, uint64_t source_hash,

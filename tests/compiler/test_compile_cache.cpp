@@ -398,6 +398,34 @@ TEST(CompileWithCache, MeshTrianglesKeyHoldsThePartMaterial) {
     EXPECT_EQ(read_bytes(dir.path() / "b.kiln"), read_bytes(dir.path() / "none.kiln"));
 }
 
+TEST(CompileWithCache, MeshTrianglesKeyHoldsTheTrianglesSceneMaterialIds) {
+    // An OBJ's usemtl materials become scene materials whose ids depend on the scene's Materials
+    // list: one more material before them renumbers its triangles' materials, so the mesh's rows
+    // may not come from the entry of the first compile (they did: the file named the old ids).
+    TempDir dir;
+    write_text(dir.path() / "two.mtl", "newmtl a\nKd 0.8 0.1 0.1\nnewmtl b\nKd 0.1 0.8 0.1\n");
+    write_text(dir.path() / "two.obj", "mtllib two.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl a\nf 1 2 3\n"
+                                       "usemtl b\nf 2 4 3\n");
+    const auto scene = [&](const std::string& extra) {
+        const std::string obj = (dir.path() / "two.obj").string();
+        return R"({"Materials": {)" + extra + R"("white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]}},
+ "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "obj", "EYE": [0, 0, 5], "LOOKAT": [0, 0, 0], "UP": [0, 1, 0]},
+ "Objects": [{"TYPE": "mesh", "FILE": ")" + obj + R"(", "TRANS": [0, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
+  {"TYPE": "mesh", "FILE": ")" + obj + R"(", "TRANS": [2, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
+  {"TYPE": "sphere", "MATERIAL": "white", "TRANS": [0, 3, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]}]})";
+    };
+    const std::string cache = (dir.path() / "cache").string();
+    ReproducibleScope reproducible;
+    const CompileReport first = compile(dir, scene(""), "a.kiln", cache);
+    ASSERT_EQ(first.unique_meshes, 1u);
+    const std::string more = R"("extra": {"TYPE": "Diffuse", "RGB": [0.2, 0.2, 0.2]}, )";
+    const CompileReport r = compile(dir, scene(more), "b.kiln", cache);
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 0u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 1u); // the positions did not change
+    compile(dir, scene(more), "none.kiln", "");
+    EXPECT_TRUE(read_bytes(dir.path() / "b.kiln") == read_bytes(dir.path() / "none.kiln"));
+}
+
 TEST(CompileWithCache, CorruptedMeshTrianglesAreRebuiltToTheSameFile) {
     TempDir dir;
     const fs::path cache = dir.path() / "cache";
