@@ -25,12 +25,14 @@ endfunction()
 kiln_find_openimageio() # textures: decoding and mip filtering (compiler only, never the runtime)
 
 set(KILN_COMPILER_SOURCES
+    blas_sections.cpp
     bvh_builder.cpp
     bvh_sbvh.cpp
     bvh_trace_layout.cpp
     bvh_wide.cpp
     compile.cpp
     compile_cache.cpp
+    compile_cache_blas.cpp
     compile_cache_products.cpp
     emit.cpp
     emit_instances.cpp

@@ -1,6 +1,7 @@
 #include "compiler/compile.h"
 
 #include "compiler/bvh_builder.h"
+#include "compiler/compile_cache_blas.h"
 #include "compiler/compile_cache_products.h"
 #include "compiler/emit.h"
 #include "compiler/emit_instances.h"
@@ -88,6 +89,25 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
         return Status::error(options.input + ": this is a mesh file; kiln-compile takes a scene JSON that "
                              "names it (an Objects entry with TYPE mesh, or a GLTF entry; docs/scene-format.md)");
     }
+    BvhBuildConfig config;
+    if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
+    if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
+    config.threads = options.threads;
+    if (options.bvh_builder == "binned") {
+        config.builder = BvhBuilder::Binned;
+    } else if (options.bvh_builder == "sweep") {
+        config.builder = BvhBuilder::Sweep;
+    } else if (options.bvh_builder == "sbvh") {
+        config.builder = BvhBuilder::Sbvh;
+    } else {
+        return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
+    }
+    // What the Blas trees and their layouts are built with, for their blas-sections entries.
+    BlasBuildSettings blas_settings;
+    blas_settings.tree = config;
+    blas_settings.wide = wide_bvh_config(config);
+    blas_settings.wide_bvh = options.wide_bvh;
+
     Clock::time_point t = Clock::now();
     SceneIR scene;
     const std::unique_ptr<CompileCache> cache = open_cache(options, scene.warnings);
@@ -111,7 +131,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     scene.instancing = options.instancing;
     KILN_TRY(txt_scene ? load_scene_txt(options.input, txt_options, scene)
                        : load_scene_json(options.input, scene, json_options));
-    KILN_TRY(resolve_instancing(scene));
+    KILN_TRY(resolve_instancing(scene, &blas_settings));
     for (const std::string& path : options.environments) {
         EnvironmentIR env;
         KILN_TRY(cached_environment_image(scene.cache, path, env, &scene.warnings));
@@ -124,19 +144,6 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     compute_scene_bounds(scene);
 
     t = Clock::now();
-    BvhBuildConfig config;
-    if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
-    if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
-    config.threads = options.threads;
-    if (options.bvh_builder == "binned") {
-        config.builder = BvhBuilder::Binned;
-    } else if (options.bvh_builder == "sweep") {
-        config.builder = BvhBuilder::Sweep;
-    } else if (options.bvh_builder == "sbvh") {
-        config.builder = BvhBuilder::Sbvh;
-    } else {
-        return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
-    }
     BvhBuildResult bvh;
     KILN_TRY(cached_build_bvh(scene.cache, scene.triangle_positions, scene.analytics, scene.instances, config, bvh));
     // The build time is the one field two compiles of the same scene differ in: reproducible
@@ -163,7 +170,7 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     emit_options.blas_trees = &blas_trees;
     std::vector<TreeLayouts> layouts; // through the cache; without one, emit_sections computes them
     if (scene.cache != nullptr) {
-        KILN_TRY(cached_tree_layouts(scene.cache, bvh, blas_trees, wide_bvh_config(bvh.info), options.wide_bvh, layouts));
+        KILN_TRY(cached_tree_layouts(scene.cache, bvh, blas_trees, blas_settings.wide, options.wide_bvh, layouts));
         emit_options.layouts = &layouts;
     }
     KILN_TRY(emit_sections(scene, bvh, emit_options, writer, summary));
@@ -177,9 +184,9 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
 
     report.instances = summary.instances;
     report.unique_meshes = summary.blas;
-    report.stored_triangles = scene.triangle_positions.size();
+    report.stored_triangles = scene.triangle_positions.size() + summary.blas_triangles;
     report.effective_triangles = bvh.info.unique_triangles + summary.instanced_triangles;
-    report.triangles = report.stored_triangles - summary.blas_triangles; // the world's rows
+    report.triangles = scene.triangle_positions.size(); // the world's rows
     report.analytics = scene.analytics.size();
     report.materials = scene.materials.size();
     report.lights = summary.lights;

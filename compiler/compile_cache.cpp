@@ -28,7 +28,7 @@ namespace {
 
 constexpr char kMagic[8] = {'K', 'I', 'L', 'N', 'C', 'C', 'H', '1'};
 constexpr const char* kKindNames[] = {"world-tree", "blas-tree", "texture-image", "texture-mips", "env-image",
-                                      "env-tables", "tree-layouts", "mesh-triangles", "mesh-file"};
+                                      "env-tables", "tree-layouts", "mesh-triangles", "mesh-file", "blas-sections"};
 static_assert(std::size(kKindNames) == static_cast<size_t>(CacheKind::Count));
 /// Temporary files older than this belong to a compile that was killed: evict() removes them.
 constexpr auto kStaleTemporary = std::chrono::hours(1);
@@ -43,7 +43,7 @@ struct EntryHeader {
     uint64_t payload_hash; ///< content_hash of the payload
     uint64_t header_hash;  ///< xxHash64 of the fields above
 };
-static_assert(sizeof(EntryHeader) == 56);
+static_assert(sizeof(EntryHeader) == kEntryHeaderBytes);
 
 uint64_t header_hash(const EntryHeader& h) { return format::xxhash64(&h, offsetof(EntryHeader, header_hash)); }
 
@@ -120,11 +120,37 @@ struct EntryFile {
 /// Entry files CachedPayload holds open now (kMaxKeptEntryFiles).
 std::atomic<int> kept_entry_files{0};
 
+/// What pread-ing an entry's payload hashes at a time: within a core's L2 cache.
+constexpr size_t kVerifyChunkBytes = size_t{256} << 10;
+
+/// content_hash of `size` bytes of `fd` from `offset`, read through a small buffer; false when
+/// the file does not hold them.
+bool hash_from_file(int fd, uint64_t offset, uint64_t size, uint64_t& hash) {
+    std::vector<uint8_t> buffer(static_cast<size_t>(std::min<uint64_t>(size, kVerifyChunkBytes)));
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    while (size > 0) {
+        const size_t want = static_cast<size_t>(std::min<uint64_t>(size, buffer.size()));
+        const ssize_t n = ::pread(fd, buffer.data(), want, static_cast<off_t>(offset));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        XXH3_64bits_update(&state, buffer.data(), static_cast<size_t>(n));
+        offset += static_cast<uint64_t>(n);
+        size -= static_cast<uint64_t>(n);
+    }
+    hash = XXH3_64bits_digest(&state);
+    return true;
+}
+
 /// Opens `path` (false: no entry, a miss), maps the whole file read-only into `mapping` (its pages
-/// read in one go, MAP_POPULATE) and copies out its header. A file shorter than a header is not
-/// mapped; a failed mapping reads as an empty file (reported as truncated). A mapped file stays
-/// open in `kept` while fewer than kMaxKeptEntryFiles are (else `kept` is -1).
-bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t& mapping_size, int& kept) {
+/// read in one go, MAP_POPULATE, when `populate`) and copies out its header. A file shorter than
+/// a header is not mapped; a failed mapping reads as an empty file (reported as truncated). With
+/// `streamed_hash`, the payload's hash is taken from the file (hash_from_file) into it, or
+/// `hashed` is left false when that read fails. A mapped file stays open in `kept` while fewer
+/// than kMaxKeptEntryFiles are (else `kept` is -1).
+bool map_entry(const std::string& path, bool populate, EntryFile& entry, void*& mapping, size_t& mapping_size,
+               int& kept, uint64_t* streamed_hash, bool& hashed) {
+    hashed = false;
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return false;
     struct stat st {};
@@ -135,7 +161,7 @@ bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t
             entry.header_bytes = read_some(fd, &entry.header, sizeof(EntryHeader));
         } else {
             const auto size = static_cast<size_t>(entry.file_size);
-            void* m = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+            void* m = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | (populate ? MAP_POPULATE : 0), fd, 0);
             if (m == MAP_FAILED) {
                 entry.file_size = 0;
             } else {
@@ -143,6 +169,8 @@ bool map_entry(const std::string& path, EntryFile& entry, void*& mapping, size_t
                 mapping_size = size;
                 std::memcpy(&entry.header, m, sizeof(EntryHeader));
                 entry.header_bytes = sizeof(EntryHeader);
+                if (streamed_hash != nullptr)
+                    hashed = hash_from_file(fd, sizeof(EntryHeader), entry.file_size - sizeof(EntryHeader), *streamed_hash);
                 if (kept_entry_files.fetch_add(1) < kMaxKeptEntryFiles) {
                     kept = fd;
                     return true;
@@ -256,6 +284,20 @@ void PayloadWriter::append(const void* data, size_t size) {
     bytes_.insert(bytes_.end(), p, p + size);
 }
 
+void PayloadParts::append(const void* data, size_t size) {
+    if (size == 0) return;
+    if (parts_.empty() || !parts_.back().referenced.empty()) parts_.emplace_back();
+    const auto* p = static_cast<const uint8_t*>(data);
+    parts_.back().copied.insert(parts_.back().copied.end(), p, p + size);
+    size_ += size;
+}
+
+std::vector<std::span<const uint8_t>> PayloadParts::parts() const {
+    std::vector<std::span<const uint8_t>> out;
+    for (const Part& p : parts_) out.push_back(p.referenced.empty() ? std::span<const uint8_t>(p.copied) : p.referenced);
+    return out;
+}
+
 bool PayloadReader::take(void* out, size_t size) {
     if (size > bytes_.size() - offset_) return false;
     if (size != 0) std::memcpy(out, bytes_.data() + offset_, size);
@@ -337,11 +379,14 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, std::vector<uint8_t
     return hit;
 }
 
-bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payload) {
+bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payload, Read read) {
     const std::string path = entry_path(kind, key);
     EntryFile entry;
     payload.reset();
-    const bool found = map_entry(path, entry, payload.map_, payload.map_size_, payload.fd_);
+    uint64_t streamed_hash = 0;
+    bool hashed = false;
+    const bool found = map_entry(path, read == Read::Mapped, entry, payload.map_, payload.map_size_, payload.fd_,
+                                 read == Read::Streamed ? &streamed_hash : nullptr, hashed);
     if (payload.map_ != nullptr)
         payload.bytes_ = {static_cast<const uint8_t*>(payload.map_) + sizeof(EntryHeader),
                           payload.map_size_ - sizeof(EntryHeader)};
@@ -362,7 +407,10 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
     } else if (h.payload_size != entry.file_size - sizeof(EntryHeader) || payload.bytes().size() != h.payload_size) {
         why = "truncated (" + std::to_string(entry.file_size - sizeof(EntryHeader)) + " of " +
               std::to_string(h.payload_size) + " payload bytes)";
-    } else if (content_hash(payload.bytes().data(), payload.bytes().size()) != h.payload_hash) {
+    } else if (read == Read::Streamed && !hashed) {
+        why = "unreadable (a read of its payload failed)";
+    } else if ((hashed ? streamed_hash : content_hash(payload.bytes().data(), payload.bytes().size())) !=
+               h.payload_hash) {
         why = "corrupt (its payload checksum does not match)";
     }
     if (!why.empty()) {
@@ -390,15 +438,27 @@ void CompileCache::reject(CacheKind kind, const CacheKey& key, const std::string
 }
 
 void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const uint8_t> payload) {
-    if (payload.size() + sizeof(EntryHeader) > size_limit_) return; // it would evict everything, itself too
+    const std::span<const uint8_t> parts[1] = {payload};
+    store(kind, key, parts);
+}
+
+void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const std::span<const uint8_t>> parts) {
+    uint64_t payload_size = 0;
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    for (const std::span<const uint8_t> p : parts) {
+        payload_size += p.size();
+        XXH3_64bits_update(&state, p.data(), p.size());
+    }
+    if (payload_size + sizeof(EntryHeader) > size_limit_) return; // it would evict everything, itself too
     EntryHeader h{};
     std::memcpy(h.magic, kMagic, sizeof(kMagic));
     h.format_version = kCacheFormatVersion;
     h.kind = static_cast<uint32_t>(kind);
     h.key_lo = key.lo;
     h.key_hi = key.hi;
-    h.payload_size = payload.size();
-    h.payload_hash = content_hash(payload.data(), payload.size());
+    h.payload_size = payload_size;
+    h.payload_hash = XXH3_64bits_digest(&state); // = content_hash of the parts joined
     h.header_hash = header_hash(h);
     // The temporary file is in the cache folder, on the entry's file system, so the rename is
     // atomic: readers see the old entry, no entry or the whole new one, never a partial file.
@@ -409,7 +469,8 @@ void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const ui
     bool ok = fd >= 0;
     int error = ok ? 0 : errno;
     if (ok) {
-        ok = write_all(fd, &h, sizeof(h)) && write_all(fd, payload.data(), payload.size());
+        ok = write_all(fd, &h, sizeof(h));
+        for (size_t i = 0; ok && i < parts.size(); ++i) ok = write_all(fd, parts[i].data(), parts[i].size());
         if (!ok) error = errno;
         if (::close(fd) != 0 && ok) {
             ok = false;
@@ -429,7 +490,7 @@ void CompileCache::store(CacheKind kind, const CacheKey& key, std::span<const ui
     }
     CacheCounts& c = stats_.kinds[static_cast<size_t>(kind)];
     ++c.stored;
-    c.bytes_written += sizeof(h) + payload.size();
+    c.bytes_written += sizeof(h) + payload_size;
 }
 
 void CompileCache::evict() {

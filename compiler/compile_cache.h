@@ -30,7 +30,14 @@ namespace kiln::compiler {
 
 /// Bumped whenever an entry's payload layout changes: part of every key and of the folder name.
 /// 2: payload hashes and key inputs are content_hash (XXH3); decoded images carry their pixels' hash.
-inline constexpr uint32_t kCacheFormatVersion = 2;
+/// 3: the blas-sections kind (a folder more).
+inline constexpr uint32_t kCacheFormatVersion = 3;
+
+/// The size of the header in front of every entry's payload in its file.
+inline constexpr size_t kEntryHeaderBytes = 56;
+
+/// Where PayloadParts::aligned_array starts an array in the entry file.
+inline constexpr size_t kPayloadArrayAlignment = 64;
 
 /// The hash of large content in cache keys and entry payloads, and of the compiler's own
 /// deduplication (meshes, textures): XXH3 64-bit, 1.5x xxHash64's speed on the 2-core VM (30
@@ -55,11 +62,12 @@ enum class CacheKind : uint32_t {
     TreeLayouts = 6,       ///< a tree's TraceBvhNodes and WideBvhNodes (TreeLayouts)
     MeshTriangles = 7,     ///< a unique mesh's object-space triangle rows (TriangleArrays)
     MeshFile = 8,          ///< a PLY file parsed (MeshData), keyed on the file's stable identity
-    Count = 9,
+    BlasSections = 9,      ///< a unique mesh's rows in leaf order and its trees' nodes (BlasSections)
+    Count = 10,
 };
 
 /// "world-tree", "blas-tree", "texture-image", "texture-mips", "env-image", "env-tables",
-/// "tree-layouts", "mesh-triangles", "mesh-file".
+/// "tree-layouts", "mesh-triangles", "mesh-file", "blas-sections".
 const char* cache_kind_name(CacheKind kind);
 
 /// The folder used when `--cache` is not given: $KILN_CACHE_DIR, else $XDG_CACHE_HOME/kiln, else
@@ -115,6 +123,49 @@ class PayloadWriter {
     std::vector<uint8_t> bytes_;
 };
 
+/// A payload laid out as PayloadWriter lays it out, kept as a list of parts so that large arrays
+/// are written into the entry from where they are, not copied into one buffer first.
+/// aligned_array starts an array at a multiple of kPayloadArrayAlignment in the entry file
+/// (after its count and the count of padding bytes before it), where a mapped entry's bytes can
+/// be read as any format struct (PayloadReader::aligned_view).
+class PayloadParts {
+  public:
+    template <class T> void value(const T& v) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        append(&v, sizeof(T));
+    }
+    template <class T> void array(std::span<const T> a) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        value(uint64_t{a.size()});
+        append(a.data(), a.size_bytes());
+    }
+    /// `a` by reference: it must outlive parts().
+    template <class T> void aligned_array(std::span<const T> a) {
+        static_assert(std::is_trivially_copyable_v<T> && kPayloadArrayAlignment % alignof(T) == 0);
+        value(uint64_t{a.size()});
+        const uint64_t at = kEntryHeaderBytes + size_ + sizeof(uint64_t);
+        const uint64_t padding = (kPayloadArrayAlignment - at % kPayloadArrayAlignment) % kPayloadArrayAlignment;
+        value(padding);
+        static constexpr uint8_t kZeros[kPayloadArrayAlignment] = {};
+        append(kZeros, static_cast<size_t>(padding));
+        if (a.empty()) return;
+        parts_.push_back({{}, {reinterpret_cast<const uint8_t*>(a.data()), a.size_bytes()}});
+        size_ += a.size_bytes();
+    }
+    /// The payload's bytes in order (valid while this object and the arrays given by reference are).
+    std::vector<std::span<const uint8_t>> parts() const;
+    uint64_t size() const { return size_; }
+
+  private:
+    struct Part {
+        std::vector<uint8_t> copied;           ///< small values, or
+        std::span<const uint8_t> referenced;   ///< an array given by reference
+    };
+    void append(const void* data, size_t size);
+    std::vector<Part> parts_;
+    uint64_t size_ = 0;
+};
+
 /// Reads what PayloadWriter wrote, in the same order; every read checks the remaining size, and
 /// false means the payload does not have the expected shape (the caller rebuilds).
 class PayloadReader {
@@ -137,6 +188,20 @@ class PayloadReader {
         if (!value(n) || n > bytes_.size() - offset_) return false;
         a = bytes_.subspan(offset_, static_cast<size_t>(n));
         offset_ += static_cast<size_t>(n);
+        return true;
+    }
+    /// An array PayloadParts::aligned_array wrote, as a view into the payload (no copy): false
+    /// unless it holds `expected` elements (when not ~0) and its bytes are aligned for T.
+    template <class T> bool aligned_view(std::span<const T>& a, uint64_t expected = UINT64_MAX) {
+        uint64_t n = 0, padding = 0;
+        if (!value(n) || !value(padding) || padding >= kPayloadArrayAlignment || padding > bytes_.size() - offset_)
+            return false;
+        offset_ += static_cast<size_t>(padding);
+        if ((expected != UINT64_MAX && n != expected) || n > (bytes_.size() - offset_) / sizeof(T)) return false;
+        const uint8_t* p = bytes_.data() + offset_;
+        if (reinterpret_cast<uintptr_t>(p) % alignof(T) != 0) return false;
+        a = {reinterpret_cast<const T*>(p), static_cast<size_t>(n)};
+        offset_ += static_cast<size_t>(n) * sizeof(T);
         return true;
     }
     /// The whole payload was read.
@@ -204,9 +269,20 @@ class CompileCache {
     /// sets `why`: the compile then goes on without a cache.
     static std::unique_ptr<CompileCache> open(const std::string& dir, uint64_t size_limit, std::string& why);
 
+    /// How load reads an entry's pages.
+    enum class Read {
+        /// All at once when it maps the file (MAP_POPULATE), and the payload hash is taken from
+        /// the mapping: for a payload that is parsed or copied out whole.
+        Mapped,
+        /// Its payload hash from the file through a small buffer (pread), the mapping left to
+        /// fault in only the pages that are read: for a payload whose large arrays go to the
+        /// output as pieces copied from the file (blas-sections), which the mapping would
+        /// otherwise have to page in and hash at a third of the speed on the 2-core VM.
+        Streamed,
+    };
     /// The payload stored under `key`, after checking the entry's header and payload hash. A
     /// missing entry is a miss; a bad one is removed, counted as rebuilt and warned about.
-    bool load(CacheKind kind, const CacheKey& key, CachedPayload& payload);
+    bool load(CacheKind kind, const CacheKey& key, CachedPayload& payload, Read read = Read::Mapped);
     /// load into a vector (a copy of the mapped payload).
     bool load(CacheKind kind, const CacheKey& key, std::vector<uint8_t>& payload);
 
@@ -217,6 +293,8 @@ class CompileCache {
     /// Stores `payload` under `key` atomically (temporary file + rename). Failures warn once and
     /// leave the compile alone.
     void store(CacheKind kind, const CacheKey& key, std::span<const uint8_t> payload);
+    /// store of the payload made of `parts` in order (PayloadParts), written from where they are.
+    void store(CacheKind kind, const CacheKey& key, std::span<const std::span<const uint8_t>> parts);
 
     /// Removes the least recently used entries (oldest mtime first) until the folder is under
     /// the size limit, and temporary files left by killed compiles. Run at the end of a compile.

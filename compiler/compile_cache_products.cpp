@@ -11,13 +11,20 @@
 
 namespace kiln::compiler {
 
-namespace {
-
-/// Every BvhBuildConfig field that shapes the tree (threads does not).
-void add_config(CacheKeyBuilder& k, const BvhBuildConfig& c) {
+void add_bvh_config(CacheKeyBuilder& k, const BvhBuildConfig& c) {
     k.value(c.builder).value(c.bin_count).value(c.max_leaf_size).value(c.traversal_cost).value(c.intersection_cost);
     k.value(c.sbvh_alpha).value(c.sbvh_max_duplication);
 }
+
+void add_mesh_rows_key(CacheKeyBuilder& k, const MeshSourceIR& source, uint64_t source_hash) {
+    k.value(source_hash).value(uint64_t{source.parts.size()});
+    for (const MeshPartIR& part : source.parts) {
+        k.value(part.material);
+        k.array(std::span<const uint32_t>(part.data->materials));
+    }
+}
+
+namespace {
 
 /// The world bounds of each primitive, all the builder reads of analytics and instances.
 template <class T> std::vector<float> world_bounds(std::span<const T> prims) {
@@ -60,11 +67,12 @@ bool load_tree(CompileCache& cache, CacheKind kind, const CacheKey& key, BvhBuil
 /// cache holds it, else made by `build` and stored as `write` lays it out. A malformed entry is
 /// rejected with a warning naming `what` and rebuilt; `parse` leaves its output as it found it or
 /// in any state `build` overwrites. `payload` holds the mapped entry on a hit, for a product that
-/// keeps views into it.
+/// keeps views into it, read as `read` says.
 template <class Parse, class Build, class Write>
 Status load_or_build(CompileCache& cache, CacheKind kind, const CacheKey& key, const char* what, Parse parse,
-                     Build build, Write write, CachedPayload& payload) {
-    if (cache.load(kind, key, payload)) {
+                     Build build, Write write, CachedPayload& payload,
+                     CompileCache::Read read = CompileCache::Read::Mapped) {
+    if (cache.load(kind, key, payload, read)) {
         if (parse(std::span<const uint8_t>(payload))) return Status::success();
         cache.reject(kind, key, std::string("not ") + what + " of the expected layout");
     }
@@ -86,7 +94,7 @@ Status load_or_build(CompileCache& cache, CacheKind kind, const CacheKey& key, c
 
 CacheKey blas_key(const MeshIR& mesh, const BvhBuildConfig& config) {
     CacheKeyBuilder k(CacheKind::BlasTree);
-    add_config(k, config);
+    add_bvh_config(k, config);
     k.array(std::span<const format::TrianglePositions>(mesh.triangles.positions));
     return k.key();
 }
@@ -141,7 +149,8 @@ Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, con
         return Status::success();
     }
     out.push_back(one_tree_layouts(*cache, world, config, wide));
-    for (const BvhBuildResult& t : blas_trees) out.push_back(one_tree_layouts(*cache, t, config, wide));
+    for (const BvhBuildResult& t : blas_trees) // no tree: a mesh whose blas-sections entry has them
+        out.push_back(t.nodes.empty() ? TreeLayouts{} : one_tree_layouts(*cache, t, config, wide));
     return Status::success();
 }
 
@@ -150,7 +159,7 @@ Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePos
                         std::span<const format::Instance> instances, const BvhBuildConfig& config, BvhBuildResult& out) {
     if (cache == nullptr) return build_bvh(triangles, analytics, instances, config, out);
     CacheKeyBuilder k(CacheKind::WorldTree);
-    add_config(k, config);
+    add_bvh_config(k, config);
     k.array(triangles);
     k.array(std::span<const float>(world_bounds(analytics)));
     k.array(std::span<const float>(world_bounds(instances)));
@@ -168,13 +177,19 @@ Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const 
     trees.assign(n, BvhBuildResult{});
     std::vector<CacheKey> keys(n);
     std::vector<uint8_t> have(n, 0);
+    std::vector<uint8_t> built(n, 0);
     for (size_t i = 0; i < n; ++i) {
+        if (scene.meshes[i].sections != nullptr) { // the emit needs no tree: its entry has the nodes
+            have[i] = 1;
+            continue;
+        }
         keys[i] = blas_key(scene.meshes[i], config);
         have[i] = load_tree(*cache, CacheKind::BlasTree, keys[i], trees[i]) ? 1 : 0;
+        built[i] = 1 - have[i];
     }
     KILN_TRY(build_blas_trees(scene, config, trees, &have));
     for (size_t i = 0; i < n; ++i)
-        if (have[i] == 0) cache->store(CacheKind::BlasTree, keys[i], tree_payload(trees[i]));
+        if (built[i] != 0) cache->store(CacheKind::BlasTree, keys[i], tree_payload(trees[i]));
     return Status::success();
 }
 
@@ -202,13 +217,7 @@ Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& so
         return Status::success();
     }
     CacheKeyBuilder k(CacheKind::MeshTriangles);
-    k.value(source_hash).value(uint64_t{source.parts.size()});
-    for (const MeshPartIR& part : source.parts) {
-        k.value(part.material);
-        // The per-triangle materials are scene material ids (an OBJ's usemtl, a glTF's
-        // primitives), which another Materials list renumbers; source_hash leaves them out.
-        k.array(std::span<const uint32_t>(part.data->materials));
-    }
+    add_mesh_rows_key(k, source, source_hash);
     return load_or_build(
         *cache, CacheKind::MeshTriangles, k.key(), "mesh triangles",
         [&](std::span<const uint8_t> payload) { return parse_mesh_triangles(payload, out, dropped); },

@@ -21,6 +21,16 @@
 
 namespace kiln::compiler {
 
+/// Adds every BvhBuildConfig field that shapes a tree to a key (not the thread count, which does
+/// not change the tree).
+void add_bvh_config(CacheKeyBuilder& k, const BvhBuildConfig& config);
+
+/// Adds what a mesh's object-space rows depend on to a key: the parsed arrays' content hash
+/// `source_hash` (mesh_source_hash, which leaves the materials out so that placements with other
+/// materials still group), and each part's material and per-triangle materials (MeshData's
+/// materials: scene material ids, which another Materials list renumbers).
+void add_mesh_rows_key(CacheKeyBuilder& k, const MeshSourceIR& source, uint64_t source_hash);
+
 /// build_bvh (world tree). Keyed on the triangles' positions, the analytic primitives' and
 /// instances' world bounds (what the builder reads: not their materials) and the builder
 /// settings (not the thread count, which does not change the tree). A hit carries the original
@@ -30,20 +40,20 @@ Status cached_build_bvh(CompileCache* cache, std::span<const format::TrianglePos
                         std::span<const format::Instance> instances, const BvhBuildConfig& config, BvhBuildResult& out);
 
 /// build_blas_trees: each unique mesh's tree keyed on its object-space positions and the builder
-/// settings; only the meshes missing from the cache are built (in parallel, as before).
+/// settings; only the meshes missing from the cache are built (in parallel, as before). A mesh
+/// whose sections came from the cache (MeshIR::sections) gets no tree (an empty one).
 Status cached_build_blas_trees(CompileCache* cache, const SceneIR& scene, const BvhBuildConfig& config,
                                std::vector<BvhBuildResult>& trees);
 
 /// tree_layouts of the world tree, then of each Blas tree, keyed on each tree's nodes and the wide
 /// collapse's settings; trees of fewer than kCachedLayoutMinNodes nodes are computed (cheaper than
-/// an entry).
+/// an entry). An empty tree (a mesh with cached sections) gets empty layouts.
 Status cached_tree_layouts(CompileCache* cache, const BvhBuildResult& world, const std::vector<BvhBuildResult>& blas_trees,
                            const WideBvhConfig& config, bool wide, std::vector<TreeLayouts>& out);
 inline constexpr size_t kCachedLayoutMinNodes = 4096;
 
-/// object_space_triangles (compiler/instancing.h) of a mesh placed more than once, keyed on its
-/// parsed arrays' content hash `source_hash` (mesh_source_hash) and each part's material and
-/// per-triangle materials (MeshData::materials, scene material ids); the
+/// object_space_triangles (compiler/instancing.h) of a mesh placed more than once, keyed on
+/// add_mesh_rows_key (its parsed arrays' content hash and its parts' materials); the
 /// entry holds the rows and the dropped count. Skips append_mesh's copy (normals computed,
 /// degenerate triangles dropped) of every instanced mesh on a warm compile.
 Status cached_object_space_triangles(CompileCache* cache, const MeshSourceIR& source, uint64_t source_hash,

@@ -1,11 +1,13 @@
 #include "compiler/emit.h"
 
+#include "compiler/blas_sections.h"
 #include "compiler/bvh_trace_layout.h"
 #include "compiler/compile_cache_products.h"
 #include "compiler/bvh_wide.h"
 #include "compiler/emit_instances.h"
 #include "compiler/environment_import.h"
 #include "compiler/light_tables.h"
+#include "compiler/mesh_builder.h"
 
 #include <algorithm>
 #include <array>
@@ -84,12 +86,55 @@ template <class T> void gather_copies(std::vector<T>& a, const std::vector<uint3
     a.swap(out);
 }
 
+template <class T> std::span<const uint8_t> bytes_of(std::span<const T> a) {
+    return {reinterpret_cast<const uint8_t*>(a.data()), a.size_bytes()};
+}
+
+/// A section of triangle rows: the world's `world` (`world_triangles` of them), then each Blas's
+/// `rows` member. An optional one is given a `fill` row where the world or a Blas has none.
+template <class T>
+void add_rows(format::KilnWriter& writer, format::SectionKind kind, std::span<const T> world, size_t world_triangles,
+              std::span<const std::shared_ptr<const BlasSections>> parts, std::span<const T> BlasSections::*rows,
+              uint32_t flags, format::Compression compression, const T& fill = T{}) {
+    if (parts.empty()) { // a single-level file: the world's rows as they are
+        writer.add_view(kind, world, flags, compression);
+        return;
+    }
+    std::shared_ptr<const std::vector<T>> block; // rows of `fill`, made when needed
+    const auto add_fill = [&](std::vector<format::SectionPiece>& pieces, size_t n) {
+        if (n == 0) return;
+        if (block == nullptr) {
+            block = std::make_shared<const std::vector<T>>(std::min<size_t>(n, 4096), fill);
+            writer.keep(block);
+        }
+        append_fill(pieces, block, n);
+    };
+    std::vector<format::SectionPiece> pieces;
+    if (world.empty()) add_fill(pieces, world_triangles);
+    else pieces.push_back(bytes_of(world));
+    uint64_t count = world_triangles;
+    for (const std::shared_ptr<const BlasSections>& p : parts) {
+        const std::span<const T> own = (*p).*rows;
+        if (own.empty()) add_fill(pieces, p->head.triangle_count);
+        else pieces.push_back(p->piece(bytes_of(own)));
+        count += p->head.triangle_count;
+    }
+    writer.add_pieces(kind, std::move(pieces), count, sizeof(T), flags, compression);
+}
+
 } // namespace
 
 WideBvhConfig wide_bvh_config(const format::BvhInfo& info) {
     WideBvhConfig config;
     config.traversal_cost = info.traversal_cost;
     config.intersection_cost = info.intersection_cost;
+    return config;
+}
+
+WideBvhConfig wide_bvh_config(const BvhBuildConfig& tree) {
+    WideBvhConfig config;
+    config.traversal_cost = tree.traversal_cost;
+    config.intersection_cost = tree.intersection_cost;
     return config;
 }
 
@@ -208,17 +253,47 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     }
     reorder_in_place(scene.analytics, bvh.analytic_order);
 
-    // Instancing: the Blas triangles after the world's, the instances in world-tree leaf order.
-    const uint32_t world_triangles = static_cast<uint32_t>(scene.triangle_positions.size());
+    // The traversal layouts of every tree (the world's, then each Blas's), unless the compile has
+    // them (the cache): kept alive for the write, which reads them where they are.
     const bool instanced = !scene.instances.empty();
+    if (instanced && (options.blas_trees == nullptr || options.blas_trees->size() != scene.meshes.size() ||
+                      bvh.instance_order.size() != scene.instances.size()))
+        return Status::error("internal error: instances without their Blas trees or world-tree order");
+    const std::vector<TreeLayouts>* layouts_in = options.layouts;
+    if (layouts_in == nullptr) {
+        const WideBvhConfig wide_config = wide_bvh_config(bvh.info);
+        auto own = std::make_shared<std::vector<TreeLayouts>>();
+        own->push_back(tree_layouts(bvh, wide_config, options.wide_bvh));
+        if (instanced)
+            for (const BvhBuildResult& tree : *options.blas_trees)
+                own->push_back(tree.nodes.empty() ? TreeLayouts{} : tree_layouts(tree, wide_config, options.wide_bvh));
+        layouts_in = own.get();
+        writer.keep(std::move(own));
+    }
+    const std::vector<TreeLayouts>& layouts = *layouts_in;
+    if (layouts.size() != 1 + (instanced ? scene.meshes.size() : 0))
+        return Status::error("internal error: traversal layouts not one per tree");
+
+    // Instancing: each Blas's sections (compiler/blas_sections.h) after the world's arrays, the
+    // instances in world-tree leaf order. The wide tree is written when every tree collapsed.
+    const uint32_t world_triangles = static_cast<uint32_t>(scene.triangle_positions.size());
+    std::vector<std::shared_ptr<const BlasSections>> parts;
     std::vector<format::Blas> blas;
-    std::vector<uint8_t> blas_first_copy;
+    std::vector<BlasPlace> places;
     std::vector<format::Instance> instances;
+    std::string wide_error = options.wide_bvh ? layouts[0].wide_error : std::string();
     if (instanced) {
-        if (options.blas_trees == nullptr || options.blas_trees->size() != scene.meshes.size() ||
-            bvh.instance_order.size() != scene.instances.size())
-            return Status::error("internal error: instances without their Blas trees or world-tree order");
-        append_blas_triangles(scene, *options.blas_trees, uses_uv1, blas, blas_first_copy);
+        parts = blas_sections(scene, *options.blas_trees, layouts);
+        for (const std::shared_ptr<const BlasSections>& part : parts) {
+            writer.keep(part);
+            if (options.wide_bvh && wide_error.empty()) wide_error = part->wide_error;
+            for (uint32_t m : part->materials)
+                if (m >= materials.size()) return Status::error("internal error: a Blas names a material out of range");
+        }
+        const BlasPlace world{world_triangles, static_cast<uint32_t>(bvh.nodes.size()),
+                              static_cast<uint32_t>(layouts[0].trace.size()),
+                              static_cast<uint32_t>(layouts[0].wide.nodes.size())};
+        blas = place_blas(parts, world, options.wide_bvh && wide_error.empty(), places);
         for (uint32_t i : bvh.instance_order) instances.push_back(scene.instances[i]);
         for (format::Blas& b : blas) summary.blas_triangles += b.triangle_count;
     }
@@ -258,29 +333,35 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     }
     // Each placement of an emissive mesh is its own light per triangle, power and area in world
     // space; instances in leaf order, so the lights stay sorted by (kind word, index).
+    // emissive_in_blas[k]: Blas k's emissive first copies (its own indices), looked for only in a
+    // Blas that names an emissive material (a cached one's rows are then read from its entry).
     std::vector<std::vector<uint32_t>> emissive_in_blas(blas.size());
     for (size_t k = 0; k < blas.size(); ++k) {
-        for (uint32_t t = blas[k].first_triangle; t < blas[k].first_triangle + blas[k].triangle_count; ++t)
-            if (blas_first_copy[t - world_triangles] != 0 && emissive(materials[attributes[t].material]))
-                emissive_in_blas[k].push_back(t);
+        const BlasSections& part = *parts[k];
+        if (std::none_of(part.materials.begin(), part.materials.end(), [&](uint32_t m) { return emissive(materials[m]); }))
+            continue;
+        for (uint32_t t = 0; t < part.head.triangle_count; ++t)
+            if (part.is_first_copy(t) && emissive(materials[part.attributes[t].material])) emissive_in_blas[k].push_back(t);
     }
     for (uint32_t i = 0; i < instances.size(); ++i) {
         const format::Instance& inst = instances[i];
         const format::Blas& b = blas[inst.blas];
+        const BlasSections& part = *parts[inst.blas];
         const bool override = inst.material != format::kNone;
         if (override && !emissive(materials[inst.material])) continue;
         if (!override && emissive_in_blas[inst.blas].empty()) continue;
         if (i >= format::kMaxLightInstances)
             return Status::error("more than " + std::to_string(format::kMaxLightInstances) +
                                  " instances before an emissive one: the light table cannot name it");
-        const auto add = [&](uint32_t t) {
-            const uint32_t material = override ? inst.material : attributes[t].material;
-            const float area = instance_triangle_area(inst, positions[t]);
-            return add_light(format::instance_light_kind(i), t, material, triangle_power(materials[material], area), area);
+        const auto add = [&](uint32_t t) { // t: the Blas's own index
+            const uint32_t material = override ? inst.material : part.attributes[t].material;
+            const float area = instance_triangle_area(inst, part.positions[t]);
+            return add_light(format::instance_light_kind(i), b.first_triangle + t, material,
+                             triangle_power(materials[material], area), area);
         };
         if (override) {
-            for (uint32_t t = b.first_triangle; t < b.first_triangle + b.triangle_count; ++t)
-                if (blas_first_copy[t - world_triangles] != 0) KILN_TRY(add(t));
+            for (uint32_t t = 0; t < b.triangle_count; ++t)
+                if (part.is_first_copy(t)) KILN_TRY(add(t));
         } else {
             for (uint32_t t : emissive_in_blas[inst.blas]) KILN_TRY(add(t));
         }
@@ -318,28 +399,37 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
 
     writer.add(SectionKind::SceneSettings, std::span<const format::SceneSettings>(&settings, 1));
     writer.add(SectionKind::Materials, std::span<const format::Material>(materials));
-    // The big arrays go in as views: the scene and the BVH outlive the write.
-    if (instanced) {
-        writer.add_owned(SectionKind::BvhNodes, combine_bvh_nodes(bvh, *options.blas_trees, blas));
-    } else {
-        writer.add_view(SectionKind::BvhNodes, std::span<const format::BvhNode>(bvh.nodes));
+    // The big arrays go in as views and pieces: the scene, the trees, their layouts and the Blas
+    // sections outlive the write. A Blas's nodes are rebased as they are written.
+    {
+        std::vector<format::SectionPiece> nodes{bytes_of(std::span<const format::BvhNode>(bvh.nodes))};
+        for (size_t k = 0; k < parts.size(); ++k) nodes.push_back(bvh_nodes_piece(*parts[k], places[k]));
+        uint64_t count = bvh.nodes.size();
+        for (const format::Blas& b : blas) count += b.node_count;
+        writer.add_pieces(SectionKind::BvhNodes, std::move(nodes), count, sizeof(format::BvhNode));
     }
-    writer.add_view(SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(positions));
-    writer.add_view(SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(attributes),
-                    format::kSectionRequired, cold);
+    const std::span<const std::shared_ptr<const BlasSections>> blas_parts(parts);
+    add_rows(writer, SectionKind::TrianglePositions, std::span<const format::TrianglePositions>(positions), world_triangles,
+             blas_parts, &BlasSections::positions, format::kSectionRequired, Compression::None);
+    add_rows(writer, SectionKind::TriangleAttributes, std::span<const format::TriangleAttributes>(attributes),
+             world_triangles, blas_parts, &BlasSections::attributes, format::kSectionRequired, cold);
     writer.add_view(SectionKind::AnalyticPrimitives, std::span<const format::AnalyticPrimitive>(analytics));
     writer.add(SectionKind::Lights, std::span<const format::Light>(lights));
     // Optional shading extras: an older reader renders without normal maps and vertex colours.
-    if (!scene.triangle_tangents.empty())
-        writer.add_view(SectionKind::TriangleTangents, std::span<const format::TriangleTangents>(scene.triangle_tangents), 0,
-                        cold);
-    if (!scene.triangle_colors.empty())
-        writer.add_view(SectionKind::TriangleColors, std::span<const format::TriangleColors>(scene.triangle_colors), 0,
-                        cold);
+    // Written when the world or any Blas has them, every triangle then having a row.
+    const auto any_part = [&](uint32_t BlasSectionsHead::*has) {
+        return std::any_of(parts.begin(), parts.end(), [&](const auto& p) { return p->head.*has != 0; });
+    };
+    if (!scene.triangle_tangents.empty() || any_part(&BlasSectionsHead::tangents))
+        add_rows(writer, SectionKind::TriangleTangents, std::span<const format::TriangleTangents>(scene.triangle_tangents),
+                 world_triangles, blas_parts, &BlasSections::tangents, 0, cold, format::TriangleTangents{});
+    if (!scene.triangle_colors.empty() || any_part(&BlasSectionsHead::colors))
+        add_rows(writer, SectionKind::TriangleColors, std::span<const format::TriangleColors>(scene.triangle_colors),
+                 world_triangles, blas_parts, &BlasSections::colors, 0, cold, white_triangle());
     // Required: a 1.2 reader would look the set-1 textures up with the first uv set.
     if (uses_uv1)
-        writer.add_view(SectionKind::TriangleUvSet1, std::span<const format::TriangleUvSet1>(scene.triangle_uv1),
-                        format::kSectionRequired, cold);
+        add_rows(writer, SectionKind::TriangleUvSet1, std::span<const format::TriangleUvSet1>(scene.triangle_uv1),
+                 world_triangles, blas_parts, &BlasSections::uv1, format::kSectionRequired, cold, format::TriangleUvSet1{});
     // A reader without light sampling still renders correctly; one without the scene's own
     // environment would not (a black background).
     if (!light_alias.empty()) writer.add(SectionKind::LightSampling, std::span<const format::LightAlias>(light_alias), 0);
@@ -356,28 +446,28 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     summary.depth = info.depth;
     writer.add(SectionKind::BvhInfo, std::span<const format::BvhInfo>(&info, 1), 0);
     // Optional (flag 0), like the wide tree: a reader without them traverses BvhNodes, over the same leaves.
-    std::vector<TreeLayouts> own_layouts;
-    if (options.layouts == nullptr) {
-        const WideBvhConfig wide_config = wide_bvh_config(bvh.info);
-        own_layouts.push_back(tree_layouts(bvh, wide_config, options.wide_bvh));
-        if (instanced)
-            for (const BvhBuildResult& tree : *options.blas_trees)
-                own_layouts.push_back(tree_layouts(tree, wide_config, options.wide_bvh));
-    }
-    const std::vector<TreeLayouts>& layouts = options.layouts != nullptr ? *options.layouts : own_layouts;
-    if (layouts.size() != 1 + blas.size())
-        return Status::error("internal error: traversal layouts not one per tree");
-    writer.add_owned(SectionKind::TraceBvhNodes, combine_trace_nodes(layouts, blas), 0);
-    if (options.wide_bvh) {
-        WideBvhResult wide;
-        const Status ws = combine_wide_nodes(layouts, blas, wide);
-        if (ws.ok()) {
-            summary.wide_bvh_nodes = wide.nodes.size();
-            writer.add_owned(SectionKind::WideBvhNodes, std::move(wide.nodes), 0);
-            summary.wide_bvh_sah = wide.sah_cost;
-        } else {
-            summary.wide_bvh_skipped = ws.message();
+    {
+        std::vector<format::SectionPiece> trace{bytes_of(std::span<const format::TraceNode>(layouts[0].trace))};
+        uint64_t count = layouts[0].trace.size();
+        for (size_t k = 0; k < parts.size(); ++k) {
+            trace.push_back(trace_nodes_piece(*parts[k], places[k]));
+            count += parts[k]->head.trace_count;
         }
+        writer.add_pieces(SectionKind::TraceBvhNodes, std::move(trace), count, sizeof(format::TraceNode), 0);
+    }
+    if (options.wide_bvh && wide_error.empty()) {
+        const std::vector<format::WideBvhNode>& world_wide = layouts[0].wide.nodes;
+        std::vector<format::SectionPiece> wide{bytes_of(std::span<const format::WideBvhNode>(world_wide))};
+        uint64_t count = world_wide.size();
+        for (size_t k = 0; k < parts.size(); ++k) {
+            wide.push_back(wide_nodes_piece(*parts[k], places[k]));
+            count += parts[k]->head.wide_count;
+        }
+        summary.wide_bvh_nodes = count;
+        summary.wide_bvh_sah = layouts[0].wide.sah_cost;
+        writer.add_pieces(SectionKind::WideBvhNodes, std::move(wide), count, sizeof(format::WideBvhNode), 0);
+    } else if (options.wide_bvh) {
+        summary.wide_bvh_skipped = wide_error;
     }
     if (instanced) {
         // Required: a 1.4 reader would miss every instanced mesh.
@@ -386,12 +476,7 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
         writer.add(SectionKind::Blas, std::span<const format::Blas>(blas), format::kSectionRequired);
         summary.instances = instances.size();
         summary.blas = blas.size();
-        std::vector<uint64_t> unique_triangles(blas.size());
-        for (size_t k = 0; k < blas.size(); ++k) {
-            const auto begin = blas_first_copy.begin() + (blas[k].first_triangle - world_triangles);
-            unique_triangles[k] = static_cast<uint64_t>(std::count(begin, begin + blas[k].triangle_count, uint8_t{1}));
-        }
-        for (const format::Instance& inst : instances) summary.instanced_triangles += unique_triangles[inst.blas];
+        for (const format::Instance& inst : instances) summary.instanced_triangles += parts[inst.blas]->head.unique_triangles;
     }
     if (!textures.empty()) {
         writer.add(SectionKind::Textures, std::span<const format::TextureInfo>(textures), texture_flags);

@@ -26,6 +26,8 @@ struct EmitOptions {
 
 /// The wide collapse's settings for trees built with `info`'s SAH constants.
 WideBvhConfig wide_bvh_config(const format::BvhInfo& info);
+/// The same for trees built with `config` (whose BvhInfo holds its SAH constants).
+WideBvhConfig wide_bvh_config(const BvhBuildConfig& config);
 
 struct EmitSummary {
     uint64_t lights = 0;

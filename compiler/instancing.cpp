@@ -1,5 +1,6 @@
 #include "compiler/instancing.h"
 
+#include "compiler/compile_cache_blas.h"
 #include "compiler/compile_cache_products.h"
 #include "compiler/transform.h"
 
@@ -83,14 +84,6 @@ AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
     return total;
 }
 
-/// The object-space triangles of `source` (identity placement, through the compile cache), and
-/// how many were degenerate.
-Status build_mesh(CompileCache* cache, const MeshSourceIR& source, MeshIR& mesh, uint32_t& dropped) {
-    mesh.name = source.name;
-    mesh.hash = mesh_source_hash(source);
-    return cached_object_space_triangles(cache, source, mesh.hash, mesh.triangles, dropped);
-}
-
 void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
     for (int k = 0; k < 3; ++k) {
         lo[k] = INFINITY;
@@ -104,6 +97,31 @@ void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
             }
         }
     }
+}
+
+/// The object-space triangles of `source` (identity placement, through the compile cache), how
+/// many were degenerate and their bounds; with `blas` settings and a cache holding the mesh's
+/// blas-sections entry, that entry instead (no rows built or read back).
+Status build_mesh(CompileCache* cache, const BlasBuildSettings* blas, const MeshSourceIR& source, MeshIR& mesh) {
+    mesh.name = source.name;
+    mesh.hash = mesh_source_hash(source);
+    if (cache != nullptr && blas != nullptr) {
+        mesh.sections_key = blas_sections_key(source, mesh.hash, *blas);
+        mesh.has_sections_key = true;
+        mesh.sections = load_blas_sections(*cache, mesh.sections_key);
+        if (mesh.sections != nullptr) {
+            const BlasSectionsHead& h = mesh.sections->head;
+            mesh.triangle_count = h.mesh_triangles;
+            mesh.dropped = h.dropped;
+            std::copy(h.mesh_min, h.mesh_min + 3, mesh.bounds_min);
+            std::copy(h.mesh_max, h.mesh_max + 3, mesh.bounds_max);
+            return Status::success();
+        }
+    }
+    KILN_TRY(cached_object_space_triangles(cache, source, mesh.hash, mesh.triangles, mesh.dropped));
+    mesh.triangle_count = static_cast<uint32_t>(mesh.triangles.positions.size());
+    mesh_bounds(mesh, mesh.bounds_min, mesh.bounds_max);
+    return Status::success();
 }
 
 bool all_finite(const float* v, int n) {
@@ -315,20 +333,19 @@ void flatten_into_slots(SceneIR& scene, const std::vector<uint32_t>& slotted) {
 
 } // namespace
 
-Status resolve_instancing(SceneIR& scene) {
+Status resolve_instancing(SceneIR& scene, const BlasBuildSettings* blas_settings) {
     const std::vector<Group> groups = group_placements(scene);
     std::vector<bool> instanced(scene.placements.size(), false);
     std::vector<uint32_t> flatten_last; // later placements that stay world triangles, in group order
     for (const Group& g : groups) {
         if (g.placements.size() < 2) continue;
         const MeshSourceIR& mesh_source = scene.mesh_sources[g.mesh_source];
-        uint32_t dropped = 0;
         MeshIR mesh;
-        KILN_TRY(build_mesh(scene.cache, mesh_source, mesh, dropped));
-        const uint32_t triangles = static_cast<uint32_t>(mesh.triangles.positions.size());
+        KILN_TRY(build_mesh(scene.cache, blas_settings, mesh_source, mesh));
+        const uint32_t triangles = mesh.triangle_count, dropped = mesh.dropped;
         const uint32_t blas = static_cast<uint32_t>(scene.meshes.size());
-        float lo[3], hi[3];
-        mesh_bounds(mesh, lo, hi);
+        const float* lo = mesh.bounds_min;
+        const float* hi = mesh.bounds_max;
         bool used = false;
         MaterialMatcher materials(scene, g.mesh_source);
         for (uint32_t p : g.placements) {

@@ -17,6 +17,8 @@
 
 namespace kiln::compiler {
 
+struct BlasBuildSettings;
+
 /// Index of the parsed mesh with `key` in scene.mesh_sources, or kNone.
 uint32_t find_mesh_source(const SceneIR& scene, const std::string& key);
 
@@ -52,8 +54,10 @@ bool has_world_triangles(const SceneIR& scene);
 /// for all (which Instance::material would override) is flattened. Placements not instanced are
 /// flattened: a source's first placement into its slot among the directly appended triangles,
 /// later ones after all (PlacementIR). Frees the parsed meshes. Fails on a transform that is not
-/// invertible in float or gives non-finite bounds.
-Status resolve_instancing(SceneIR& scene);
+/// invertible in float or gives non-finite bounds. With `blas_settings` (what the compile builds
+/// the Blas trees with) and scene.cache, each mesh's blas-sections entry is looked up first and
+/// its key kept (MeshIR::sections_key) for the emit to store one.
+Status resolve_instancing(SceneIR& scene, const BlasBuildSettings* blas_settings = nullptr);
 
 /// Content hash (xxHash64) of a parsed mesh's arrays, materials excluded.
 uint64_t mesh_source_hash(const MeshSourceIR& source);

@@ -4,6 +4,7 @@
 /// BVH builder and emitter consume. Build layout, not file layout: geometry is in input order here;
 /// the emitter reorders it into BVH-leaf order.
 
+#include "compiler/compile_cache.h"
 #include "compiler/mesh_data.h"
 #include "format/kiln_format.h"
 #include "format/section_piece.h"
@@ -19,6 +20,7 @@
 namespace kiln::compiler {
 
 class CompileCache;
+struct BlasSections;
 
 struct MaterialIR {
     std::string name;
@@ -138,11 +140,20 @@ struct PlacementIR {
 };
 
 /// A unique mesh stored once (a Blas): object-space triangles in input order (the emitter puts
-/// them in its tree's leaf order).
+/// them in its tree's leaf order), or its sections as the file stores them when the compile cache
+/// has them (then `triangles` stays empty and nothing is built for it).
 struct MeshIR {
     std::string name;
     TriangleArrays triangles;
     uint64_t hash = 0;            ///< content hash of the parsed object-space arrays
+    uint32_t triangle_count = 0;  ///< its rows (those of `triangles`, or of `sections` before ordering)
+    uint32_t dropped = 0;         ///< degenerate triangles left out of its rows
+    float bounds_min[3] = {}, bounds_max[3] = {}; ///< its rows' object-space bounds
+    /// With a compile cache: the key its blas-sections entry has (`has_sections_key`), and that
+    /// entry's content on a hit.
+    bool has_sections_key = false;
+    CacheKey sections_key;
+    std::shared_ptr<const BlasSections> sections;
 };
 
 /// Everything a compile produces before the BVH: world-space geometry and the settings.

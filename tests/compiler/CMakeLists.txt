@@ -36,7 +36,7 @@ kiln_add_test(test_compile_instancing
 # The compile cache (issue 18 part 2): checked entries, LRU eviction, byte-identical output with and
 # without it, and edits that reuse what they did not touch.
 kiln_add_test(test_compile_cache
-    SOURCES test_compile_cache.cpp
+    SOURCES test_compile_cache.cpp test_compile_cache_blas.cpp
     LIBS kiln_compiler)
 # kiln-compile's operator new (large blocks as huge-page mappings), linked in as in the executable
 # (not in sanitizer builds, which keep their own: compiler/CMakeLists.txt).

@@ -6,6 +6,7 @@
 #include "compiler/compile_cache_products.h"
 #include "compiler/mesh_import.h"
 #include "compiler/scene_ir.h"
+#include "tests/compiler/compile_cache_test_support.h"
 
 #include <gtest/gtest.h>
 
@@ -33,31 +34,7 @@ using kiln::compiler::CompileReport;
 
 namespace {
 
-/// A fresh folder per test under the system temporary folder, removed afterwards.
-class TempDir {
-  public:
-    TempDir() {
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        path_ = fs::temp_directory_path() / ("kiln_cache_test_" + std::to_string(::getpid()) + "_" + info->name());
-        fs::remove_all(path_);
-        fs::create_directories(path_);
-    }
-    ~TempDir() { fs::remove_all(path_); }
-    const fs::path& path() const { return path_; }
-
-  private:
-    fs::path path_;
-};
-
-std::string read_bytes(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-    std::ofstream f(p, std::ios::binary);
-    f << text;
-}
+using namespace kiln::test::cache;
 
 CacheKey key_of(int n) { return CacheKeyBuilder(CacheKind::WorldTree).value(n).key(); }
 
@@ -113,22 +90,67 @@ TEST(CompileCache, KeysDependOnEveryInput) {
               CacheKeyBuilder(CacheKind::TextureImage).bytes(x.data(), x.size()).key().hex());
 }
 
-/// Damages the only world-tree entry with `damage`, then expects a miss, a rebuilt count, a
-/// warning naming the entry and the file gone.
-void expect_bad_entry_rebuilt(void (*damage)(const fs::path&), const char* why) {
+TEST(CompileCache, PayloadInPartsLoadsBackWithAlignedArrays) {
+    // A payload stored as parts (its large arrays written from where they are) is the payload
+    // PayloadWriter would lay out with the padding before each aligned array; read back streamed
+    // (its hash from the file, its pages mapped lazily) the arrays are views at 64-byte offsets
+    // of the entry file.
     TempDir dir;
     auto cache = open_cache(dir.path());
-    cache->store(CacheKind::WorldTree, key_of(7), bytes_of(4096, 9));
-    const fs::path entry = only_entry(dir.path(), CacheKind::WorldTree);
-    damage(entry);
-    std::vector<uint8_t> back;
-    EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(7), back)) << why;
-    EXPECT_EQ(cache->stats().total().rebuilt, 1u) << why;
-    const auto warnings = cache->take_warnings();
-    ASSERT_EQ(warnings.size(), 1u) << why;
-    EXPECT_NE(warnings[0].find(entry.filename().string()), std::string::npos) << warnings[0];
-    EXPECT_NE(warnings[0].find("rebuilt"), std::string::npos) << warnings[0];
-    EXPECT_FALSE(fs::exists(entry)) << why;
+    const std::vector<uint8_t> big = bytes_of(300000, 5); // more than one 256 KiB verify chunk
+    std::vector<kiln::format::BvhNode> nodes(100);
+    for (size_t i = 0; i < nodes.size(); ++i) nodes[i].first = static_cast<uint32_t>(i * 3);
+    kiln::compiler::PayloadParts w;
+    w.value(uint32_t{42});
+    w.aligned_array(std::span<const uint8_t>(big));
+    w.value(uint8_t{7}); // leaves the next array unaligned unless padded
+    w.aligned_array(std::span<const kiln::format::BvhNode>(nodes));
+    w.aligned_array(std::span<const uint32_t>());
+    cache->store(CacheKind::BlasSections, key_of(3), w.parts());
+    for (const CompileCache::Read read : {CompileCache::Read::Mapped, CompileCache::Read::Streamed}) {
+        kiln::compiler::CachedPayload payload;
+        ASSERT_TRUE(cache->load(CacheKind::BlasSections, key_of(3), payload, read));
+        EXPECT_EQ(payload.bytes().size(), w.size());
+        kiln::compiler::PayloadReader r(payload);
+        uint32_t v = 0;
+        uint8_t small = 0;
+        std::span<const uint8_t> big_back;
+        std::span<const kiln::format::BvhNode> nodes_back;
+        std::span<const uint32_t> empty;
+        ASSERT_TRUE(r.value(v) && r.aligned_view(big_back, big.size()) && r.value(small) &&
+                    r.aligned_view(nodes_back, nodes.size()) && r.aligned_view(empty, 0) && r.done());
+        EXPECT_EQ(v, 42u);
+        EXPECT_EQ(small, 7u);
+        EXPECT_TRUE(std::equal(big.begin(), big.end(), big_back.begin()));
+        EXPECT_TRUE(std::equal(nodes.begin(), nodes.end(), nodes_back.begin()));
+        const auto* base = payload.bytes().data() - kiln::compiler::kEntryHeaderBytes; // the file's first byte
+        EXPECT_EQ((reinterpret_cast<const uint8_t*>(nodes_back.data()) - base) % 64, 0);
+        const kiln::format::SectionPiece piece = payload.piece(big_back);
+        EXPECT_GE(piece.fd, 0);
+        EXPECT_EQ(piece.offset % 64, 0u);
+    }
+    EXPECT_EQ(cache->stats().total().hits, 2u);
+}
+
+/// Damages the only world-tree entry with `damage`, then expects a miss, a rebuilt count, a
+/// warning naming the entry and the file gone, whether the entry is read mapped or streamed.
+void expect_bad_entry_rebuilt(void (*damage)(const fs::path&), const char* why) {
+    for (const CompileCache::Read read : {CompileCache::Read::Mapped, CompileCache::Read::Streamed}) {
+        TempDir dir;
+        auto cache = open_cache(dir.path());
+        cache->store(CacheKind::WorldTree, key_of(7), bytes_of(4096, 9));
+        const fs::path entry = only_entry(dir.path(), CacheKind::WorldTree);
+        damage(entry);
+        kiln::compiler::CachedPayload back;
+        EXPECT_FALSE(cache->load(CacheKind::WorldTree, key_of(7), back, read)) << why;
+        EXPECT_TRUE(back.bytes().empty()) << why;
+        EXPECT_EQ(cache->stats().total().rebuilt, 1u) << why;
+        const auto warnings = cache->take_warnings();
+        ASSERT_EQ(warnings.size(), 1u) << why;
+        EXPECT_NE(warnings[0].find(entry.filename().string()), std::string::npos) << warnings[0];
+        EXPECT_NE(warnings[0].find("rebuilt"), std::string::npos) << warnings[0];
+        EXPECT_FALSE(fs::exists(entry)) << why;
+    }
 }
 
 TEST(CompileCache, FlippedPayloadByteIsRebuilt) {
@@ -213,65 +235,6 @@ TEST(CompileCache, DefaultFolderFollowsTheEnvironment) {
 
 // --- compiles ---
 
-const std::string kSource = KILN_SOURCE_DIR;
-
-/// A scene with a PLY placed once (world triangles), an OBJ placed twice and another placed
-/// twice (two Blas), analytic shapes and an environment map; the parameters are the edits.
-struct SceneEdit {
-    float eye_x = 0.0f;
-    float red = 0.85f;
-    float tetra_x = -3.0f;
-    std::string quad = kSource + "/scenes/instancing/quad.obj";
-    std::string quad_material = "light";
-};
-
-std::string scene_text(const SceneEdit& e) {
-    const std::string tetra = kSource + "/scenes/instancing/tetra.obj";
-    const std::string ply = kSource + "/tests/data/scenes/meshes/tetra.ply";
-    const std::string hdr = kSource + "/tests/data/scenes/env_placeholder.hdr";
-    return R"({"Materials": {
-  "light": {"TYPE": "Emitting", "RGB": [1, 0.9, 0.8], "EMITTANCE": 12.0},
-  "white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]},
-  "red": {"TYPE": "Diffuse", "RGB": [)" + std::to_string(e.red) + R"(, 0.3, 0.3]}},
- "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "cache_scene",
-            "EYE": [)" + std::to_string(e.eye_x) + R"(, 5, 11], "LOOKAT": [0, 3.5, 0], "UP": [0, 1, 0]},
- "Objects": [
-  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": ")" + e.quad_material + R"(", "TRANS": [-2, 9.9, 0], "ROTAT": [0, 0, 0], "SCALE": [2.5, 1, 2.5]},
-  {"TYPE": "mesh", "FILE": ")" + e.quad + R"(", "MATERIAL": ")" + e.quad_material + R"(", "TRANS": [2.5, 9.9, -1], "ROTAT": [0, 30, 0], "SCALE": [2, 1, 3]},
-  {"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [12, 0.01, 12]},
-  {"TYPE": "sphere", "MATERIAL": "red", "TRANS": [3, 1, 3], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]},
-  {"TYPE": "mesh", "FILE": ")" + tetra + R"(", "MATERIAL": "white", "TRANS": [)" + std::to_string(e.tetra_x) + R"(, 0.01, 1], "ROTAT": [0, 20, 0], "SCALE": [2, 2, 2]},
-  {"TYPE": "mesh", "FILE": ")" + tetra + R"(", "MATERIAL": "red", "TRANS": [3, 0.01, 1], "ROTAT": [0, -20, 0], "SCALE": [-2, 2, 2]},
-  {"TYPE": "mesh", "FILE": ")" + ply + R"(", "MATERIAL": "red", "TRANS": [0, 2, -2], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]}
- ],
- "EnvironmentMap": {"FILE": ")" + hdr + R"(", "INTENSITY": 0.5}}
-)";
-}
-
-/// Compiles `scene` (text) to `out` with the cache at `cache` (empty: none); returns the report.
-CompileReport compile(const TempDir& dir, const std::string& scene, const std::string& out, const std::string& cache) {
-    const fs::path json = dir.path() / "scene.json";
-    write_text(json, scene);
-    CompileOptions options;
-    options.input = json.string();
-    options.output = (dir.path() / out).string();
-    options.cache_dir = cache;
-    options.threads = 2;
-    CompileReport report;
-    const kiln::Status s = kiln::compiler::compile_scene(options, report);
-    EXPECT_TRUE(s.ok()) << s.message();
-    return report;
-}
-
-const kiln::compiler::CacheCounts& counts(const CompileReport& r, CacheKind k) { return r.cache.kinds[static_cast<size_t>(k)]; }
-
-/// SOURCE_DATE_EPOCH set for the scope: BvhInfo::build_seconds is written as 0, so compiles with
-/// and without the cache can be compared byte for byte.
-struct ReproducibleScope {
-    ReproducibleScope() { ::setenv("SOURCE_DATE_EPOCH", "0", 1); }
-    ~ReproducibleScope() { ::unsetenv("SOURCE_DATE_EPOCH"); }
-};
-
 TEST(CompileWithCache, OutputIsByteIdenticalColdWarmAndWithout) {
     TempDir dir;
     const std::string cache = (dir.path() / "cache").string();
@@ -286,7 +249,8 @@ TEST(CompileWithCache, OutputIsByteIdenticalColdWarmAndWithout) {
         EXPECT_EQ(cold.environments, 1u);
         const CompileReport warm = compile(dir, scene, "warm.kiln", cache);
         EXPECT_EQ(warm.cache.total().misses, 0u);
-        EXPECT_EQ(warm.cache.total().hits, cold.cache.total().stored);
+        EXPECT_EQ(warm.cache.total().hits, warm_hits(cold));
+        EXPECT_EQ(counts(warm, CacheKind::BlasSections).hits, 2u);
         EXPECT_EQ(warm.cache.total().stored, 0u);
         EXPECT_TRUE(warm.warnings.empty());
         EXPECT_EQ(read_bytes(dir.path() / "cold.kiln"), read_bytes(dir.path() / "warm.kiln"));
@@ -309,12 +273,12 @@ TEST(CompileWithCache, CameraAndMaterialEditsReuseEverything) {
     camera.eye_x = 2.0f;
     const CompileReport after_camera = compile(dir, scene_text(camera), "b.kiln", cache);
     EXPECT_EQ(after_camera.cache.total().misses, 0u);
-    EXPECT_EQ(after_camera.cache.total().hits, cold.cache.total().stored);
+    EXPECT_EQ(after_camera.cache.total().hits, warm_hits(cold));
     SceneEdit material;
     material.red = 0.5f;
     const CompileReport after_material = compile(dir, scene_text(material), "c.kiln", cache);
     EXPECT_EQ(after_material.cache.total().misses, 0u);
-    EXPECT_EQ(after_material.cache.total().hits, cold.cache.total().stored);
+    EXPECT_EQ(after_material.cache.total().hits, warm_hits(cold));
     EXPECT_NE(read_bytes(dir.path() / "a.kiln"), read_bytes(dir.path() / "c.kiln"));
 }
 
@@ -326,8 +290,9 @@ TEST(CompileWithCache, MovedObjectRebuildsOnlyTheWorldTree) {
     moved.tetra_x = -2.0f;
     const CompileReport r = compile(dir, scene_text(moved), "b.kiln", cache);
     EXPECT_EQ(counts(r, CacheKind::WorldTree).misses, 1u);
-    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 2u);
-    EXPECT_EQ(counts(r, CacheKind::BlasTree).misses, 0u);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).hits, 2u); // each Blas as the file stores it
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).misses, 0u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits + counts(r, CacheKind::BlasTree).misses, 0u); // not read
     EXPECT_EQ(counts(r, CacheKind::EnvironmentTables).hits, 1u);
 }
 
@@ -339,8 +304,10 @@ TEST(CompileWithCache, ChangedMeshMissesOnlyThatMesh) {
     mesh.quad = (dir.path() / "quad2.obj").string();
     write_text(mesh.quad, "v -0.5 0 -0.5\nv 0.5 0 -0.5\nv 0.5 0 0.6\nv -0.5 0 0.5\nf 1 2 3\nf 1 3 4\n");
     const CompileReport r = compile(dir, scene_text(mesh), "b.kiln", cache);
-    EXPECT_EQ(counts(r, CacheKind::BlasTree).misses, 1u);
-    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).misses, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).hits, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).misses, 1u); // the other Blas's tree is not read
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 0u);
     EXPECT_EQ(counts(r, CacheKind::EnvironmentImage).hits, 1u);
 }
 
@@ -349,7 +316,8 @@ TEST(CompileWithCache, CorruptedEntryWarnsRebuildsAndGivesTheSameFile) {
     const fs::path cache = dir.path() / "cache";
     const std::string scene = scene_text({});
     compile(dir, scene, "a.kiln", cache.string());
-    // Damage every Blas entry: one truncated, the other with a flipped byte.
+    remove_blas_sections(cache); // so that the Blas trees are read
+    // Damage every Blas tree entry: one truncated, the other with a flipped byte.
     std::vector<fs::path> entries;
     for (const auto& e : fs::directory_iterator(cache / kiln::compiler::cache_version_folder() / "blas-tree")) entries.push_back(e.path());
     ASSERT_EQ(entries.size(), 2u);
@@ -375,6 +343,7 @@ TEST(CompileWithCache, WarmCompileReusesEachInstancedMeshsTriangles) {
     const std::string cache = (dir.path() / "cache").string();
     const CompileReport cold = compile(dir, scene_text({}), "a.kiln", cache);
     EXPECT_EQ(counts(cold, CacheKind::MeshTriangles).stored, 2u); // the quad and the tetrahedron
+    remove_blas_sections(cache); // so that the rows are read back
     SceneEdit camera;
     camera.eye_x = 1.0f;
     const CompileReport warm = compile(dir, scene_text(camera), "b.kiln", cache);
@@ -393,7 +362,9 @@ TEST(CompileWithCache, MeshTrianglesKeyHoldsThePartMaterial) {
     white.quad_material = "white";
     const CompileReport r = compile(dir, scene_text(white), "b.kiln", cache);
     EXPECT_EQ(counts(r, CacheKind::MeshTriangles).misses, 1u);
-    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 1u);
+    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 0u); // the tetrahedron's sections hit
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).misses, 1u);
+    EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 1u); // the quad's positions did not change
     compile(dir, scene_text(white), "none.kiln", "");
     EXPECT_EQ(read_bytes(dir.path() / "b.kiln"), read_bytes(dir.path() / "none.kiln"));
 }
@@ -420,6 +391,7 @@ TEST(CompileWithCache, MeshTrianglesKeyHoldsTheTrianglesSceneMaterialIds) {
     ASSERT_EQ(first.unique_meshes, 1u);
     const std::string more = R"("extra": {"TYPE": "Diffuse", "RGB": [0.2, 0.2, 0.2]}, )";
     const CompileReport r = compile(dir, scene(more), "b.kiln", cache);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).hits, 0u); // keyed on them as the rows are
     EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 0u);
     EXPECT_EQ(counts(r, CacheKind::BlasTree).hits, 1u); // the positions did not change
     compile(dir, scene(more), "none.kiln", "");
@@ -431,6 +403,7 @@ TEST(CompileWithCache, CorruptedMeshTrianglesAreRebuiltToTheSameFile) {
     const fs::path cache = dir.path() / "cache";
     const std::string scene = scene_text({});
     compile(dir, scene, "a.kiln", cache.string());
+    remove_blas_sections(cache); // so that the rows are read
     std::vector<fs::path> entries;
     for (const auto& e : fs::directory_iterator(cache / kiln::compiler::cache_version_folder() / "mesh-triangles")) entries.push_back(e.path());
     ASSERT_EQ(entries.size(), 2u);
