@@ -306,7 +306,7 @@ Status cached_decode_image(CompileCache* cache, std::span<const uint8_t> encoded
             w.value(out.pixels_hash);
             w.array(out.rgba);
         },
-        *mapped));
+        *mapped, CompileCache::Read::Streamed)); // the pixels go to the output from the entry file
     if (out.view.bytes.data() != nullptr) out.backing = std::move(mapped);
     return Status::success();
 }
@@ -373,7 +373,7 @@ Status cached_mip_chain(CompileCache* cache, const DecodedImage& image, uint64_t
             w.value(level1);
             w.array(std::span<const uint8_t>(out.pixels).subspan(static_cast<size_t>(level1)));
         },
-        *mapped);
+        *mapped, CompileCache::Read::Streamed); // written to the output from the entry file
 }
 
 Status cached_environment_image(CompileCache* cache, const std::string& path, EnvironmentIR& out,
