@@ -23,7 +23,11 @@
 namespace {
 
 constexpr size_t kHugePage = size_t{2} << 20;
-constexpr size_t kHugeBlockBytes = size_t{4} << 20; ///< below this, malloc's 4 KiB pages cost little
+/// Below this, malloc's 4 KiB pages cost little. 1 MiB since 2026-12-22 (4 MiB before): a warm
+/// dragons7m compile read its PLY parse back into 1.6 and 3.2 MB arrays, 1 200 faults of 4 KiB
+/// pages, about 10 ms on the VM (parse + import 0.023 -> 0.010 s); a block just over 1 MiB takes
+/// up to twice its size once touched, and peak RSS did not change on the bench scenes.
+constexpr size_t kHugeBlockBytes = size_t{1} << 20;
 constexpr size_t kMaxHugeBlocks = 4096;             ///< live large blocks; more go to malloc
 
 struct HugeBlock {

@@ -19,13 +19,28 @@ template <class T> uint64_t hash_vector(const std::vector<T>& v, uint64_t seed) 
     return v.empty() ? seed : content_hash(v.data(), v.size() * sizeof(T), seed);
 }
 
-/// The material of every triangle of `source` in order (before degenerate ones are dropped).
-std::vector<uint32_t> triangle_materials(const MeshSourceIR& source) {
-    std::vector<uint32_t> out;
+/// A run of triangles of one material.
+struct MaterialRun {
+    uint32_t material;
+    size_t count;
+    bool operator==(const MaterialRun&) const = default;
+};
+
+/// The material of every triangle of `source` in order (before degenerate ones are dropped), as
+/// runs of one material (neighbouring runs differ): equal lists of runs are equal lists of
+/// materials, and a mesh of one material is one run (no array of a material per triangle).
+std::vector<MaterialRun> triangle_materials(const MeshSourceIR& source) {
+    std::vector<MaterialRun> out;
+    const auto add = [&](uint32_t material, size_t count) {
+        if (count == 0) return;
+        if (!out.empty() && out.back().material == material) out.back().count += count;
+        else out.push_back({material, count});
+    };
     for (const MeshPartIR& part : source.parts) {
         const size_t n = part.data->indices.size() / 3;
-        if (part.data->materials.empty()) out.insert(out.end(), n, part.material);
-        else out.insert(out.end(), part.data->materials.begin(), part.data->materials.begin() + static_cast<std::ptrdiff_t>(n));
+        if (part.data->materials.empty()) add(part.material, n);
+        else
+            for (size_t t = 0; t < n; ++t) add(part.data->materials[t], 1);
     }
     return out;
 }
@@ -48,7 +63,7 @@ class MaterialMatcher {
         if (p.source == mesh_source_) return true;
         auto it = cache_.find(p.source);
         if (it == cache_.end()) {
-            const std::vector<uint32_t> own = triangle_materials(scene_.mesh_sources[p.source]);
+            const std::vector<MaterialRun> own = triangle_materials(scene_.mesh_sources[p.source]);
             it = cache_.emplace(p.source, own == mesh_ ? kSame : uniform(own)).first;
         }
         if (it->second == kSame) return true;
@@ -58,13 +73,10 @@ class MaterialMatcher {
 
   private:
     static constexpr uint32_t kSame = format::kNone - 1;
-    static uint32_t uniform(const std::vector<uint32_t>& m) {
-        if (m.empty() || std::any_of(m.begin(), m.end(), [&](uint32_t x) { return x != m[0]; })) return format::kNone;
-        return m[0];
-    }
+    static uint32_t uniform(const std::vector<MaterialRun>& m) { return m.size() == 1 ? m[0].material : format::kNone; }
     const SceneIR& scene_;
     uint32_t mesh_source_;
-    std::vector<uint32_t> mesh_;
+    std::vector<MaterialRun> mesh_;
     uint32_t mesh_uniform_;
     std::map<uint32_t, uint32_t> cache_; ///< source -> kSame, its one material, or kNone (mixed)
 };

@@ -27,7 +27,7 @@ bool mapped(uintptr_t address) {
 }
 
 TEST(HugePageHeap, LargeBlocksAreAlignedMappingsUnmappedOnDelete) {
-    for (const size_t bytes : {size_t{4} << 20, (size_t{9} << 20) + 123}) {
+    for (const size_t bytes : {size_t{1} << 20, size_t{4} << 20, (size_t{9} << 20) + 123}) {
         auto* p = new uint8_t[bytes];
         volatile uintptr_t address = reinterpret_cast<uintptr_t>(p); // volatile: no use-after-free warning on the probe
         ASSERT_EQ(address % kHugePage, 0u) << bytes;
