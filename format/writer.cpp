@@ -18,9 +18,13 @@ namespace kiln::format {
 
 namespace {
 
-/// What KilnWriter::write hashes and then writes at a time: small enough to stay in a core's L2
-/// cache between the two.
-constexpr size_t kWriteChunkBytes = size_t{256} << 10;
+/// What KilnWriter::write hashes and then writes at a time: about a core's L2 cache. 1 MiB (256
+/// KiB until 2026-12-22): in kiln-compile a buffer this size is a huge-page mapping
+/// (compiler/huge_page_heap.cpp), and pread into it and write(2) out of it took the write of a
+/// warm dragons7m compile (48.6 MiB, most of it pieces read from cache entries) from 0.0187 to
+/// 0.0161 s on the 2-core VM (21 interleaved runs), where a 1 MiB buffer of 4 KiB pages took
+/// 0.0199 s and 512 KiB ones 0.0190 s.
+constexpr size_t kWriteChunkBytes = size_t{1024} << 10;
 
 uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 

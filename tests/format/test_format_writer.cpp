@@ -108,14 +108,14 @@ TEST(FormatWriter, PiecesInFilesAreCopiedFromThemAndFallBackToMemory) {
     // A piece that names a file (a compile cache entry) is written from the file; where the file
     // cannot be read (a closed descriptor, a file shorter than the piece) its bytes in memory are.
     // The two differ in one byte here, to see which was written.
-    std::vector<uint8_t> blob(700000); // several of the writer's 256 KiB chunks
+    std::vector<uint8_t> blob(2800000); // several of the writer's 1 MiB chunks
     for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<uint8_t>(i * 2654435761u >> 13);
     const auto dir = temp_dir("writer-file-pieces");
     const auto source = dir / "source.bin";
     {
         std::ofstream f(source, std::ios::binary);
         f.write(std::string(5000, '\0').data(), 5000); // the piece starts at offset 5000
-        f.write(reinterpret_cast<const char*>(blob.data()), 600000);
+        f.write(reinterpret_cast<const char*>(blob.data()), 2400000);
     }
     const int file = ::open(source.c_str(), O_RDONLY | O_CLOEXEC);
     ASSERT_GE(file, 0);
@@ -136,10 +136,10 @@ TEST(FormatWriter, PiecesInFilesAreCopiedFromThemAndFallBackToMemory) {
     };
     for (const Case& c : {Case{"from the file", file, image_of(blob)}, Case{"closed descriptor", 1 << 20, image_of(memory)}}) {
         format::KilnWriter pieced;
-        // 650000 bytes named in the file, whose last 50000 it does not hold (that chunk comes from
-        // memory), then the rest in memory only.
+        // 2600000 bytes named in the file, whose last 200000 it does not hold (that chunk comes
+        // from memory), then the rest in memory only.
         pieced.add_pieces(SectionKind::TexturePixels,
-                          {format::SectionPiece(mem.subspan(0, 650000), c.fd, 5000), mem.subspan(650000)},
+                          {format::SectionPiece(mem.subspan(0, 2600000), c.fd, 5000), mem.subspan(2600000)},
                           memory.size(), 1, 0);
         const auto path = dir / "pieces.kiln";
         ASSERT_TRUE(pieced.write(path.string()).ok()) << c.what;
@@ -150,11 +150,11 @@ TEST(FormatWriter, PiecesInFilesAreCopiedFromThemAndFallBackToMemory) {
 
 TEST(FormatWriter, RewrittenPiecesAreStoredRewrittenInEveryPath) {
     // A piece with a rewrite is stored as its bytes passed through it, chunk by chunk in whole
-    // elements (80 bytes here, which 256 KiB is not a multiple of), read from memory or from its
+    // elements (80 bytes here, which 1 MiB is not a multiple of), read from memory or from its
     // file: the same bytes as the rewritten array written whole, to a file, to a pipe, in memory
     // and compressed.
     constexpr uint32_t kStride = 80;
-    std::vector<uint32_t> words(kStride / 4 * 9000); // 720 000 bytes: several chunks
+    std::vector<uint32_t> words(kStride / 4 * 36000); // 2.88 MB: several chunks
     for (size_t i = 0; i < words.size(); ++i) words[i] = static_cast<uint32_t>(i % 977);
     std::vector<uint32_t> rebased = words;
     for (size_t e = 0; e < rebased.size() / (kStride / 4); ++e) rebased[e * (kStride / 4)] += 1000 + static_cast<uint32_t>(e);
