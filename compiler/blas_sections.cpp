@@ -137,6 +137,18 @@ std::vector<std::shared_ptr<const BlasSections>> blas_sections(SceneIR& scene, c
     return out;
 }
 
+Status check_cached_sections(CompileCache* cache, const std::vector<MeshIR>& meshes) {
+    bool bad = false;
+    for (const MeshIR& mesh : meshes) {
+        if (mesh.sections == nullptr || mesh.sections->check()) continue;
+        if (cache != nullptr)
+            cache->stale(CacheKind::BlasSections, mesh.sections->key, "corrupt (its payload checksum does not match)");
+        bad = true;
+    }
+    if (!bad) return Status::success();
+    return Status::error("a compile cache entry turned out corrupt (its warning names it): compiling again without it");
+}
+
 std::vector<format::Blas> place_blas(std::span<const std::shared_ptr<const BlasSections>> parts, const BlasPlace& world,
                                      bool wide, std::vector<BlasPlace>& places) {
     std::vector<format::Blas> blas;

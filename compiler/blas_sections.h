@@ -16,6 +16,7 @@
 #include "format/section_piece.h"
 
 #include <cstdint>
+#include <future>
 #include <memory>
 #include <span>
 #include <string>
@@ -56,7 +57,15 @@ struct BlasSections {
     std::span<const format::WideBvhNode> wide;
     std::shared_ptr<const CachedPayload> entry;
     std::shared_ptr<const void> storage;
+    /// From the cache: its entry's key, and whether its payload hash matched, checked on another
+    /// thread while the compile goes on (load_blas_sections); not valid() for sections this
+    /// compile gathered. Until check() says so, nothing made from `entry`'s arrays may be kept
+    /// (the output is not committed: compiler/compile.cpp).
+    CacheKey key;
+    std::shared_future<bool> verified;
 
+    /// Whether the arrays are sound: true for gathered ones, else waits for `verified`.
+    bool check() const { return !verified.valid() || verified.get(); }
     bool is_first_copy(uint32_t t) const { return first_copy.empty() || first_copy[t] != 0; }
     /// `bytes` (one of the spans) as a piece for the writer: from the entry file when there is one.
     format::SectionPiece piece(std::span<const uint8_t> bytes) const;
@@ -78,6 +87,11 @@ struct BlasPlace {
 /// cache when the compile has a key for it (MeshIR::sections_key). Frees the meshes' rows.
 std::vector<std::shared_ptr<const BlasSections>> blas_sections(SceneIR& scene, const std::vector<BvhBuildResult>& trees,
                                                                std::span<const TreeLayouts> layouts);
+
+/// Waits for every mesh's sections from the cache to be checked (BlasSections::check): each bad
+/// one is reported to `cache` (CompileCache::stale: removed, warned about, a second run asked
+/// for), and any makes this fail. What is made from them may be kept only after it succeeds.
+Status check_cached_sections(CompileCache* cache, const std::vector<MeshIR>& meshes);
 
 /// The Blas entries of `parts` after the world's arrays (`world`: the world's triangle, BvhNode,
 /// TraceNode and WideBvhNode counts), in order, and where each one's arrays start (`places`).

@@ -1,5 +1,6 @@
 #include "compiler/compile.h"
 
+#include "compiler/blas_sections.h"
 #include "compiler/bvh_builder.h"
 #include "compiler/compile_cache_blas.h"
 #include "compiler/compile_cache_products.h"
@@ -71,53 +72,27 @@ void compute_scene_bounds(SceneIR& scene) {
     }
 }
 
-Status compile_scene(const CompileOptions& options, CompileReport& report) {
-    namespace fs = std::filesystem;
-    report = CompileReport{};
+namespace {
+
+/// One run of compile_scene from the scene's loading to the write, through `cache` (null: none),
+/// with the warnings the cache's opening gave.
+Status compile_once(const CompileOptions& options, const BlasBuildSettings& blas_settings, CompileCache* cache,
+                    const std::vector<std::string>& cache_warnings, CompileReport& report) {
+    const BvhBuildConfig& config = blas_settings.tree;
     const TxtSceneOptions txt_options{options.frame, options.lenient, options.search_paths};
     const bool txt_scene = is_txt_scene_file(options.input);
-    if (options.to_json) {
-        if (!txt_scene) return Status::error(options.input + ": --to-json takes a legacy .txt scene (MATERIAL/CAMERA/OBJECT blocks)");
-        report.output = options.output.empty() ? fs::path(options.input).replace_extension(".json").string()
-                                               : options.output;
-        return write_txt_scene_as_json(options.input, report.output, txt_options, report.file_bytes, report.warnings);
-    }
-    report.output = options.output.empty() ? fs::path(options.input).replace_extension(".kiln").string()
-                                           : options.output;
-
-    if (mesh_format_from_path(options.input) != MeshFormat::Unknown) {
-        return Status::error(options.input + ": this is a mesh file; kiln-compile takes a scene JSON that "
-                             "names it (an Objects entry with TYPE mesh, or a GLTF entry; docs/scene-format.md)");
-    }
-    BvhBuildConfig config;
-    if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
-    if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
-    config.threads = options.threads;
-    if (options.bvh_builder == "binned") {
-        config.builder = BvhBuilder::Binned;
-    } else if (options.bvh_builder == "sweep") {
-        config.builder = BvhBuilder::Sweep;
-    } else if (options.bvh_builder == "sbvh") {
-        config.builder = BvhBuilder::Sbvh;
-    } else {
-        return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
-    }
-    // What the Blas trees and their layouts are built with, for their blas-sections entries.
-    BlasBuildSettings blas_settings;
-    blas_settings.tree = config;
-    blas_settings.wide = wide_bvh_config(config);
-    blas_settings.wide_bvh = options.wide_bvh;
-
     Clock::time_point t = Clock::now();
     SceneIR scene;
-    const std::unique_ptr<CompileCache> cache = open_cache(options, scene.warnings);
-    scene.cache = cache.get();
+    scene.warnings = cache_warnings;
+    scene.cache = cache;
     // Every return hands over the warnings gathered so far (on failure they often explain the
-    // error) and the cache's counts, after evicting what no longer fits.
+    // error) and the cache's counts, after evicting what no longer fits; not a run that is to be
+    // run again (its cache warnings stay for the next).
     struct WarningsOut {
         SceneIR& scene;
         CompileReport& report;
         ~WarningsOut() {
+            if (scene.cache != nullptr && scene.cache->retry_requested()) return;
             if (scene.cache != nullptr) {
                 if (scene.cache->stats().total().stored > 0) scene.cache->evict();
                 report.cache_dir = scene.cache->dir();
@@ -179,7 +154,9 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
 
     t = Clock::now();
     uint64_t file_bytes = 0;
-    KILN_TRY(writer.write(report.output, options.zstd_level, &file_bytes));
+    // Kept only once every blas-sections entry it was written from passed its check.
+    KILN_TRY(writer.write(report.output, options.zstd_level, &file_bytes,
+                          [&] { return check_cached_sections(scene.cache, scene.meshes); }));
     report.stage_seconds.emplace_back("write", seconds_since(t));
 
     report.instances = summary.instances;
@@ -203,6 +180,61 @@ Status compile_scene(const CompileOptions& options, CompileReport& report) {
     report.bvh_build_seconds = bvh.info.build_seconds;
     report.file_bytes = file_bytes;
     return Status::success(); // warnings_out hands over the warnings and the cache's counts
+}
+
+} // namespace
+
+Status compile_scene(const CompileOptions& options, CompileReport& report) {
+    namespace fs = std::filesystem;
+    report = CompileReport{};
+    const TxtSceneOptions txt_options{options.frame, options.lenient, options.search_paths};
+    const bool txt_scene = is_txt_scene_file(options.input);
+    if (options.to_json) {
+        if (!txt_scene) return Status::error(options.input + ": --to-json takes a legacy .txt scene (MATERIAL/CAMERA/OBJECT blocks)");
+        report.output = options.output.empty() ? fs::path(options.input).replace_extension(".json").string()
+                                               : options.output;
+        return write_txt_scene_as_json(options.input, report.output, txt_options, report.file_bytes, report.warnings);
+    }
+    report.output = options.output.empty() ? fs::path(options.input).replace_extension(".kiln").string()
+                                           : options.output;
+
+    if (mesh_format_from_path(options.input) != MeshFormat::Unknown) {
+        return Status::error(options.input + ": this is a mesh file; kiln-compile takes a scene JSON that "
+                             "names it (an Objects entry with TYPE mesh, or a GLTF entry; docs/scene-format.md)");
+    }
+    BvhBuildConfig config;
+    if (options.bvh_bins != 0) config.bin_count = options.bvh_bins;
+    if (options.bvh_max_leaf_size != 0) config.max_leaf_size = options.bvh_max_leaf_size;
+    config.threads = options.threads;
+    if (options.bvh_builder == "binned") {
+        config.builder = BvhBuilder::Binned;
+    } else if (options.bvh_builder == "sweep") {
+        config.builder = BvhBuilder::Sweep;
+    } else if (options.bvh_builder == "sbvh") {
+        config.builder = BvhBuilder::Sbvh;
+    } else {
+        return Status::error("--bvh " + options.bvh_builder + ": expected binned, sweep or sbvh");
+    }
+    // What the Blas trees and their layouts are built with, for their blas-sections entries.
+    BlasBuildSettings blas_settings;
+    blas_settings.tree = config;
+    blas_settings.wide = wide_bvh_config(config);
+    blas_settings.wide_bvh = options.wide_bvh;
+
+    std::vector<std::string> cache_warnings;
+    const std::unique_ptr<CompileCache> cache = open_cache(options, cache_warnings);
+    Status s = compile_once(options, blas_settings, cache.get(), cache_warnings, report);
+    if (!s.ok() && cache != nullptr && cache->retry_requested()) {
+        // A blas-sections entry, read with its check left for later (Read::Deferred), turned out
+        // bad once used: it is removed and warned about, and the compile runs once more without
+        // it (every such entry of the first run was checked: one more run is enough).
+        cache->begin_retry();
+        const std::string output = report.output;
+        report = CompileReport{};
+        report.output = output;
+        s = compile_once(options, blas_settings, cache.get(), cache_warnings, report);
+    }
+    return s;
 }
 
 } // namespace kiln::compiler

@@ -355,6 +355,12 @@ void CompileCache::bad_entry(CacheKind kind, const CacheKey& key, const std::str
     warnings_.push_back("compile cache entry " + path + " is " + why + "; removed and rebuilt");
 }
 
+bool CachedPayload::matches_hash() const {
+    uint64_t hash = 0;
+    if (fd_ >= 0) return hash_from_file(fd_, sizeof(EntryHeader), bytes_.size(), hash) && hash == payload_hash_;
+    return content_hash(bytes_.data(), bytes_.size()) == payload_hash_;
+}
+
 format::SectionPiece CachedPayload::piece(std::span<const uint8_t> part) const {
     if (fd_ < 0 || part.empty()) return part;
     return {part, fd_, static_cast<uint64_t>(part.data() - static_cast<const uint8_t*>(map_))};
@@ -387,6 +393,7 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
     bool hashed = false;
     const bool found = map_entry(path, read == Read::Mapped, entry, payload.map_, payload.map_size_, payload.fd_,
                                  read == Read::Streamed ? &streamed_hash : nullptr, hashed);
+    payload.payload_hash_ = entry.header.payload_hash;
     if (payload.map_ != nullptr)
         payload.bytes_ = {static_cast<const uint8_t*>(payload.map_) + sizeof(EntryHeader),
                           payload.map_size_ - sizeof(EntryHeader)};
@@ -409,8 +416,9 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
               std::to_string(h.payload_size) + " payload bytes)";
     } else if (read == Read::Streamed && !hashed) {
         why = "unreadable (a read of its payload failed)";
-    } else if ((hashed ? streamed_hash : content_hash(payload.bytes().data(), payload.bytes().size())) !=
-               h.payload_hash) {
+    } else if (read != Read::Deferred &&
+               (hashed ? streamed_hash : content_hash(payload.bytes().data(), payload.bytes().size())) !=
+                   h.payload_hash) {
         why = "corrupt (its payload checksum does not match)";
     }
     if (!why.empty()) {
@@ -425,6 +433,26 @@ bool CompileCache::load(CacheKind kind, const CacheKey& key, CachedPayload& payl
     ++c.hits;
     c.bytes_read += entry.file_size;
     return true;
+}
+
+void CompileCache::stale(CacheKind kind, const CacheKey& key, const std::string& why) {
+    {
+        std::lock_guard lock(mutex_);
+        retry_ = true;
+    }
+    bad_entry(kind, key, why);
+}
+
+bool CompileCache::retry_requested() const {
+    std::lock_guard lock(mutex_);
+    return retry_;
+}
+
+void CompileCache::begin_retry() {
+    std::lock_guard lock(mutex_);
+    retry_ = false;
+    for (CacheCounts& c : stats_.kinds) c = CacheCounts{0, 0, 0, c.rebuilt, 0, 0};
+    stats_.evicted = 0;
 }
 
 void CompileCache::reject(CacheKind kind, const CacheKey& key, const std::string& why) {

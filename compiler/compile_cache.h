@@ -233,12 +233,17 @@ class CachedPayload {
     /// (kept open while the payload is, up to kMaxKeptEntryFiles at once) rather than from the
     /// mapping: see format/section_piece.h for why.
     format::SectionPiece piece(std::span<const uint8_t> part) const;
+    /// Whether bytes() hash to the payload hash the entry's header gives (read from the file
+    /// through a small buffer, or from the mapping where the file was not kept open): the check a
+    /// load with CompileCache::Read::Deferred leaves to its caller. Thread-safe.
+    bool matches_hash() const;
 
   private:
     friend class CompileCache;
     void* map_ = nullptr;
     size_t map_size_ = 0;
     int fd_ = -1;
+    uint64_t payload_hash_ = 0;
     std::span<const uint8_t> bytes_;
 };
 
@@ -279,6 +284,11 @@ class CompileCache {
         /// output as pieces copied from the file (blas-sections), which the mapping would
         /// otherwise have to page in and hash at a third of the speed on the 2-core VM.
         Streamed,
+        /// As Streamed, but the payload hash is not checked: its header, key and size are, and
+        /// the caller checks the hash (CachedPayload::matches_hash, on another thread while the
+        /// output is written) before anything it made from the payload is kept, and reports a
+        /// mismatch with stale() (blas-sections: compiler/compile_cache_blas.h).
+        Deferred,
     };
     /// The payload stored under `key`, after checking the entry's header and payload hash. A
     /// missing entry is a miss; a bad one is removed, counted as rebuilt and warned about.
@@ -289,6 +299,15 @@ class CompileCache {
     /// The caller found a payload that passed the checks but did not parse: removed and warned
     /// about like a bad entry (the hit becomes a rebuild).
     void reject(CacheKind kind, const CacheKey& key, const std::string& why);
+
+    /// A payload loaded Read::Deferred turned out bad after the compile used it: the entry is
+    /// removed and warned about like any bad one, and retry_requested() is set, for the compile
+    /// to run once more without it (compile_scene does).
+    void stale(CacheKind kind, const CacheKey& key, const std::string& why);
+    bool retry_requested() const;
+    /// Starts the compile's second run: the counts start again (rebuilt excepted) and
+    /// retry_requested() is cleared; the warnings are kept.
+    void begin_retry();
 
     /// Stores `payload` under `key` atomically (temporary file + rename). Failures warn once and
     /// leave the compile alone.
@@ -317,6 +336,7 @@ class CompileCache {
     CacheStats stats_;
     std::vector<std::string> warnings_;
     bool write_warned_ = false;
+    bool retry_ = false;
 };
 
 /// What `kiln-compile --cache-info` prints: the entries of the current cache format by kind.

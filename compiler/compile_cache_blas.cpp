@@ -3,6 +3,8 @@
 #include "compiler/compile_cache_products.h"
 
 #include <algorithm>
+#include <future>
+#include <system_error>
 
 namespace kiln::compiler {
 
@@ -44,12 +46,24 @@ CacheKey blas_sections_key(const MeshSourceIR& source, uint64_t source_hash, con
 
 std::shared_ptr<const BlasSections> load_blas_sections(CompileCache& cache, const CacheKey& key) {
     auto payload = std::make_shared<CachedPayload>();
-    if (!cache.load(CacheKind::BlasSections, key, *payload, CompileCache::Read::Streamed)) return nullptr;
+    if (!cache.load(CacheKind::BlasSections, key, *payload, CompileCache::Read::Deferred)) return nullptr;
     auto s = std::make_shared<BlasSections>();
     if (!parse_blas_sections(payload->bytes(), *s)) {
         cache.reject(CacheKind::BlasSections, key, "not Blas sections of the expected layout");
         return nullptr;
     }
+    // The payload hash is checked on another thread while the compile goes on and the output is
+    // written (the checked bytes are read from the file a second time: 5 ms of a 33 ms warm
+    // dragons7m compile when done first); without a thread to be had, here.
+    try {
+        s->verified = std::async(std::launch::async, [payload] { return payload->matches_hash(); }).share();
+    } catch (const std::system_error&) {
+        if (!payload->matches_hash()) {
+            cache.reject(CacheKind::BlasSections, key, "corrupt (its payload checksum does not match)");
+            return nullptr;
+        }
+    }
+    s->key = key;
     s->entry = std::move(payload);
     return s;
 }

@@ -334,12 +334,20 @@ Status emit_sections(SceneIR& scene, const BvhBuildResult& bvh, const EmitOption
     // Each placement of an emissive mesh is its own light per triangle, power and area in world
     // space; instances in leaf order, so the lights stay sorted by (kind word, index).
     // emissive_in_blas[k]: Blas k's emissive first copies (its own indices), looked for only in a
-    // Blas that names an emissive material (a cached one's rows are then read from its entry).
+    // Blas that names an emissive material, or that an instance gives one: their rows are read
+    // (a cached one's from its entry, checked first).
+    std::vector<uint8_t> rows_read(blas.size(), 0);
+    for (size_t k = 0; k < blas.size(); ++k)
+        rows_read[k] = std::any_of(parts[k]->materials.begin(), parts[k]->materials.end(),
+                                   [&](uint32_t m) { return emissive(materials[m]); });
+    for (const format::Instance& inst : instances)
+        if (inst.material != format::kNone && emissive(materials[inst.material])) rows_read[inst.blas] = 1;
+    if (std::find(rows_read.begin(), rows_read.end(), uint8_t{1}) != rows_read.end())
+        KILN_TRY(check_cached_sections(scene.cache, scene.meshes));
     std::vector<std::vector<uint32_t>> emissive_in_blas(blas.size());
     for (size_t k = 0; k < blas.size(); ++k) {
         const BlasSections& part = *parts[k];
-        if (std::none_of(part.materials.begin(), part.materials.end(), [&](uint32_t m) { return emissive(materials[m]); }))
-            continue;
+        if (rows_read[k] == 0) continue;
         for (uint32_t t = 0; t < part.head.triangle_count; ++t)
             if (part.is_first_copy(t) && emissive(materials[part.attributes[t].material])) emissive_in_blas[k].push_back(t);
     }

@@ -249,7 +249,8 @@ Status KilnWriter::to_bytes(std::vector<uint8_t>& out, int zstd_level) const {
     return Status::success();
 }
 
-Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file_bytes) const {
+Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file_bytes,
+                         const std::function<Status()>& keep) const {
     AtomicFile f;
     KILN_TRY(f.open(path, Durability::RenameOnly)); // rebuildable: no fsync (output_file.h)
     // A regular file gets each section's checksum while the section is written, one chunk at a
@@ -267,6 +268,7 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
     if (hash_while_writing) {
         KILN_TRY(f.write_zeros(cursor)); // header and table, written once the checksums are known
     } else {
+        if (keep) KILN_TRY(keep()); // a stream keeps every byte it is given
         KILN_TRY(f.write(header));
         KILN_TRY(f.write_zeros(l.header.section_table_offset - header.size()));
         KILN_TRY(f.write(table));
@@ -289,6 +291,7 @@ Status KilnWriter::write(const std::string& path, int zstd_level, uint64_t* file
         seal(l);
         KILN_TRY(f.write_at(0, header));
         KILN_TRY(f.write_at(l.header.section_table_offset, table));
+        if (keep) KILN_TRY(keep()); // before the file replaces anything
     }
     KILN_TRY(f.commit());
     if (file_bytes != nullptr) *file_bytes = l.header.file_size;

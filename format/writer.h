@@ -10,6 +10,7 @@
 #include "format/status.h"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -80,8 +81,11 @@ class KilnWriter {
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
     /// Writes the file atomically, streaming the sections (no whole-file image in memory); a regular
     /// file's checksums are computed as its sections are written, its header and table last.
-    /// `file_bytes` receives the size written.
-    Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr) const;
+    /// `file_bytes` receives the size written. `keep`, when given, decides whether what was
+    /// written stands: it runs before a regular file is committed (a failure leaves no file) and
+    /// before a stream's first byte, and its failure is write's.
+    Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr,
+                 const std::function<Status()>& keep = {}) const;
 
   private:
     struct Pending {

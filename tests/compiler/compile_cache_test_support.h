@@ -85,14 +85,15 @@ inline std::string scene_text(const SceneEdit& e) {
 )";
 }
 
-/// Compiles `scene` (text) to `out` with the cache at `cache` (empty: none); returns the report.
+/// Compiles `scene` (text) to `out` (in `dir`, unless absolute) with the cache at `cache` (empty:
+/// none) and `base`'s other options; returns the report.
 inline CompileReport compile(const TempDir& dir, const std::string& scene, const std::string& out, const std::string& cache,
                              const CompileOptions& base = {}) {
     const fs::path json = dir.path() / "scene.json";
     write_text(json, scene);
     CompileOptions options = base;
     options.input = json.string();
-    options.output = (dir.path() / out).string();
+    options.output = out.starts_with('/') ? out : (dir.path() / out).string(); // a path as is (/dev/fd/N)
     options.cache_dir = cache;
     options.threads = 2;
     CompileReport report;

@@ -11,6 +11,10 @@
 
 #include <cstdio>
 #include <cstring>
+#include <utility>
+
+#include <fcntl.h>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -174,37 +178,100 @@ CacheKey key_of_entry(const fs::path& entry) {
     return key;
 }
 
-TEST(CompileCacheBlas, DamagedSectionsEntriesAreRebuiltToTheSameFile) {
-    // One entry truncated, one with a byte of its rows flipped: each is found bad before any of
-    // its bytes is written, removed, rebuilt (from the lower entries) and reported once.
-    TempDir dir;
-    const fs::path cache = dir.path() / "cache";
+/// Flips a byte in the middle of the file `p` (inside the rows of a blas-sections entry).
+void flip_middle_byte(const fs::path& p) {
+    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+    const auto at = static_cast<std::streamoff>(fs::file_size(p) / 2);
+    f.seekg(at);
+    const int c = f.get();
+    f.seekp(at);
+    f.put(static_cast<char>(c ^ 0x10));
+}
+
+/// The two blas-sections entries of scene_text's compile in `cache`: the emissive quad's (2
+/// triangles, the smaller file) and the tetrahedron's.
+std::pair<fs::path, fs::path> quad_and_tetra_entries(const fs::path& cache) {
+    std::vector<fs::path> e = entries_of(cache, CacheKind::BlasSections);
+    EXPECT_EQ(e.size(), 2u);
+    if (e.size() != 2) return {};
+    if (fs::file_size(e[0]) > fs::file_size(e[1])) std::swap(e[0], e[1]);
+    return {e[0], e[1]};
+}
+
+/// Compiles scene_text once more from `cache` after `damage`, expecting `bad` entries rebuilt
+/// with one warning each and the file of the first compile (a.kiln); then once more, clean.
+void expect_rebuilt(const TempDir& dir, const fs::path& cache, uint64_t bad, const char* what) {
     const std::string scene = scene_text({});
-    compile(dir, scene, "a.kiln", cache.string());
-    std::vector<fs::path> entries = entries_of(cache, CacheKind::BlasSections);
-    ASSERT_EQ(entries.size(), 2u);
-    fs::resize_file(entries[0], fs::file_size(entries[0]) - 10);
-    {
-        std::fstream f(entries[1], std::ios::in | std::ios::out | std::ios::binary);
-        f.seekg(static_cast<std::streamoff>(fs::file_size(entries[1]) / 2));
-        const int c = f.get();
-        f.seekp(static_cast<std::streamoff>(fs::file_size(entries[1]) / 2));
-        f.put(static_cast<char>(c ^ 0x10));
-    }
     const CompileReport r = compile(dir, scene, "b.kiln", cache.string());
-    EXPECT_EQ(counts(r, CacheKind::BlasSections).rebuilt, 2u);
-    EXPECT_EQ(counts(r, CacheKind::BlasSections).stored, 2u);
-    EXPECT_EQ(counts(r, CacheKind::MeshTriangles).hits, 2u);
-    ASSERT_EQ(r.warnings.size(), 2u);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).rebuilt, bad) << what;
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).hits + counts(r, CacheKind::BlasSections).misses, 2u) << what;
+    ASSERT_EQ(r.warnings.size(), bad) << what;
     for (const std::string& w : r.warnings) {
         EXPECT_NE(w.find("blas-sections"), std::string::npos) << w;
         EXPECT_NE(w.find("removed and rebuilt"), std::string::npos) << w;
     }
-    EXPECT_TRUE(read_bytes(dir.path() / "a.kiln") == read_bytes(dir.path() / "b.kiln"));
+    EXPECT_TRUE(read_bytes(dir.path() / "a.kiln") == read_bytes(dir.path() / "b.kiln")) << what;
     const CompileReport again = compile(dir, scene, "c.kiln", cache.string());
-    EXPECT_EQ(again.cache.total().misses, 0u);
-    EXPECT_TRUE(again.warnings.empty());
-    EXPECT_TRUE(read_bytes(dir.path() / "a.kiln") == read_bytes(dir.path() / "c.kiln"));
+    EXPECT_EQ(again.cache.total().misses, 0u) << what;
+    EXPECT_TRUE(again.warnings.empty()) << what;
+    EXPECT_TRUE(read_bytes(dir.path() / "a.kiln") == read_bytes(dir.path() / "c.kiln")) << what;
+}
+
+TEST(CompileCacheBlas, TruncatedSectionsEntriesAreRebuiltAsTheyAreOpened) {
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    compile(dir, scene_text({}), "a.kiln", cache.string());
+    const auto [quad, tetra] = quad_and_tetra_entries(cache);
+    fs::resize_file(quad, fs::file_size(quad) - 10);
+    fs::resize_file(tetra, 30); // shorter than an entry header
+    expect_rebuilt(dir, cache, 2, "truncated");
+}
+
+TEST(CompileCacheBlas, CorruptSectionsEntryFoundAfterTheWriteIsRebuiltAndTheFileWrittenAgain) {
+    // A blas-sections entry's payload hash is checked on another thread while the output is
+    // written (CompileCache::Read::Deferred), and the output is kept only once it passed: a byte
+    // flipped in the rows of the tetrahedron (whose rows nothing else reads) is found then, the
+    // entry removed, and the compile runs again without it, to the same file.
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    compile(dir, scene_text({}), "a.kiln", cache.string());
+    flip_middle_byte(quad_and_tetra_entries(cache).second);
+    expect_rebuilt(dir, cache, 1, "tetrahedron");
+}
+
+TEST(CompileCacheBlas, CorruptSectionsEntryWhoseRowsTheLightsReadIsFoundBeforeThem) {
+    // The quad is emissive: its rows are read for its lights, after every entry was checked; the
+    // flipped byte is found there, and both damaged entries are rebuilt in the one second run.
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    compile(dir, scene_text({}), "a.kiln", cache.string());
+    const auto [quad, tetra] = quad_and_tetra_entries(cache);
+    flip_middle_byte(quad);
+    expect_rebuilt(dir, cache, 1, "quad");
+    flip_middle_byte(quad_and_tetra_entries(cache).first);
+    flip_middle_byte(quad_and_tetra_entries(cache).second);
+    expect_rebuilt(dir, cache, 2, "quad and tetrahedron");
+}
+
+TEST(CompileCacheBlas, StreamedOutputIsCheckedBeforeItsFirstByte) {
+    // A stream cannot take bytes back: with a corrupt entry nothing goes out before the check,
+    // and the second run streams the right file.
+    TempDir dir;
+    const fs::path cache = dir.path() / "cache";
+    compile(dir, scene_text({}), "a.kiln", cache.string());
+    flip_middle_byte(quad_and_tetra_entries(cache).second);
+    int ends[2];
+    ASSERT_EQ(::pipe(ends), 0);
+    ::fcntl(ends[0], F_SETPIPE_SZ, 1 << 20); // room for the whole file (64 KiB would do)
+    ASSERT_LT(fs::file_size(dir.path() / "a.kiln"), 65536u);
+    const CompileReport r = compile(dir, scene_text({}), "/dev/fd/" + std::to_string(ends[1]), cache.string());
+    ::close(ends[1]);
+    std::string streamed;
+    char chunk[65536];
+    for (ssize_t n; (n = ::read(ends[0], chunk, sizeof(chunk))) > 0;) streamed.append(chunk, static_cast<size_t>(n));
+    ::close(ends[0]);
+    EXPECT_EQ(counts(r, CacheKind::BlasSections).rebuilt, 1u);
+    EXPECT_TRUE(streamed == read_bytes(dir.path() / "a.kiln"));
 }
 
 TEST(CompileCacheBlas, SectionsEntryOfAnotherLayoutIsRebuilt) {
