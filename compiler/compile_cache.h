@@ -2,8 +2,9 @@
 /// \file
 /// The compile cache (issue 18, incremental recompile): the expensive products of a compile (a BVH
 /// tree, a decoded image, a texture's mip chain, an environment map's texels and sampling tables,
-/// a unique mesh's object-space rows, a parsed PLY file) stored on disk under a 128-bit hash of
-/// everything they depend on, and reused when a later compile asks for the same key.
+/// a unique mesh's object-space rows and its share of the file, a parsed PLY file) stored on disk
+/// under a 128-bit hash of everything they depend on, and reused when a later compile asks for the
+/// same key.
 /// docs/kiln-compile.md ("Compile cache") describes the layout.
 ///
 /// Safety: an entry is written to a temporary file in the cache folder and renamed into place, so
@@ -281,8 +282,8 @@ class CompileCache {
         Mapped,
         /// Its payload hash from the file through a small buffer (pread), the mapping left to
         /// fault in only the pages that are read: for a payload whose large arrays go to the
-        /// output as pieces copied from the file (blas-sections), which the mapping would
-        /// otherwise have to page in and hash at a third of the speed on the 2-core VM.
+        /// output as pieces copied from the file (decoded images, mip chains), which the mapping
+        /// would otherwise have to page in and hash at a third of the speed on the 2-core VM.
         Streamed,
         /// As Streamed, but the payload hash is not checked: its header, key and size are, and
         /// the caller checks the hash (CachedPayload::matches_hash, on another thread while the

@@ -29,9 +29,10 @@ struct BlasBuildSettings {
 /// materials) and what its trees do (`settings`).
 CacheKey blas_sections_key(const MeshSourceIR& source, uint64_t source_hash, const BlasBuildSettings& settings);
 
-/// The sections stored under `key`, as views into the entry (mapped, kept open, its payload hash
-/// read from the file rather than the mapping: CompileCache::Read::Streamed), or null: a miss, or
-/// a bad entry (removed and warned about, as every kind's).
+/// The sections stored under `key`, as views into the entry (mapped, kept open), or null: a miss,
+/// or a bad entry (removed and warned about, as every kind's). Its header, size and layout are
+/// checked here, its payload hash on another thread (CompileCache::Read::Deferred,
+/// BlasSections::verified): check_cached_sections must pass before anything made from it is kept.
 std::shared_ptr<const BlasSections> load_blas_sections(CompileCache& cache, const CacheKey& key);
 
 /// Stores `sections` under `key`, its arrays written into the entry from where they are.

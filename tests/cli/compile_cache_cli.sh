@@ -71,13 +71,18 @@ eviction) # a limit of half the scene's entries: kept under it, also with 4 comp
     echo "eviction: entries of $entries bytes under --cache-size $limit (the scene's take $total), $evicted evicted: OK" ;;
 info_and_options) # --cache-info summary, --no-cache, and usage errors exit 2
     expect_exit 0 "$compile" tetra_room.json --cache c -o a.kiln -v
-    expect_text "cache: 0 hits, 5 misses (0 rebuilt), 5 stored"
+    expect_text "cache: 0 hits, 7 misses (0 rebuilt), 7 stored"
     expect_exit 0 "$compile" --cache-info --cache c
-    expect_text "compile cache c (format v2)"
-    expect_text "5 entries"
+    expect_text "compile cache c (format v3)"
+    expect_text "7 entries"
     expect_text "world-tree *1 entries"
     expect_text "blas-tree *2 entries"
     expect_text "mesh-triangles *2 entries"
+    expect_text "blas-sections *2 entries"
+    # Warm: the world tree and each mesh as the file stores it; their rows and trees are not read.
+    expect_exit 0 "$compile" tetra_room.json --cache c -o warm.kiln -v
+    expect_text "cache: 3 hits, 0 misses (0 rebuilt), 0 stored"
+    cmp -s a.kiln warm.kiln || fail "the warm compile wrote another file"
     expect_exit 0 "$compile" tetra_room.json --no-cache -o b.kiln -v
     expect_text "cache: none"
     cmp -s a.kiln b.kiln || fail "--no-cache wrote another file"
