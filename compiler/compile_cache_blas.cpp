@@ -3,6 +3,7 @@
 #include "compiler/compile_cache_products.h"
 
 #include <algorithm>
+#include <atomic>
 #include <future>
 #include <system_error>
 
@@ -11,6 +12,34 @@ namespace kiln::compiler {
 namespace {
 
 bool flag(uint32_t v) { return v == 0 || v == 1; }
+
+/// Payloads from this size on are checked on a thread of their own (below it a thread costs about
+/// what the check does), at most kMaxDeferredChecks at once (a scene of many instanced meshes
+/// checks the rest as they are opened).
+constexpr uint64_t kDeferredCheckMinBytes = uint64_t{1} << 20;
+constexpr int kMaxDeferredChecks = 4;
+std::atomic<int> deferred_checks{0};
+
+/// Starts checking `payload`'s hash on a thread into `out`; false when it is too small, too many
+/// run already or no thread is to be had (then the caller checks it now).
+bool check_later(const std::shared_ptr<CachedPayload>& payload, std::shared_future<bool>& out) {
+    if (payload->bytes().size() < kDeferredCheckMinBytes) return false;
+    if (deferred_checks.fetch_add(1) >= kMaxDeferredChecks) {
+        deferred_checks.fetch_sub(1);
+        return false;
+    }
+    try {
+        out = std::async(std::launch::async, [payload] {
+                  const bool ok = payload->matches_hash();
+                  deferred_checks.fetch_sub(1);
+                  return ok;
+              }).share();
+        return true;
+    } catch (const std::system_error&) {
+        deferred_checks.fetch_sub(1);
+        return false;
+    }
+}
 
 /// The entry's payload read back into `s` (views into it), with the counts checked against each
 /// other: false when it does not have the layout store_blas_sections writes.
@@ -54,14 +83,10 @@ std::shared_ptr<const BlasSections> load_blas_sections(CompileCache& cache, cons
     }
     // The payload hash is checked on another thread while the compile goes on and the output is
     // written (the checked bytes are read from the file a second time: 5 ms of a 33 ms warm
-    // dragons7m compile when done first); without a thread to be had, here.
-    try {
-        s->verified = std::async(std::launch::async, [payload] { return payload->matches_hash(); }).share();
-    } catch (const std::system_error&) {
-        if (!payload->matches_hash()) {
-            cache.reject(CacheKind::BlasSections, key, "corrupt (its payload checksum does not match)");
-            return nullptr;
-        }
+    // dragons7m compile when done first); a small payload, or one past the threads, here.
+    if (!check_later(payload, s->verified) && !payload->matches_hash()) {
+        cache.reject(CacheKind::BlasSections, key, "corrupt (its payload checksum does not match)");
+        return nullptr;
     }
     s->key = key;
     s->entry = std::move(payload);

@@ -9,8 +9,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <thread>
+#include <tuple>
 #include <utility>
 
 #include <fcntl.h>
@@ -188,9 +191,8 @@ void flip_middle_byte(const fs::path& p) {
     f.put(static_cast<char>(c ^ 0x10));
 }
 
-/// The two blas-sections entries of scene_text's compile in `cache`: the emissive quad's (2
-/// triangles, the smaller file) and the tetrahedron's.
-std::pair<fs::path, fs::path> quad_and_tetra_entries(const fs::path& cache) {
+/// The two blas-sections entries in `cache`, the smaller file first.
+std::pair<fs::path, fs::path> small_and_large_entries(const fs::path& cache) {
     std::vector<fs::path> e = entries_of(cache, CacheKind::BlasSections);
     EXPECT_EQ(e.size(), 2u);
     if (e.size() != 2) return {};
@@ -198,10 +200,48 @@ std::pair<fs::path, fs::path> quad_and_tetra_entries(const fs::path& cache) {
     return {e[0], e[1]};
 }
 
-/// Compiles scene_text once more from `cache` after `damage`, expecting `bad` entries rebuilt
-/// with one warning each and the file of the first compile (a.kiln); then once more, clean.
-void expect_rebuilt(const TempDir& dir, const fs::path& cache, uint64_t bad, const char* what) {
-    const std::string scene = scene_text({});
+/// An ASCII PLY grid of n x n vertices (2 (n - 1)^2 triangles) over a bumpy height field.
+std::string grid_ply(int n, float bump) {
+    std::string out = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(n * n) +
+                      "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                      std::to_string(2 * (n - 1) * (n - 1)) + "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+            out += std::to_string(i * 0.05f) + " " + std::to_string(bump * std::sin(i * 0.3f) * std::cos(j * 0.2f)) + " " +
+                   std::to_string(j * 0.05f) + "\n";
+    for (int j = 0; j + 1 < n; ++j) {
+        for (int i = 0; i + 1 < n; ++i) {
+            const int v = j * n + i;
+            out += "3 " + std::to_string(v) + " " + std::to_string(v + 1) + " " + std::to_string(v + n) + "\n";
+            out += "3 " + std::to_string(v + 1) + " " + std::to_string(v + n + 1) + " " + std::to_string(v + n) + "\n";
+        }
+    }
+    return out;
+}
+
+/// Two grids placed twice each, whose blas-sections entries are large enough (1-2 MB) to be
+/// checked on a thread of their own: the larger one white, the smaller one emissive (its rows are
+/// read for its lights).
+std::string grid_scene(const TempDir& dir) {
+    write_text(dir.path() / "large.ply", grid_ply(80, 0.2f));
+    write_text(dir.path() / "small.ply", grid_ply(70, 0.3f));
+    const auto placed = [&](const char* file, const char* material, int x) {
+        return R"({"TYPE": "mesh", "FILE": ")" + (dir.path() / file).string() + R"(", "MATERIAL": ")" + material +
+               R"(", "TRANS": [)" + std::to_string(x) + R"(, 0, 0], "ROTAT": [0, 0, 0], "SCALE": [1, 1, 1]})";
+    };
+    return R"({"Materials": {"white": {"TYPE": "Diffuse", "RGB": [0.8, 0.8, 0.8]},
+  "light": {"TYPE": "Emitting", "RGB": [1, 1, 1], "EMITTANCE": 2.0}},
+ "Camera": {"RES": [16, 16], "FOVY": 40.0, "ITERATIONS": 4, "DEPTH": 4, "FILE": "grids", "EYE": [4, 3, 8], "LOOKAT": [4, 0, 0], "UP": [0, 1, 0]},
+ "Objects": [)" + placed("large.ply", "white", 0) + "," + placed("large.ply", "white", 5) + "," +
+           placed("small.ply", "light", 10) + "," + placed("small.ply", "light", 15) + R"(,
+  {"TYPE": "cube", "MATERIAL": "white", "TRANS": [0, -1, 0], "ROTAT": [0, 0, 0], "SCALE": [40, 0.1, 40]}]})";
+}
+
+/// Compiles `scene` once more from `cache` after damage, expecting `bad` blas-sections entries
+/// rebuilt with one warning each and the file of the first compile (a.kiln); then once more,
+/// clean.
+void expect_rebuilt(const TempDir& dir, const std::string& scene, const fs::path& cache, uint64_t bad,
+                    const char* what) {
     const CompileReport r = compile(dir, scene, "b.kiln", cache.string());
     EXPECT_EQ(counts(r, CacheKind::BlasSections).rebuilt, bad) << what;
     EXPECT_EQ(counts(r, CacheKind::BlasSections).hits + counts(r, CacheKind::BlasSections).misses, 2u) << what;
@@ -217,40 +257,49 @@ void expect_rebuilt(const TempDir& dir, const fs::path& cache, uint64_t bad, con
     EXPECT_TRUE(read_bytes(dir.path() / "a.kiln") == read_bytes(dir.path() / "c.kiln")) << what;
 }
 
-TEST(CompileCacheBlas, TruncatedSectionsEntriesAreRebuiltAsTheyAreOpened) {
+TEST(CompileCacheBlas, DamagedSmallSectionsEntriesAreRebuiltAsTheyAreOpened) {
+    // Entries under 1 MiB (the quad's and the tetrahedron's) are checked whole as they are opened.
     TempDir dir;
     const fs::path cache = dir.path() / "cache";
-    compile(dir, scene_text({}), "a.kiln", cache.string());
-    const auto [quad, tetra] = quad_and_tetra_entries(cache);
+    const std::string scene = scene_text({});
+    compile(dir, scene, "a.kiln", cache.string());
+    auto [quad, tetra] = small_and_large_entries(cache);
     fs::resize_file(quad, fs::file_size(quad) - 10);
     fs::resize_file(tetra, 30); // shorter than an entry header
-    expect_rebuilt(dir, cache, 2, "truncated");
+    expect_rebuilt(dir, scene, cache, 2, "truncated");
+    std::tie(quad, tetra) = small_and_large_entries(cache);
+    flip_middle_byte(quad);
+    flip_middle_byte(tetra);
+    expect_rebuilt(dir, scene, cache, 2, "flipped bytes");
 }
 
 TEST(CompileCacheBlas, CorruptSectionsEntryFoundAfterTheWriteIsRebuiltAndTheFileWrittenAgain) {
-    // A blas-sections entry's payload hash is checked on another thread while the output is
+    // A large blas-sections entry's payload hash is checked on another thread while the output is
     // written (CompileCache::Read::Deferred), and the output is kept only once it passed: a byte
-    // flipped in the rows of the tetrahedron (whose rows nothing else reads) is found then, the
+    // flipped in the rows of the white grid (whose rows nothing else reads) is found then, the
     // entry removed, and the compile runs again without it, to the same file.
     TempDir dir;
     const fs::path cache = dir.path() / "cache";
-    compile(dir, scene_text({}), "a.kiln", cache.string());
-    flip_middle_byte(quad_and_tetra_entries(cache).second);
-    expect_rebuilt(dir, cache, 1, "tetrahedron");
+    const std::string scene = grid_scene(dir);
+    compile(dir, scene, "a.kiln", cache.string());
+    flip_middle_byte(small_and_large_entries(cache).second);
+    expect_rebuilt(dir, scene, cache, 1, "white grid");
 }
 
 TEST(CompileCacheBlas, CorruptSectionsEntryWhoseRowsTheLightsReadIsFoundBeforeThem) {
-    // The quad is emissive: its rows are read for its lights, after every entry was checked; the
-    // flipped byte is found there, and both damaged entries are rebuilt in the one second run.
+    // The smaller grid is emissive: its rows are read for its lights, after every entry was
+    // checked; the flipped byte is found there, and both damaged entries are rebuilt in the one
+    // second run.
     TempDir dir;
     const fs::path cache = dir.path() / "cache";
-    compile(dir, scene_text({}), "a.kiln", cache.string());
-    const auto [quad, tetra] = quad_and_tetra_entries(cache);
-    flip_middle_byte(quad);
-    expect_rebuilt(dir, cache, 1, "quad");
-    flip_middle_byte(quad_and_tetra_entries(cache).first);
-    flip_middle_byte(quad_and_tetra_entries(cache).second);
-    expect_rebuilt(dir, cache, 2, "quad and tetrahedron");
+    const std::string scene = grid_scene(dir);
+    compile(dir, scene, "a.kiln", cache.string());
+    flip_middle_byte(small_and_large_entries(cache).first);
+    expect_rebuilt(dir, scene, cache, 1, "emissive grid");
+    const auto [emissive, white] = small_and_large_entries(cache);
+    flip_middle_byte(emissive);
+    flip_middle_byte(white);
+    expect_rebuilt(dir, scene, cache, 2, "both grids");
 }
 
 TEST(CompileCacheBlas, StreamedOutputIsCheckedBeforeItsFirstByte) {
@@ -258,19 +307,23 @@ TEST(CompileCacheBlas, StreamedOutputIsCheckedBeforeItsFirstByte) {
     // and the second run streams the right file.
     TempDir dir;
     const fs::path cache = dir.path() / "cache";
-    compile(dir, scene_text({}), "a.kiln", cache.string());
-    flip_middle_byte(quad_and_tetra_entries(cache).second);
+    const std::string scene = grid_scene(dir);
+    compile(dir, scene, "a.kiln", cache.string());
+    flip_middle_byte(small_and_large_entries(cache).second);
+    const size_t size = fs::file_size(dir.path() / "a.kiln");
     int ends[2];
     ASSERT_EQ(::pipe(ends), 0);
-    ::fcntl(ends[0], F_SETPIPE_SZ, 1 << 20); // room for the whole file (64 KiB would do)
-    ASSERT_LT(fs::file_size(dir.path() / "a.kiln"), 65536u);
-    const CompileReport r = compile(dir, scene_text({}), "/dev/fd/" + std::to_string(ends[1]), cache.string());
-    ::close(ends[1]);
     std::string streamed;
-    char chunk[65536];
-    for (ssize_t n; (n = ::read(ends[0], chunk, sizeof(chunk))) > 0;) streamed.append(chunk, static_cast<size_t>(n));
+    std::thread reader([&] {
+        char chunk[65536];
+        for (ssize_t n; (n = ::read(ends[0], chunk, sizeof(chunk))) > 0;) streamed.append(chunk, static_cast<size_t>(n));
+    });
+    const CompileReport r = compile(dir, scene, "/dev/fd/" + std::to_string(ends[1]), cache.string());
+    ::close(ends[1]);
+    reader.join();
     ::close(ends[0]);
     EXPECT_EQ(counts(r, CacheKind::BlasSections).rebuilt, 1u);
+    EXPECT_EQ(streamed.size(), size);
     EXPECT_TRUE(streamed == read_bytes(dir.path() / "a.kiln"));
 }
 
