@@ -1,5 +1,6 @@
 #include "compiler/instancing.h"
 
+#include "compiler/compile_cache_blas.h"
 #include "compiler/compile_cache_products.h"
 #include "compiler/transform.h"
 
@@ -18,13 +19,28 @@ template <class T> uint64_t hash_vector(const std::vector<T>& v, uint64_t seed) 
     return v.empty() ? seed : content_hash(v.data(), v.size() * sizeof(T), seed);
 }
 
-/// The material of every triangle of `source` in order (before degenerate ones are dropped).
-std::vector<uint32_t> triangle_materials(const MeshSourceIR& source) {
-    std::vector<uint32_t> out;
+/// A run of triangles of one material.
+struct MaterialRun {
+    uint32_t material;
+    size_t count;
+    bool operator==(const MaterialRun&) const = default;
+};
+
+/// The material of every triangle of `source` in order (before degenerate ones are dropped), as
+/// runs of one material (neighbouring runs differ): equal lists of runs are equal lists of
+/// materials, and a mesh of one material is one run (no array of a material per triangle).
+std::vector<MaterialRun> triangle_materials(const MeshSourceIR& source) {
+    std::vector<MaterialRun> out;
+    const auto add = [&](uint32_t material, size_t count) {
+        if (count == 0) return;
+        if (!out.empty() && out.back().material == material) out.back().count += count;
+        else out.push_back({material, count});
+    };
     for (const MeshPartIR& part : source.parts) {
         const size_t n = part.data->indices.size() / 3;
-        if (part.data->materials.empty()) out.insert(out.end(), n, part.material);
-        else out.insert(out.end(), part.data->materials.begin(), part.data->materials.begin() + static_cast<std::ptrdiff_t>(n));
+        if (part.data->materials.empty()) add(part.material, n);
+        else
+            for (size_t t = 0; t < n; ++t) add(part.data->materials[t], 1);
     }
     return out;
 }
@@ -47,7 +63,7 @@ class MaterialMatcher {
         if (p.source == mesh_source_) return true;
         auto it = cache_.find(p.source);
         if (it == cache_.end()) {
-            const std::vector<uint32_t> own = triangle_materials(scene_.mesh_sources[p.source]);
+            const std::vector<MaterialRun> own = triangle_materials(scene_.mesh_sources[p.source]);
             it = cache_.emplace(p.source, own == mesh_ ? kSame : uniform(own)).first;
         }
         if (it->second == kSame) return true;
@@ -57,13 +73,10 @@ class MaterialMatcher {
 
   private:
     static constexpr uint32_t kSame = format::kNone - 1;
-    static uint32_t uniform(const std::vector<uint32_t>& m) {
-        if (m.empty() || std::any_of(m.begin(), m.end(), [&](uint32_t x) { return x != m[0]; })) return format::kNone;
-        return m[0];
-    }
+    static uint32_t uniform(const std::vector<MaterialRun>& m) { return m.size() == 1 ? m[0].material : format::kNone; }
     const SceneIR& scene_;
     uint32_t mesh_source_;
-    std::vector<uint32_t> mesh_;
+    std::vector<MaterialRun> mesh_;
     uint32_t mesh_uniform_;
     std::map<uint32_t, uint32_t> cache_; ///< source -> kSame, its one material, or kNone (mixed)
 };
@@ -83,14 +96,6 @@ AppendResult flatten(SceneIR& scene, PlacementIR& placement) {
     return total;
 }
 
-/// The object-space triangles of `source` (identity placement, through the compile cache), and
-/// how many were degenerate.
-Status build_mesh(CompileCache* cache, const MeshSourceIR& source, MeshIR& mesh, uint32_t& dropped) {
-    mesh.name = source.name;
-    mesh.hash = mesh_source_hash(source);
-    return cached_object_space_triangles(cache, source, mesh.hash, mesh.triangles, dropped);
-}
-
 void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
     for (int k = 0; k < 3; ++k) {
         lo[k] = INFINITY;
@@ -104,6 +109,31 @@ void mesh_bounds(const MeshIR& mesh, float lo[3], float hi[3]) {
             }
         }
     }
+}
+
+/// The object-space triangles of `source` (identity placement, through the compile cache), how
+/// many were degenerate and their bounds; with `blas` settings and a cache holding the mesh's
+/// blas-sections entry, that entry instead (no rows built or read back).
+Status build_mesh(CompileCache* cache, const BlasBuildSettings* blas, const MeshSourceIR& source, MeshIR& mesh) {
+    mesh.name = source.name;
+    mesh.hash = mesh_source_hash(source);
+    if (cache != nullptr && blas != nullptr) {
+        mesh.sections_key = blas_sections_key(source, mesh.hash, *blas);
+        mesh.has_sections_key = true;
+        mesh.sections = load_blas_sections(*cache, mesh.sections_key);
+        if (mesh.sections != nullptr) {
+            const BlasSectionsHead& h = mesh.sections->head;
+            mesh.triangle_count = h.mesh_triangles;
+            mesh.dropped = h.dropped;
+            std::copy(h.mesh_min, h.mesh_min + 3, mesh.bounds_min);
+            std::copy(h.mesh_max, h.mesh_max + 3, mesh.bounds_max);
+            return Status::success();
+        }
+    }
+    KILN_TRY(cached_object_space_triangles(cache, source, mesh.hash, mesh.triangles, mesh.dropped));
+    mesh.triangle_count = static_cast<uint32_t>(mesh.triangles.positions.size());
+    mesh_bounds(mesh, mesh.bounds_min, mesh.bounds_max);
+    return Status::success();
 }
 
 bool all_finite(const float* v, int n) {
@@ -315,20 +345,19 @@ void flatten_into_slots(SceneIR& scene, const std::vector<uint32_t>& slotted) {
 
 } // namespace
 
-Status resolve_instancing(SceneIR& scene) {
+Status resolve_instancing(SceneIR& scene, const BlasBuildSettings* blas_settings) {
     const std::vector<Group> groups = group_placements(scene);
     std::vector<bool> instanced(scene.placements.size(), false);
     std::vector<uint32_t> flatten_last; // later placements that stay world triangles, in group order
     for (const Group& g : groups) {
         if (g.placements.size() < 2) continue;
         const MeshSourceIR& mesh_source = scene.mesh_sources[g.mesh_source];
-        uint32_t dropped = 0;
         MeshIR mesh;
-        KILN_TRY(build_mesh(scene.cache, mesh_source, mesh, dropped));
-        const uint32_t triangles = static_cast<uint32_t>(mesh.triangles.positions.size());
+        KILN_TRY(build_mesh(scene.cache, blas_settings, mesh_source, mesh));
+        const uint32_t triangles = mesh.triangle_count, dropped = mesh.dropped;
         const uint32_t blas = static_cast<uint32_t>(scene.meshes.size());
-        float lo[3], hi[3];
-        mesh_bounds(mesh, lo, hi);
+        const float* lo = mesh.bounds_min;
+        const float* hi = mesh.bounds_max;
         bool used = false;
         MaterialMatcher materials(scene, g.mesh_source);
         for (uint32_t p : g.placements) {

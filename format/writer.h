@@ -10,6 +10,7 @@
 #include "format/status.h"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -72,12 +73,19 @@ class KilnWriter {
                     uint32_t element_stride, uint32_t flags = kSectionRequired,
                     Compression compression = Compression::None);
 
+    /// Keeps `object` alive as long as the writer: for what views and pieces of several sections
+    /// point into (arrays built only to be written).
+    void keep(std::shared_ptr<const void> object) { kept_.push_back(std::move(object)); }
+
     /// Serialises the whole file image (zstd level `zstd_level` for compressed sections).
     Status to_bytes(std::vector<uint8_t>& out, int zstd_level = 3) const;
     /// Writes the file atomically, streaming the sections (no whole-file image in memory); a regular
     /// file's checksums are computed as its sections are written, its header and table last.
-    /// `file_bytes` receives the size written.
-    Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr) const;
+    /// `file_bytes` receives the size written. `keep`, when given, decides whether what was
+    /// written stands: it runs before a regular file is committed (a failure leaves no file) and
+    /// before a stream's first byte, and its failure is write's.
+    Status write(const std::string& path, int zstd_level = 3, uint64_t* file_bytes = nullptr,
+                 const std::function<Status()>& keep = {}) const;
 
   private:
     struct Pending {
@@ -108,6 +116,7 @@ class KilnWriter {
     static void seal(Layout& l);
 
     std::vector<Pending> sections_;
+    std::vector<std::shared_ptr<const void>> kept_;
 };
 
 } // namespace kiln::format
